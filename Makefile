@@ -1,0 +1,44 @@
+# One-command setup: every target creates the venv and the colcon build it needs on first use.
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+VENV_STAMP := $(VENV)/.installed
+WS := ros2_ws
+BUILD_STAMP := $(WS)/install/.built
+PACKAGES := uav_payload_sim uav_payload_control uav_payload_estimation
+PKG_SOURCES := $(shell find src -name '*.py' -o -name package.xml -o -name setup.cfg -o -name '*.launch.py' 2>/dev/null) $(wildcard config/*.yaml)
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
+export PYTHONDONTWRITEBYTECODE := 1
+
+.PHONY: all venv build test demo bench clean
+
+all: build
+
+venv: $(VENV_STAMP)
+
+$(VENV_STAMP): requirements.txt
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.txt
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps $(addprefix -e src/,$(PACKAGES))
+	touch $@
+
+build: $(BUILD_STAMP)
+
+# colcon runs with the venv's interpreter, so the installed executables' shebangs point at it.
+$(BUILD_STAMP): $(VENV_STAMP) $(PKG_SOURCES)
+	cd $(WS) && PATH=$(CURDIR)/$(VENV)/bin:$$PATH ../$(VENV)/bin/colcon --log-base log build \
+	  --base-paths src --executor sequential --event-handlers console_direct-
+	touch $@
+
+test: build
+	source $(WS)/install/setup.bash && $(PY) -m pytest -q tests
+
+demo: build
+	source $(WS)/install/setup.bash && $(PY) -m uav_payload_sim.offline --params-file config/uav_payload.yaml --scenario all --inputs physical --bag bags/offline_demo
+
+bench: build
+	source $(WS)/install/setup.bash && $(PY) benchmarks/bench_core.py
+
+clean:
+	rm -rf $(VENV) $(WS)/build $(WS)/install $(WS)/log

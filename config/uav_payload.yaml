@@ -1,0 +1,46 @@
+# Parameters of the uav-payload suite: a standard ROS 2 parameters file.
+#   ros2 run uav_payload_sim sim_node --ros-args --params-file config/uav_payload.yaml
+# Units are SI. Every parameter, its unit and range: `ros2 param describe <node> <name>`
+# or the declarations in src/*/*/parameters.py.
+/**:
+  ros__parameters:
+    M: 1.0          # kg, UAV mass
+    m: 0.3          # kg, payload mass
+    l: 0.8          # m, link length
+    J: 0.02         # kg m^2, roll inertia
+    g: 9.81         # m/s^2
+    Ts: 0.01        # s, sampling period of every node
+    inputs: physical  # physical: [lift force, roll torque]; virtual: the paper's world-frame force
+
+/**/sim_node:
+  ros__parameters:
+    initial_state: [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    integration_substeps: 2
+    seed: 1
+    sensor_noise_std: [0.01, 0.01, 0.005, 0.005]   # m, m, rad, rad
+    wind_force_n: [0.0, 0.0]
+    gust_amplitude_n: [0.0, 0.0]
+    gust_period_s: 4.0
+    force_noise_std_n: [0.0, 0.0]
+
+/**/estimator_node:
+  ros__parameters:
+    theta: 0.001
+    weight_diag: [1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0]
+    process_noise_diag: [1.0e-6, 1.0e-3, 1.0e-6, 1.0e-3, 1.0e-6, 1.0e-3, 1.0e-6, 1.0e-3]
+    measurement_noise_std: [0.01, 0.01, 0.005, 0.005]
+    initial_velocity_std: 1.0
+
+/**/controller_node:
+  ros__parameters:
+    # m: 0.45        # uncomment to give the controller a wrong payload mass on purpose
+    Q_diag: [10.0, 1.0, 10.0, 1.0, 1.0, 1.0, 1.0, 1.0]
+    r: 0.1
+    rho: 10.0
+    lift_force_min_n: 3.0
+    lift_force_max_n: 30.0
+    roll_torque_max_nm: 2.0
+    position_error_clamp_m: 1.0
+    initial_setpoint: [0.0, 1.0]
+    setpoint_y_range_m: [-100.0, 100.0]
+    setpoint_z_range_m: [-100.0, 100.0]

@@ -1,0 +1,57 @@
+"""Declarations of the controller's parameters (see uav_payload_sim.parameters)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from uav_payload_sim.config import physical_params
+from uav_payload_sim.parameters import ParamSpec
+
+from .controller import ActuatorLimits, HinfController
+
+CONTROLLER_PARAMETERS: tuple[ParamSpec, ...] = (
+    ParamSpec('Q_diag', [10.0, 1.0, 10.0, 1.0, 1.0, 1.0, 1.0, 1.0], '',
+              'diagonal of the state weight Q of the Riccati equation', kind='float_array', length=8,
+              low=0.0, high=1e8),
+    ParamSpec('r', 0.1, '', 'input weight r of the Riccati equation', low=0.0, high=1e8, exclusive_low=True),
+    ParamSpec('rho', 10.0, '', 'H-infinity attenuation level rho (must exceed rho*)', low=0.0, high=1e8,
+              exclusive_low=True),
+    ParamSpec('lift_force_min_n', 3.0, 'N', 'smallest lift force (magnitude of the world force if virtual)',
+              low=0.0, high=1e4),
+    ParamSpec('lift_force_max_n', 30.0, 'N', 'largest lift force (magnitude of the world force if virtual)',
+              low=0.0, high=1e4, exclusive_low=True),
+    ParamSpec('roll_torque_max_nm', 2.0, 'N m', 'bound on the roll torque', low=0.0, high=1e4,
+              exclusive_low=True),
+    ParamSpec('position_error_clamp_m', 1.0, 'm',
+              'the y and z errors fed to the law are clamped to +-this; 0 turns the clamp off',
+              low=0.0, high=1e4),
+    ParamSpec('initial_setpoint', [0.0, 1.0], 'm', 'setpoint (y, z) until one arrives on the topic',
+              kind='float_array', length=2, low=-1e4, high=1e4),
+    ParamSpec('setpoint_y_range_m', [-100.0, 100.0], 'm', 'accepted setpoints: [y_min, y_max]',
+              kind='float_array', length=2, low=-1e4, high=1e4),
+    ParamSpec('setpoint_z_range_m', [-100.0, 100.0], 'm', 'accepted setpoints: [z_min, z_max]',
+              kind='float_array', length=2, low=-1e4, high=1e4),
+)
+
+
+def controller_from_parameters(values: dict[str, Any]) -> HinfController:
+    """A HinfController from validated shared + controller values; ValueError if they do not fit."""
+    clamp = values['position_error_clamp_m']
+    return HinfController(
+        physical_params(values),
+        np.diag(values['Q_diag']),
+        values['r'],
+        values['rho'],
+        inputs=values['inputs'],
+        limits=ActuatorLimits(values['lift_force_min_n'], values['lift_force_max_n'], values['roll_torque_max_nm']),
+        position_error_clamp_m=clamp if clamp > 0.0 else None,
+    )
+
+
+def setpoint_in_envelope(values: dict[str, Any], setpoint_yz) -> bool:
+    """True if (y, z) is finite and inside the configured envelope."""
+    (y_lo, y_hi), (z_lo, z_hi) = values['setpoint_y_range_m'], values['setpoint_z_range_m']
+    y, z = float(setpoint_yz[0]), float(setpoint_yz[1])
+    return bool(np.isfinite(y) and np.isfinite(z) and y_lo <= y <= y_hi and z_lo <= z <= z_hi)

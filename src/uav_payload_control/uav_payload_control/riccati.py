@@ -1,0 +1,192 @@
+"""The H-infinity algebraic Riccati equation of the seed paper.
+
+    A'P + PA + Q - P ((2/r) B B' - (1/rho^2) L L') P = 0
+
+solved through the stable invariant subspace of the Hamiltonian
+[[A, -S], [-Q, -A']], S = (2/r) B B' - rho^-2 L L', by an ordered real Schur form.
+Below the minimal attenuation level rho* a matrix still comes out of any solver but
+it is indefinite or not stabilising; this module checks and raises instead.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+
+from uav_payload_sim.checks import as_matrix, positive_scalar, symmetric_psd
+
+_dgees = scipy.linalg.lapack.dgees
+_LWORK = 16 * 64  # ample for the 16x16 Hamiltonian of the 8-state model; LAPACK needs >= 3n
+
+
+def _stable(real: float, imag: float) -> bool:
+    return real < 0.0
+
+
+class RiccatiError(ArithmeticError):
+    """No symmetric positive definite stabilising solution exists (or was found)."""
+
+
+def _coerce(A, B, Q, r, rho, L):
+    A = np.asarray(A, dtype=float)
+    if A.ndim != 2 or A.shape[0] != A.shape[1]:
+        msg = f'A must be a square matrix, got shape {A.shape}'
+        raise ValueError(msg)
+    n = A.shape[0]
+    A = as_matrix('A', A, (n, n))
+    B = np.asarray(B, dtype=float)
+    if B.ndim != 2 or B.shape[0] != n:
+        msg = f'B must have {n} rows (as A), got shape {B.shape}'
+        raise ValueError(msg)
+    B = as_matrix('B', B, B.shape)
+    Q = symmetric_psd('Q', Q, n, definite=False)
+    r = positive_scalar('r', r)
+    rho = positive_scalar('rho', rho)
+    if L is None:
+        L = np.eye(n)
+    else:
+        L = np.asarray(L, dtype=float)
+        if L.ndim != 2 or L.shape[0] != n:
+            msg = f'L must have {n} rows (as A), got shape {L.shape}'
+            raise ValueError(msg)
+        L = as_matrix('L', L, L.shape)
+    return A, B, Q, r, rho, L
+
+
+def coupling_matrix(B: np.ndarray, r: float, rho: float, L: np.ndarray) -> np.ndarray:
+    """S = (2/r) B B' - rho^-2 L L'."""
+    return (2.0 / r) * (B @ B.T) - (L @ L.T) / (rho * rho)
+
+
+def solve_hinf_riccati(A, B, Q, r, rho, L=None, *, method: str = 'schur') -> np.ndarray:
+    """The stabilising solution P (n x n, symmetric positive definite).
+
+    A (n x n), B (n x m), Q (n x n, symmetric PSD), r > 0, rho > 0, L (n x p, identity if None).
+    method: 'schur' (ordered Schur of the Hamiltonian) or 'scipy'
+    (scipy.linalg.solve_continuous_are on the extended input [B L]).
+    Raises RiccatiError when no stabilising positive definite solution exists, ValueError on bad input.
+    """
+    A, B, Q, r, rho, L = _coerce(A, B, Q, r, rho, L)
+    if method == 'schur':
+        P = _schur_solve(A, coupling_matrix(B, r, rho, L), Q)
+    elif method == 'scipy':
+        P = _scipy_solve(A, B, Q, r, rho, L)
+    else:
+        msg = f"method must be 'schur' or 'scipy', got {method!r}"
+        raise ValueError(msg)
+    check_solution(P, A, B, r, hurwitz=not lyapunov_certified(Q, L))
+    return P
+
+
+def lyapunov_certified(Q: np.ndarray, L: np.ndarray) -> bool:
+    """True when Q > 0 or L L' > 0, so that an SPD solution is always stabilising."""
+    for M in (Q, L @ L.T):
+        try:
+            np.linalg.cholesky(M)
+        except np.linalg.LinAlgError:
+            continue
+        return True
+    return False
+
+
+def _schur_solve(A: np.ndarray, S: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    n = A.shape[0]
+    H = np.empty((2 * n, 2 * n))
+    H[:n, :n] = A
+    H[:n, n:] = -S
+    H[n:, :n] = -Q
+    H[n:, n:] = -A.T
+    # LAPACK's dgees directly: scipy.linalg.schur adds checks that cost as much as the solve.
+    _, sdim, _, _, Z, _, info = _dgees(_stable, H, compute_v=1, sort_t=1, lwork=_LWORK, overwrite_a=1)
+    if info != 0 and info != 2 * n + 2:
+        msg = f'Schur decomposition of the Hamiltonian failed (LAPACK dgees info = {info})'
+        raise RiccatiError(msg)
+    if sdim != n:
+        # Eigenvalues on (or numerically at) the imaginary axis: no stabilising solution.
+        msg = f'Hamiltonian has {sdim} stable eigenvalues, needs {n}: no stabilising solution'
+        raise RiccatiError(msg)
+    U11 = Z[:n, :n]
+    U21 = Z[n:, :n]
+    try:
+        P = np.linalg.solve(U11.T, U21.T).T
+    except np.linalg.LinAlgError:
+        msg = 'stable subspace is not a graph (U11 singular): no stabilising solution'
+        raise RiccatiError(msg) from None
+    return 0.5 * (P + P.T)
+
+
+def _scipy_solve(A, B, Q, r, rho, L) -> np.ndarray:
+    m, p = B.shape[1], L.shape[1]
+    B_ext = np.hstack([B, L])
+    R_ext = np.diag(np.concatenate([np.full(m, r / 2.0), np.full(p, -rho * rho)]))
+    try:
+        P = scipy.linalg.solve_continuous_are(A, B_ext, Q, R_ext)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        msg = f'scipy.linalg.solve_continuous_are failed: {exc}'
+        raise RiccatiError(msg) from None
+    return 0.5 * (P + P.T)
+
+
+def check_solution(P: np.ndarray, A: np.ndarray, B: np.ndarray, r: float, *, hurwitz: bool = True) -> None:
+    """Raise RiccatiError unless P is finite, positive definite and A - (1/r) B B' P is Hurwitz.
+
+    hurwitz=False skips the eigenvalue test where it is implied: the equation gives
+    Acl'P + P Acl = -(Q + rho^-2 P L L' P) with Acl = A - (1/r) B B' P, so P > 0 with
+    L L' > 0 (or Q > 0) makes P a Lyapunov function of Acl.
+    """
+    if not np.all(np.isfinite(P)):
+        msg = 'Riccati solution is not finite'
+        raise RiccatiError(msg)
+    try:
+        np.linalg.cholesky(P)
+    except np.linalg.LinAlgError:
+        msg = 'Riccati solution is not positive definite (rho below the attenuation level rho*?)'
+        raise RiccatiError(msg) from None
+    if not hurwitz:
+        return
+    closed_loop = A - (B @ (B.T @ P)) / r
+    max_real = float(np.linalg.eigvals(closed_loop).real.max())
+    if not max_real < 0.0:
+        msg = f'closed loop A - BK is not Hurwitz (max real part {max_real:.3g})'
+        raise RiccatiError(msg)
+
+
+def riccati_residual(P, A, B, Q, r, rho, L=None) -> float:
+    """Largest absolute entry of A'P + PA + Q - P S P, relative to max(1, |Q|)."""
+    A, B, Q, r, rho, L = _coerce(A, B, Q, r, rho, L)
+    P = np.asarray(P, dtype=float)
+    R = A.T @ P + P @ A + Q - P @ coupling_matrix(B, r, rho, L) @ P
+    return float(np.abs(R).max() / max(1.0, float(np.abs(Q).max())))
+
+
+def min_attenuation(A, B, Q, r, L=None, *, rho_max: float = 1e4, rel_tol: float = 1e-4) -> float:
+    """The minimal attenuation level rho*: the smallest rho with a stabilising SPD solution.
+
+    Bisection on rho in (0, rho_max]; raises RiccatiError if even rho_max has no solution
+    (A, B not stabilisable).
+    """
+    A, B, Q, r, _, L = _coerce(A, B, Q, r, 1.0, L)
+    rho_max = positive_scalar('rho_max', rho_max)
+
+    def solvable(rho: float) -> bool:
+        try:
+            solve_hinf_riccati(A, B, Q, r, rho, L)
+        except RiccatiError:
+            return False
+        return True
+
+    if not solvable(rho_max):
+        msg = f'no stabilising solution even at rho = {rho_max}'
+        raise RiccatiError(msg)
+    lo, hi = 0.0, rho_max
+    # Shrink hi geometrically first: rho* is usually orders of magnitude below rho_max.
+    while hi > 1e-6 and solvable(hi / 2.0):
+        hi /= 2.0
+    lo = hi / 2.0
+    while hi - lo > rel_tol * hi:
+        mid = 0.5 * (lo + hi)
+        if solvable(mid):
+            hi = mid
+        else:
+            lo = mid
+    return hi

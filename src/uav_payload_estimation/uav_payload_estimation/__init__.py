@@ -1,0 +1,1 @@
+"""H-infinity Kalman filter of the UAV with a suspended payload (seed paper, section 6)."""

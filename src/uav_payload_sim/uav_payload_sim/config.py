@@ -1,0 +1,81 @@
+"""Reading config/uav_payload.yaml (a standard ROS 2 parameters file) without ROS.
+
+Each node's values come from the `/**` section, overridden by the node's own section
+(`/**/<node>` or `<node>`), the way rcl resolves a params file for a node in any namespace.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .model import Params
+from .parameters import SHARED_PARAMETERS, ParameterError, ParamSpec, validate_all
+
+#: Parameters every ROS 2 node has; accepted in the file, ignored offline.
+ROS_BUILTIN_PARAMETERS = frozenset({'use_sim_time', 'start_type_description_service'})
+
+
+class ConfigError(ValueError):
+    """The parameters or scenarios file is missing, malformed or has a bad value."""
+
+
+def load_yaml(path: str | Path) -> Any:
+    """Parsed YAML of a file; ConfigError with the file name on any failure."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        msg = f'cannot read {path}: {exc.strerror}'
+        raise ConfigError(msg) from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        where = getattr(exc, 'problem_mark', None)
+        line = f' at line {where.line + 1}' if where is not None else ''
+        msg = f'{path} is not valid YAML{line}: {getattr(exc, "problem", exc)}'
+        raise ConfigError(msg) from None
+
+
+def node_section(document: Any, node_name: str, path: str | Path = '<params>') -> dict[str, Any]:
+    """The merged ros__parameters for node_name: `/**` first, then the node's own section."""
+    if not isinstance(document, dict):
+        msg = f'{path}: a ROS 2 params file must map node names to sections'
+        raise ConfigError(msg)
+    merged: dict[str, Any] = {}
+    for key in ('/**', f'/**/{node_name}', node_name, f'/{node_name}'):
+        if key not in document:
+            continue
+        section = document[key]
+        if not isinstance(section, dict) or not isinstance(section.get('ros__parameters'), dict):
+            msg = f"{path}: section '{key}' must hold a 'ros__parameters' mapping"
+            raise ConfigError(msg)
+        merged.update(section['ros__parameters'])
+    return merged
+
+
+def node_parameters(
+    path: str | Path, node_name: str, specs: tuple[ParamSpec, ...], document: Any = None
+) -> dict[str, Any]:
+    """Validated values of the shared and node specs for node_name (defaults for what is absent)."""
+    if document is None:
+        document = load_yaml(path)
+    values = node_section(document, node_name, path)
+    all_specs = SHARED_PARAMETERS + specs
+    known = {s.name for s in all_specs} | ROS_BUILTIN_PARAMETERS
+    unknown = sorted(set(values) - known)
+    if unknown:
+        msg = f"{path}: unknown parameter(s) for {node_name}: {', '.join(unknown)}"
+        raise ConfigError(msg)
+    try:
+        return validate_all(all_specs, values)
+    except ParameterError as exc:
+        msg = f'{path}: {node_name}: {exc}'
+        raise ConfigError(msg) from None
+
+
+def physical_params(values: dict[str, Any]) -> Params:
+    """Params from a validated parameter dict."""
+    return Params(values['M'], values['m'], values['l'], values['J'], values['g'])

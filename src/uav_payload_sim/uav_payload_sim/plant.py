@@ -1,0 +1,106 @@
+"""The simulated plant: true state, disturbance forces and noisy sensors, stepped every Ts."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .checks import as_vector
+from .layout import MEASURED_INDEX, N_STATES, n_inputs
+from .model import Params, check_inputs, rk4_unchecked
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """External force on the UAV in the world frame (N): constant wind, a sinusoidal gust
+    of the given amplitude and period, and white noise drawn once per sampling period."""
+
+    wind_force_n: tuple[float, float] = (0.0, 0.0)
+    gust_amplitude_n: tuple[float, float] = (0.0, 0.0)
+    gust_period_s: float = 4.0
+    force_noise_std_n: tuple[float, float] = (0.0, 0.0)
+
+    def force(self, t: float, rng: np.random.Generator) -> tuple[float, float]:
+        """(dy, dz) in N at time t (s)."""
+        phase = math.sin(2.0 * math.pi * t / self.gust_period_s)
+        dy = self.wind_force_n[0] + self.gust_amplitude_n[0] * phase
+        dz = self.wind_force_n[1] + self.gust_amplitude_n[1] * phase
+        if self.force_noise_std_n[0] > 0.0 or self.force_noise_std_n[1] > 0.0:
+            noise = rng.standard_normal(2)
+            dy += self.force_noise_std_n[0] * noise[0]
+            dz += self.force_noise_std_n[1] * noise[1]
+        return dy, dz
+
+
+class Plant:
+    """The true system. rng: the generator for disturbance and sensor noise (seeded by the caller)."""
+
+    def __init__(
+        self,
+        params: Params,
+        *,
+        inputs: str,
+        x0,
+        Ts: float,
+        rng: np.random.Generator,
+        substeps: int = 1,
+        sensor_noise_std=(0.0, 0.0, 0.0, 0.0),
+        disturbance: Disturbance | None = None,
+    ) -> None:
+        self.params = params
+        self.inputs = check_inputs(inputs)
+        self.x = as_vector('x0', x0, N_STATES).tolist()
+        self.Ts = Ts
+        self.substeps = substeps
+        self.rng = rng
+        self.sensor_noise_std = as_vector('sensor_noise_std', sensor_noise_std, len(MEASURED_INDEX))
+        self.disturbance = disturbance if disturbance is not None else Disturbance()
+        self.k = 0
+
+    @property
+    def t(self) -> float:
+        """Simulated time of the current state (s)."""
+        return self.k * self.Ts
+
+    @property
+    def state(self) -> np.ndarray:
+        """True state (8,)."""
+        return np.array(self.x)
+
+    def measure(self) -> np.ndarray:
+        """Noisy y, z, theta, phi (m, m, rad, rad) of the current state."""
+        clean = np.array([self.x[i] for i in MEASURED_INDEX])
+        return clean + self.sensor_noise_std * self.rng.standard_normal(len(MEASURED_INDEX))
+
+    def advance(self, u) -> None:
+        """Hold u (2,) physical or (3,) virtual for one sampling period."""
+        uv = as_vector('u', u, n_inputs(self.inputs))
+        dy, dz = self.disturbance.force(self.t, self.rng)
+        x = rk4_unchecked(self.x, uv.tolist(), self.params, self.Ts, self.inputs, self.substeps, dy, dz)
+        if not all(math.isfinite(v) for v in x):
+            msg = f'plant state became non-finite at t = {self.t:.2f} s'
+            raise FloatingPointError(msg)
+        self.x = x
+        self.k += 1
+
+
+def plant_from_parameters(values: dict[str, Any], physical: Params, x0=None) -> Plant:
+    """A Plant from validated shared + sim parameter values; x0 overrides initial_state."""
+    return Plant(
+        physical,
+        inputs=values['inputs'],
+        x0=values['initial_state'] if x0 is None else x0,
+        Ts=values['Ts'],
+        rng=np.random.default_rng(values['seed']),
+        substeps=values['integration_substeps'],
+        sensor_noise_std=values['sensor_noise_std'],
+        disturbance=Disturbance(
+            tuple(values['wind_force_n']),
+            tuple(values['gust_amplitude_n']),
+            values['gust_period_s'],
+            tuple(values['force_noise_std_n']),
+        ),
+    )
