@@ -17,7 +17,7 @@ from uav_payload_sim.checks import as_vector, positive_scalar, symmetric_psd
 from uav_payload_sim.layout import N_STATES, PHYSICAL, Y, Z, n_inputs
 from uav_payload_sim.model import Params, check_inputs, equilibrium_input, jacobians_unchecked
 
-from .riccati import RiccatiError, _schur_solve, check_solution, coupling_matrix, lyapunov_certified, min_attenuation
+from .riccati import RiccatiError, _schur_solve, _scipy_solve, check_solution, coupling_matrix, lyapunov_certified, min_attenuation
 
 
 @dataclass(frozen=True)
@@ -66,6 +66,7 @@ class HinfController:
     position_error_clamp_m: the y and z errors fed to the law are clamped to +-this (None: off);
     without it a large lateral step in the physical convention drives the loop out of the
     region where the linearisation holds.
+    solver: 'schur' (ordered Schur of the Hamiltonian) or 'scipy' (solve_continuous_are, for comparison).
     """
 
     def __init__(
@@ -79,7 +80,12 @@ class HinfController:
         L=None,
         limits: ActuatorLimits | None = None,
         position_error_clamp_m: float | None = 1.0,
+        solver: str = 'schur',
     ) -> None:
+        if solver not in ('schur', 'scipy'):
+            msg = f"solver must be 'schur' or 'scipy', got {solver!r}"
+            raise ValueError(msg)
+        self.solver = solver
         self.params = params
         self.inputs = check_inputs(inputs)
         self.limits = limits if limits is not None else ActuatorLimits()
@@ -139,7 +145,10 @@ class HinfController:
         A, B = jacobians_unchecked(xv.tolist(), self.u_prev.tolist(), self.params, self.inputs)
         error = ''
         try:
-            P = _schur_solve(A, (2.0 / self.r) * (B @ B.T) - self._LLt, self.Q)
+            if self.solver == 'schur':
+                P = _schur_solve(A, (2.0 / self.r) * (B @ B.T) - self._LLt, self.Q)
+            else:
+                P = _scipy_solve(A, B, self.Q, self.r, self.rho, self.L)
             check_solution(P, A, B, self.r, hurwitz=self._check_hurwitz)
         except RiccatiError as exc:
             self.failures += 1

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 from rosbags.typesys import Stores, get_typestore
 
-from .layout import JOINT_NAMES
+from . import cdr
 
 #: Topic (relative name) -> message type, as in interfaces.md.
 SUITE_TOPICS: dict[str, str] = {
@@ -23,17 +22,10 @@ DIAGNOSTICS_TOPIC = ('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
 PARAMS_FILE_NAME = 'params.yaml'
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-_T = TYPESTORE.types
-_EMPTY = np.zeros(0)
 
 
 class BagWriteError(RuntimeError):
     """The bag cannot be created or written."""
-
-
-def _stamp(stamp_ns: int):
-    sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
-    return _T['builtin_interfaces/msg/Time'](sec=sec, nanosec=nanosec)
 
 
 def topic_name(namespace: str, relative: str) -> str:
@@ -70,36 +62,23 @@ class SuiteBagWriter:
 
     def write_joint_state(self, relative_topic: str, log_ns: int, stamp_ns: int, position, velocity=()) -> None:
         """A JointState with the suite's joint names; velocity may be empty (measurement)."""
-        msg = _T['sensor_msgs/msg/JointState'](
-            header=_T['std_msgs/msg/Header'](stamp=_stamp(stamp_ns), frame_id=''),
-            name=list(JOINT_NAMES),
-            position=np.asarray(position, dtype=float),
-            velocity=np.asarray(velocity, dtype=float),
-            effort=_EMPTY,
-        )
-        self._write(self._by_relative[relative_topic], log_ns, msg)
+        data = cdr.joint_state(stamp_ns, [float(v) for v in position], [float(v) for v in velocity])
+        self._writer.write(self._by_relative[relative_topic], int(log_ns), data)
 
     def write_command(self, log_ns: int, stamp_ns: int, frame_id: str, force_y: float, force_z: float,
                       torque_x: float) -> None:
         """A WrenchStamped command."""
-        vec = _T['geometry_msgs/msg/Vector3']
-        msg = _T['geometry_msgs/msg/WrenchStamped'](
-            header=_T['std_msgs/msg/Header'](stamp=_stamp(stamp_ns), frame_id=frame_id),
-            wrench=_T['geometry_msgs/msg/Wrench'](force=vec(x=0.0, y=force_y, z=force_z),
-                                                   torque=vec(x=torque_x, y=0.0, z=0.0)),
-        )
-        self._write(self._by_relative['uav_payload/command'], log_ns, msg)
+        data = cdr.wrench_stamped(stamp_ns, frame_id, force_y, force_z, torque_x)
+        self._writer.write(self._by_relative['uav_payload/command'], int(log_ns), data)
 
     def write_setpoint(self, log_ns: int, stamp_ns: int, y: float, z: float) -> None:
-        """A PointStamped setpoint (point.x unused)."""
-        msg = _T['geometry_msgs/msg/PointStamped'](
-            header=_T['std_msgs/msg/Header'](stamp=_stamp(stamp_ns), frame_id='world'),
-            point=_T['geometry_msgs/msg/Point'](x=0.0, y=float(y), z=float(z)),
-        )
-        self._write(self._by_relative['uav_payload/setpoint'], log_ns, msg)
+        """A PointStamped setpoint in the world frame (point.x unused)."""
+        data = cdr.point_stamped(stamp_ns, 'world', 0.0, float(y), float(z))
+        self._writer.write(self._by_relative['uav_payload/setpoint'], int(log_ns), data)
 
-    def _write(self, connection, log_ns: int, msg) -> None:
-        self._writer.write(connection, int(log_ns), TYPESTORE.serialize_cdr(msg, connection.msgtype))
+    def write_raw(self, topic: str, log_ns: int, data: bytes) -> None:
+        """Already serialised CDR data on one of the bag's topics (absolute name)."""
+        self._writer.write(self.connections[topic], int(log_ns), data)
 
     def close(self) -> None:
         """Finish the bag: MCAP summary and metadata.yaml."""

@@ -22,7 +22,7 @@ import numpy as np
 from uav_payload_control.parameters import CONTROLLER_PARAMETERS, controller_from_parameters
 from uav_payload_estimation.parameters import ESTIMATOR_PARAMETERS, filter_from_parameters
 
-from .bag import SuiteBagWriter
+from .bag import BagWriteError, SuiteBagWriter
 from .commands import input_from_wrench, wrench_from_input
 from .config import ConfigError, load_yaml, node_parameters, physical_params
 from .layout import INPUT_CONVENTIONS, N_STATES, Y, Z, n_inputs
@@ -228,7 +228,7 @@ def main(argv: list[str] | None = None) -> int:
                     bag.parent.mkdir(parents=True, exist_ok=True)
                 write_run_bag(result, bag, params_text)
                 print(f'  bag: {bag}')
-    except (ConfigError, ValueError, OSError) as exc:
+    except (ConfigError, BagWriteError, ValueError, OSError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
     return 0

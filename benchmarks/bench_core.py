@@ -1,0 +1,78 @@
+"""Benchmark of the numerical core (make bench): controller step and offline loop speed.
+
+Prints figures; asserts nothing (timing targets live here, never in unit tests).
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from uav_payload_control.parameters import controller_from_parameters
+from uav_payload_control.controller import HinfController
+from uav_payload_sim.offline import load_suite_parameters, run_closed_loop, write_run_bag
+from uav_payload_sim.scenarios import load_scenarios
+
+REPO = Path(__file__).resolve().parents[1]
+PARAMS = REPO / 'config' / 'uav_payload.yaml'
+
+
+def controller_step_times(controller: HinfController, states: np.ndarray, setpoints: np.ndarray) -> np.ndarray:
+    """Linearise + solve + gain time (s) of each step, replaying an estimate trajectory."""
+    controller.reset()
+    times = np.empty(len(states))
+    for k, (x, sp) in enumerate(zip(states, setpoints)):
+        _, status = controller.compute(x, sp)
+        times[k] = status.solve_time_s
+    return times
+
+
+def main() -> None:
+    scenarios = load_scenarios(REPO / 'config' / 'scenarios.yaml')
+    print('== controller step (linearise + Riccati solve + gain), replaying scenario 5 estimates ==')
+    for inputs in ('physical', 'virtual'):
+        suite = load_suite_parameters(PARAMS, inputs)
+        run = run_closed_loop(suite, scenarios[5])
+        figures = {}
+        # interleave the two solvers in rounds so that machine noise hits both alike
+        rounds = {'schur': [], 'scipy': []}
+        for _ in range(3):
+            for solver in rounds:
+                ctl = controller_from_parameters(suite.controller)
+                ctl.solver = solver
+                rounds[solver].append(controller_step_times(ctl, run.estimate, run.setpoint))
+        for solver, parts in rounds.items():
+            t = np.concatenate(parts) * 1e3
+            figures[solver] = (np.median(t), np.percentile(t, 99))
+            print(f'  {inputs:8s} {solver:6s}: median {figures[solver][0]:.3f} ms, p99 {figures[solver][1]:.3f} ms '
+                  f'({len(t)} steps)')
+        print(f'  {inputs:8s} speed-up of the Schur solver over scipy.solve_continuous_are: '
+              f'{figures["scipy"][0] / figures["schur"][0]:.1f}x (medians, same run)')
+
+    print('== offline closed loop (plant + filter + controller + bag writing), all six scenarios ==')
+    for inputs in ('physical', 'virtual'):
+        suite = load_suite_parameters(PARAMS, inputs)
+        totals = dict.fromkeys(('plant', 'filter', 'controller', 'bag'), 0.0)
+        sim_seconds = wall = 0.0
+        with tempfile.TemporaryDirectory() as tmp:
+            for number, scenario in scenarios.items():
+                t0 = time.perf_counter()
+                run = run_closed_loop(suite, scenario)
+                totals['bag'] += write_run_bag(run, Path(tmp) / f'bag{number}')
+                wall += time.perf_counter() - t0
+                sim_seconds += scenario.duration_s
+                for key, value in run.seconds.items():
+                    totals[key] += value
+        steps = sim_seconds / 0.01
+        print(f'  {inputs:8s}: {sim_seconds:.0f} s simulated in {wall:.2f} s wall = {sim_seconds / wall:.1f}x real time')
+        for key, value in totals.items():
+            print(f'            {key:10s} {1e6 * value / steps:7.1f} us/step  ({100 * value / wall:4.1f} %)')
+        other = wall - sum(totals.values())
+        print(f'            {"loop other":10s} {1e6 * other / steps:7.1f} us/step  ({100 * other / wall:4.1f} %)')
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,89 @@
+"""The nonlinear H-infinity controller: equilibrium, limits, failed solves, bad input."""
+
+import numpy as np
+import pytest
+
+from uav_payload_control.controller import ActuatorLimits, HinfController
+from uav_payload_sim.layout import PHYSICAL, VIRTUAL, Y, Z
+from uav_payload_sim.model import Params, equilibrium_input, step
+
+from ..conftest import Q_DEFAULT
+
+
+def make(params, inputs=PHYSICAL, **kwargs):
+    return HinfController(params, Q_DEFAULT, 0.1, 10.0, inputs=inputs, **kwargs)
+
+
+@pytest.mark.parametrize('inputs', [PHYSICAL, VIRTUAL])
+def test_at_the_setpoint_the_input_is_the_equilibrium_input(params, inputs):
+    ctl = make(params, inputs)
+    x = np.zeros(8)
+    x[Y], x[Z] = 2.0, 3.0
+    u, status = ctl.compute(x, [2.0, 3.0])
+    np.testing.assert_allclose(u, equilibrium_input(params, inputs), atol=1e-12)
+    assert status.riccati_ok and not status.using_fallback_gain and not status.saturated
+    assert status.solve_time_s > 0
+
+
+@pytest.mark.parametrize('inputs', [PHYSICAL, VIRTUAL])
+def test_inputs_stay_within_the_actuator_limits(params, rng, inputs):
+    limits = ActuatorLimits(5.0, 20.0, 0.5)
+    ctl = make(params, inputs, limits=limits)
+    for _ in range(200):
+        u, status = ctl.compute(rng.normal(scale=3.0, size=8), rng.normal(scale=5.0, size=2))
+        assert abs(u[-1]) <= 0.5 + 1e-12
+        force = u[0] if inputs == PHYSICAL else np.hypot(u[0], u[1] + params.hover_force_n)
+        assert 5.0 - 1e-9 <= force <= 20.0 + 1e-9
+
+
+@pytest.mark.parametrize('inputs', [PHYSICAL, VIRTUAL])
+def test_the_linearised_loop_converges_on_the_true_model(params, inputs):
+    ctl = make(params, inputs)
+    x = np.array([0.0, 0.0, 1.0, 0.0, 0.2, 0.0, 0.0, 0.0])
+    for _ in range(1000):  # 10 s, perfect state knowledge
+        u, status = ctl.compute(x, [0.5, 1.5])
+        x = step(x, u, params, 0.01, inputs)
+    assert abs(x[Y] - 0.5) < 1e-3 and abs(x[Z] - 1.5) < 1e-3 and abs(x[4]) < 1e-3
+    assert ctl.failures == 0
+
+
+def test_a_failed_solve_keeps_the_last_good_gain(params):
+    ctl = make(params)
+    x = np.zeros(8)
+    x[Y] = 0.5
+    ctl.compute(x, [0.0, 0.0])
+    good_gain = ctl.gain.copy()
+    ctl.u_prev = np.array([0.0, 0.0])  # zero lift: the linearisation is not stabilisable
+    u, status = ctl.compute(x, [0.0, 0.0])
+    assert not status.riccati_ok and status.using_fallback_gain
+    assert status.failures == 1 and status.error
+    np.testing.assert_array_equal(ctl.gain, good_gain)
+    assert np.all(np.isfinite(u))
+
+
+def test_rho_below_rho_star_is_rejected_with_the_level(params):
+    with pytest.raises(ValueError, match=r'rho\* = 2.5'):
+        HinfController(params, Q_DEFAULT, 0.1, 2.0)
+    ctl = make(params)
+    with pytest.raises(ValueError, match='no stabilising solution'):
+        ctl.set_gains(Q_DEFAULT, 0.1, 1.0)
+    assert ctl.rho == 10.0  # the old gains are kept
+
+
+@pytest.mark.parametrize('xhat, sp, match', [
+    ([np.nan] * 8, [0.0, 1.0], 'xhat must be finite'),
+    ([0.0] * 6, [0.0, 1.0], r'xhat must have shape \(8,\)'),
+    ([0.0] * 8, [np.inf, 1.0], 'setpoint_yz must be finite'),
+])
+def test_bad_estimate_or_setpoint_gives_a_clear_error(params, xhat, sp, match):
+    with pytest.raises(ValueError, match=match):
+        make(params).compute(xhat, sp)
+
+
+def test_bad_limits_and_model_are_rejected():
+    with pytest.raises(ValueError, match='lift_force_max_n'):
+        ActuatorLimits(10.0, 5.0, 1.0)
+    with pytest.raises(ValueError, match='roll_torque_max_nm'):
+        ActuatorLimits(1.0, 5.0, 0.0)
+    with pytest.raises(ValueError, match='Params.m'):
+        Params(1.0, -0.3, 0.8, 0.02)

@@ -1,0 +1,42 @@
+"""The fast CDR serialisers against rosbags' generic one, byte for byte."""
+
+import numpy as np
+import pytest
+from rosbags.typesys import Stores, get_typestore
+
+from uav_payload_sim import cdr
+from uav_payload_sim.layout import JOINT_NAMES
+
+STORE = get_typestore(Stores.ROS2_JAZZY)
+T = STORE.types
+
+
+def header(stamp_ns, frame):
+    sec, nsec = divmod(stamp_ns, 10**9)
+    return T['std_msgs/msg/Header'](stamp=T['builtin_interfaces/msg/Time'](sec=sec, nanosec=nsec), frame_id=frame)
+
+
+@pytest.mark.parametrize('stamp_ns', [0, 1, 10**9 + 5, 1234 * 10**9 + 999_999_999])
+@pytest.mark.parametrize('with_velocity', [True, False])
+def test_joint_state_bytes(rng, stamp_ns, with_velocity):
+    pos = rng.normal(size=4)
+    vel = rng.normal(size=4) if with_velocity else np.zeros(0)
+    msg = T['sensor_msgs/msg/JointState'](header=header(stamp_ns, ''), name=list(JOINT_NAMES), position=pos,
+                                          velocity=vel, effort=np.zeros(0))
+    assert cdr.joint_state(stamp_ns, pos.tolist(), vel.tolist()) == bytes(
+        STORE.serialize_cdr(msg, 'sensor_msgs/msg/JointState'))
+
+
+@pytest.mark.parametrize('frame', ['uav_body', 'world', '', 'abc'])
+def test_wrench_and_point_bytes(rng, frame):
+    fy, fz, tx = rng.normal(size=3)
+    vec = T['geometry_msgs/msg/Vector3']
+    wrench = T['geometry_msgs/msg/WrenchStamped'](
+        header=header(77 * 10**7, frame),
+        wrench=T['geometry_msgs/msg/Wrench'](force=vec(x=0.0, y=fy, z=fz), torque=vec(x=tx, y=0.0, z=0.0)))
+    assert cdr.wrench_stamped(77 * 10**7, frame, fy, fz, tx) == bytes(
+        STORE.serialize_cdr(wrench, 'geometry_msgs/msg/WrenchStamped'))
+    point = T['geometry_msgs/msg/PointStamped'](header=header(5, frame), point=T['geometry_msgs/msg/Point'](
+        x=0.0, y=fy, z=fz))
+    assert cdr.point_stamped(5, frame, 0.0, fy, fz) == bytes(
+        STORE.serialize_cdr(point, 'geometry_msgs/msg/PointStamped'))

@@ -1,0 +1,104 @@
+"""The offline closed loop, checked from the bags it writes: every scenario, both conventions."""
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+
+from uav_payload_sim.bag import PARAMS_FILE_NAME, SUITE_TOPICS
+from uav_payload_sim.bagread import read_suite_topics
+from uav_payload_sim.layout import INPUT_CONVENTIONS
+from uav_payload_sim.offline import load_suite_parameters, main, run_closed_loop, write_run_bag
+from uav_payload_sim.scenarios import load_scenarios
+
+from ..conftest import PARAMS_FILE, SCENARIOS_FILE
+
+SCENARIOS = load_scenarios(SCENARIOS_FILE)
+CASES = [(n, inputs) for inputs in INPUT_CONVENTIONS for n in sorted(SCENARIOS)]
+
+
+@pytest.fixture(scope='module')
+def bags(tmp_path_factory):
+    root = tmp_path_factory.mktemp('bags')
+    out = {}
+    for number, inputs in CASES:
+        result = run_closed_loop(load_suite_parameters(PARAMS_FILE, inputs), SCENARIOS[number])
+        path = root / f's{number}_{inputs}'
+        write_run_bag(result, path, PARAMS_FILE.read_text())
+        out[number, inputs] = (path, result)
+    return out
+
+
+@pytest.mark.parametrize('number, inputs', CASES)
+def test_every_setpoint_is_reached_and_the_estimate_tracks(bags, number, inputs):
+    path, result = bags[number, inputs]
+    topics = read_suite_topics(path)
+    state, est = topics['state'], topics['state_estimate']
+    scenario = SCENARIOS[number]
+    t = state.stamp_s
+    assert len(t) == int(round(scenario.duration_s / 0.01)) + 1
+    sp_changes = topics['setpoint']
+    assert [tuple(v) for v in sp_changes.yz] == [(c.y_m, c.z_m) for c in scenario.setpoints]
+    for i, change in enumerate(scenario.setpoints):
+        end = scenario.setpoints[i + 1].t_s if i + 1 < len(scenario.setpoints) else scenario.duration_s
+        last = (t > end - 0.5) & (t < end - 1e-6)  # the last half second before the next change
+        pos = state.position[last]
+        err = np.hypot(pos[:, 0] - change.y_m, pos[:, 1] - change.z_m)
+        assert err.max() < 0.02, f'setpoint {i} ({change.y_m}, {change.z_m}): error {err.max():.3f} m'
+        assert np.abs(pos[:, 2]).max() < 0.02, f'setpoint {i}: payload swing {np.abs(pos[:, 2]).max():.3f} rad'
+    settled = t > 2.0
+    pos_rms = np.sqrt(np.mean((est.position[settled] - state.position[settled]) ** 2, axis=0))
+    vel_rms = np.sqrt(np.mean((est.velocity[settled] - state.velocity[settled]) ** 2, axis=0))
+    assert pos_rms[:2].max() < 0.01 and pos_rms[2:].max() < 0.01
+    assert vel_rms.max() < 0.1
+    assert result.riccati_failures == 0 and result.filter_violations == 0
+
+
+def test_bag_holds_the_contract_topics_with_simulated_stamps(bags):
+    path, result = bags[5, 'physical']
+    assert (path / 'metadata.yaml').exists() and (path / PARAMS_FILE_NAME).read_text() == PARAMS_FILE.read_text()
+    with AnyReader([path]) as reader:
+        types = {c.topic: c.msgtype for c in reader.connections}
+        assert types == {'/' + k: v for k, v in SUITE_TOPICS.items()}
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    n = len(result.t)
+    assert counts['/uav_payload/state'] == counts['/uav_payload/command'] == n
+    topics = read_suite_topics(path)
+    cmd, est, meas = topics['command'], topics['state_estimate'], topics['measurement']
+    np.testing.assert_array_equal(cmd.stamp_s, est.stamp_s)  # each command names the estimate it came from
+    np.testing.assert_allclose(np.diff(meas.stamp_s), 0.01, atol=1e-9)
+    np.testing.assert_array_equal(meas.stamp_s, meas.log_s)
+    assert set(cmd.frame_id) == {'uav_body'} and meas.velocity.shape == (n, 0)
+    assert np.all(np.isfinite(cmd.wrench))
+    assert 3.0 - 1e-9 <= cmd.wrench[:, 1].min() and cmd.wrench[:, 1].max() <= 30.0 + 1e-9
+
+
+def test_virtual_bag_uses_the_world_frame(bags):
+    topics = read_suite_topics(bags[1, 'virtual'][0])
+    assert set(topics['command'].frame_id) == {'world'}
+
+
+def test_a_wrong_payload_mass_in_the_controller_is_applied(tmp_path):
+    text = PARAMS_FILE.read_text().replace('# m: 0.45', 'm: 0.45')
+    path = tmp_path / 'p.yaml'
+    path.write_text(text)
+    suite = load_suite_parameters(path)
+    result = run_closed_loop(suite, SCENARIOS[1])
+    # without integral action the heavier model over-lifts: the UAV settles above the setpoint
+    final_z = result.state[-1, 2]
+    assert 4.02 < final_z < 5.0
+    assert result.riccati_failures == 0
+
+
+def test_command_line_runs_one_scenario_and_reports_bad_files(tmp_path, capsys):
+    bag = tmp_path / 'run'
+    assert main(['--params-file', str(PARAMS_FILE), '--scenario', '4', '--inputs', 'virtual', '--bag', str(bag)]) == 0
+    assert 'descent' in capsys.readouterr().out and (bag / 'metadata.yaml').exists()
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('/**:\n  ros__parameters: {Ts: -1}\n')
+    (tmp_path / 'scenarios.yaml').write_text(SCENARIOS_FILE.read_text())
+    assert main(['--params-file', str(bad), '--scenario', '1']) == 2
+    assert "parameter 'Ts'" in capsys.readouterr().err
+    assert main(['--params-file', str(PARAMS_FILE), '--scenario', '9']) == 2
+    assert 'no scenario' in capsys.readouterr().err
+    assert main(['--params-file', str(PARAMS_FILE), '--scenario', '4', '--bag', str(bag)]) == 2
+    assert 'exists already' in capsys.readouterr().err

@@ -1,0 +1,59 @@
+"""The simulated plant: seeded noise, disturbance forces, the command contract."""
+
+import numpy as np
+import pytest
+
+from uav_payload_sim.commands import CommandError, input_from_wrench, wrench_from_input
+from uav_payload_sim.layout import PHYSICAL, VIRTUAL, YDOT, ZDOT
+from uav_payload_sim.model import equilibrium_input
+from uav_payload_sim.plant import Disturbance, Plant
+
+HOVER = [0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+
+
+def make(params, seed=7, **kwargs):
+    return Plant(params, inputs=PHYSICAL, x0=HOVER, Ts=0.01, rng=np.random.default_rng(seed), **kwargs)
+
+
+def test_same_seed_same_noise_and_its_statistics(params):
+    std = np.array([0.01, 0.02, 0.005, 0.001])
+    a, b = make(params, sensor_noise_std=std), make(params, sensor_noise_std=std)
+    ya = np.array([a.measure() for _ in range(20000)])
+    yb = np.array([b.measure() for _ in range(20000)])
+    np.testing.assert_array_equal(ya, yb)
+    np.testing.assert_allclose(ya.std(axis=0), std, rtol=0.03)
+    assert np.all(np.abs(ya.mean(axis=0) - [0.0, 2.0, 0.0, 0.0]) < 4 * std / np.sqrt(20000))
+
+
+def test_constant_wind_accelerates_the_centre_of_mass(params):
+    # with the payload hanging still, a force F on the UAV gives the whole system F / (M + m) at first
+    plant = make(params, disturbance=Disturbance(wind_force_n=(0.65, -1.3)))
+    plant.advance(equilibrium_input(params))
+    total = params.total_mass
+    com_vel_y = (params.M * plant.x[YDOT] + params.m * (plant.x[YDOT] + params.l * np.cos(plant.x[4]) * plant.x[5])) / total
+    assert com_vel_y == pytest.approx(0.65 / total * 0.01, rel=1e-6)
+    assert plant.x[ZDOT] == pytest.approx(-1.3 / total * 0.01, rel=1e-2)
+
+
+def test_gust_and_force_noise(params):
+    d = Disturbance(gust_amplitude_n=(1.0, 0.0), gust_period_s=4.0, force_noise_std_n=(0.0, 0.5))
+    rng = np.random.default_rng(1)
+    assert d.force(1.0, rng)[0] == pytest.approx(1.0)
+    dz = np.array([d.force(0.0, rng)[1] for _ in range(5000)])
+    assert dz.std() == pytest.approx(0.5, rel=0.05)
+
+
+@pytest.mark.parametrize('inputs, u', [(PHYSICAL, [13.0, 0.1]), (VIRTUAL, [0.5, -0.2, 0.1])])
+def test_command_round_trip_and_wrong_frame(params, inputs, u):
+    wrench = wrench_from_input(u, inputs, params)
+    np.testing.assert_allclose(input_from_wrench(*wrench, inputs, params), u, atol=1e-12)
+    other = VIRTUAL if inputs == PHYSICAL else PHYSICAL
+    with pytest.raises(CommandError, match='does not match'):
+        input_from_wrench(*wrench, other, params)
+    with pytest.raises(CommandError, match='non-finite'):
+        input_from_wrench(wrench[0], float('nan'), 1.0, 0.0, inputs, params)
+
+
+def test_virtual_command_carries_the_world_force(params):
+    frame, fy, fz, tx = wrench_from_input(equilibrium_input(params, VIRTUAL), VIRTUAL, params)
+    assert frame == 'world' and fy == 0.0 and fz == pytest.approx(params.hover_force_n)
