@@ -28,7 +28,7 @@ build: $(BUILD_STAMP)
 # colcon runs with the venv's interpreter, so the installed executables' shebangs point at it.
 $(BUILD_STAMP): $(VENV_STAMP) $(PKG_SOURCES)
 	cd $(WS) && PATH=$(CURDIR)/$(VENV)/bin:$$PATH ../$(VENV)/bin/colcon --log-base log build \
-	  --base-paths src --executor sequential --event-handlers console_direct-
+	  --base-paths src --symlink-install --executor sequential --event-handlers console_direct-
 	touch $@
 
 test: build

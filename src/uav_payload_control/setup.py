@@ -17,6 +17,8 @@ setup(
     description='Nonlinear H-infinity controller node for a planar UAV with a suspended payload',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'controller_node = uav_payload_control.controller_node:main',
+        ],
     },
 )

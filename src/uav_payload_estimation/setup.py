@@ -17,6 +17,8 @@ setup(
     description='H-infinity Kalman filter estimator node for a planar UAV with a suspended payload',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'estimator_node = uav_payload_estimation.estimator_node:main',
+        ],
     },
 )

@@ -17,6 +17,9 @@ setup(
     description='Plant model, simulator node and offline closed loop of a planar UAV with a cable-suspended payload',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': ['offline = uav_payload_sim.offline:main'],
+        'console_scripts': [
+            'sim_node = uav_payload_sim.sim_node:main',
+            'offline = uav_payload_sim.offline:main',
+        ],
     },
 )

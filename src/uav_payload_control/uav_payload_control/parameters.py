@@ -33,6 +33,9 @@ CONTROLLER_PARAMETERS: tuple[ParamSpec, ...] = (
               kind='float_array', length=2, low=-1e4, high=1e4),
     ParamSpec('setpoint_z_range_m', [-100.0, 100.0], 'm', 'accepted setpoints: [z_min, z_max]',
               kind='float_array', length=2, low=-1e4, high=1e4),
+    ParamSpec('estimate_timeout_s', 0.05, 's',
+              'with no estimate for this long the controller commands a safe hover and reports ERROR',
+              low=0.001, high=60.0),
 )
 
 

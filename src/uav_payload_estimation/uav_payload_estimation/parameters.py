@@ -26,6 +26,9 @@ ESTIMATOR_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('initial_velocity_std', 1.0, 'm/s, rad/s',
               'prior standard deviation of the velocities at the first measurement', low=0.0, high=1e3,
               exclusive_low=True),
+    ParamSpec('max_prediction_steps', 50, 'steps',
+              'steps the estimator predicts through missing measurements before it reports an error and '
+              'restarts from the next measurement', kind='int', low=1, high=100000),
 )
 
 

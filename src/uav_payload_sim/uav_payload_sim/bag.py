@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+from rosbags.rosbag2.storage_mcap import McapWriter
 from rosbags.typesys import Stores, get_typestore
 
 from . import cdr
@@ -34,29 +36,60 @@ def topic_name(namespace: str, relative: str) -> str:
     return (ns.rstrip('/') + '/' + relative) if not relative.startswith('/') else relative
 
 
+class _FlushingMcapWriter(McapWriter):
+    """rosbags' MCAP storage, but a chunk is closed and flushed to disk at least every
+    FLUSH_INTERVAL_S, so that a killed recorder loses no more than that (rosbags closes
+    chunks at 1 MiB only, which loses everything of a short run)."""
+
+    FLUSH_INTERVAL_S = 0.5
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._last_flush = time.monotonic()
+
+    def write(self, connection, timestamp: int, data) -> None:
+        super().write(connection, timestamp, data)
+        now = time.monotonic()
+        if now - self._last_flush >= self.FLUSH_INTERVAL_S:
+            self.flush()
+            self._last_flush = now
+
+    def flush(self) -> None:
+        """Close the pending chunk and push the file to the OS."""
+        if self.chunk.msgs:
+            self.close_chunk()
+        self.bio.flush()
+
+
+class _FlushingWriter(Writer):
+    STORAGE_PLUGINS = {**Writer.STORAGE_PLUGINS, StoragePlugin.MCAP: _FlushingMcapWriter}
+
+
 class SuiteBagWriter:
     """A rosbag2 MCAP bag with the suite's topics. Use as a context manager."""
 
-    def __init__(self, path: str | Path, *, namespace: str = '/', params_file_text: str | None = None,
-                 with_diagnostics: bool = False) -> None:
+    def __init__(self, path: str | Path, *, topics: dict[str, str] | None = None,
+                 params_file_text: str | None = None, flush: bool = False) -> None:
+        """path: the bag directory (must not exist). topics: absolute topic -> message type (default:
+        the suite's topics without namespace). flush: write to disk every half second (recorder)."""
         self.path = Path(path)
-        self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP) \
-            if not self.path.exists() else None
-        if self._writer is None:
+        if self.path.exists():
             msg = f'{self.path} exists already; a bag is never overwritten'
             raise BagWriteError(msg)
+        self._writer = (_FlushingWriter if flush else Writer)(self.path, version=9,
+                                                              storage_plugin=StoragePlugin.MCAP)
         try:
             self._writer.open()
         except (WriterError, OSError) as exc:
             msg = f'cannot create bag {self.path}: {exc}'
             raise BagWriteError(msg) from None
-        topics = {topic_name(namespace, rel): typ for rel, typ in SUITE_TOPICS.items()}
-        if with_diagnostics:
-            topics[DIAGNOSTICS_TOPIC[0]] = DIAGNOSTICS_TOPIC[1]
+        if topics is None:
+            topics = {topic_name('/', rel): typ for rel, typ in SUITE_TOPICS.items()}
         self.connections = {
             topic: self._writer.add_connection(topic, typ, typestore=TYPESTORE) for topic, typ in topics.items()
         }
-        self._by_relative = {rel: self.connections[topic_name(namespace, rel)] for rel in SUITE_TOPICS}
+        self._by_relative = {rel: self.connections[topic_name('/', rel)] for rel in SUITE_TOPICS
+                             if topic_name('/', rel) in self.connections}
         if params_file_text is not None:
             (self.path / PARAMS_FILE_NAME).write_text(params_file_text)
 

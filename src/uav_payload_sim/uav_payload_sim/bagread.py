@@ -3,10 +3,15 @@ name suffix and message type, so bags from `ros2 bag record` read the same as ou
 
 from __future__ import annotations
 
+import struct
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from mcap.exceptions import McapError
+from mcap.records import Channel, Message, Schema
+from mcap.stream_reader import StreamReader
 from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.typesys import Stores, get_typestore
 
@@ -15,6 +20,73 @@ from .layout import JOINT_NAMES
 
 class BagReadError(ValueError):
     """The path is not a readable bag."""
+
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+@dataclass(frozen=True)
+class RawMessage:
+    """One serialised message: topic, type, log time (ns) and CDR bytes."""
+
+    topic: str
+    msgtype: str
+    log_ns: int
+    data: bytes
+
+
+def _mcap_files(path: Path) -> list[Path]:
+    if path.is_file() and path.suffix == '.mcap':
+        return [path]
+    return sorted(path.glob('*.mcap')) if path.is_dir() else []
+
+
+def _recover_mcap(files: list[Path]) -> Iterator[RawMessage]:
+    """Stream the records of MCAP files that lack their summary (a killed recorder): everything up
+    to the last complete chunk."""
+    for file in files:
+        channels: dict[int, tuple[str, str]] = {}
+        schemas: dict[int, str] = {}
+        with file.open('rb') as stream:
+            try:
+                for record in StreamReader(stream).records:
+                    if isinstance(record, Schema):
+                        schemas[record.id] = record.name
+                    elif isinstance(record, Channel):
+                        channels[record.id] = (record.topic, schemas.get(record.schema_id, ''))
+                    elif isinstance(record, Message) and record.channel_id in channels:
+                        topic, msgtype = channels[record.channel_id]
+                        yield RawMessage(topic, msgtype, record.log_time, bytes(record.data))
+            except (McapError, EOFError, struct.error, ValueError):
+                return  # the end of what was written before the kill
+
+
+def iter_messages(path: str | Path) -> tuple[bool, Iterator[RawMessage]]:
+    """(truncated, messages in log-time order) of a rosbag2 bag (mcap or sqlite3) or a single .mcap
+    file. A bag whose recorder was killed reads as truncated, up to its last flushed chunk."""
+    path = Path(path)
+    if not path.exists():
+        raise BagReadError(f'{path} does not exist')
+    try:
+        reader = AnyReader([path], default_typestore=TYPESTORE)
+        reader.open()
+    except (AnyReaderError, OSError, ValueError, KeyError) as exc:
+        files = _mcap_files(path)
+        if not files:
+            raise BagReadError(f'{path} is not a readable bag: {exc}') from None
+        with files[0].open('rb') as f:
+            if f.read(8) != b'\x89MCAP0\r\n':
+                raise BagReadError(f'{path} is not a readable bag: {exc}') from None
+        return True, _recover_mcap(files)
+
+    def messages() -> Iterator[RawMessage]:
+        try:
+            for conn, log_ns, raw in reader.messages():
+                yield RawMessage(conn.topic, conn.msgtype, log_ns, bytes(raw))
+        finally:
+            reader.close()
+
+    return False, messages()
 
 
 @dataclass
@@ -39,6 +111,17 @@ class CommandSeries:
 
 
 @dataclass
+class DiagnosticRecord:
+    """One DiagnosticStatus as logged: log time (s), level (0 OK, 1 WARN, 2 ERROR, 3 STALE), message, values."""
+
+    log_s: float
+    name: str
+    level: int
+    message: str
+    values: dict[str, str]
+
+
+@dataclass
 class SetpointSeries:
     """The setpoint topic: stamps, log times (s) and (y, z) (N, 2)."""
 
@@ -60,27 +143,33 @@ def _joint_order(names: list[str]) -> list[int]:
 
 
 def read_suite_topics(path: str | Path) -> dict[str, object]:
-    """{'state', 'measurement', 'state_estimate', 'command', 'setpoint'} -> series, for those present."""
-    path = Path(path)
-    store = get_typestore(Stores.ROS2_JAZZY)
+    """{'state', 'measurement', 'state_estimate', 'command', 'setpoint'} -> series, for those present,
+    plus 'truncated' -> bool."""
     wanted = {'state': 'sensor_msgs/msg/JointState', 'measurement': 'sensor_msgs/msg/JointState',
               'state_estimate': 'sensor_msgs/msg/JointState', 'command': 'geometry_msgs/msg/WrenchStamped',
               'setpoint': 'geometry_msgs/msg/PointStamped'}
     rows: dict[str, list] = {k: [] for k in wanted}
-    try:
-        with AnyReader([path], default_typestore=store) as reader:
-            chosen = {}
-            for conn in reader.connections:
-                key = conn.topic.rsplit('/', 1)[-1]
-                if key in wanted and conn.topic.endswith('uav_payload/' + key) and conn.msgtype == wanted[key]:
-                    chosen[conn.id] = key
-            conns = [c for c in reader.connections if c.id in chosen]
-            for conn, log_ns, raw in reader.messages(connections=conns):
-                rows[chosen[conn.id]].append((log_ns, reader.deserialize(raw, conn.msgtype)))
-    except (AnyReaderError, OSError) as exc:
-        msg = f'{path} is not a readable bag: {exc}'
-        raise BagReadError(msg) from None
-    out: dict[str, object] = {}
+    diagnostics: list[DiagnosticRecord] = []
+    truncated, messages = iter_messages(path)
+    for raw in messages:
+        if raw.msgtype == 'diagnostic_msgs/msg/DiagnosticArray':
+            try:
+                msg = TYPESTORE.deserialize_cdr(raw.data, raw.msgtype)
+            except Exception:  # noqa: BLE001 - a bad diagnostics message is skipped, not fatal
+                continue
+            for st in msg.status:
+                level = st.level if isinstance(st.level, int) else int.from_bytes(bytes(st.level), 'little')
+                diagnostics.append(DiagnosticRecord(raw.log_ns * 1e-9, st.name, level, st.message,
+                                                    {kv.key: kv.value for kv in st.values}))
+            continue
+        key = raw.topic.rsplit('/', 1)[-1]
+        if key in wanted and raw.topic.endswith('uav_payload/' + key) and raw.msgtype == wanted[key]:
+            try:
+                rows[key].append((raw.log_ns, TYPESTORE.deserialize_cdr(raw.data, raw.msgtype)))
+            except Exception as exc:  # noqa: BLE001 - rosbags raises assorted errors on bad CDR
+                raise BagReadError(f'{path}: a {raw.msgtype} message on {raw.topic} does not deserialise: '
+                                   f'{exc}') from None
+    out: dict[str, object] = {'truncated': truncated, 'diagnostics': diagnostics}
     for key, items in rows.items():
         if not items:
             continue

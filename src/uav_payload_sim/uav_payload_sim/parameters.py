@@ -143,4 +143,11 @@ SIM_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('gust_period_s', 4.0, 's', 'period of the gust', low=0.0, high=1e4, exclusive_low=True),
     ParamSpec('force_noise_std_n', [0.0, 0.0], 'N', 'white-noise force on the UAV per sampling period, (y, z)',
               kind='float_array', length=2, low=0.0, high=1e3),
+    ParamSpec('time_mode', 'realtime', '',
+              'realtime: step every Ts of wall-clock time; lockstep: publish /clock and step only when the '
+              'command for the last step has arrived (deterministic, as fast as the nodes go)',
+              kind='str', choices=('realtime', 'lockstep'), read_only=True),
+    ParamSpec('lockstep_timeout_s', 2.0, 's',
+              'lockstep: how long to wait for a command before stepping with the last one', low=0.01, high=600.0),
 )
+

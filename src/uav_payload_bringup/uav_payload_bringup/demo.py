@@ -1,0 +1,175 @@
+"""The demo: the live suite as separate processes, driven through the six setpoint scenarios by
+publishing on the setpoint topic (as a user would), recorded to a bag, then analysed.
+
+    python -m uav_payload_bringup.demo [--hold 8] [--duration 60] [--lockstep]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import time
+from pathlib import Path
+
+from uav_payload_sim.analysis import analyse_bag, format_tables
+from uav_payload_sim.bagread import BagReadError
+from uav_payload_sim.config import ConfigError
+from uav_payload_sim.scenarios import load_scenarios
+
+from .launcher import LaunchError, Suite, SuiteConfig
+
+READY_TIMEOUT_S = 60.0
+
+
+def setpoint_schedule(scenarios_file: Path) -> list[tuple[float, float]]:
+    """Every scenario's setpoints in order, without immediate repeats."""
+    schedule: list[tuple[float, float]] = []
+    for number in sorted(scenarios := load_scenarios(scenarios_file)):
+        for change in scenarios[number].setpoints:
+            target = (change.y_m, change.z_m)
+            if not schedule or schedule[-1] != target:
+                schedule.append(target)
+    return schedule
+
+
+class User:
+    """An rclpy node that publishes setpoints and watches the state's stamps (simulated or wall time)."""
+
+    def __init__(self, namespace: str) -> None:
+        import rclpy
+        from geometry_msgs.msg import PointStamped, WrenchStamped
+        from sensor_msgs.msg import JointState
+
+        self.rclpy = rclpy
+        self.PointStamped = PointStamped
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('demo_user', namespace=namespace or None, context=self.context)
+        self.pub = self.node.create_publisher(PointStamped, 'uav_payload/setpoint', 10)
+        self.stamp_s = None
+        self.commands = 0
+        self.last_state = None
+        self.node.create_subscription(JointState, 'uav_payload/state', self._on_state, 10)
+        self.node.create_subscription(WrenchStamped, 'uav_payload/command', self._on_command, 10)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def _on_state(self, msg) -> None:
+        self.stamp_s = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        self.last_state = dict(zip(msg.name, msg.position))
+
+    def _on_command(self, msg) -> None:
+        self.commands += 1
+
+    def spin(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=min(0.05, max(0.0, end - time.monotonic())))
+
+    def wait_ready(self, timeout_s: float, alive) -> bool:
+        """Until commands flow and the controller listens to setpoints."""
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end and alive():
+            self.spin(0.1)
+            if self.commands > 5 and self.pub.get_subscription_count() > 0 and self.stamp_s is not None:
+                return True
+        return False
+
+    def publish(self, y: float, z: float) -> None:
+        msg = self.PointStamped()
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        msg.header.frame_id = 'world'
+        msg.point.y, msg.point.z = float(y), float(z)
+        self.pub.publish(msg)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.context)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line entry point."""
+    parser = argparse.ArgumentParser(prog='demo', description=__doc__.split('\n\n')[0])
+    parser.add_argument('--params-file', type=Path, default=Path('config/uav_payload.yaml'))
+    parser.add_argument('--scenarios-file', type=Path, default=None,
+                        help='setpoint scenarios (default: scenarios.yaml beside the params file)')
+    parser.add_argument('--hold', type=float, default=8.0, help='seconds (of the suite clock) per setpoint')
+    parser.add_argument('--duration', type=float, default=0.0, help='cut the demo short after this many seconds')
+    parser.add_argument('--lockstep', action='store_true', help='simulated time, lockstep (deterministic)')
+    parser.add_argument('--bag-directory', type=Path, default=Path('bags'))
+    parser.add_argument('--out', type=Path, default=Path('out/demo'), help='folder for the analysis')
+    parser.add_argument('--namespace', default='')
+    args = parser.parse_args(argv)
+    scen_file = args.scenarios_file or args.params_file.with_name('scenarios.yaml')
+    try:
+        schedule = setpoint_schedule(scen_file)
+    except ConfigError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    if not args.params_file.is_file():
+        print(f'error: no parameters file {args.params_file}', file=sys.stderr)
+        return 2
+    stop = False
+
+    def on_signal(signum, frame):
+        nonlocal stop
+        stop = True
+
+    signal.signal(signal.SIGINT, on_signal)
+    suite = Suite(SuiteConfig(args.params_file.resolve(), args.namespace, args.lockstep, True, args.bag_directory),
+                  log_dir=args.out / 'logs')
+    print(f"demo: {len(schedule)} setpoints, {args.hold:g} s each ({'lockstep' if args.lockstep else 'real time'})"
+          f'; node logs in {args.out / "logs"}')
+    try:
+        suite.start()
+    except LaunchError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    user = User(args.namespace)
+    failed: dict[str, int] = {}
+    t0 = time.monotonic()
+    try:
+        if not user.wait_ready(READY_TIMEOUT_S, lambda: not suite.dead() and not stop):
+            failed = suite.dead() or {'suite': -1}
+            print(f'error: the suite did not come up ({failed})', file=sys.stderr)
+        for i, (y, z) in enumerate(schedule):
+            if stop or failed:
+                break
+            user.publish(y, z)
+            start_stamp = user.stamp_s
+            print(f'[{time.monotonic() - t0:6.1f} s] setpoint {i + 1}/{len(schedule)}: y = {y:g} m, z = {z:g} m',
+                  flush=True)
+            while not stop and user.stamp_s - start_stamp < args.hold:
+                user.spin(0.2)
+                if suite.dead():
+                    failed = suite.dead()
+                    break
+                if args.duration and time.monotonic() - t0 >= args.duration:
+                    stop = True
+            s = user.last_state or {}
+            print(f"          reached y = {s.get('y', float('nan')):+.3f} m, z = {s.get('z', float('nan')):+.3f} m, "
+                  f"theta = {s.get('theta', float('nan')):+.3f} rad", flush=True)
+    finally:
+        user.close()
+        codes = suite.stop()
+    if failed:
+        print(f'error: node(s) died: {failed}; exit codes {codes}', file=sys.stderr)
+        return 1
+    print(f'bag: {suite.bag_path}')
+    try:
+        result = analyse_bag(suite.bag_path)
+    except BagReadError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 1
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / 'metrics.json').write_text(json.dumps(result, indent=2, default=str))
+    print(format_tables(result))
+    print(f'metrics: {args.out / "metrics.json"}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,258 @@
+"""The project's launcher: the suite as separate processes, the way `ros2 launch` would start it,
+for machines without ros2cli. Shows progress, forwards Ctrl-C so that every node shuts down
+cleanly and the bag is closed, and exits non-zero if a node dies.
+
+    ros2 run uav_payload_bringup launch_suite --params-file config/uav_payload.yaml --namespace /drone1
+    python -m uav_payload_bringup.launcher --lockstep --duration 30
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+
+#: (package, executable) of each node, in start order; the recorder first so it misses nothing.
+NODES = (
+    ('uav_payload_bringup', 'recorder_node'),
+    ('uav_payload_estimation', 'estimator_node'),
+    ('uav_payload_control', 'controller_node'),
+    ('uav_payload_sim', 'sim_node'),
+)
+STOP_TIMEOUT_S = 10.0
+
+
+class LaunchError(RuntimeError):
+    """A node cannot be found or started."""
+
+
+def executable_path(package: str, executable: str) -> Path:
+    """What `ros2 run package executable` runs: <prefix>/lib/<package>/<executable> from the ament index."""
+    try:
+        prefix = Path(get_package_prefix(package))
+    except PackageNotFoundError:
+        raise LaunchError(f"package '{package}' is not in the ament index: source ros2_ws/install/setup.bash") from None
+    path = prefix / 'lib' / package / executable
+    if not os.access(path, os.X_OK):
+        raise LaunchError(f'{path} is not an executable: rebuild the workspace')
+    return path
+
+
+@dataclass
+class SuiteConfig:
+    """How to start the suite."""
+
+    params_file: Path
+    namespace: str = ''
+    lockstep: bool = False
+    record: bool = True
+    bag_directory: Path = Path('bags')
+    bag_name: str = ''
+    extra_ros_args: dict[str, list[str]] = field(default_factory=dict)  # executable -> extra --ros-args
+
+    def ros_args(self, executable: str) -> list[str]:
+        args = ['--ros-args', '--params-file', str(self.params_file)]
+        if self.namespace:
+            args += ['-r', f'__ns:=/{self.namespace.strip("/")}']
+        if self.lockstep:
+            args += ['-p', 'time_mode:=lockstep'] if executable == 'sim_node' else ['-p', 'use_sim_time:=true']
+        if executable == 'recorder_node':
+            args += ['-p', f'bag_directory:={self.bag_directory}', '-p', f'bag_name:={self.bag_name}',
+                     '-p', f'params_file:={self.params_file}']
+        return args + self.extra_ros_args.get(executable, [])
+
+
+class Suite:
+    """The running processes. Use as a context manager: leaving it stops everything."""
+
+    def __init__(self, config: SuiteConfig, log_dir: Path | None = None) -> None:
+        self.config = config
+        if config.record and not config.bag_name:
+            config.bag_name = datetime.datetime.now().strftime('uav_payload_%Y%m%d_%H%M%S')
+        self.log_dir = log_dir
+        self.processes: dict[str, subprocess.Popen] = {}
+        self.stopping = False
+        env = dict(os.environ)
+        env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        env.setdefault('PYTHONUNBUFFERED', '1')
+        self.env = env
+
+    @property
+    def bag_path(self) -> Path | None:
+        """The bag this run records (None without recording)."""
+        return self.config.bag_directory / self.config.bag_name if self.config.record else None
+
+    def start(self) -> None:
+        """Start every node; LaunchError if one cannot be started."""
+        commands = []
+        for package, executable in NODES:
+            if executable == 'recorder_node' and not self.config.record:
+                continue
+            commands.append((executable, [str(executable_path(package, executable)),
+                                          *self.config.ros_args(executable)]))
+        for executable, cmd in commands:
+            out = None
+            if self.log_dir is not None:
+                self.log_dir.mkdir(parents=True, exist_ok=True)
+                out = (self.log_dir / f'{executable}.log').open('w')
+            # own session: Ctrl-C reaches the launcher only, which stops the nodes in order
+            self.processes[executable] = subprocess.Popen(cmd, env=self.env, stdout=out, stderr=subprocess.STDOUT
+                                                          if out else None, start_new_session=True)
+            if executable == 'recorder_node':
+                time.sleep(0.3)
+
+    def dead(self) -> dict[str, int]:
+        """Nodes that exited, with their exit codes."""
+        return {name: p.returncode for name, p in self.processes.items() if p.poll() is not None}
+
+    def stop(self) -> dict[str, int]:
+        """SIGINT to every node, the recorder last so that the bag gets everything; returns exit codes."""
+        self.stopping = True
+        nodes = [n for n in self.processes if n != 'recorder_node']
+        for name in nodes:
+            if self.processes[name].poll() is None:
+                self.processes[name].send_signal(signal.SIGINT)
+        codes = {name: self._wait(self.processes[name]) for name in nodes}
+        recorder = self.processes.get('recorder_node')
+        if recorder is not None:
+            if recorder.poll() is None:
+                recorder.send_signal(signal.SIGINT)
+            codes['recorder_node'] = self._wait(recorder)
+        return codes
+
+    @staticmethod
+    def _wait(proc: subprocess.Popen) -> int:
+        try:
+            return proc.wait(timeout=STOP_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            proc.terminate()
+            try:
+                return proc.wait(timeout=3.0)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                return proc.wait()
+
+    def __enter__(self) -> Suite:
+        self.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+
+class Progress:
+    """A small rclpy node that shows the suite's state once a second."""
+
+    def __init__(self, namespace: str) -> None:
+        import rclpy
+        from geometry_msgs.msg import PointStamped
+        from sensor_msgs.msg import JointState
+
+        self._rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('suite_progress', namespace=namespace or None, context=self.context)
+        self.state = None
+        self.setpoint = None
+        self.count = 0
+        self.node.create_subscription(JointState, 'uav_payload/state', self._on_state, 10)
+        self.node.create_subscription(PointStamped, 'uav_payload/setpoint', self._on_setpoint, 10)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def _on_state(self, msg) -> None:
+        self.state = msg
+        self.count += 1
+
+    def _on_setpoint(self, msg) -> None:
+        self.setpoint = (msg.point.y, msg.point.z)
+
+    def spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=max(0.0, min(0.1, end - time.monotonic())))
+
+    def line(self, elapsed: float) -> str:
+        if self.state is None:
+            return f'[{elapsed:6.1f} s] waiting for uav_payload/state'
+        s = self.state
+        t = s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec
+        pos = dict(zip(s.name, s.position))
+        sp = '' if self.setpoint is None else f'  setpoint ({self.setpoint[0]:g}, {self.setpoint[1]:g})'
+        return (f"[{elapsed:6.1f} s] stamp {t:.2f}  y {pos.get('y', 0):+.3f} m  z {pos.get('z', 0):+.3f} m  "
+                f"theta {pos.get('theta', 0):+.3f} rad  {self.count} states{sp}")
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line entry point."""
+    parser = argparse.ArgumentParser(prog='launch_suite', description=__doc__.split('\n\n')[0])
+    parser.add_argument('--params-file', type=Path, default=Path('config/uav_payload.yaml'))
+    parser.add_argument('--namespace', default='', help='namespace of every node, e.g. /drone1')
+    parser.add_argument('--lockstep', action='store_true', help='simulated time, lockstep stepping')
+    parser.add_argument('--no-record', action='store_true', help='do not record a bag')
+    parser.add_argument('--bag-directory', type=Path, default=Path('bags'))
+    parser.add_argument('--bag-name', default='')
+    parser.add_argument('--duration', type=float, default=0.0, help='stop after this many seconds (0: Ctrl-C)')
+    parser.add_argument('--log-dir', type=Path, default=None, help="write each node's output to a file here")
+    args = parser.parse_args(argv)
+    if not args.params_file.is_file():
+        print(f'error: no parameters file {args.params_file}', file=sys.stderr)
+        return 2
+    config = SuiteConfig(args.params_file.resolve(), args.namespace, args.lockstep, not args.no_record,
+                         args.bag_directory, args.bag_name)
+    suite = Suite(config, args.log_dir)
+    interrupted = False
+
+    def on_signal(signum, frame):
+        nonlocal interrupted
+        interrupted = True
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    try:
+        suite.start()
+    except LaunchError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        suite.stop()
+        return 2
+    progress = Progress(args.namespace)
+    t0 = time.monotonic()
+    failed = {}
+    try:
+        while not interrupted:
+            progress.spin_for(1.0)
+            elapsed = time.monotonic() - t0
+            print(progress.line(elapsed), flush=True)
+            failed = suite.dead()
+            if failed:
+                print(f'error: node(s) died: {failed}', file=sys.stderr)
+                break
+            if args.duration and elapsed >= args.duration:
+                break
+    finally:
+        progress.close()
+        codes = suite.stop()
+    if suite.bag_path is not None:
+        print(f'bag: {suite.bag_path}')
+    bad = {n: c for n, c in codes.items() if c not in (0, -signal.SIGINT)}
+    if failed or bad:
+        print(f'error: exit codes {codes}', file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,157 @@
+"""The controller node: a nonlinear H-infinity command for each state estimate, towards the
+latest valid setpoint; a safe hover when the estimates stop.
+
+    ros2 run uav_payload_control controller_node --ros-args --params-file config/uav_payload.yaml
+"""
+
+from __future__ import annotations
+
+import math
+
+from geometry_msgs.msg import PointStamped, WrenchStamped
+from sensor_msgs.msg import JointState
+
+from uav_payload_sim.commands import wrench_from_input
+from uav_payload_sim.layout import state_from_joints
+from uav_payload_sim.model import equilibrium_input
+from uav_payload_sim.node_support import (
+    ERROR, OK, QOS_DEPTH, TOPIC_COMMAND, TOPIC_ESTIMATE, TOPIC_SETPOINT, WARN, LoopStats, MessageError,
+    ParameterError, StallGuard, SuiteNode, parse_joint_state, run, set_stamp, stamp_ns, steady_clock,
+)
+
+from .controller import HinfController
+from .parameters import CONTROLLER_PARAMETERS, controller_from_parameters, setpoint_in_envelope
+
+
+class ControllerNode(SuiteNode):
+    """Computes and publishes the command; failsafe hover on stale estimates."""
+
+    def __init__(self) -> None:
+        super().__init__('controller_node', CONTROLLER_PARAMETERS)
+        v = self.values
+        try:
+            self.controller: HinfController = controller_from_parameters(v)
+        except ValueError as exc:
+            raise ParameterError(f'controller_node: {exc}') from None
+        if not setpoint_in_envelope(v, v['initial_setpoint']):
+            raise ParameterError("controller_node: parameter 'initial_setpoint' is outside the setpoint envelope")
+        self.setpoint = tuple(v['initial_setpoint'])
+        self.inputs = v['inputs']
+        self.hover = equilibrium_input(self.controller.params, self.inputs)
+        self.pub = self.create_publisher(WrenchStamped, TOPIC_COMMAND, QOS_DEPTH)
+        self.create_subscription(JointState, TOPIC_ESTIMATE, self._on_estimate, QOS_DEPTH)
+        self.create_subscription(PointStamped, TOPIC_SETPOINT, self._on_setpoint, QOS_DEPTH)
+        self.on_parameters_change(self._apply)
+        self.stats = LoopStats(v['Ts'])
+        self.last_estimate_stamp_ns = None
+        self.last_estimate_time_ns = None  # node clock: wall, or simulated under use_sim_time
+        self.last_command = None
+        self.last_status = None
+        self.failsafe_commands = 0
+        self.failsafe_active = False
+        self.saturated_steps = 0
+        self.steps = 0
+        self.stall_guard = StallGuard(v['Ts'])
+        self.create_timer(v['Ts'], self._watch_estimates, clock=steady_clock())
+        self.get_logger().info(f"H-infinity controller, rho = {v['rho']}, {self.inputs} inputs, "
+                               f'setpoint {self.setpoint}')
+
+    def _apply(self, new: dict) -> None:
+        controller = controller_from_parameters(new)  # ValueError (e.g. rho < rho*) rejects the change
+        if not setpoint_in_envelope(new, self.setpoint):
+            raise ValueError('the current setpoint would be outside the new envelope')
+        controller.u_prev = self.controller.u_prev
+        controller.failures = self.controller.failures
+        self.controller = controller
+
+    def _on_setpoint(self, msg: PointStamped) -> None:
+        sp = (msg.point.y, msg.point.z)
+        if not setpoint_in_envelope(self.values, sp):
+            self.reject(TOPIC_SETPOINT, f'setpoint {sp} is not finite or outside the envelope '
+                                        f"y {self.values['setpoint_y_range_m']}, z {self.values['setpoint_z_range_m']}")
+            return
+        if sp != self.setpoint:
+            self.get_logger().info(f'new setpoint y = {sp[0]:g} m, z = {sp[1]:g} m')
+        self.setpoint = sp
+
+    def _on_estimate(self, msg: JointState) -> None:
+        try:
+            position, velocity = parse_joint_state(msg, with_velocity=True)
+        except MessageError as exc:
+            self.reject(TOPIC_ESTIMATE, str(exc))
+            return
+        t_ns = stamp_ns(msg)
+        if t_ns == self.last_estimate_stamp_ns and self.last_command is not None:
+            self.pub.publish(self.last_command)  # a repeated step (lockstep re-send): same answer
+            return
+        if self.last_estimate_stamp_ns is not None and t_ns < self.last_estimate_stamp_ns:
+            self.reject(TOPIC_ESTIMATE, 'stamp went backwards')
+            return
+        self.last_estimate_stamp_ns = t_ns
+        self.last_estimate_time_ns = self.get_clock().now().nanoseconds
+        self.failsafe_active = False
+        u, status = self.controller.compute(state_from_joints(position, velocity), self.setpoint)
+        self.last_status = status
+        self.saturated_steps += status.saturated
+        self.steps += 1
+        if not status.riccati_ok:
+            self.get_logger().warn(f'Riccati solve failed, keeping the last good gain: {status.error}',
+                                   throttle_duration_sec=1.0)
+        self.last_command = self._command(t_ns, u)
+        self.pub.publish(self.last_command)
+        self.stats.tick()
+
+    def _command(self, t_ns: int, u) -> WrenchStamped:
+        frame, force_y, force_z, torque_x = wrench_from_input(u, self.inputs, self.controller.params)
+        msg = WrenchStamped()
+        set_stamp(msg.header, t_ns)
+        msg.header.frame_id = frame
+        msg.wrench.force.y, msg.wrench.force.z, msg.wrench.torque.x = force_y, force_z, torque_x
+        return msg
+
+    def _watch_estimates(self) -> None:
+        on_time = self.stall_guard.on_time()
+        if self.last_estimate_time_ns is None:
+            return  # nothing to hold yet; the plant starts at rest
+        now_ns = self.get_clock().now().nanoseconds
+        if not on_time and not self.failsafe_active:
+            self.last_estimate_time_ns = now_ns  # we were stalled ourselves: give the estimator a period
+            return
+        if now_ns - self.last_estimate_time_ns <= self.values['estimate_timeout_s'] * 1e9:
+            return
+        if not self.failsafe_active:
+            self.get_logger().error(f"no state estimate for {self.values['estimate_timeout_s']} s: "
+                                    'commanding a safe hover')
+        self.failsafe_active = True
+        self.failsafe_commands += 1
+        self.controller.reset()
+        self.pub.publish(self._command(now_ns, self.hover))
+
+    def diagnostic_status(self):
+        st = self.last_status
+        values = {
+            'loop_rate_hz': self.stats.rate_hz(), 'target_rate_hz': 1.0 / self.values['Ts'],
+            'deadline_misses': self.stats.deadline_misses, 'max_period_ms': 1e3 * self.stats.max_period_s,
+            'rho': self.values['rho'], 'riccati_ok': st.riccati_ok if st else 'n/a',
+            'riccati_failures': self.controller.failures,
+            'last_solve_ms': 1e3 * st.solve_time_s if st else math.nan,
+            'saturated_steps': self.saturated_steps, 'steps': self.steps,
+            'failsafe_commands': self.failsafe_commands,
+            'setpoint_y_m': self.setpoint[0], 'setpoint_z_m': self.setpoint[1],
+        }
+        if self.failsafe_active:
+            return ERROR, 'no state estimate: failsafe hover', values
+        if st is None:
+            return WARN, 'waiting for the first estimate', values
+        if not st.riccati_ok:
+            return WARN, f'Riccati solve failed, last good gain in use: {st.error}', values
+        return OK, 'controlling', values
+
+
+def main(args=None) -> int:
+    """Entry point of `ros2 run uav_payload_control controller_node`."""
+    return run(ControllerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

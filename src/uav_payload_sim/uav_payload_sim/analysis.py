@@ -1,0 +1,168 @@
+"""Analysis of a recorded run (no ROS): what the demo prints and the analysis tool reports.
+
+analyse_bag(path) -> a JSON-ready dict:
+- segments: one entry per setpoint segment (metrics.step_metrics plus peak inputs);
+- control: peak/RMS/total variation of each command input, control energy;
+- estimation: RMS error of each estimated state against the true state (matched by stamp);
+- loop: rate, period jitter and gaps of each topic (log time), measurement-to-command latency
+  (command receive time minus its stamp, which is the measurement's), missed steps, diagnostics.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from . import metrics
+from .bagread import CommandSeries, JointSeries, SetpointSeries, read_suite_topics
+from .layout import JOINT_NAMES
+
+STATE_NAMES = ('y', 'ydot', 'z', 'zdot', 'theta', 'thetadot', 'phi', 'phidot')
+STATE_UNITS = ('m', 'm/s', 'm', 'm/s', 'rad', 'rad/s', 'rad', 'rad/s')
+
+
+def command_inputs(cmd: CommandSeries) -> tuple[np.ndarray, tuple[str, ...]]:
+    """Command columns and their names: (f, tau) in the physical frame, else (Fy, Fz, tau)."""
+    if cmd.frame_id and all(f == 'uav_body' for f in cmd.frame_id):
+        return cmd.wrench[:, 1:], ('lift_force_n', 'roll_torque_nm')
+    return cmd.wrench, ('force_y_n', 'force_z_n', 'roll_torque_nm')
+
+
+def _state_matrix(series: JointSeries) -> np.ndarray:
+    x = np.zeros((len(series.stamp_s), 8))
+    x[:, [0, 2, 4, 6]] = series.position
+    if series.velocity.shape[1]:
+        x[:, [1, 3, 5, 7]] = series.velocity
+    return x
+
+
+def analyse_topics(topics: dict, period_s: float = 0.01) -> dict:
+    """The analysis of read_suite_topics() output."""
+    out: dict = {'truncated': bool(topics.get('truncated')), 'missing_topics': [], 'not_computed': []}
+    for key in ('state', 'measurement', 'state_estimate', 'command', 'setpoint'):
+        if key not in topics:
+            out['missing_topics'].append(key)
+    state: JointSeries | None = topics.get('state')
+    est: JointSeries | None = topics.get('state_estimate')
+    cmd: CommandSeries | None = topics.get('command')
+    sp: SetpointSeries | None = topics.get('setpoint')
+
+    out['segments'] = []
+    if state is not None and sp is not None and len(sp.log_s):
+        t = state.log_s
+        start = (state.position[0, 0], state.position[0, 1])
+        for seg in metrics.segments(sp.log_s, sp.yz, float(t[-1]) + 1e-9, start):
+            mask = (t >= seg.start_s) & (t < seg.end_s)
+            if not mask.any():
+                continue
+            row = metrics.step_metrics(t[mask] - seg.start_s, state.position[mask, 0], state.position[mask, 1],
+                                       state.position[mask, 2], seg)
+            if cmd is not None:
+                u, names = command_inputs(cmd)
+                cmask = (cmd.log_s >= seg.start_s) & (cmd.log_s < seg.end_s)
+                for k, name in enumerate(names):
+                    row[f'peak_{name}'] = float(np.abs(u[cmask, k]).max()) if cmask.any() else math.nan
+            out['segments'].append(row)
+    else:
+        out['not_computed'].append('segments (needs state and setpoint)')
+
+    if cmd is not None and len(cmd.stamp_s) > 1:
+        u, names = command_inputs(cmd)
+        out['control'] = metrics.control_metrics(cmd.log_s, u, names)
+        out['control']['inputs'] = list(names)
+        out['control']['frames'] = sorted(set(cmd.frame_id))
+    else:
+        out['not_computed'].append('control (needs command)')
+
+    if state is not None and est is not None:
+        common, i_s, i_e = np.intersect1d(np.round(state.stamp_s * 1e9).astype(np.int64),
+                                          np.round(est.stamp_s * 1e9).astype(np.int64), return_indices=True)
+        if len(common):
+            err = _state_matrix(est)[i_e] - _state_matrix(state)[i_s]
+            rms = np.sqrt(np.mean(err**2, axis=0))
+            out['estimation'] = {'matched_samples': int(len(common)),
+                                 'rms_error': {n: float(v) for n, v in zip(STATE_NAMES, rms)},
+                                 'units': dict(zip(STATE_NAMES, STATE_UNITS))}
+        else:
+            out['not_computed'].append('estimation (no common stamps of state and estimate)')
+    else:
+        out['not_computed'].append('estimation (needs state and state_estimate)')
+
+    loop: dict = {'topics': {}}
+    for key in ('state', 'measurement', 'state_estimate', 'command'):
+        series = topics.get(key)
+        if series is not None:
+            loop['topics'][key] = metrics.rate_metrics(series.log_s, period_s)
+            loop['topics'][key]['missed_steps'] = metrics.missed_steps(series.stamp_s, period_s)
+            values = getattr(series, 'position', None)
+            values = series.wrench if values is None else values
+            loop['topics'][key]['non_finite_messages'] = int(np.count_nonzero(~np.all(np.isfinite(values), axis=1)))
+    if cmd is not None:
+        latency = cmd.log_s - cmd.stamp_s
+        loop['measurement_to_command_latency_ms'] = metrics.percentiles(1e3 * latency)
+    diag = topics.get('diagnostics') or []
+    latest: dict[str, dict] = {}
+    worst: dict[str, int] = {}
+    for rec in diag:
+        latest[rec.name] = {'level': rec.level, 'message': rec.message, **rec.values}
+        worst[rec.name] = max(worst.get(rec.name, 0), rec.level)
+    loop['diagnostics_last'] = latest
+    loop['diagnostics_worst_level'] = worst
+    out['loop'] = loop
+    return out
+
+
+def analyse_bag(path: str | Path, period_s: float = 0.01) -> dict:
+    """analyse_topics() of a bag; BagReadError if it cannot be read at all."""
+    return analyse_topics(read_suite_topics(path), period_s)
+
+
+def _f(value, scale=1.0, fmt='.2f') -> str:
+    return 'n/a' if value is None or (isinstance(value, float) and math.isnan(value)) else format(value * scale, fmt)
+
+
+def format_tables(result: dict) -> str:
+    """The per-setpoint table and the loop figures as text."""
+    lines = []
+    segs = result.get('segments', [])
+    if segs:
+        force_key = next((k for k in segs[0] if k.startswith('peak_') and k.endswith('_n')
+                          and k != 'peak_force_y_n'), None)
+        lines.append(f"{'setpoint (y, z) m':>18} {'settle s':>9} {'final err cm':>13} {'peak swing rad':>15} "
+                     f"{'peak force N':>13} {'peak torque Nm':>15}")
+        for s in segs:
+            sp = f"({s['setpoint_y_m']:g}, {s['setpoint_z_m']:g})"
+            lines.append(f"{sp:>18} {_f(s['settling_time_s']):>9} {_f(s['final_error_m'], 100):>13} "
+                         f"{_f(s['peak_theta_rad'], 1, '.3f'):>15} {_f(s.get(force_key)):>13} "
+                         f"{_f(s.get('peak_roll_torque_nm'), 1, '.3f'):>15}")
+    loop = result.get('loop', {})
+    if loop.get('topics'):
+        lines.append('')
+        lines.append(f"{'topic':>16} {'rate Hz':>8} {'jitter p99 ms':>14} {'period max ms':>14} {'gaps':>5} "
+                     f"{'missed steps':>13}")
+        for name, m in loop['topics'].items():
+            lines.append(f"{name:>16} {_f(m['rate_hz'], 1, '.1f'):>8} {_f(m['jitter_ms']['p99']):>14} "
+                         f"{_f(m.get('period_ms', {}).get('max')):>14} {m['gaps']:>5} {m['missed_steps']:>13}")
+    lat = loop.get('measurement_to_command_latency_ms')
+    if lat:
+        lines.append(f"measurement-to-command latency: p50 {_f(lat['p50'])} ms, p99 {_f(lat['p99'])} ms, "
+                     f"max {_f(lat['max'])} ms")
+    for name, d in sorted(loop.get('diagnostics_last', {}).items()):
+        keys = [k for k in ('deadline_misses', 'rejected_messages', 'riccati_failures', 'failsafe_commands',
+                            'lockstep_timeouts', 'condition_violations') if k in d]
+        lines.append(f'{name}: ' + ', '.join(f'{k} {d[k]}' for k in keys))
+    if result.get('estimation'):
+        rms = result['estimation']['rms_error']
+        lines.append('estimation RMS error: ' + ', '.join(
+            f"{n} {_f(rms[n], 100 if u == 'm' else 1, '.2f' if u == 'm' else '.3f')} {'cm' if u == 'm' else u}"
+            for n, u in zip(STATE_NAMES, STATE_UNITS)))
+    if result.get('truncated'):
+        lines.append('note: the bag is truncated (recorder killed?); analysed what was written')
+    if result.get('missing_topics'):
+        lines.append('note: missing topics: ' + ', '.join(result['missing_topics']))
+    return '\n'.join(lines)
+
+
+__all__ = ['JOINT_NAMES', 'analyse_bag', 'analyse_topics', 'format_tables']

@@ -1,0 +1,135 @@
+"""Metrics of a run from its arrays (no ROS): setpoint segments, tracking, control effort, loop timing.
+
+Times in s, positions in m, angles in rad, forces in N, torques in N m.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Settling band: 2 % of the step, but never tighter than this (tiny steps, sensor noise).
+SETTLING_FLOOR_M = 0.01
+SETTLING_FRACTION = 0.02
+#: The payload swing has decayed when |theta| stays below this.
+SWING_THRESHOLD_RAD = 0.02
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A span [start_s, end_s) with one setpoint (y, z), and the setpoint before it."""
+
+    start_s: float
+    end_s: float
+    target: tuple[float, float]
+    previous: tuple[float, float]
+
+
+def segments(setpoint_t: np.ndarray, setpoint_yz: np.ndarray, end_s: float, start_yz=None) -> list[Segment]:
+    """Segments from setpoint messages (times, (N, 2)); a segment starts where the setpoint changes.
+
+    start_yz: the position before the first setpoint (default: the first setpoint itself).
+    """
+    out: list[Segment] = []
+    previous = tuple(start_yz) if start_yz is not None else None
+    for t, yz in zip(setpoint_t, setpoint_yz):
+        target = (float(yz[0]), float(yz[1]))
+        if out and target == out[-1].target:
+            continue
+        if out:
+            out[-1] = Segment(out[-1].start_s, float(t), out[-1].target, out[-1].previous)
+        out.append(Segment(float(t), end_s, target, previous if previous is not None else target))
+        previous = target
+    return [s for s in out if s.end_s > s.start_s]
+
+
+def _first_time_staying_within(t: np.ndarray, inside: np.ndarray) -> float:
+    """Time from which `inside` holds to the end (nan if it never settles)."""
+    if len(t) == 0 or not inside[-1]:
+        return math.nan
+    outside = np.nonzero(~inside)[0]
+    return float(t[0] if len(outside) == 0 else t[outside[-1] + 1])
+
+
+def step_metrics(t: np.ndarray, y: np.ndarray, z: np.ndarray, theta: np.ndarray, seg: Segment) -> dict:
+    """Tracking metrics of one segment; t (s) from the segment start, y, z (m), theta (rad) samples."""
+    target = np.array(seg.target)
+    err = np.hypot(y - target[0], z - target[1])
+    step = float(np.hypot(*(target - np.array(seg.previous))))
+    band = max(SETTLING_FRACTION * step, SETTLING_FLOOR_M)
+    result = {
+        'start_s': seg.start_s, 'duration_s': seg.end_s - seg.start_s,
+        'setpoint_y_m': seg.target[0], 'setpoint_z_m': seg.target[1], 'step_m': step,
+        'settling_band_m': band,
+        'settling_time_s': _first_time_staying_within(t, err <= band),
+        'final_error_m': float(err[-1]) if len(err) else math.nan,
+        'steady_state_error_m': float(np.mean(err[t >= t[-1] - 1.0])) if len(err) else math.nan,
+        'rms_error_y_m': float(np.sqrt(np.mean((y - target[0]) ** 2))) if len(y) else math.nan,
+        'rms_error_z_m': float(np.sqrt(np.mean((z - target[1]) ** 2))) if len(z) else math.nan,
+        'peak_theta_rad': float(np.abs(theta).max()) if len(theta) else math.nan,
+        'rms_theta_rad': float(np.sqrt(np.mean(theta**2))) if len(theta) else math.nan,
+        'swing_decay_time_s': _first_time_staying_within(t, np.abs(theta) < SWING_THRESHOLD_RAD),
+    }
+    # rise time and overshoot along the direction of the step
+    if step > 1e-9:
+        direction = (target - np.array(seg.previous)) / step
+        progress = ((np.column_stack([y, z]) - np.array(seg.previous)) @ direction) / step
+        t10 = np.nonzero(progress >= 0.1)[0]
+        t90 = np.nonzero(progress >= 0.9)[0]
+        result['rise_time_s'] = float(t[t90[0]] - t[t10[0]]) if len(t10) and len(t90) else math.nan
+        result['overshoot_percent'] = float(max(0.0, 100.0 * (progress.max() - 1.0)))
+    else:
+        result['rise_time_s'] = math.nan
+        result['overshoot_percent'] = math.nan
+    return result
+
+
+def percentiles(values: np.ndarray, qs=(50, 99)) -> dict[str, float]:
+    """{'p50': ..., 'p99': ..., 'max': ...} of values (nan when empty)."""
+    values = np.asarray(values, dtype=float)
+    if len(values) == 0:
+        return {**{f'p{q}': math.nan for q in qs}, 'max': math.nan}
+    return {**{f'p{q}': float(np.percentile(values, q)) for q in qs}, 'max': float(values.max())}
+
+
+def rate_metrics(log_s: np.ndarray, period_s: float) -> dict:
+    """Achieved rate (Hz), period jitter (|period - Ts| p50/p99/max, ms) and gaps (> 1.5 Ts) of a topic."""
+    log_s = np.asarray(log_s, dtype=float)
+    if len(log_s) < 2:
+        return {'count': int(len(log_s)), 'rate_hz': math.nan, 'jitter_ms': percentiles([]), 'gaps': 0}
+    periods = np.diff(log_s)
+    span = log_s[-1] - log_s[0]
+    return {
+        'count': int(len(log_s)),
+        'rate_hz': float((len(log_s) - 1) / span) if span > 0 else math.nan,
+        'period_ms': percentiles(1e3 * periods),
+        'jitter_ms': percentiles(1e3 * np.abs(periods - period_s)),
+        'gaps': int(np.count_nonzero(periods > 1.5 * period_s)),
+    }
+
+
+def missed_steps(stamp_s: np.ndarray, period_s: float) -> int:
+    """Steps missing from a stamp sequence that should advance by period_s."""
+    stamp_s = np.asarray(stamp_s, dtype=float)
+    if len(stamp_s) < 2:
+        return 0
+    steps = np.round(np.diff(stamp_s) / period_s).astype(int)
+    return int(np.sum(np.clip(steps - 1, 0, None)))
+
+
+def control_metrics(t: np.ndarray, u: np.ndarray, names: tuple[str, ...], saturated: np.ndarray | None = None) -> dict:
+    """Peak, RMS and total variation of each input column, control energy (integral u'u dt)."""
+    out: dict = {}
+    if len(t) < 2:
+        return out
+    dt = np.diff(t)
+    for k, name in enumerate(names):
+        col = u[:, k]
+        out[name] = {'peak': float(np.abs(col).max()), 'max': float(col.max()), 'min': float(col.min()),
+                     'rms': float(np.sqrt(np.mean(col**2))), 'total_variation': float(np.abs(np.diff(col)).sum())}
+    out['control_energy'] = float(np.sum(np.sum(u[:-1] ** 2, axis=1) * dt))
+    if saturated is not None:
+        out['time_saturated_s'] = float(np.sum(dt[saturated[:-1]]))
+    return out

@@ -1,0 +1,189 @@
+"""The plant simulator node: steps the plant every Ts, publishes state and measurement,
+applies the latest command at its next step.
+
+    ros2 run uav_payload_sim sim_node --ros-args --params-file config/uav_payload.yaml
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from geometry_msgs.msg import WrenchStamped
+from rosgraph_msgs.msg import Clock
+
+from .commands import CommandError, input_from_wrench
+from .config import physical_params
+from .layout import MEASURED_INDEX, joint_vectors
+from .model import equilibrium_input
+from .node_support import (
+    ERROR, OK, QOS_DEPTH, TOPIC_COMMAND, TOPIC_MEASUREMENT, TOPIC_STATE, WARN, LoopStats, ParameterError, SuiteNode,
+    joint_state, run, stamp_ns, steady_clock,
+)
+from .parameters import SIM_PARAMETERS
+from .plant import Disturbance, plant_from_parameters
+
+MAX_CATCH_UP_STEPS = 10
+LOCKSTEP_RESEND_S = 0.25
+
+
+class SimNode(SuiteNode):
+    """Plant simulator: realtime (wall clock) or lockstep (simulated time, /clock)."""
+
+    def __init__(self) -> None:
+        super().__init__('sim_node', SIM_PARAMETERS)
+        v = self.values
+        try:
+            self.physical = physical_params(v)
+            self.plant = plant_from_parameters(v, self.physical)
+        except ValueError as exc:
+            raise ParameterError(f'sim_node: {exc}') from None
+        self.inputs = v['inputs']
+        self.Ts_ns = int(round(v['Ts'] * 1e9))
+        self.u = equilibrium_input(self.physical, self.inputs)
+        self.lockstep = v['time_mode'] == 'lockstep'
+        self.state_pub = self.create_publisher(type(joint_state(0, [])), TOPIC_STATE, QOS_DEPTH)
+        self.meas_pub = self.create_publisher(type(joint_state(0, [])), TOPIC_MEASUREMENT, QOS_DEPTH)
+        self.create_subscription(WrenchStamped, TOPIC_COMMAND, self._on_command, QOS_DEPTH)
+        self.on_parameters_change(self._apply)
+        self.stats = LoopStats(v['Ts'])
+        self.commands_received = 0
+        self.last_command_stamp_ns = -1
+        self.lockstep_resends = 0
+        self.lockstep_timeouts = 0
+        self.skipped_steps = 0
+        self.started = False
+        if self.lockstep:
+            self.clock_pub = self.create_publisher(Clock, '/clock', QOS_DEPTH)
+            self.t0_ns = 0
+            self.published_at = 0.0
+            self.last_send = 0.0
+            self.create_timer(0.005, self._lockstep_watch, clock=steady_clock())
+        else:
+            self.t0_ns = self.get_clock().now().nanoseconds
+            self.create_timer(v['Ts'], self._realtime_tick, clock=steady_clock())
+        self.get_logger().info(f"{self.inputs} plant, {v['time_mode']} at Ts = {v['Ts']} s")
+
+    def _apply(self, new: dict) -> None:
+        self.plant.sensor_noise_std = np.asarray(new['sensor_noise_std'], dtype=float)
+        self.plant.disturbance = Disturbance(tuple(new['wind_force_n']), tuple(new['gust_amplitude_n']),
+                                             new['gust_period_s'], tuple(new['force_noise_std_n']))
+
+    def _step_stamp_ns(self) -> int:
+        return self.t0_ns + self.plant.k * self.Ts_ns
+
+    def _publish_step(self) -> None:
+        t_ns = self._step_stamp_ns()
+        if self.lockstep:
+            msg = Clock()
+            msg.clock.sec, msg.clock.nanosec = divmod(t_ns, 1_000_000_000)
+            self.clock_pub.publish(msg)
+        position, velocity = joint_vectors(self.plant.x)
+        self.state_pub.publish(joint_state(t_ns, position, velocity))
+        self.meas_pub.publish(joint_state(t_ns, self.plant.measure()))
+        self.stats.tick()
+
+    def _advance(self) -> None:
+        try:
+            self.plant.advance(self.u)
+        except FloatingPointError as exc:
+            self.get_logger().error(f'{exc}; stopping the simulation', throttle_duration_sec=5.0)
+            raise SystemExit(1) from None
+
+    def _on_command(self, msg: WrenchStamped) -> None:
+        try:
+            u = input_from_wrench(msg.header.frame_id, msg.wrench.force.y, msg.wrench.force.z,
+                                  msg.wrench.torque.x, self.inputs, self.physical)
+            if not all(np.isfinite([msg.wrench.force.x, msg.wrench.torque.y, msg.wrench.torque.z])):
+                raise CommandError('non-finite values')
+        except CommandError as exc:
+            self.reject(TOPIC_COMMAND, str(exc))
+            return
+        t_ns = stamp_ns(msg)
+        if t_ns < self.last_command_stamp_ns:
+            self.reject(TOPIC_COMMAND, 'stamp went backwards')
+            return
+        self.last_command_stamp_ns = t_ns
+        self.u = u
+        self.commands_received += 1
+        if self.lockstep and self.started and t_ns == self._step_stamp_ns():
+            self._advance()
+            self._lockstep_send()
+
+    def _lockstep_send(self) -> None:
+        self._publish_step()
+        self.published_at = self.last_send = time.monotonic()
+
+    def _lockstep_watch(self) -> None:
+        now = time.monotonic()
+        if not self.started:
+            # step 0 goes out once the estimator listens and the controller can answer
+            if self._suite_ready():
+                self.started = True
+                self._lockstep_send()
+            return
+        if now - self.published_at > self.values['lockstep_timeout_s']:
+            self.lockstep_timeouts += 1
+            self.get_logger().warn(f'no command for step {self.plant.k} within '
+                                   f"{self.values['lockstep_timeout_s']} s; stepping with the last one",
+                                   throttle_duration_sec=1.0)
+            self._advance()
+            self._lockstep_send()
+        elif now - self.last_send > LOCKSTEP_RESEND_S:
+            # same step again: estimator and controller answer a repeated stamp idempotently
+            self.lockstep_resends += 1
+            self._publish_step()
+            self.last_send = now
+
+    def _suite_ready(self) -> bool:
+        return bool(self.meas_pub.get_subscription_count() and self.count_publishers(TOPIC_COMMAND))
+
+    def _realtime_tick(self) -> None:
+        if not self.started:
+            if not self._suite_ready():
+                return  # the plant waits at its initial state until estimator and controller are there
+            self.started = True
+            self.t0_ns = self.get_clock().now().nanoseconds
+            self._publish_step()
+            return
+        elapsed_ns = self.get_clock().now().nanoseconds - self.t0_ns
+        behind = int(round(elapsed_ns / self.Ts_ns)) - self.plant.k
+        if behind > MAX_CATCH_UP_STEPS:
+            # a long stall: the plant moves on through it, but only the last step is published
+            self.skipped_steps += behind - 1
+            for _ in range(behind - 1):
+                self._advance()
+            behind = 1
+        for _ in range(behind):
+            self._advance()
+            self._publish_step()
+
+    def diagnostic_status(self):
+        rate = self.stats.rate_hz()
+        values = {
+            'loop_rate_hz': rate, 'target_rate_hz': 1.0 / self.values['Ts'], 'step': self.plant.k,
+            'sim_time_s': self.plant.t, 'deadline_misses': self.stats.deadline_misses,
+            'max_period_ms': 1e3 * self.stats.max_period_s, 'commands_received': self.commands_received,
+            'time_mode': self.values['time_mode'],
+        }
+        if self.lockstep:
+            values.update(lockstep_resends=self.lockstep_resends, lockstep_timeouts=self.lockstep_timeouts)
+            level = WARN if self.lockstep_timeouts else OK
+            return level, 'waiting for the suite' if not self.started else 'stepping', values
+        values['skipped_steps'] = self.skipped_steps
+        if not self.started:
+            return WARN, 'waiting for estimator and controller', values
+        if self.commands_received == 0:
+            return WARN, 'no command received yet', values
+        if rate < 0.9 / self.values['Ts']:
+            return ERROR if rate < 0.5 / self.values['Ts'] else WARN, f'loop rate {rate:.1f} Hz', values
+        return OK, 'stepping', values
+
+
+def main(args=None) -> int:
+    """Entry point of `ros2 run uav_payload_sim sim_node`."""
+    return run(SimNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
