@@ -69,11 +69,11 @@ class User:
             self.executor.spin_once(timeout_sec=min(0.05, max(0.0, end - time.monotonic())))
 
     def wait_ready(self, timeout_s: float, alive) -> bool:
-        """Until commands flow and the controller listens to setpoints."""
+        """Until commands flow and the controller and the recorder listen to setpoints."""
         end = time.monotonic() + timeout_s
         while time.monotonic() < end and alive():
             self.spin(0.1)
-            if self.commands > 5 and self.pub.get_subscription_count() > 0 and self.stamp_s is not None:
+            if self.commands > 5 and self.pub.get_subscription_count() >= 2 and self.stamp_s is not None:
                 return True
         return False
 

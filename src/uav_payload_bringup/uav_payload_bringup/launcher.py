@@ -14,13 +14,16 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import yaml
 from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 
-#: (package, executable) of each node, in start order; the recorder first so it misses nothing.
+#: (package, executable) of each node, in start order: the recorder first, the sim last, once the
+#: recorder hears the others, so that the bag misses nothing.
 NODES = (
     ('uav_payload_bringup', 'recorder_node'),
     ('uav_payload_estimation', 'estimator_node'),
@@ -28,6 +31,7 @@ NODES = (
     ('uav_payload_sim', 'sim_node'),
 )
 STOP_TIMEOUT_S = 10.0
+RECORDER_READY_TIMEOUT_S = 30.0
 
 
 class LaunchError(RuntimeError):
@@ -56,18 +60,31 @@ class SuiteConfig:
     record: bool = True
     bag_directory: Path = Path('bags')
     bag_name: str = ''
-    extra_ros_args: dict[str, list[str]] = field(default_factory=dict)  # executable -> extra --ros-args
+    overrides: dict[str, dict] = field(default_factory=dict)  # node name -> parameters to set
 
-    def ros_args(self, executable: str) -> list[str]:
+    def node_overrides(self) -> dict[str, dict]:
+        """What the launcher sets per node, on top of the params file (and of `overrides`)."""
+        out: dict[str, dict] = {name: {} for _, name in NODES}
+        if self.lockstep:
+            out['sim_node'].update(time_mode='lockstep', start_delay_s=0.5)
+            for name in ('estimator_node', 'controller_node', 'recorder_node'):
+                out[name]['use_sim_time'] = True
+        out['sim_node']['start_subscribers'] = 2 if self.record else 1
+        if self.record:
+            out['recorder_node'].update(bag_directory=str(self.bag_directory), bag_name=self.bag_name,
+                                        params_file=str(self.params_file))
+        for name, values in self.overrides.items():
+            out.setdefault(name, {}).update(values)
+        return {name: values for name, values in out.items() if values}
+
+    def ros_args(self, executable: str, overrides_file: Path | None) -> list[str]:
+        # A second params file, not -p: rcl lets a node's own section of the first file win over -p.
         args = ['--ros-args', '--params-file', str(self.params_file)]
+        if overrides_file is not None:
+            args += ['--params-file', str(overrides_file)]
         if self.namespace:
             args += ['-r', f'__ns:=/{self.namespace.strip("/")}']
-        if self.lockstep:
-            args += ['-p', 'time_mode:=lockstep'] if executable == 'sim_node' else ['-p', 'use_sim_time:=true']
-        if executable == 'recorder_node':
-            args += ['-p', f'bag_directory:={self.bag_directory}', '-p', f'bag_name:={self.bag_name}',
-                     '-p', f'params_file:={self.params_file}']
-        return args + self.extra_ros_args.get(executable, [])
+        return args
 
 
 class Suite:
@@ -92,13 +109,19 @@ class Suite:
 
     def start(self) -> None:
         """Start every node; LaunchError if one cannot be started."""
+        self._tmp = tempfile.TemporaryDirectory(prefix='uav_payload_launch_')
+        overrides_file = Path(self._tmp.name) / 'overrides.yaml'
+        overrides_file.write_text(yaml.safe_dump(
+            {f'/**/{name}': {'ros__parameters': values} for name, values in self.config.node_overrides().items()}))
         commands = []
         for package, executable in NODES:
             if executable == 'recorder_node' and not self.config.record:
                 continue
             commands.append((executable, [str(executable_path(package, executable)),
-                                          *self.config.ros_args(executable)]))
+                                          *self.config.ros_args(executable, overrides_file)]))
         for executable, cmd in commands:
+            if executable == 'sim_node' and self.config.record:
+                self._wait_for_recorder()
             out = None
             if self.log_dir is not None:
                 self.log_dir.mkdir(parents=True, exist_ok=True)
@@ -106,26 +129,61 @@ class Suite:
             # own session: Ctrl-C reaches the launcher only, which stops the nodes in order
             self.processes[executable] = subprocess.Popen(cmd, env=self.env, stdout=out, stderr=subprocess.STDOUT
                                                           if out else None, start_new_session=True)
-            if executable == 'recorder_node':
-                time.sleep(0.3)
+
+    def _wait_for_recorder(self) -> None:
+        """Until the recorder hears the estimator and the controller (from its diagnostics), so that the
+        bag has the run from its first step: DDS discovery here sometimes takes seconds for one pair."""
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        context = rclpy.Context()
+        rclpy.init(context=context, domain_id=None)
+        node = rclpy.create_node('suite_launcher', context=context,
+                                 namespace=('/' + self.config.namespace.strip('/')) if self.config.namespace else None)
+        ready = []
+
+        def on_diagnostics(msg) -> None:
+            for status in msg.status:
+                if status.name.endswith('recorder_node'):
+                    values = {kv.key: kv.value for kv in status.values}
+                    heard = [k for k, v in values.items() if k.startswith('publishers ') and v != '0']
+                    if any(k.endswith('uav_payload/command') for k in heard) and \
+                            any(k.endswith('uav_payload/state_estimate') for k in heard):
+                        ready.append(True)
+
+        node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 10)
+        executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        deadline = time.monotonic() + RECORDER_READY_TIMEOUT_S
+        try:
+            while not ready and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.1)
+                if self.dead():
+                    raise LaunchError(f'node(s) died while starting: {self.dead()}')
+        finally:
+            executor.shutdown()
+            node.destroy_node()
+            rclpy.try_shutdown(context=context)
+        if not ready:
+            raise LaunchError(f'the recorder did not hear the estimator and the controller within '
+                              f'{RECORDER_READY_TIMEOUT_S:g} s')
 
     def dead(self) -> dict[str, int]:
         """Nodes that exited, with their exit codes."""
         return {name: p.returncode for name, p in self.processes.items() if p.poll() is not None}
 
     def stop(self) -> dict[str, int]:
-        """SIGINT to every node, the recorder last so that the bag gets everything; returns exit codes."""
+        """SIGINT to every node and wait: the sim first (no step without its command), the recorder
+        last (the bag gets everything); returns exit codes."""
         self.stopping = True
-        nodes = [n for n in self.processes if n != 'recorder_node']
-        for name in nodes:
-            if self.processes[name].poll() is None:
-                self.processes[name].send_signal(signal.SIGINT)
-        codes = {name: self._wait(self.processes[name]) for name in nodes}
-        recorder = self.processes.get('recorder_node')
-        if recorder is not None:
-            if recorder.poll() is None:
-                recorder.send_signal(signal.SIGINT)
-            codes['recorder_node'] = self._wait(recorder)
+        order = [n for n in ('sim_node', 'controller_node', 'estimator_node', 'recorder_node') if n in self.processes]
+        codes = {}
+        for group in (order[:1], order[1:-1], order[-1:]) if len(order) > 2 else ([n] for n in order):
+            for name in group:
+                if self.processes[name].poll() is None:
+                    self.processes[name].send_signal(signal.SIGINT)
+            for name in group:
+                codes[name] = self._wait(self.processes[name])
         return codes
 
     @staticmethod

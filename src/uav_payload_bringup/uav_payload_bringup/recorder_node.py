@@ -17,7 +17,7 @@ from sensor_msgs.msg import JointState
 
 from uav_payload_sim.bag import BagWriteError, SuiteBagWriter
 from uav_payload_sim.node_support import (
-    OK, QOS_DEPTH, TOPIC_COMMAND, TOPIC_DIAGNOSTICS, TOPIC_ESTIMATE, TOPIC_MEASUREMENT, TOPIC_SETPOINT, TOPIC_STATE,
+    OK, TOPIC_COMMAND, TOPIC_DIAGNOSTICS, TOPIC_ESTIMATE, TOPIC_MEASUREMENT, TOPIC_SETPOINT, TOPIC_STATE,
     ParameterError, SuiteNode, run,
 )
 from uav_payload_sim.parameters import ParamSpec
@@ -30,6 +30,9 @@ RECORDER_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('params_file', '', '', 'parameters file to keep with the bag (params.yaml in the bag folder)',
               kind='str', read_only=True),
 )
+
+#: Deep queues: in lockstep the suite may outrun the recorder for a moment, and a full queue drops.
+RECORDER_QUEUE_DEPTH = 2000
 
 TOPICS = {
     TOPIC_STATE: JointState, TOPIC_MEASUREMENT: JointState, TOPIC_ESTIMATE: JointState,
@@ -61,8 +64,10 @@ class RecorderNode(SuiteNode):
         except (BagWriteError, OSError) as exc:
             raise ParameterError(f'recorder_node: {exc}') from None
         self.counts: dict[str, int] = {}
+        self.subscriptions_by_topic = {}
         for topic, msg_type in TOPICS.items():
-            self.create_subscription(msg_type, topic, self._writer_for(resolved[topic]), QOS_DEPTH, raw=True)
+            self.subscriptions_by_topic[resolved[topic]] = self.create_subscription(msg_type, topic, self._writer_for(resolved[topic]), RECORDER_QUEUE_DEPTH,
+                                     raw=True)
         self.closed = False
         self.get_logger().info(f'recording to {self.path}')
 
@@ -82,7 +87,10 @@ class RecorderNode(SuiteNode):
             self.log_info(f'bag closed: {self.path} ({sum(self.counts.values())} messages)')
 
     def diagnostic_status(self):
-        return OK, f'recording to {self.path}', {f'messages {k}': v for k, v in sorted(self.counts.items())}
+        values = {f'messages {k}': v for k, v in sorted(self.counts.items())}
+        values.update({f'publishers {k}': sub.get_publisher_count()
+                       for k, sub in sorted(self.subscriptions_by_topic.items())})
+        return OK, f'recording to {self.path}', values
 
 
 def main(args=None) -> int:

@@ -49,6 +49,9 @@ class EstimatorNode(SuiteNode):
         self.create_subscription(JointState, TOPIC_MEASUREMENT, self._on_measurement, QOS_DEPTH)
         self.create_subscription(WrenchStamped, TOPIC_COMMAND, self._on_command, QOS_DEPTH)
         self.on_parameters_change(self._apply)
+        self.sim_time = bool(self.get_parameter('use_sim_time').value)
+        self.u_stamp_ns = -1
+        self.pending: JointState | None = None
         self.stall_guard = StallGuard(v['Ts'])
         self.create_timer(v['Ts'], self._watch_measurements, clock=steady_clock())
         self.get_logger().info(f"H-infinity Kalman filter, theta = {v['theta']}, {self.inputs} inputs")
@@ -65,8 +68,23 @@ class EstimatorNode(SuiteNode):
                                        msg.wrench.torque.x, self.inputs, self.physical)
         except CommandError as exc:
             self.reject(TOPIC_COMMAND, str(exc))
+            return
+        self.u_stamp_ns = stamp_ns(msg)
+        if self.pending is not None and self.u_stamp_ns >= self.last_measurement_stamp_ns:
+            pending, self.pending = self.pending, None
+            self._on_measurement(pending)
 
     def _on_measurement(self, msg: JointState) -> None:
+        # Under simulated time the sim steps only once the command of the last step exists: wait for it,
+        # as it may reach us after the next measurement, so that every run predicts with the same input.
+        if (self.sim_time and self.filter is not None and self.last_measurement_stamp_ns is not None
+                and self.u_stamp_ns < self.last_measurement_stamp_ns
+                and stamp_ns(msg) > self.last_measurement_stamp_ns):
+            self.pending = msg
+            return
+        self._process_measurement(msg)
+
+    def _process_measurement(self, msg: JointState) -> None:
         try:
             y, _ = parse_joint_state(msg, with_velocity=False)
         except MessageError as exc:
@@ -118,7 +136,7 @@ class EstimatorNode(SuiteNode):
     def _watch_measurements(self) -> None:
         # Under simulated time (lockstep) the sim waits for us: a gap there is not a lost measurement.
         on_time = self.stall_guard.on_time()
-        if self.filter is None or self.get_parameter('use_sim_time').value:
+        if self.filter is None or self.sim_time:
             return
         if not on_time:
             self.last_measurement_wall = self.get_clock().now().nanoseconds

@@ -149,5 +149,11 @@ SIM_PARAMETERS: tuple[ParamSpec, ...] = (
               kind='str', choices=('realtime', 'lockstep'), read_only=True),
     ParamSpec('lockstep_timeout_s', 2.0, 's',
               'lockstep: how long to wait for a command before stepping with the last one', low=0.01, high=600.0),
+    ParamSpec('start_subscribers', 1, '',
+              'the first step waits until this many subscribers (estimator, recorder, ...) take the '
+              'measurements and a controller publishes commands', kind='int', low=0, high=100, read_only=True),
+    ParamSpec('start_delay_s', 0.0, 's',
+              'then waits this long more, for the rest of discovery (the launcher sets 1 s in lockstep)',
+              low=0.0, high=60.0, read_only=True),
 )
 

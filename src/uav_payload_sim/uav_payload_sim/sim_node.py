@@ -53,6 +53,7 @@ class SimNode(SuiteNode):
         self.lockstep_timeouts = 0
         self.skipped_steps = 0
         self.started = False
+        self.ready_since = None
         if self.lockstep:
             self.clock_pub = self.create_publisher(Clock, '/clock', QOS_DEPTH)
             self.t0_ns = 0
@@ -136,7 +137,13 @@ class SimNode(SuiteNode):
             self.last_send = now
 
     def _suite_ready(self) -> bool:
-        return bool(self.meas_pub.get_subscription_count() and self.count_publishers(TOPIC_COMMAND))
+        now = time.monotonic()
+        if self.ready_since is None:
+            if (self.meas_pub.get_subscription_count() >= self.values['start_subscribers']
+                    and self.count_publishers(TOPIC_COMMAND) > 0):
+                self.ready_since = now
+            return False
+        return now - self.ready_since >= self.values['start_delay_s']
 
     def _realtime_tick(self) -> None:
         if not self.started:

@@ -1,0 +1,71 @@
+"""Fixtures for tests that start the real node processes: an isolated DDS domain per test session
+and an rclpy node in the test process."""
+
+import os
+import random
+import time
+
+import pytest
+import rclpy
+
+from uav_payload_bringup.launcher import Suite, SuiteConfig
+
+from ..conftest import PARAMS_FILE
+
+
+@pytest.fixture(scope='session', autouse=True)
+def ros_domain():
+    """A DDS domain of our own, so that concurrent runs on the machine do not hear each other."""
+    os.environ['ROS_DOMAIN_ID'] = str(random.Random(os.getpid()).randint(100, 200))
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    yield
+
+
+@pytest.fixture
+def ros_node(ros_domain):
+    """An rclpy node in its own context, spun by the helpers below."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node(f'test_{os.getpid()}_{random.randint(0, 10**6)}', context=context)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    node.spin_for = lambda seconds: spin_for(executor, seconds)
+    node.spin_until = lambda predicate, timeout: spin_until(executor, predicate, timeout)
+    yield node
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown(context=context)
+
+
+def spin_for(executor, seconds):
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=min(0.02, max(0.0, end - time.monotonic())))
+
+
+def spin_until(executor, predicate, timeout):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        executor.spin_once(timeout_sec=0.02)
+    return predicate()
+
+
+@pytest.fixture
+def start_suite(tmp_path):
+    """start_suite(lockstep=..., record=..., extra=...) -> a running Suite, stopped after the test."""
+    suites = []
+
+    def start(lockstep=False, record=True, extra=None, params_file=PARAMS_FILE, name='run'):
+        config = SuiteConfig(params_file, lockstep=lockstep, record=record, bag_directory=tmp_path / 'bags',
+                             bag_name=name, overrides=extra or {})
+        suite = Suite(config, log_dir=tmp_path / f'logs_{name}')
+        suite.start()
+        suites.append(suite)
+        return suite
+
+    yield start
+    for suite in suites:
+        if not suite.stopping:
+            suite.stop()

@@ -1,0 +1,135 @@
+"""The node suite as real processes: lockstep convergence read back from the bag, determinism,
+executables resolved as `ros2 run` does, the stale-estimate failsafe."""
+
+import math
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PointStamped, WrenchStamped
+from sensor_msgs.msg import JointState
+
+from uav_payload_bringup.launcher import NODES, executable_path
+from uav_payload_sim.bagread import read_suite_topics
+
+
+def wait_for_commands(node, timeout=60.0):
+    seen = []
+    sub = node.create_subscription(WrenchStamped, 'uav_payload/command', seen.append, 10)
+    assert node.spin_until(lambda: len(seen) > 3, timeout), 'the suite sent no command'
+    node.destroy_subscription(sub)
+
+
+def publish_setpoint(node, y, z, subscribers=2):
+    """Publish once the controller (and the recorder) listen."""
+    pub = node.create_publisher(PointStamped, 'uav_payload/setpoint', 10)
+    assert node.spin_until(lambda: pub.get_subscription_count() >= subscribers, 30.0)
+    msg = PointStamped()
+    msg.point.y, msg.point.z = y, z
+    pub.publish(msg)
+    node.spin_for(0.2)
+    return pub
+
+
+def sim_time_reaches(node, seconds, timeout):
+    latest = {}
+    sub = node.create_subscription(JointState, 'uav_payload/state',
+                                   lambda m: latest.update(t=m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec), 10)
+    ok = node.spin_until(lambda: latest.get('t', 0.0) >= seconds, timeout)
+    node.destroy_subscription(sub)
+    return ok
+
+
+def test_every_executable_resolves_through_the_ament_index():
+    for package, executable in NODES:
+        path = executable_path(package, executable)
+        assert path.parent.name == package and path.parent.parent.name == 'lib'
+        first = path.read_text().splitlines()[0]
+        assert first.startswith('#!') and 'python' in first
+
+
+def current_stamp(node):
+    latest = {}
+    sub = node.create_subscription(JointState, 'uav_payload/state',
+                                   lambda m: latest.update(t=m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec), 10)
+    node.spin_until(lambda: 't' in latest, 10.0)
+    node.destroy_subscription(sub)
+    return latest['t']
+
+
+def check_lockstep_bag(suite):
+    codes = suite.stop()
+    assert all(c == 0 for c in codes.values()), codes
+    topics = read_suite_topics(suite.bag_path)
+    state, cmd, est = topics['state'], topics['command'], topics['state_estimate']
+    assert not topics['truncated']
+    assert np.all(np.isfinite(cmd.wrench)) and set(cmd.frame_id) == {'uav_body'}
+    # no step lost (a step re-sent while its command was late shows up twice)
+    np.testing.assert_allclose(np.diff(np.unique(state.stamp_s)), 0.01, atol=1e-9)
+    # each command is stamped with an estimate's stamp, which is a step's stamp (the sim's last message
+    # may be lost with its process at shutdown: compare up to the sim's last recorded step)
+    inner = state.stamp_s[-1] - 0.005
+    assert set(np.round(cmd.stamp_s[cmd.stamp_s < inner], 6)) <= set(np.round(est.stamp_s, 6))
+    assert set(np.round(est.stamp_s[est.stamp_s < inner], 6)) <= set(np.round(state.stamp_s, 6))
+    sim = [d for d in topics['diagnostics'] if d.name.endswith('sim_node')]
+    assert sim and sim[-1].values['lockstep_timeouts'] == '0'
+    return topics
+
+
+def test_lockstep_run_reaches_a_setpoint_published_on_the_topic(ros_node, start_suite):
+    suite = start_suite(lockstep=True, name='topic')
+    wait_for_commands(ros_node)
+    publish_setpoint(ros_node, 0.5, 1.5)
+    t_set = current_stamp(ros_node)
+    assert sim_time_reaches(ros_node, t_set + 9.0, 240.0), 'lockstep simulation stalled'
+    topics = check_lockstep_bag(suite)
+    state = topics['state']
+    assert [tuple(v) for v in topics['setpoint'].yz] == [(0.5, 1.5)]
+    final = state.position[state.stamp_s > t_set + 8.0]
+    assert np.abs(final[:, 0] - 0.5).max() < 0.02 and np.abs(final[:, 1] - 1.5).max() < 0.02
+    assert np.abs(final[:, 2]).max() < 0.02
+
+
+def dedupe(series):
+    _, first = np.unique(series.stamp_s, return_index=True)
+    return type(series)(series.stamp_s[first], series.log_s[first], series.position[first], series.velocity[first])
+
+
+def test_two_lockstep_runs_with_the_same_seed_give_the_same_states(ros_node, start_suite):
+    runs = []
+    for name in ('b', 'c'):
+        suite = start_suite(lockstep=True, name=name,
+                            extra={'controller_node': {'initial_setpoint': [0.8, 2.0]}})
+        assert sim_time_reaches(ros_node, 4.0, 240.0), 'lockstep simulation stalled'
+        runs.append(check_lockstep_bag(suite)['state'])
+    a, b = (dedupe(r) for r in runs)
+    n = min(len(a.stamp_s), len(b.stamp_s))
+    assert n > 350
+    np.testing.assert_array_equal(a.stamp_s[:n], b.stamp_s[:n])
+    np.testing.assert_array_equal(a.position[:n], b.position[:n])
+    np.testing.assert_array_equal(a.velocity[:n], b.velocity[:n])
+    assert a.position[n - 1, 0] > 0.5  # it did move towards the setpoint
+
+
+def test_killing_the_estimator_brings_a_hover_command_within_100_ms(ros_node, start_suite):
+    suite = start_suite(record=False, name='failsafe')
+    wait_for_commands(ros_node)
+    publish_setpoint(ros_node, 0.3, 1.2, subscribers=1)
+    ros_node.spin_for(1.0)
+    commands = []
+    ros_node.create_subscription(WrenchStamped, 'uav_payload/command',
+                                 lambda m: commands.append((time.monotonic(), m)), 10)
+    ros_node.spin_for(0.3)
+    suite.processes['estimator_node'].send_signal(signal.SIGKILL)
+    killed_at = time.monotonic()
+    hover = 1.3 * 9.81
+    assert ros_node.spin_until(lambda: any(t > killed_at and m.wrench.force.z == pytest.approx(hover)
+                                           and m.wrench.torque.x == 0.0 for t, m in commands), 5.0)
+    first_hover = min(t for t, m in commands if t > killed_at and m.wrench.force.z == pytest.approx(hover))
+    assert first_hover - killed_at < 0.1
+    ros_node.spin_for(0.5)
+    late = [m for t, m in commands if t > first_hover + 0.05]
+    assert late and all(m.wrench.force.z == pytest.approx(hover) for m in late)  # it keeps holding
+    assert suite.processes['controller_node'].poll() is None and suite.processes['sim_node'].poll() is None
