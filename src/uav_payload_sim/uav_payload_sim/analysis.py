@@ -38,9 +38,32 @@ def _state_matrix(series: JointSeries) -> np.ndarray:
     return x
 
 
+def _finite_rows(series):
+    """(series without its rows that hold a non-finite value, how many rows were dropped)."""
+    values = series.wrench if isinstance(series, CommandSeries) else (
+        series.yz if isinstance(series, SetpointSeries) else np.hstack([series.position, series.velocity]))
+    keep = np.all(np.isfinite(values), axis=1)
+    if keep.all():
+        return series, 0
+    if isinstance(series, CommandSeries):
+        kept = CommandSeries(series.stamp_s[keep], series.log_s[keep],
+                             [f for f, k in zip(series.frame_id, keep) if k], series.wrench[keep])
+    elif isinstance(series, SetpointSeries):
+        kept = SetpointSeries(series.stamp_s[keep], series.log_s[keep], series.yz[keep])
+    else:
+        kept = JointSeries(series.stamp_s[keep], series.log_s[keep], series.position[keep], series.velocity[keep])
+    return kept, int(np.count_nonzero(~keep))
+
+
 def analyse_topics(topics: dict, period_s: float = 0.01) -> dict:
     """The analysis of read_suite_topics() output."""
-    out: dict = {'truncated': bool(topics.get('truncated')), 'missing_topics': [], 'not_computed': []}
+    out: dict = {'truncated': bool(topics.get('truncated')), 'missing_topics': [], 'not_computed': [],
+                 'malformed_messages': dict(topics.get('malformed', {})), 'non_finite_messages': {}}
+    topics = dict(topics)
+    for key in ('state', 'measurement', 'state_estimate', 'command', 'setpoint'):
+        if key in topics:
+            topics[key], dropped = _finite_rows(topics[key])
+            out['non_finite_messages'][key] = dropped
     for key in ('state', 'measurement', 'state_estimate', 'command', 'setpoint'):
         if key not in topics:
             out['missing_topics'].append(key)
@@ -96,9 +119,6 @@ def analyse_topics(topics: dict, period_s: float = 0.01) -> dict:
         if series is not None:
             loop['topics'][key] = metrics.rate_metrics(series.log_s, period_s)
             loop['topics'][key]['missed_steps'] = metrics.missed_steps(series.stamp_s, period_s)
-            values = getattr(series, 'position', None)
-            values = series.wrench if values is None else values
-            loop['topics'][key]['non_finite_messages'] = int(np.count_nonzero(~np.all(np.isfinite(values), axis=1)))
     if cmd is not None:
         latency = cmd.log_s - cmd.stamp_s
         loop['measurement_to_command_latency_ms'] = metrics.percentiles(1e3 * latency)

@@ -144,7 +144,8 @@ def _joint_order(names: list[str]) -> list[int]:
 
 def read_suite_topics(path: str | Path) -> dict[str, object]:
     """{'state', 'measurement', 'state_estimate', 'command', 'setpoint'} -> series, for those present,
-    plus 'truncated' -> bool."""
+    plus 'truncated' -> bool, 'diagnostics' -> records and 'malformed' -> {topic key: messages skipped
+    for wrong joint names or lengths}. Non-finite values are kept (the analysis counts them)."""
     wanted = {'state': 'sensor_msgs/msg/JointState', 'measurement': 'sensor_msgs/msg/JointState',
               'state_estimate': 'sensor_msgs/msg/JointState', 'command': 'geometry_msgs/msg/WrenchStamped',
               'setpoint': 'geometry_msgs/msg/PointStamped'}
@@ -169,21 +170,43 @@ def read_suite_topics(path: str | Path) -> dict[str, object]:
             except Exception as exc:  # noqa: BLE001 - rosbags raises assorted errors on bad CDR
                 raise BagReadError(f'{path}: a {raw.msgtype} message on {raw.topic} does not deserialise: '
                                    f'{exc}') from None
-    out: dict[str, object] = {'truncated': truncated, 'diagnostics': diagnostics}
+    out: dict[str, object] = {'truncated': truncated, 'diagnostics': diagnostics, 'malformed': {}}
     for key, items in rows.items():
+        if wanted[key].endswith('JointState'):
+            kept = []
+            for log_ns, m in items:
+                try:
+                    order = _joint_order(list(m.name))
+                    pos = np.asarray(m.position, dtype=float)[order]
+                    vel = np.asarray(m.velocity, dtype=float)[order] if len(m.velocity) else np.zeros(0)
+                except (BagReadError, IndexError):
+                    continue
+                if len(m.position) != len(JOINT_NAMES) or len(m.velocity) not in (0, len(JOINT_NAMES)):
+                    continue
+                kept.append((log_ns, m, pos, vel))
+            if len(kept) != len(items):
+                out['malformed'][key] = len(items) - len(kept)
+            if not kept:
+                continue
+            # a topic is either with velocities (state, estimate) or without (measurement)
+            width = 4 if sum(len(v) for *_, v in kept) * 2 > 4 * len(kept) else 0
+            odd = sum(len(k[3]) != width for k in kept)
+            if odd:
+                out['malformed'][key] = out['malformed'].get(key, 0) + odd
+                kept = [k for k in kept if len(k[3]) == width]
+            if not kept:
+                continue
+            log = np.array([k[0] for k in kept]) * 1e-9
+            stamp = np.array([_stamp_ns(k[1].header) for k in kept]) * 1e-9
+            pos = np.array([k[2] for k in kept])
+            vel = np.array([k[3] for k in kept]).reshape(len(kept), width)
+            out[key] = JointSeries(stamp, log, pos, vel)
+            continue
         if not items:
             continue
         log = np.array([ns for ns, _ in items]) * 1e-9
         stamp = np.array([_stamp_ns(m.header) for _, m in items]) * 1e-9
-        if wanted[key].endswith('JointState'):
-            pos, vel = [], []
-            for _, m in items:
-                order = _joint_order(list(m.name))
-                pos.append(np.asarray(m.position)[order])
-                vel.append(np.asarray(m.velocity)[order] if len(m.velocity) else np.zeros(0))
-            width = 4 if all(len(v) for v in vel) else 0
-            out[key] = JointSeries(stamp, log, np.array(pos), np.array(vel).reshape(len(vel), width))
-        elif key == 'command':
+        if key == 'command':
             out[key] = CommandSeries(stamp, log, [m.header.frame_id for _, m in items],
                                      np.array([[m.wrench.force.y, m.wrench.force.z, m.wrench.torque.x]
                                                for _, m in items]))

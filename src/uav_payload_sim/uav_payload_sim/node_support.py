@@ -12,7 +12,7 @@ from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
@@ -155,12 +155,8 @@ class SuiteNode(Node):
     def _declare(self, spec: ParamSpec) -> Any:
         descriptor = ParameterDescriptor(description=spec.full_description(), read_only=spec.read_only,
                                          dynamic_typing=True)
-        # dynamic typing: `M: 1` in a params file is a valid mass; the spec checks the type
-        if spec.kind == 'float' and spec.low is not None and spec.high is not None:
-            descriptor.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
-                                                                  to_value=float(spec.high))]
-        elif spec.kind == 'int' and spec.low is not None and spec.high is not None:
-            descriptor.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=1)]
+        # Dynamic typing (`M: 1` in a params file is a valid mass) and no descriptor ranges: the spec
+        # checks type and range, so that every bad value gets the same one-line message.
         value = self.declare_parameter(spec.name, spec.default, descriptor).value
         return spec.validate(list(value) if spec.kind == 'float_array' else value)
 

@@ -1,0 +1,192 @@
+"""Bad input on every subscribed topic, parameter validation at start-up and at run time, and a
+recorder killed with SIGKILL."""
+
+import math
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped, WrenchStamped
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from sensor_msgs.msg import JointState
+
+from uav_payload_bringup.launcher import executable_path
+from uav_payload_sim.bagread import iter_messages, read_suite_topics
+
+from ..conftest import PARAMS_FILE
+from .test_suite import publish_setpoint, wait_for_commands
+
+NAN, INF = float('nan'), float('inf')
+
+
+def joint(names, position, velocity=(), stamp_s=None):
+    msg = JointState()
+    if stamp_s is not None:
+        msg.header.stamp.sec, msg.header.stamp.nanosec = int(stamp_s), int((stamp_s % 1) * 1e9)
+    msg.name, msg.position, msg.velocity = list(names), list(position), list(velocity)
+    return msg
+
+
+def wrench(frame, fy=0.0, fz=12.0, tx=0.0):
+    msg = WrenchStamped()
+    msg.header.frame_id = frame
+    msg.wrench.force.y, msg.wrench.force.z, msg.wrench.torque.x = fy, fz, tx
+    return msg
+
+
+def point(y, z):
+    msg = PointStamped()
+    msg.point.y, msg.point.z = y, z
+    return msg
+
+
+NAMES = ['y', 'z', 'theta', 'phi']
+BAD_JOINT_STATES = [
+    joint(NAMES, [NAN, 1.0, 0.0, 0.0], [0.0] * 4),
+    joint(NAMES, [0.0, INF, 0.0, 0.0], [0.0] * 4),
+    joint(NAMES, [0.0, 1.0, 0.0], [0.0] * 4),  # wrong length
+    joint(NAMES, [0.0, 1.0, 0.0, 0.0], [0.0] * 3),  # wrong velocity length (estimate)
+    joint(['y', 'z', 'psi', 'phi'], [0.0, 1.0, 0.0, 0.0], [0.0] * 4),  # unknown joint
+    joint(['y', 'z', 'theta'], [0.0, 1.0, 0.0], [0.0] * 3),  # missing joint
+    joint(NAMES, [0.0, 1.0, 0.0, 0.0], [0.0, NAN, 0.0, 0.0]),
+    joint(NAMES, [0.0, 1.0, 0.0, 0.0], [0.0] * 4, stamp_s=1.0),  # stamp far in the past
+]
+BAD_COMMANDS = [wrench('world'), wrench('uav_body', fz=NAN), wrench('uav_body', tx=INF), wrench('base_link')]
+BAD_SETPOINTS = [point(NAN, 1.0), point(0.0, INF), point(1e6, 1.0)]
+
+
+def test_bad_messages_on_every_topic_are_dropped_and_counted(ros_node, start_suite):
+    suite = start_suite(record=True, name='bad')
+    wait_for_commands(ros_node)
+    publish_setpoint(ros_node, 0.4, 1.4)
+    commands, diagnostics = [], {}
+    ros_node.create_subscription(WrenchStamped, 'uav_payload/command', commands.append, 100)
+    ros_node.create_subscription(
+        DiagnosticArray, '/diagnostics',
+        lambda m: diagnostics.update({s.name: {kv.key: kv.value for kv in s.values} for s in m.status}), 100)
+    pubs = {
+        'uav_payload/measurement': ros_node.create_publisher(JointState, 'uav_payload/measurement', 10),
+        'uav_payload/state_estimate': ros_node.create_publisher(JointState, 'uav_payload/state_estimate', 10),
+        'uav_payload/command': ros_node.create_publisher(WrenchStamped, 'uav_payload/command', 10),
+        'uav_payload/setpoint': ros_node.create_publisher(PointStamped, 'uav_payload/setpoint', 10),
+    }
+    assert ros_node.spin_until(lambda: all(p.get_subscription_count() > 0 for p in pubs.values()), 20.0)
+    for _ in range(3):
+        for msg in BAD_JOINT_STATES:
+            pubs['uav_payload/measurement'].publish(msg)
+            pubs['uav_payload/state_estimate'].publish(msg)
+        for msg in BAD_COMMANDS:
+            pubs['uav_payload/command'].publish(msg)
+        for msg in BAD_SETPOINTS:
+            pubs['uav_payload/setpoint'].publish(msg)
+        ros_node.spin_for(0.3)
+    ros_node.spin_for(2.5)  # a diagnostics period
+    assert not suite.dead(), suite.dead()
+    # our own bad commands come back on the topic: judge the controller's only (frame uav_body, finite f)
+    ours = [c for c in commands if c.header.frame_id == 'uav_body' and math.isfinite(c.wrench.force.z)
+            and math.isfinite(c.wrench.torque.x) and c.wrench.force.z != 12.0]
+    assert len(ours) > 100
+    for c in ours:
+        assert 3.0 <= c.wrench.force.z <= 30.0 and abs(c.wrench.torque.x) <= 2.0
+    rejected = {name.split(': ')[-1]: int(v.get('rejected_messages', 0)) for name, v in diagnostics.items()}
+    assert rejected['estimator_node'] >= 3 * 7 + 3 * 3  # bad measurements (all but the velocity one) + commands
+    assert rejected['controller_node'] >= 3 * 8 + 3 * 3  # every bad estimate and setpoint
+    assert rejected['sim_node'] >= 3 * 4
+    # the controller still holds the last valid setpoint, and the loop is still converging there
+    assert diagnostics['uav_payload: controller_node']['setpoint_y_m'] == '0.4'
+    codes = suite.stop()
+    assert all(c == 0 for c in codes.values()), codes
+    state = read_suite_topics(suite.bag_path)['state']
+    assert np.all(np.isfinite(state.position)) and abs(state.position[-1, 0] - 0.4) < 0.05
+
+
+def run_node(executable, package, *ros_args, timeout=30.0):
+    path = executable_path(package, executable)
+    return subprocess.run([str(path), '--ros-args', *ros_args], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize('node, package, args, message', [
+    ('controller_node', 'uav_payload_control', ['-p', 'rho:=1.0'], 'rho* = 2.5'),
+    ('controller_node', 'uav_payload_control', ['-p', 'r:=-0.1'], "parameter 'r'"),
+    ('controller_node', 'uav_payload_control', ['-p', 'Q_diag:=[1.0, 2.0]'], "parameter 'Q_diag' must have 8"),
+    ('estimator_node', 'uav_payload_estimation', ['-p', 'theta:=-1.0'], "parameter 'theta'"),
+    ('sim_node', 'uav_payload_sim', ['-p', 'M:=0.0'], "parameter 'M'"),
+    ('sim_node', 'uav_payload_sim', ['-p', 'inputs:=magic'], "parameter 'inputs' = 'magic'"),
+    ('sim_node', 'uav_payload_sim', ['-p', 'Ts:=fast'], "parameter 'Ts' must be a number"),
+])
+def test_a_bad_parameter_stops_the_node_with_one_clear_line(ros_domain, node, package, args, message):
+    result = run_node(node, package, *args)
+    assert result.returncode == 2, result.stderr
+    errors = [line for line in result.stderr.splitlines() if line.startswith('error:')]
+    assert len(errors) == 1 and message in errors[0], result.stderr
+    assert 'Traceback' not in result.stderr
+
+
+def set_parameter(node, client, name, value):
+    if isinstance(value, float):
+        pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+    elif isinstance(value, list):
+        pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=value)
+    else:
+        pv = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+    future = client.call_async(SetParameters.Request(parameters=[Parameter(name=name, value=pv)]))
+    assert node.spin_until(future.done, 10.0)
+    return future.result().results[0]
+
+
+def test_parameters_change_at_run_time_only_when_valid(ros_node, start_suite):
+    suite = start_suite(record=False, name='params')
+    wait_for_commands(ros_node)
+    ctl = ros_node.create_client(SetParameters, 'controller_node/set_parameters')
+    est = ros_node.create_client(SetParameters, 'estimator_node/set_parameters')
+    sim = ros_node.create_client(SetParameters, 'sim_node/set_parameters')
+    for client in (ctl, est, sim):
+        assert client.wait_for_service(timeout_sec=10.0)
+    below = set_parameter(ros_node, ctl, 'rho', 1.0)
+    assert not below.successful and 'rho* = 2.5' in below.reason
+    assert set_parameter(ros_node, ctl, 'rho', 20.0).successful
+    assert not set_parameter(ros_node, ctl, 'Q_diag', [1.0, -1.0] * 4).successful
+    assert not set_parameter(ros_node, ctl, 'm', 0.5).successful  # physical parameters are read-only
+    assert set_parameter(ros_node, est, 'theta', 0.002).successful
+    assert not set_parameter(ros_node, est, 'measurement_noise_std', [0.0, 0.0, 0.0, 0.0]).successful
+    assert set_parameter(ros_node, sim, 'wind_force_n', [0.2, 0.0]).successful
+    assert not set_parameter(ros_node, sim, 'Ts', 0.02).successful
+    diagnostics = {}
+    ros_node.create_subscription(
+        DiagnosticArray, '/diagnostics',
+        lambda m: diagnostics.update({s.name: {kv.key: kv.value for kv in s.values} for s in m.status}), 10)
+    assert ros_node.spin_until(lambda: 'uav_payload: controller_node' in diagnostics, 5.0)
+    assert diagnostics['uav_payload: controller_node']['rho'] == '20'
+    assert not suite.dead()
+
+
+def test_a_recorder_killed_with_sigkill_leaves_a_readable_bag(ros_node, tmp_path):
+    recorder = subprocess.Popen([str(executable_path('uav_payload_bringup', 'recorder_node')), '--ros-args',
+                                 '--params-file', str(PARAMS_FILE), '-p', f'bag_directory:={tmp_path}',
+                                 '-p', 'bag_name:=killed'])
+    pub = ros_node.create_publisher(JointState, 'uav_payload/state', 10)
+    try:
+        assert ros_node.spin_until(lambda: pub.get_subscription_count() > 0, 30.0)
+        sent = 0
+        t_end = time.monotonic() + 3.0
+        while time.monotonic() < t_end:
+            pub.publish(joint(NAMES, [sent * 0.01, 1.0, 0.0, 0.0], [0.0] * 4, stamp_s=100 + sent * 0.01))
+            sent += 1
+            ros_node.spin_for(0.01)
+    finally:
+        recorder.send_signal(signal.SIGKILL)
+        recorder.wait()
+    killed_at_stamp = 100 + (sent - 1) * 0.01
+    truncated, messages = iter_messages(tmp_path / 'killed')
+    assert truncated
+    states = [m for m in messages if m.topic == '/uav_payload/state']
+    topics = read_suite_topics(tmp_path / 'killed')
+    stamps = topics['state'].stamp_s
+    assert len(states) == len(stamps) > 100
+    # everything up to at most the last second before the kill is there, in order and complete
+    assert stamps[-1] > killed_at_stamp - 1.0
+    np.testing.assert_allclose(np.diff(stamps), 0.01, atol=1e-6)
