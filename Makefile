@@ -6,8 +6,8 @@ PY := $(VENV)/bin/python
 VENV_STAMP := $(VENV)/.installed
 WS := ros2_ws
 BUILD_STAMP := $(WS)/install/.built
-PACKAGES := uav_payload_sim uav_payload_control uav_payload_estimation
-PKG_SOURCES := $(shell find src -name '*.py' -o -name package.xml -o -name setup.cfg -o -name '*.launch.py' 2>/dev/null) $(wildcard config/*.yaml)
+PACKAGES := uav_payload_sim uav_payload_control uav_payload_estimation uav_payload_bringup
+PKG_SOURCES := $(shell find src -name setup.py -o -name package.xml -o -name setup.cfg -o -name '*.launch.py' 2>/dev/null) $(wildcard config/*.yaml)
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export PYTHONDONTWRITEBYTECODE := 1
 
@@ -34,11 +34,15 @@ $(BUILD_STAMP): $(VENV_STAMP) $(PKG_SOURCES)
 test: build
 	source $(WS)/install/setup.bash && $(PY) -m pytest -q tests
 
+# DURATION=60 make demo cuts the demo short; HOLD sets the seconds per setpoint.
+DURATION ?= 0
+HOLD ?= 8
 demo: build
-	source $(WS)/install/setup.bash && $(PY) -m uav_payload_sim.offline --params-file config/uav_payload.yaml --scenario all --inputs physical --bag bags/offline_demo
+	source $(WS)/install/setup.bash && $(PY) -m uav_payload_bringup.demo --params-file config/uav_payload.yaml \
+	  --hold $(HOLD) --duration $(DURATION)
 
 bench: build
-	source $(WS)/install/setup.bash && $(PY) benchmarks/bench_core.py
+	source $(WS)/install/setup.bash && $(PY) benchmarks/bench_core.py && $(PY) benchmarks/bench_live.py
 
 clean:
 	rm -rf $(VENV) $(WS)/build $(WS)/install $(WS)/log

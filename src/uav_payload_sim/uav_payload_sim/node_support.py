@@ -11,6 +11,7 @@ from collections.abc import Callable, Iterable
 from typing import Any
 
 import rclpy
+import rclpy.executors
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
@@ -216,13 +217,21 @@ class SuiteNode(Node):
         self.diagnostics_pub.publish(msg)
 
 
+def make_executor():
+    """The executor of every node: the SingleThreadedExecutor. (rclpy's experimental EventsExecutor
+    would cost less CPU at 100 Hz, but in these wheels it spins a core and ignores Ctrl-C.)"""
+    return rclpy.executors.SingleThreadedExecutor()
+
+
 def run(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """Init rclpy, build the node, spin until Ctrl-C or shutdown; a bad parameter ends it with one line."""
     rclpy.init(args=args if args is not None else sys.argv)
     node = None
     try:
         node = node_factory()
-        rclpy.spin(node)
+        executor = make_executor()
+        executor.add_node(node)
+        executor.spin()
     except ParameterError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2

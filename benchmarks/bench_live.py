@@ -1,0 +1,66 @@
+"""Live real-time loop figures (make bench): the suite as separate processes in real time for
+60 s (BENCH_LIVE_SECONDS), setpoints changed by topic, figures read back from the recorded bag."""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from uav_payload_bringup.demo import User
+from uav_payload_bringup.launcher import Suite, SuiteConfig
+from uav_payload_sim.analysis import analyse_bag
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process (s), from /proc."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def main() -> int:
+    seconds = float(os.environ.get('BENCH_LIVE_SECONDS', '60'))
+    with tempfile.TemporaryDirectory() as tmp:
+        suite = Suite(SuiteConfig(REPO / 'config' / 'uav_payload.yaml', bag_directory=Path(tmp)),
+                      log_dir=Path(tmp) / 'logs')
+        suite.start()
+        user = User('')
+        try:
+            if not user.wait_ready(60.0, lambda: not suite.dead()):
+                print(f'error: the suite did not come up: {suite.dead()}', file=sys.stderr)
+                return 1
+            cpu0 = {n: cpu_seconds(p.pid) for n, p in suite.processes.items()}
+            t0 = time.monotonic()
+            targets = [(1.0, 2.0), (-1.0, 2.5), (0.0, 1.5)]
+            k = 0
+            while time.monotonic() - t0 < seconds:
+                user.publish(*targets[k % len(targets)])
+                k += 1
+                user.spin(min(10.0, seconds - (time.monotonic() - t0)))
+            wall = time.monotonic() - t0
+            cpu = {n: (cpu_seconds(p.pid) - cpu0[n]) / wall for n, p in suite.processes.items()}
+        finally:
+            user.close()
+            suite.stop()
+        result = analyse_bag(suite.bag_path)
+    loop = result['loop']
+    print(f'== live suite, real time, {wall:.0f} s, 4 processes (sim, estimator, controller, recorder) ==')
+    for name, m in loop['topics'].items():
+        print(f"  {name:15s} rate {m['rate_hz']:6.2f} Hz  period p50 {m['period_ms']['p50']:5.2f} ms  "
+              f"jitter p99 {m['jitter_ms']['p99']:5.2f} ms  max period {m['period_ms']['max']:6.1f} ms  "
+              f"gaps {m['gaps']}  missed steps {m['missed_steps']}")
+    lat = loop['measurement_to_command_latency_ms']
+    print(f"  measurement-to-command latency p50 {lat['p50']:.2f} ms, p99 {lat['p99']:.2f} ms, max {lat['max']:.1f} ms")
+    for name, d in sorted(loop['diagnostics_last'].items()):
+        if 'deadline_misses' in d:
+            print(f"  {name}: deadline misses {d['deadline_misses']}, max period {d.get('max_period_ms', 'n/a')} ms")
+    print('  CPU per process: ' + ', '.join(f'{n} {100 * c:.1f} %' for n, c in cpu.items()))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
