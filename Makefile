@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 VENV_STAMP := $(VENV)/.installed
 WS := ros2_ws
 BUILD_STAMP := $(WS)/install/.built
-PACKAGES := uav_payload_sim uav_payload_control uav_payload_estimation uav_payload_bringup
+PACKAGES := uav_payload_sim uav_payload_control uav_payload_estimation uav_payload_analysis uav_payload_bringup
 PKG_SOURCES := $(shell find src -name setup.py -o -name package.xml -o -name setup.cfg -o -name '*.launch.py' 2>/dev/null) $(wildcard config/*.yaml)
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export PYTHONDONTWRITEBYTECODE := 1
@@ -15,18 +15,23 @@ export PYTHONDONTWRITEBYTECODE := 1
 
 all: build
 
-venv: $(VENV_STAMP)
+venv: $(EDITABLE_STAMP)
 
 $(VENV_STAMP): requirements.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.txt
+	touch $@
+
+# The packages themselves, editable, so that the venv's python imports them without sourcing.
+EDITABLE_STAMP := $(VENV)/.editable
+$(EDITABLE_STAMP): $(VENV_STAMP) $(wildcard src/*/setup.py)
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps $(addprefix -e src/,$(PACKAGES))
 	touch $@
 
 build: $(BUILD_STAMP)
 
 # colcon runs with the venv's interpreter, so the installed executables' shebangs point at it.
-$(BUILD_STAMP): $(VENV_STAMP) $(PKG_SOURCES)
+$(BUILD_STAMP): $(EDITABLE_STAMP) $(PKG_SOURCES)
 	cd $(WS) && PATH=$(CURDIR)/$(VENV)/bin:$$PATH ../$(VENV)/bin/colcon --log-base log build \
 	  --base-paths src --symlink-install --executor sequential --event-handlers console_direct-
 	touch $@

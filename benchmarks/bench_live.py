@@ -11,7 +11,7 @@ from pathlib import Path
 
 from uav_payload_bringup.demo import User
 from uav_payload_bringup.launcher import Suite, SuiteConfig
-from uav_payload_sim.analysis import analyse_bag
+from uav_payload_analysis.analysis import analyse_bag
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -15,7 +15,7 @@ from rcl_interfaces.srv import SetParameters
 from sensor_msgs.msg import JointState
 
 from uav_payload_bringup.launcher import executable_path
-from uav_payload_sim.bagread import iter_messages, read_suite_topics
+from uav_payload_analysis.bagread import iter_messages, read_suite_topics
 
 from ..conftest import PARAMS_FILE
 from .test_suite import publish_setpoint, wait_for_commands

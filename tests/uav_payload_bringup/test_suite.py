@@ -12,7 +12,7 @@ from geometry_msgs.msg import PointStamped, WrenchStamped
 from sensor_msgs.msg import JointState
 
 from uav_payload_bringup.launcher import NODES, executable_path
-from uav_payload_sim.bagread import read_suite_topics
+from uav_payload_analysis.bagread import read_suite_topics
 
 
 def wait_for_commands(node, timeout=60.0):

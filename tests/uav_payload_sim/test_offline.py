@@ -5,7 +5,7 @@ import pytest
 from rosbags.highlevel import AnyReader
 
 from uav_payload_sim.bag import PARAMS_FILE_NAME, SUITE_TOPICS
-from uav_payload_sim.bagread import read_suite_topics
+from uav_payload_analysis.bagread import read_suite_topics
 from uav_payload_sim.layout import INPUT_CONVENTIONS
 from uav_payload_sim.offline import load_suite_parameters, main, run_closed_loop, write_run_bag
 from uav_payload_sim.scenarios import load_scenarios

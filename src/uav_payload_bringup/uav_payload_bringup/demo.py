@@ -13,8 +13,8 @@ import sys
 import time
 from pathlib import Path
 
-from uav_payload_sim.analysis import analyse_bag, format_tables
-from uav_payload_sim.bagread import BagReadError
+from uav_payload_analysis.analysis import analyse_bag, format_tables
+from uav_payload_analysis.bagread import BagReadError
 from uav_payload_sim.config import ConfigError
 from uav_payload_sim.scenarios import load_scenarios
 

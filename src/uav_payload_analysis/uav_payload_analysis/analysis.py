@@ -17,7 +17,7 @@ import numpy as np
 
 from . import metrics
 from .bagread import CommandSeries, JointSeries, SetpointSeries, read_suite_topics
-from .layout import JOINT_NAMES
+from uav_payload_sim.layout import JOINT_NAMES
 
 STATE_NAMES = ('y', 'ydot', 'z', 'zdot', 'theta', 'thetadot', 'phi', 'phidot')
 STATE_UNITS = ('m', 'm/s', 'm', 'm/s', 'rad', 'rad/s', 'rad', 'rad/s')

@@ -1,0 +1,1 @@
+"""Offline analysis of recorded uav-payload runs: metrics, figures, animation, report, comparison."""
