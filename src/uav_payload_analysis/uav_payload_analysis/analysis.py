@@ -15,19 +15,54 @@ from pathlib import Path
 
 import numpy as np
 
+from uav_payload_sim.bag import PARAMS_FILE_NAME
+from uav_payload_sim.config import ConfigError
+from uav_payload_sim.layout import JOINT_NAMES
+from uav_payload_sim.offline import load_suite_parameters
+
 from . import metrics
 from .bagread import CommandSeries, JointSeries, SetpointSeries, read_suite_topics
-from uav_payload_sim.layout import JOINT_NAMES
 
 STATE_NAMES = ('y', 'ydot', 'z', 'zdot', 'theta', 'thetadot', 'phi', 'phidot')
 STATE_UNITS = ('m', 'm/s', 'm', 'm/s', 'rad', 'rad/s', 'rad', 'rad/s')
 
 
-def command_inputs(cmd: CommandSeries) -> tuple[np.ndarray, tuple[str, ...]]:
-    """Command columns and their names: (f, tau) in the physical frame, else (Fy, Fz, tau)."""
+def command_inputs(cmd: CommandSeries, hover_force_n: float | None = None) -> tuple[np.ndarray, tuple[str, ...]]:
+    """Command columns and their names: (f, tau) in the physical frame (uav_body); in the world frame
+    the paper's (v1, v2, tau) when the controller's (M+m) g is known, else the world force (Fy, Fz, tau)."""
     if cmd.frame_id and all(f == 'uav_body' for f in cmd.frame_id):
         return cmd.wrench[:, 1:], ('lift_force_n', 'roll_torque_nm')
+    if hover_force_n is not None:
+        u = cmd.wrench.copy()
+        u[:, 1] -= hover_force_n
+        return u, ('v1_n', 'v2_n', 'roll_torque_nm')
     return cmd.wrench, ('force_y_n', 'force_z_n', 'roll_torque_nm')
+
+
+def lift_force(cmd: CommandSeries) -> np.ndarray:
+    """The lift force f (N) of every command: force.z (physical) or |(Fy, Fz)| (virtual)."""
+    physical = np.array([f == 'uav_body' for f in cmd.frame_id])
+    return np.where(physical, cmd.wrench[:, 1], np.hypot(cmd.wrench[:, 0], cmd.wrench[:, 1]))
+
+
+def bag_parameters(path: str | Path):
+    """The suite parameters kept with a bag (params.yaml in its folder), or (None, why not)."""
+    params_file = Path(path) / PARAMS_FILE_NAME
+    if not params_file.is_file():
+        return None, f'no {PARAMS_FILE_NAME} in the bag folder'
+    try:
+        return load_suite_parameters(params_file), ''
+    except ConfigError as exc:
+        return None, f'{PARAMS_FILE_NAME} unusable: {exc}'
+
+
+def saturated_mask(cmd: CommandSeries, limits: dict) -> np.ndarray:
+    """Commands at an actuator limit (lift force range or torque bound), within 1e-6."""
+    f = lift_force(cmd)
+    tau = np.abs(cmd.wrench[:, 2])
+    tol = 1e-6
+    return (f <= limits['lift_force_min_n'] + tol) | (f >= limits['lift_force_max_n'] - tol) | \
+        (tau >= limits['roll_torque_max_nm'] - tol)
 
 
 def _state_matrix(series: JointSeries) -> np.ndarray:
@@ -55,8 +90,9 @@ def _finite_rows(series):
     return kept, int(np.count_nonzero(~keep))
 
 
-def analyse_topics(topics: dict, period_s: float = 0.01) -> dict:
-    """The analysis of read_suite_topics() output."""
+def analyse_topics(topics: dict, period_s: float = 0.01, suite=None) -> dict:
+    """The analysis of read_suite_topics() output; suite: the run's SuiteParameters if known (for the
+    time saturated, the virtual inputs and the filter's consistency)."""
     out: dict = {'truncated': bool(topics.get('truncated')), 'missing_topics': [], 'not_computed': [],
                  'malformed_messages': dict(topics.get('malformed', {})), 'non_finite_messages': {}}
     topics = dict(topics)
@@ -91,11 +127,22 @@ def analyse_topics(topics: dict, period_s: float = 0.01) -> dict:
     else:
         out['not_computed'].append('segments (needs state and setpoint)')
 
+    hover = None
+    if suite is not None:
+        c = suite.controller
+        hover = (c['M'] + c['m']) * c['g']
     if cmd is not None and len(cmd.stamp_s) > 1:
-        u, names = command_inputs(cmd)
-        out['control'] = metrics.control_metrics(cmd.log_s, u, names)
+        u, names = command_inputs(cmd, hover)
+        saturated = saturated_mask(cmd, suite.controller) if suite is not None else None
+        out['control'] = metrics.control_metrics(cmd.log_s, u, names, saturated)
+        f = lift_force(cmd)
+        out['control']['lift_force_n'] = out['control'].get('lift_force_n') or {
+            'peak': float(f.max()), 'max': float(f.max()), 'min': float(f.min()),
+            'rms': float(np.sqrt(np.mean(f**2))), 'total_variation': float(np.abs(np.diff(f)).sum())}
         out['control']['inputs'] = list(names)
         out['control']['frames'] = sorted(set(cmd.frame_id))
+        if saturated is None:
+            out['not_computed'].append('time saturated (no parameters file with the actuator limits)')
     else:
         out['not_computed'].append('control (needs command)')
 
@@ -108,6 +155,12 @@ def analyse_topics(topics: dict, period_s: float = 0.01) -> dict:
             out['estimation'] = {'matched_samples': int(len(common)),
                                  'rms_error': {n: float(v) for n, v in zip(STATE_NAMES, rms)},
                                  'units': dict(zip(STATE_NAMES, STATE_UNITS))}
+            meas = topics.get('measurement')
+            if suite is not None and meas is not None:
+                out['estimation']['consistency'] = _consistency(meas, est, state, suite.estimator)
+            else:
+                out['not_computed'].append('filter consistency (needs measurement and the parameters file)')
+            out['not_computed'].append('NEES (the filter covariance is not recorded)')
         else:
             out['not_computed'].append('estimation (no common stamps of state and estimate)')
     else:
@@ -134,9 +187,35 @@ def analyse_topics(topics: dict, period_s: float = 0.01) -> dict:
     return out
 
 
-def analyse_bag(path: str | Path, period_s: float = 0.01) -> dict:
-    """analyse_topics() of a bag; BagReadError if it cannot be read at all."""
-    return analyse_topics(read_suite_topics(path), period_s)
+def _consistency(meas: JointSeries, est: JointSeries, state: JointSeries, estimator: dict) -> dict:
+    """Per measured channel: the RMS of the measurement noise actually in the bag (measurement - true)
+    and of the filter's position error, both divided by the standard deviation the filter assumes.
+    A consistent filter sees noise ratio about 1 and error ratio below 1."""
+    sigma = np.array(estimator['measurement_noise_std'])
+    ms = np.round(meas.stamp_s * 1e9).astype(np.int64)
+    ss = np.round(state.stamp_s * 1e9).astype(np.int64)
+    es = np.round(est.stamp_s * 1e9).astype(np.int64)
+    common, i_m, i_s = np.intersect1d(ms, ss, return_indices=True)
+    noise = np.sqrt(np.mean((meas.position[i_m] - state.position[i_s]) ** 2, axis=0)) / sigma
+    common, i_e, i_s = np.intersect1d(es, ss, return_indices=True)
+    error = np.sqrt(np.mean((est.position[i_e] - state.position[i_s]) ** 2, axis=0)) / sigma
+    return {'noise_to_assumed_std': dict(zip(JOINT_NAMES, map(float, noise))),
+            'error_to_assumed_std': dict(zip(JOINT_NAMES, map(float, error)))}
+
+
+def analyse_bag(path: str | Path, period_s: float | None = None) -> dict:
+    """analyse_topics() of a bag, with the parameters kept in its folder; BagReadError if it cannot
+    be read at all. period_s: the sampling period (default: the params file's Ts, else 0.01 s)."""
+    suite, why = bag_parameters(path)
+    if period_s is None:
+        period_s = suite.sim['Ts'] if suite is not None else 0.01
+    result = analyse_topics(read_suite_topics(path), period_s, suite)
+    result['bag'] = str(path)
+    result['period_s'] = period_s
+    result['inputs'] = suite.sim['inputs'] if suite is not None else None
+    if suite is None:
+        result['not_computed'].append(f'parameter-dependent metrics: {why}')
+    return result
 
 
 def _f(value, scale=1.0, fmt='.2f') -> str:
