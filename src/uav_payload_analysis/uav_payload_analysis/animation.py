@@ -42,10 +42,10 @@ def animate(topics: dict, path: Path, *, link_length_m: float = 0.8, fps: int = 
     all_y = np.concatenate([y, py, sp_yz[:, 0][np.isfinite(sp_yz[:, 0])]])
     all_z = np.concatenate([z, pz, sp_yz[:, 1][np.isfinite(sp_yz[:, 1])]])
     margin = UAV_HALF_SPAN_M + 0.3
-    fig, ax = plt.subplots(figsize=(5.6, 4.2))
+    fig, ax = plt.subplots(figsize=(6.0, 4.5))
     ax.set_xlim(all_y.min() - margin, all_y.max() + margin)
     ax.set_ylim(all_z.min() - margin, all_z.max() + margin)
-    ax.set_aspect('equal', adjustable='datalim')
+    ax.set_aspect('equal', adjustable='box')
     ax.set_xlabel('y [m]')
     ax.set_ylabel('z [m]')
     ax.grid(alpha=0.3)
@@ -72,10 +72,10 @@ def animate(topics: dict, path: Path, *, link_length_m: float = 0.8, fps: int = 
 
     anim = FuncAnimation(fig, draw, frames=n_frames, blit=False)
     path.parent.mkdir(parents=True, exist_ok=True)
-    anim.save(path, writer=PillowWriter(fps=fps), dpi=64)
+    anim.save(path, writer=PillowWriter(fps=fps), dpi=80)
     mp4 = None
     if writers.is_available('ffmpeg'):
         mp4 = path.with_suffix('.mp4')
-        anim.save(mp4, writer=writers["ffmpeg"](fps=fps), dpi=64)
+        anim.save(mp4, writer=writers["ffmpeg"](fps=fps), dpi=80)
     plt.close(fig)
     return {'path': str(path), 'frames': n_frames, 'fps': fps, 'speed': speed, 'mp4': str(mp4) if mp4 else None}

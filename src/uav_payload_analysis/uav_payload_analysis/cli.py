@@ -140,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
         print(format_tables(result))
         for note in result.get('not_computed', []):
             print(f'not computed: {note}')
-        print(f"report: {result['report'][1]}")
+        print(f"report: {Path(result['report'][1]).resolve()}")
     if not results:
         return 2
     if not single:

@@ -7,14 +7,12 @@ publishing on the setpoint topic (as a user would), recorded to a bag, then anal
 from __future__ import annotations
 
 import argparse
-import json
 import signal
 import sys
 import time
 from pathlib import Path
 
-from uav_payload_analysis.analysis import analyse_bag, format_tables
-from uav_payload_analysis.bagread import BagReadError
+from uav_payload_analysis.cli import main as analyze_main
 from uav_payload_sim.config import ConfigError
 from uav_payload_sim.scenarios import load_scenarios
 
@@ -159,16 +157,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f'error: node(s) died: {failed}; exit codes {codes}', file=sys.stderr)
         return 1
     print(f'bag: {suite.bag_path}')
-    try:
-        result = analyse_bag(suite.bag_path)
-    except BagReadError as exc:
-        print(f'error: {exc}', file=sys.stderr)
-        return 1
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / 'metrics.json').write_text(json.dumps(result, indent=2, default=str))
-    print(format_tables(result))
-    print(f'metrics: {args.out / "metrics.json"}')
-    return 0
+    print('analysing the bag (metrics, figures, animation, report) ...', flush=True)
+    return analyze_main([str(suite.bag_path), '--out', str(args.out)])
 
 
 if __name__ == '__main__':

@@ -1,0 +1,102 @@
+"""Metrics against signals with known answers, read back from bags written here."""
+
+import math
+
+import numpy as np
+import pytest
+
+from uav_payload_analysis import metrics
+from uav_payload_analysis.analysis import analyse_bag
+from uav_payload_analysis.bagread import read_suite_topics
+
+from .synthetic import TS, first_order_step, second_order_step, write_run, write_ros2_bag_record_style
+
+
+def test_first_order_step_has_its_known_rise_and_settling_times(tmp_path):
+    tau = 0.5
+    t, pos = first_order_step(tau)
+    result = analyse_bag(write_run(tmp_path / 'b', t, pos))
+    (seg,) = result['segments']
+    assert seg['rise_time_s'] == pytest.approx(tau * math.log(9), abs=TS)  # 10 % to 90 %
+    assert seg['settling_time_s'] == pytest.approx(tau * math.log(50), abs=TS)  # 2 % band of 1 m
+    assert seg['overshoot_percent'] == pytest.approx(0.0, abs=1e-9)
+    assert seg['steady_state_error_m'] < 1e-5 and seg['final_error_m'] < 1e-6
+
+
+def test_second_order_step_has_its_known_overshoot(tmp_path):
+    zeta = 0.5
+    t, pos = second_order_step(zeta, wn=3.0)
+    result = analyse_bag(write_run(tmp_path / 'b', t, pos))
+    expected = 100 * math.exp(-math.pi * zeta / math.sqrt(1 - zeta**2))  # 16.3 %
+    assert result['segments'][0]['overshoot_percent'] == pytest.approx(expected, rel=2e-3)
+
+
+def test_tiny_step_uses_the_absolute_settling_floor(tmp_path):
+    t, pos = first_order_step(0.5, step_m=0.05)
+    result = analyse_bag(write_run(tmp_path / 'b', t, pos, setpoints=[(0.0, 0.0, 0.05)]))
+    seg = result['segments'][0]
+    assert seg['settling_band_m'] == metrics.SETTLING_FLOOR_M
+    assert seg['settling_time_s'] == pytest.approx(0.5 * math.log(0.05 / 0.01), abs=TS)
+
+
+def test_sine_swing_rms_peak_and_decay(tmp_path):
+    t = np.arange(1001) * TS
+    pos = np.zeros((len(t), 4))
+    pos[:, 1] = 1.0
+    amplitude = 0.2
+    pos[:, 2] = amplitude * np.sin(2 * np.pi * 0.5 * t) * (t < 6.0)  # stops after 6 s
+    result = analyse_bag(write_run(tmp_path / 'b', t, pos))
+    seg = result['segments'][0]
+    assert seg['peak_theta_rad'] == pytest.approx(amplitude, rel=1e-3)
+    assert seg['rms_theta_rad'] == pytest.approx(amplitude / math.sqrt(2) * math.sqrt(6.0 / 10.01), rel=2e-3)
+    assert 5.9 < seg['swing_decay_time_s'] <= 6.0 + TS
+
+
+def test_latency_and_rate_percentiles(tmp_path):
+    t = np.arange(2000) * TS
+    pos = np.zeros((len(t), 4))
+    latency = (np.arange(len(t)) % 100 + 1) * 1e-4  # 0.1 ms .. 10 ms, uniformly
+    result = analyse_bag(write_run(tmp_path / 'b', t, pos, latency_s=latency))
+    lat = result['loop']['measurement_to_command_latency_ms']
+    assert lat['p50'] == pytest.approx(np.percentile(latency * 1e3, 50), abs=1e-6)
+    assert lat['p99'] == pytest.approx(np.percentile(latency * 1e3, 99), abs=1e-6)
+    assert lat['max'] == pytest.approx(10.0, abs=1e-6)
+    state = result['loop']['topics']['state']
+    assert state['rate_hz'] == pytest.approx(100.0, rel=1e-9) and state['gaps'] == 0
+    assert state['jitter_ms']['max'] < 1e-6 and state['missed_steps'] == 0
+
+
+def test_missed_steps_and_gaps(tmp_path):
+    t = np.arange(500) * TS
+    keep = np.ones(len(t), bool)
+    keep[[100, 101, 102, 300]] = False
+    pos = np.zeros((keep.sum(), 4))
+    result = analyse_bag(write_run(tmp_path / 'b', t[keep], pos))
+    state = result['loop']['topics']['state']
+    assert state['missed_steps'] == 4 and state['gaps'] == 2
+
+
+def test_control_metrics_and_estimation_error(tmp_path):
+    t = np.arange(1000) * TS
+    pos = np.zeros((len(t), 4))
+    f = 12.0 + np.sin(t)
+    tau = np.where(t < 5.0, 0.5, -0.5)
+    result = analyse_bag(write_run(tmp_path / 'b', t, pos, command=np.column_stack([f, tau]), estimate_offset=0.01))
+    c = result['control']
+    assert c['lift_force_n']['max'] == pytest.approx(f.max()) and c['roll_torque_nm']['peak'] == 0.5
+    assert c['roll_torque_nm']['total_variation'] == pytest.approx(1.0)
+    expected_energy = np.sum((f[:-1] ** 2 + tau[:-1] ** 2) * TS)
+    assert c['control_energy'] == pytest.approx(expected_energy, rel=1e-9)
+    rms = result['estimation']['rms_error']
+    assert rms['y'] == pytest.approx(0.01) and rms['theta'] == pytest.approx(0.01) and rms['ydot'] < 1e-12
+
+
+def test_a_bag_written_like_ros2_bag_record(tmp_path):
+    t, pos = first_order_step(0.4)
+    path = write_ros2_bag_record_style(tmp_path / 'rec', '/drone1', t, pos)
+    topics = read_suite_topics(path)
+    np.testing.assert_allclose(topics['state'].position, pos, atol=1e-12)  # names reordered back
+    result = analyse_bag(path)
+    assert result['segments'][0]['settling_time_s'] == pytest.approx(0.4 * math.log(50), abs=TS)
+    assert set(result['missing_topics']) == {'measurement', 'state_estimate', 'command'}
+    assert any('parameter' in n for n in result['not_computed'])
