@@ -47,7 +47,7 @@ demo: build
 	  --hold $(HOLD) --duration $(DURATION)
 
 bench: build
-	source $(WS)/install/setup.bash && $(PY) benchmarks/bench_core.py && $(PY) benchmarks/bench_live.py
+	source $(WS)/install/setup.bash && $(PY) benchmarks/bench_core.py && $(PY) benchmarks/bench_live.py && $(PY) benchmarks/bench_analysis.py
 
 clean:
 	rm -rf $(VENV) $(WS)/build $(WS)/install $(WS)/log

@@ -203,13 +203,14 @@ def _consistency(meas: JointSeries, est: JointSeries, state: JointSeries, estima
             'error_to_assumed_std': dict(zip(JOINT_NAMES, map(float, error)))}
 
 
-def analyse_bag(path: str | Path, period_s: float | None = None) -> dict:
+def analyse_bag(path: str | Path, period_s: float | None = None, topics: dict | None = None) -> dict:
     """analyse_topics() of a bag, with the parameters kept in its folder; BagReadError if it cannot
-    be read at all. period_s: the sampling period (default: the params file's Ts, else 0.01 s)."""
+    be read at all. period_s: the sampling period (default: the params file's Ts, else 0.01 s).
+    topics: read_suite_topics(path), if the caller has it already."""
     suite, why = bag_parameters(path)
     if period_s is None:
         period_s = suite.sim['Ts'] if suite is not None else 0.01
-    result = analyse_topics(read_suite_topics(path), period_s, suite)
+    result = analyse_topics(read_suite_topics(path) if topics is None else topics, period_s, suite)
     result['bag'] = str(path)
     result['period_s'] = period_s
     result['inputs'] = suite.sim['inputs'] if suite is not None else None

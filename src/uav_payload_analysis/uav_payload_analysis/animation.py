@@ -10,9 +10,11 @@ import matplotlib
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.animation import FuncAnimation, PillowWriter, writers  # noqa: E402
+from matplotlib.animation import FuncAnimation, writers  # noqa: E402
+from PIL import Image  # noqa: E402
 
 UAV_HALF_SPAN_M = 0.3
+DPI = 80
 
 
 def animate(topics: dict, path: Path, *, link_length_m: float = 0.8, fps: int = 10, speed: float | None = None,
@@ -70,12 +72,22 @@ def animate(topics: dict, path: Path, *, link_length_m: float = 0.8, fps: int = 
         clock.set_text(f't = {frame_times[i]:6.2f} s')
         return body, link, payload, target, trail, clock
 
-    anim = FuncAnimation(fig, draw, frames=n_frames, blit=False)
     path.parent.mkdir(parents=True, exist_ok=True)
-    anim.save(path, writer=PillowWriter(fps=fps), dpi=80)
+    fig.set_dpi(DPI)
+    frames = []
+    palette = None
+    for i in range(n_frames):
+        draw(i)
+        fig.canvas.draw()
+        rgb = Image.frombuffer('RGBA', fig.canvas.get_width_height(), fig.canvas.buffer_rgba()).convert('RGB')
+        # one palette for all frames: the colours do not change, and per-frame quantising is slow
+        if palette is None:
+            palette = rgb.quantize(colors=64, dither=Image.Dither.NONE)
+        frames.append(rgb.quantize(palette=palette, dither=Image.Dither.NONE))
+    frames[0].save(path, save_all=True, append_images=frames[1:], duration=int(round(1000 / fps)), loop=0)
     mp4 = None
     if writers.is_available('ffmpeg'):
         mp4 = path.with_suffix('.mp4')
-        anim.save(mp4, writer=writers["ffmpeg"](fps=fps), dpi=80)
+        FuncAnimation(fig, draw, frames=n_frames, blit=False).save(mp4, writer=writers['ffmpeg'](fps=fps), dpi=DPI)
     plt.close(fig)
     return {'path': str(path), 'frames': n_frames, 'fps': fps, 'speed': speed, 'mp4': str(mp4) if mp4 else None}

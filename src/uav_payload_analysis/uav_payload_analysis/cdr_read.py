@@ -42,8 +42,8 @@ def _header(data: bytes) -> tuple[int, str, int]:
     return sec * 1_000_000_000 + nanosec, frame, offset
 
 
-def joint_state(data: bytes) -> tuple[int, list[str], tuple[float, ...], tuple[float, ...]]:
-    """(stamp_ns, names, position, velocity) of a sensor_msgs/msg/JointState."""
+def _names_end(data: bytes) -> tuple[int, list[str], int]:
+    """(stamp_ns, names, offset of the position count) of a JointState."""
     stamp, _, offset = _header(data)
     offset += (-(offset - 4)) % 4
     (count,) = _U32.unpack_from(data, offset)
@@ -54,6 +54,37 @@ def joint_state(data: bytes) -> tuple[int, list[str], tuple[float, ...], tuple[f
     for _ in range(count):
         name, offset = _string(data, offset)
         names.append(name)
+    return stamp, names, offset + (-(offset - 4)) % 4
+
+
+def _canonical() -> tuple[bytes, int]:
+    """The bytes between the stamp and the position count of a JointState with an empty frame_id
+    and the suite's joint names (what the suite publishes), and where they end."""
+    from uav_payload_sim.cdr import joint_state as encode
+
+    data = encode(0, [0.0] * 4, [0.0] * 4)
+    end = _names_end(data)[2]
+    return data[12:end], end
+
+
+_PREFIX, _PREFIX_END = _canonical()
+_PAD = (-_PREFIX_END) % 8  # to 8-align (relative to the data after the 4-byte header) the first double
+_FOUR = struct.Struct(f'<I{_PAD}x4d')
+_SUITE_NAMES = ['y', 'z', 'theta', 'phi']
+
+
+def joint_state(data: bytes) -> tuple[int, list[str], tuple[float, ...], tuple[float, ...]]:
+    """(stamp_ns, names, position, velocity) of a sensor_msgs/msg/JointState."""
+    if data[12:_PREFIX_END] == _PREFIX and data[1] == 1:
+        # the suite's own layout: fixed offsets
+        sec, nanosec = _STAMP.unpack_from(data, 4)
+        offset = _PREFIX_END
+        count = _U32.unpack_from(data, offset)[0]
+        if count == 4 and len(data) >= offset + _FOUR.size + 4:
+            position = _FOUR.unpack_from(data, offset)[1:]
+            velocity, _ = _doubles(data, offset + _FOUR.size)
+            return sec * 1_000_000_000 + nanosec, _SUITE_NAMES, position, velocity
+    stamp, names, offset = _names_end(data)
     position, offset = _doubles(data, offset)
     velocity, offset = _doubles(data, offset)
     return stamp, names, position, velocity

@@ -65,7 +65,7 @@ def analyse_one(bag: Path, out: Path, args) -> tuple[dict, dict]:
     from . import animation, export, figures
 
     topics = read_suite_topics(bag)
-    result = analyse_bag(bag, args.period)
+    result = analyse_bag(bag, args.period, topics)
     out.mkdir(parents=True, exist_ok=True)
     suite, _ = bag_parameters(bag)
     hover = (suite.controller['M'] + suite.controller['m']) * suite.controller['g'] if suite else None

@@ -21,6 +21,23 @@ INPUT_LABELS = {'lift_force_n': 'lift force f [N]', 'roll_torque_nm': 'roll torq
                 'v1_n': 'u1 = v1 [N]', 'v2_n': 'u2 = v2 [N]', 'force_y_n': 'world force Fy [N]',
                 'force_z_n': 'world force Fz [N]'}
 DPI = 100
+#: A line with more samples than this is drawn as its min/max envelope (an hour at 100 Hz is
+#: 360,000 samples on 800 pixels): the same picture, a fraction of the time.
+MAX_LINE_POINTS = 8000
+
+
+def _plot(ax, t, y, *args, **kwargs):
+    """ax.plot of (t, y), reduced to a per-bin min/max envelope when long."""
+    t, y = np.asarray(t), np.asarray(y)
+    if len(t) > MAX_LINE_POINTS:
+        bins = MAX_LINE_POINTS // 2
+        k = len(t) // bins
+        m = bins * k
+        tb, yb = t[:m].reshape(bins, k), y[:m].reshape(bins, k)
+        lo, hi = yb.min(axis=1), yb.max(axis=1)
+        t = np.column_stack([tb[:, 0], tb[:, k // 2]]).ravel()
+        y = np.column_stack([lo, hi]).ravel()
+    return ax.plot(t, y, *args, **kwargs)
 
 
 def state_matrix(series: JointSeries) -> np.ndarray:
@@ -70,12 +87,12 @@ def state_figures(topics: dict, out: Path, t0: float, window=None, prefix: str =
             k = STATE_NAMES.index(name)
             unit = STATE_UNITS[k]
             if name in ('y', 'z') and sp is not None:
-                ax.plot(t[mask] - t0, sp[mask, 0 if name == 'y' else 1], 'r-', lw=1.2, label='setpoint')
+                _plot(ax, t[mask] - t0, sp[mask, 0 if name == 'y' else 1], 'r-', lw=1.2, label='setpoint')
             else:
                 ax.axhline(0.0, color='r', lw=1.2, label='setpoint')
-            ax.plot(t[mask] - t0, x[mask, k], 'b-', lw=1.0, label='true')
+            _plot(ax, t[mask] - t0, x[mask, k], 'b-', lw=1.0, label='true')
             if xe is not None:
-                ax.plot(te[emask] - t0, xe[emask, k], 'g--', lw=0.9, label='estimate')
+                _plot(ax, te[emask] - t0, xe[emask, k], 'g--', lw=0.9, label='estimate')
             ax.set_ylabel(f'{LABELS[name]} [{unit}]')
             ax.grid(alpha=0.3)
         axes[0].legend(loc='best', fontsize=8)
@@ -99,7 +116,7 @@ def input_figures(topics: dict, out: Path, t0: float, hover_force_n=None, prefix
     for part, cols, values in panels:
         fig, axes = plt.subplots(len(cols), 1, figsize=(8, 2.3 * len(cols) + 0.6), sharex=True)
         for k, (ax, name) in enumerate(zip(np.atleast_1d(axes), cols)):
-            ax.plot(t, values[:, k], 'b-', lw=0.9, label=name)
+            _plot(ax, t, values[:, k], 'b-', lw=0.9, label=name)
             ax.set_ylabel(INPUT_LABELS.get(name, name))
             ax.grid(alpha=0.3)
         np.atleast_1d(axes)[-1].set_xlabel('time [s]')
@@ -114,7 +131,7 @@ def payload_figure(topics: dict, out: Path, t0: float) -> list[Path]:
     if state is None:
         return []
     fig, ax = plt.subplots(figsize=(8, 3.2))
-    ax.plot(state.log_s - t0, state.position[:, 2], 'b-', lw=0.9, label='theta (true)')
+    _plot(ax, state.log_s - t0, state.position[:, 2], 'b-', lw=0.9, label='theta (true)')
     for sign in (1, -1):
         ax.axhline(sign * SWING_THRESHOLD_RAD, color='grey', ls=':', lw=1,
                    label='swing threshold' if sign > 0 else None)
@@ -139,7 +156,7 @@ def estimation_error_figure(topics: dict, out: Path, t0: float) -> list[Path]:
     t = state.log_s[i_s] - t0
     fig, axes = plt.subplots(4, 2, figsize=(10, 8), sharex=True)
     for k, ax in enumerate(axes.T.ravel()):
-        ax.plot(t, err[:, k], 'g-', lw=0.7)
+        _plot(ax, t, err[:, k], 'g-', lw=0.7)
         ax.set_ylabel(f'{STATE_NAMES[k]} [{STATE_UNITS[k]}]')
         ax.grid(alpha=0.3)
     for ax in axes[-1]:
@@ -182,10 +199,10 @@ def comparison_figure(runs: list[tuple[str, dict]], out: Path) -> list[Path]:
             continue
         t0 = state.log_s[0]
         for ax, k in zip(axes[:3], (0, 1, 2)):
-            ax.plot(state.log_s - t0, state.position[:, k], lw=0.9, label=label)
+            _plot(ax, state.log_s - t0, state.position[:, k], lw=0.9, label=label)
         cmd = topics.get('command')
         if cmd is not None:
-            axes[3].plot(cmd.log_s - t0, lift_force(cmd), lw=0.8, label=label)
+            _plot(axes[3], cmd.log_s - t0, lift_force(cmd), lw=0.8, label=label)
     for ax, ylabel in zip(axes, ('y [m]', 'z [m]', 'theta [rad]', 'lift force f [N]')):
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
