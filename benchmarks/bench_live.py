@@ -40,7 +40,7 @@ def main() -> int:
             while time.monotonic() - t0 < seconds:
                 user.publish(*targets[k % len(targets)])
                 k += 1
-                user.spin(min(10.0, seconds - (time.monotonic() - t0)))
+                user.spin_for(min(10.0, seconds - (time.monotonic() - t0)))
             wall = time.monotonic() - t0
             cpu = {n: (cpu_seconds(p.pid) - cpu0[n]) / wall for n, p in suite.processes.items()}
         finally:

@@ -65,7 +65,8 @@ def saturated_mask(cmd: CommandSeries, limits: dict) -> np.ndarray:
         (tau >= limits['roll_torque_max_nm'] - tol)
 
 
-def _state_matrix(series: JointSeries) -> np.ndarray:
+def state_matrix(series: JointSeries) -> np.ndarray:
+    """(N, 8) in the state layout from a JointState series (zero velocities where it has none)."""
     x = np.zeros((len(series.stamp_s), 8))
     x[:, [0, 2, 4, 6]] = series.position
     if series.velocity.shape[1]:
@@ -150,7 +151,7 @@ def analyse_topics(topics: dict, period_s: float = 0.01, suite=None) -> dict:
         common, i_s, i_e = np.intersect1d(np.round(state.stamp_s * 1e9).astype(np.int64),
                                           np.round(est.stamp_s * 1e9).astype(np.int64), return_indices=True)
         if len(common):
-            err = _state_matrix(est)[i_e] - _state_matrix(state)[i_s]
+            err = state_matrix(est)[i_e] - state_matrix(state)[i_s]
             rms = np.sqrt(np.mean(err**2, axis=0))
             out['estimation'] = {'matched_samples': int(len(common)),
                                  'rms_error': {n: float(v) for n, v in zip(STATE_NAMES, rms)},

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .analysis import STATE_NAMES
+from .analysis import STATE_NAMES, state_matrix
 from .bagread import CommandSeries, JointSeries, SetpointSeries
 
 
@@ -45,11 +45,7 @@ def aligned_table(topics: dict) -> tuple[list[str], np.ndarray] | None:
         return None
     stamps = np.round(state.stamp_s * 1e9).astype(np.int64)
     cols = ['stamp_s'] + [f'true_{n}' for n in STATE_NAMES]
-    x = np.zeros((len(stamps), 8))
-    x[:, [0, 2, 4, 6]] = state.position
-    if state.velocity.shape[1]:
-        x[:, [1, 3, 5, 7]] = state.velocity
-    data = [state.stamp_s, *x.T]
+    data = [state.stamp_s, *state_matrix(state).T]
 
     def by_stamp(series, values, names):
         out = np.full((len(stamps), values.shape[1]), np.nan)
@@ -61,11 +57,7 @@ def aligned_table(topics: dict) -> tuple[list[str], np.ndarray] | None:
 
     est = topics.get('state_estimate')
     if est is not None:
-        xe = np.zeros((len(est.stamp_s), 8))
-        xe[:, [0, 2, 4, 6]] = est.position
-        if est.velocity.shape[1]:
-            xe[:, [1, 3, 5, 7]] = est.velocity
-        by_stamp(est, xe, [f'est_{n}' for n in STATE_NAMES])
+        by_stamp(est, state_matrix(est), [f'est_{n}' for n in STATE_NAMES])
     meas = topics.get('measurement')
     if meas is not None:
         by_stamp(meas, meas.position, ['meas_y', 'meas_z', 'meas_theta', 'meas_phi'])

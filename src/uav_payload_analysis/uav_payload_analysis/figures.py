@@ -11,8 +11,7 @@ matplotlib.use('Agg')  # files only: no display on a server or in CI
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .analysis import STATE_NAMES, STATE_UNITS, command_inputs, lift_force  # noqa: E402
-from .bagread import JointSeries  # noqa: E402
+from .analysis import STATE_NAMES, STATE_UNITS, command_inputs, lift_force, state_matrix  # noqa: E402
 from .metrics import SWING_THRESHOLD_RAD  # noqa: E402
 
 LABELS = {'y': 'y (x1)', 'ydot': 'dy/dt (x2)', 'z': 'z (x3)', 'zdot': 'dz/dt (x4)', 'theta': 'theta (x5)',
@@ -38,15 +37,6 @@ def _plot(ax, t, y, *args, **kwargs):
         t = np.column_stack([tb[:, 0], tb[:, k // 2]]).ravel()
         y = np.column_stack([lo, hi]).ravel()
     return ax.plot(t, y, *args, **kwargs)
-
-
-def state_matrix(series: JointSeries) -> np.ndarray:
-    """(N, 8) in the state layout from a JointState series."""
-    x = np.zeros((len(series.stamp_s), 8))
-    x[:, [0, 2, 4, 6]] = series.position
-    if series.velocity.shape[1]:
-        x[:, [1, 3, 5, 7]] = series.velocity
-    return x
 
 
 def _setpoint_at(topics: dict, t: np.ndarray) -> np.ndarray | None:

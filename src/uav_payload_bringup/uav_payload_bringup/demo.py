@@ -16,7 +16,7 @@ from uav_payload_analysis.cli import main as analyze_main
 from uav_payload_sim.config import ConfigError
 from uav_payload_sim.scenarios import load_scenarios
 
-from .launcher import LaunchError, Suite, SuiteConfig
+from .launcher import LaunchError, SideNode, Suite, SuiteConfig
 
 READY_TIMEOUT_S = 60.0
 
@@ -32,27 +32,21 @@ def setpoint_schedule(scenarios_file: Path) -> list[tuple[float, float]]:
     return schedule
 
 
-class User:
-    """An rclpy node that publishes setpoints and watches the state's stamps (simulated or wall time)."""
+class User(SideNode):
+    """Publishes setpoints and watches the state's stamps (simulated or wall time), as a user would."""
 
     def __init__(self, namespace: str) -> None:
-        import rclpy
         from geometry_msgs.msg import PointStamped, WrenchStamped
         from sensor_msgs.msg import JointState
 
-        self.rclpy = rclpy
+        super().__init__('demo_user', namespace)
         self.PointStamped = PointStamped
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        self.node = rclpy.create_node('demo_user', namespace=namespace or None, context=self.context)
         self.pub = self.node.create_publisher(PointStamped, 'uav_payload/setpoint', 10)
         self.stamp_s = None
         self.commands = 0
         self.last_state = None
         self.node.create_subscription(JointState, 'uav_payload/state', self._on_state, 10)
         self.node.create_subscription(WrenchStamped, 'uav_payload/command', self._on_command, 10)
-        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
 
     def _on_state(self, msg) -> None:
         self.stamp_s = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
@@ -61,16 +55,11 @@ class User:
     def _on_command(self, msg) -> None:
         self.commands += 1
 
-    def spin(self, seconds: float) -> None:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=min(0.05, max(0.0, end - time.monotonic())))
-
     def wait_ready(self, timeout_s: float, alive) -> bool:
         """Until commands flow and the controller and the recorder listen to setpoints."""
         end = time.monotonic() + timeout_s
         while time.monotonic() < end and alive():
-            self.spin(0.1)
+            self.spin_for(0.1)
             if self.commands > 5 and self.pub.get_subscription_count() >= 2 and self.stamp_s is not None:
                 return True
         return False
@@ -81,11 +70,6 @@ class User:
         msg.header.frame_id = 'world'
         msg.point.y, msg.point.z = float(y), float(z)
         self.pub.publish(msg)
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.rclpy.try_shutdown(context=self.context)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -141,7 +125,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f'[{time.monotonic() - t0:6.1f} s] setpoint {i + 1}/{len(schedule)}: y = {y:g} m, z = {z:g} m',
                   flush=True)
             while not stop and user.stamp_s - start_stamp < args.hold:
-                user.spin(0.2)
+                user.spin_for(0.2)
                 if suite.dead():
                     failed = suite.dead()
                     break

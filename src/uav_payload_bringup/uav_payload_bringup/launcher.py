@@ -133,13 +133,9 @@ class Suite:
     def _wait_for_recorder(self) -> None:
         """Until the recorder hears the estimator and the controller (from its diagnostics), so that the
         bag has the run from its first step: DDS discovery here sometimes takes seconds for one pair."""
-        import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
 
-        context = rclpy.Context()
-        rclpy.init(context=context, domain_id=None)
-        node = rclpy.create_node('suite_launcher', context=context,
-                                 namespace=('/' + self.config.namespace.strip('/')) if self.config.namespace else None)
+        side = SideNode('suite_launcher', self.config.namespace)
         ready = []
 
         def on_diagnostics(msg) -> None:
@@ -151,19 +147,15 @@ class Suite:
                             any(k.endswith('uav_payload/state_estimate') for k in heard):
                         ready.append(True)
 
-        node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 10)
-        executor = rclpy.executors.SingleThreadedExecutor(context=context)
-        executor.add_node(node)
+        side.node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 10)
         deadline = time.monotonic() + RECORDER_READY_TIMEOUT_S
         try:
             while not ready and time.monotonic() < deadline:
-                executor.spin_once(timeout_sec=0.1)
+                side.spin_for(0.1)
                 if self.dead():
                     raise LaunchError(f'node(s) died while starting: {self.dead()}')
         finally:
-            executor.shutdown()
-            node.destroy_node()
-            rclpy.try_shutdown(context=context)
+            side.close()
         if not ready:
             raise LaunchError(f'the recorder did not hear the estimator and the controller within '
                               f'{RECORDER_READY_TIMEOUT_S:g} s')
@@ -206,25 +198,48 @@ class Suite:
         self.stop()
 
 
-class Progress:
-    """A small rclpy node that shows the suite's state once a second."""
+class SideNode:
+    """An rclpy node in a context of its own, for the launcher's and the demo's helpers, spun on
+    demand: the launcher process must not share a context with anything it starts or tests."""
 
-    def __init__(self, namespace: str) -> None:
+    def __init__(self, name: str, namespace: str = '') -> None:
         import rclpy
-        from geometry_msgs.msg import PointStamped
-        from sensor_msgs.msg import JointState
+        import rclpy.executors
 
         self._rclpy = rclpy
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
-        self.node = rclpy.create_node('suite_progress', namespace=namespace or None, context=self.context)
+        ns = '/' + namespace.strip('/') if namespace.strip('/') else None
+        self.node = rclpy.create_node(name, namespace=ns, context=self.context)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin_for(self, seconds: float) -> None:
+        """Process callbacks for this long."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=max(0.0, min(0.05, end - time.monotonic())))
+
+    def close(self) -> None:
+        """Destroy the node and shut its context down."""
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)
+
+
+class Progress(SideNode):
+    """Shows the suite's state once a second."""
+
+    def __init__(self, namespace: str) -> None:
+        from geometry_msgs.msg import PointStamped
+        from sensor_msgs.msg import JointState
+
+        super().__init__('suite_progress', namespace)
         self.state = None
         self.setpoint = None
         self.count = 0
         self.node.create_subscription(JointState, 'uav_payload/state', self._on_state, 10)
         self.node.create_subscription(PointStamped, 'uav_payload/setpoint', self._on_setpoint, 10)
-        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
 
     def _on_state(self, msg) -> None:
         self.state = msg
@@ -232,11 +247,6 @@ class Progress:
 
     def _on_setpoint(self, msg) -> None:
         self.setpoint = (msg.point.y, msg.point.z)
-
-    def spin_for(self, seconds: float) -> None:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=max(0.0, min(0.1, end - time.monotonic())))
 
     def line(self, elapsed: float) -> str:
         if self.state is None:
@@ -247,11 +257,6 @@ class Progress:
         sp = '' if self.setpoint is None else f'  setpoint ({self.setpoint[0]:g}, {self.setpoint[1]:g})'
         return (f"[{elapsed:6.1f} s] stamp {t:.2f}  y {pos.get('y', 0):+.3f} m  z {pos.get('z', 0):+.3f} m  "
                 f"theta {pos.get('theta', 0):+.3f} rad  {self.count} states{sp}")
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self._rclpy.try_shutdown(context=self.context)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -19,7 +19,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .checks import as_vector
+from .checks import as_vector, positive_scalar
 from .layout import N_STATES, PHYSICAL, VIRTUAL, n_inputs
 
 
@@ -36,16 +36,7 @@ class Params:
 
     def __post_init__(self) -> None:
         for field in fields(self):
-            value = getattr(self, field.name)
-            try:
-                number = float(value)
-            except (TypeError, ValueError):
-                msg = f'Params.{field.name} must be a number, got {value!r}'
-                raise ValueError(msg) from None
-            if not math.isfinite(number) or number <= 0.0:
-                msg = f'Params.{field.name} must be finite and > 0, got {value!r}'
-                raise ValueError(msg)
-            object.__setattr__(self, field.name, number)
+            object.__setattr__(self, field.name, positive_scalar(f'Params.{field.name}', getattr(self, field.name)))
 
     @property
     def total_mass(self) -> float:

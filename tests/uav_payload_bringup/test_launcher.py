@@ -1,0 +1,59 @@
+"""The project launcher as a user runs it: Ctrl-C stops every node cleanly and closes the bag;
+a node that dies makes it exit non-zero."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from uav_payload_analysis.bagread import read_suite_topics
+
+from ..conftest import PARAMS_FILE
+
+
+def start_launcher(tmp_path, *args):
+    return subprocess.Popen([sys.executable, '-m', 'uav_payload_bringup.launcher', '--params-file', str(PARAMS_FILE),
+                             '--bag-directory', str(tmp_path), '--bag-name', 'run', '--log-dir', str(tmp_path / 'logs'),
+                             *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def wait_for_states(proc, timeout=60.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        line = proc.stdout.readline()
+        if ' states' in line and not line.rstrip().endswith(' 0 states'):
+            return True
+        if proc.poll() is not None:
+            return False
+    return False
+
+
+def children(pid):
+    out = subprocess.run(['pgrep', '-P', str(pid), '-a'], capture_output=True, text=True).stdout
+    return {line.split()[2].rsplit('/', 1)[-1]: int(line.split()[0]) for line in out.splitlines() if line.strip()}
+
+
+def test_ctrl_c_stops_every_node_and_closes_the_bag(ros_domain, tmp_path):
+    proc = start_launcher(tmp_path)
+    assert wait_for_states(proc), proc.stderr.read()
+    nodes = children(proc.pid)
+    assert {'sim_node', 'estimator_node', 'controller_node', 'recorder_node'} <= set(nodes)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    assert f'bag: {tmp_path / "run"}' in out
+    for pid in nodes.values():
+        assert not os.path.exists(f'/proc/{pid}') or open(f'/proc/{pid}/stat').read().split()[2] == 'Z'
+    assert (tmp_path / 'run' / 'metadata.yaml').exists()
+    topics = read_suite_topics(tmp_path / 'run')
+    assert not topics['truncated'] and len(topics['command'].stamp_s) > 50
+
+
+def test_a_dying_node_makes_the_launcher_fail(ros_domain, tmp_path):
+    proc = start_launcher(tmp_path, '--no-record')
+    assert wait_for_states(proc), proc.stderr.read()
+    os.kill(children(proc.pid)['controller_node'], signal.SIGKILL)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1
+    assert 'died' in err and 'controller_node' in err
