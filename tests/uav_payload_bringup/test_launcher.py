@@ -48,6 +48,17 @@ def test_ctrl_c_stops_every_node_and_closes_the_bag(ros_domain, tmp_path):
     assert (tmp_path / 'run' / 'metadata.yaml').exists()
     topics = read_suite_topics(tmp_path / 'run')
     assert not topics['truncated'] and len(topics['command'].stamp_s) > 50
+    # the mcap library reads it too, with its summary and the rosbag2 metadata record
+    from mcap.reader import make_reader
+
+    with next((tmp_path / 'run').glob('*.mcap')).open('rb') as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        counts = summary.statistics.channel_message_counts
+        by_topic = {ch.topic: counts.get(cid, 0) for cid, ch in summary.channels.items()}
+        assert by_topic['/uav_payload/command'] == len(topics['command'].stamp_s)
+        assert {'/uav_payload/state', '/diagnostics', '/clock'} <= set(by_topic)
+        assert any(m.name == 'rosbag2' for m in reader.iter_metadata())
 
 
 def test_a_dying_node_makes_the_launcher_fail(ros_domain, tmp_path):
