@@ -134,7 +134,7 @@ def check_solution(P: np.ndarray, A: np.ndarray, B: np.ndarray, r: float, *, hur
     Acl'P + P Acl = -(Q + rho^-2 P L L' P) with Acl = A - (1/r) B B' P, so P > 0 with
     L L' > 0 (or Q > 0) makes P a Lyapunov function of Acl.
     """
-    if not np.all(np.isfinite(P)):
+    if not np.isfinite(P).all():
         msg = 'Riccati solution is not finite'
         raise RiccatiError(msg)
     try:

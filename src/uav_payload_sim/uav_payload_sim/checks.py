@@ -9,15 +9,18 @@ import numpy as np
 
 def as_vector(name: str, value, length: int) -> np.ndarray:
     """Coerce value to a finite float vector of the given length, or raise ValueError naming it."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        msg = f'{name} must be a numeric vector of length {length}, got {value!r}'
-        raise ValueError(msg) from None
+    if type(value) is np.ndarray and value.dtype == np.float64:
+        arr = value  # the control loop's case: no copy, no conversion
+    else:
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            msg = f'{name} must be a numeric vector of length {length}, got {value!r}'
+            raise ValueError(msg) from None
     if arr.shape != (length,):
         msg = f'{name} must have shape ({length},), got {arr.shape}'
         raise ValueError(msg)
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         msg = f'{name} must be finite, got {arr.tolist()}'
         raise ValueError(msg)
     return arr
@@ -33,7 +36,7 @@ def as_matrix(name: str, value, shape: tuple[int, int]) -> np.ndarray:
     if arr.shape != shape:
         msg = f'{name} must have shape {shape}, got {arr.shape}'
         raise ValueError(msg)
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         msg = f'{name} must be finite'
         raise ValueError(msg)
     return arr
