@@ -41,6 +41,9 @@
     lift_force_max_n: 30.0
     roll_torque_max_nm: 2.0
     position_error_clamp_m: 1.0
+    integral_action: false          # true: integral states on the y, z errors (zero steady error)
+    integral_weight_diag: [5.0, 5.0]
+    integral_limit_m_s: 2.0
     initial_setpoint: [0.0, 1.0]
     setpoint_y_range_m: [-100.0, 100.0]
     setpoint_z_range_m: [-100.0, 100.0]

@@ -87,3 +87,42 @@ def test_bad_limits_and_model_are_rejected():
         ActuatorLimits(1.0, 5.0, 0.0)
     with pytest.raises(ValueError, match='Params.m'):
         Params(1.0, -0.3, 0.8, 0.02)
+
+
+def fly_with_mismatch(params, inputs, integral_weights, steps=2000):
+    """A plant payload 50 % heavier than the model and a 0.5 N side wind; the virtual command carries
+    the world force computed with the controller's model, as on the topic."""
+    heavy = Params(params.M, 1.5 * params.m, params.l, params.J)
+    ctl = make(params, inputs, integral_weights=integral_weights)
+    x = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    for _ in range(steps):
+        u, status = ctl.compute(x, [1.0, 2.0])
+        if inputs == VIRTUAL:
+            u = u + [0.0, params.hover_force_n - heavy.hover_force_n, 0.0]
+        x = step(x, u, heavy, 0.01, inputs, disturbance_n=(0.5, 0.0))
+    return x, ctl
+
+
+@pytest.mark.parametrize('inputs', [PHYSICAL, VIRTUAL])
+def test_integral_action_removes_the_steady_error_of_wind_and_a_heavier_payload(params, inputs):
+    x_plain, _ = fly_with_mismatch(params, inputs, None)
+    assert abs(x_plain[Y] - 1.0) > 0.05 and abs(x_plain[Z] - 2.0) > 0.1  # the paper's law: 7-20 cm off
+    x, ctl = fly_with_mismatch(params, inputs, [5.0, 5.0])
+    assert abs(x[Y] - 1.0) < 0.01 and abs(x[Z] - 2.0) < 0.01 and abs(x[4]) < 0.01
+    assert ctl.failures == 0 and np.all(np.abs(ctl.integral) < ctl.integral_limit_m_s)
+
+
+def test_integral_does_not_wind_up_while_saturated_or_clamped(params):
+    ctl = make(params, integral_weights=[5.0, 5.0])
+    ctl.compute(np.zeros(8), [10.0, 0.0])  # 10 m away: the error is clamped
+    np.testing.assert_array_equal(ctl.integral, 0.0)
+    ctl.reset()
+    x = np.zeros(8)
+    x[Y] = 0.05
+    _, status = ctl.compute(x, [0.0, 0.0])
+    assert not status.saturated and ctl.integral[0] == pytest.approx(0.05 * 0.01)
+    x[Y] = 0.8  # a big roll torque: saturated, so no integration
+    _, status = ctl.compute(x, [0.0, 0.0])
+    assert status.saturated and ctl.integral[0] == pytest.approx(0.05 * 0.01)
+    with pytest.raises(ValueError, match='integral_weights'):
+        make(params, integral_weights=[1.0, -1.0])

@@ -102,3 +102,23 @@ def test_command_line_runs_one_scenario_and_reports_bad_files(tmp_path, capsys):
     assert 'no scenario' in capsys.readouterr().err
     assert main(['--params-file', str(PARAMS_FILE), '--scenario', '4', '--bag', str(bag)]) == 2
     assert 'exists already' in capsys.readouterr().err
+
+
+@pytest.mark.parametrize('inputs', INPUT_CONVENTIONS)
+def test_integral_action_holds_the_setpoints_with_wind_and_a_heavier_payload(tmp_path, inputs):
+    text = PARAMS_FILE.read_text().replace('    wind_force_n: [0.0, 0.0]', '    wind_force_n: [0.5, 0.0]\n    m: 0.45')
+    plain, integral = tmp_path / 'plain.yaml', tmp_path / 'integral.yaml'
+    plain.write_text(text)
+    integral.write_text(text.replace('integral_action: false', 'integral_action: true'))
+    scenario = SCENARIOS[2]
+    for path, bound in ((plain, None), (integral, 0.01)):
+        result = run_closed_loop(load_suite_parameters(path, inputs), scenario)
+        assert result.riccati_failures == 0
+        for i, change in enumerate(scenario.setpoints):
+            end = scenario.setpoints[i + 1].t_s if i + 1 < len(scenario.setpoints) else scenario.duration_s
+            last = (result.t > end - 0.5) & (result.t < end)
+            err = np.hypot(result.state[last, 0] - change.y_m, result.state[last, 2] - change.z_m).max()
+            if bound is None:
+                assert err > 0.1  # the paper's law: a steady error of 27-30 cm
+            else:
+                assert err < bound

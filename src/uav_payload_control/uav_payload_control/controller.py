@@ -67,6 +67,11 @@ class HinfController:
     without it a large lateral step in the physical convention drives the loop out of the
     region where the linearisation holds.
     solver: 'schur' (ordered Schur of the Hamiltonian) or 'scipy' (solve_continuous_are, for comparison).
+    integral_weights: None for the paper's law; else the weights (2,) of two integral states
+    xi = integral of the (clamped) y and z errors (m s), added to the linearised model (10 states):
+    u = u_ref - K [e; xi]. This removes the steady error a constant force or a wrong mass leaves.
+    Anti-windup: xi integrates only while no input saturates and the error is not clamped, and stays
+    within +-integral_limit_m_s. Ts: the step (s) over which compute() integrates.
     """
 
     def __init__(
@@ -81,11 +86,24 @@ class HinfController:
         limits: ActuatorLimits | None = None,
         position_error_clamp_m: float | None = 1.0,
         solver: str = 'schur',
+        integral_weights=None,
+        integral_limit_m_s: float = 2.0,
+        Ts: float = 0.01,
     ) -> None:
         if solver not in ('schur', 'scipy'):
             msg = f"solver must be 'schur' or 'scipy', got {solver!r}"
             raise ValueError(msg)
         self.solver = solver
+        if integral_weights is not None:
+            integral_weights = np.asarray(integral_weights, dtype=float)
+            if integral_weights.shape != (2,) or not np.isfinite(integral_weights).all() or \
+                    (integral_weights <= 0).any():
+                msg = f'integral_weights must be two finite weights > 0, got {integral_weights}'
+                raise ValueError(msg)
+        self.integral_weights = integral_weights
+        self.integral_limit_m_s = positive_scalar('integral_limit_m_s', integral_limit_m_s)
+        self.Ts = positive_scalar('Ts', Ts)
+        self.n = N_STATES + (2 if integral_weights is not None else 0)
         self.params = params
         self.inputs = check_inputs(inputs)
         self.limits = limits if limits is not None else ActuatorLimits()
@@ -100,13 +118,15 @@ class HinfController:
     def set_gains(self, Q, r: float, rho: float, L=None) -> None:
         """Change Q, r, rho, L; raises ValueError (and keeps the old ones) if rho < rho* at hover."""
         Q = symmetric_psd('Q', Q, N_STATES, definite=False)
+        if self.integral_weights is not None:
+            Q = np.block([[Q, np.zeros((N_STATES, 2))], [np.zeros((2, N_STATES)), np.diag(self.integral_weights)]])
         r = positive_scalar('r', r)
         rho = positive_scalar('rho', rho)
-        L = np.eye(N_STATES) if L is None else np.asarray(L, dtype=float)
-        if L.ndim != 2 or L.shape[0] != N_STATES or not np.all(np.isfinite(L)):
-            msg = f'L must be a finite matrix with {N_STATES} rows, got shape {L.shape}'
+        L = np.eye(self.n) if L is None else np.asarray(L, dtype=float)
+        if L.ndim != 2 or L.shape[0] != self.n or not np.isfinite(L).all():
+            msg = f'L must be a finite matrix with {self.n} rows, got shape {L.shape}'
             raise ValueError(msg)
-        A, B = self._hover_jacobians()
+        A, B = self._augment(*self._hover_jacobians())
         try:
             P = _schur_solve(A, coupling_matrix(B, r, rho, L), Q)
             check_solution(P, A, B, r)
@@ -126,10 +146,22 @@ class HinfController:
         return jacobians_unchecked([0.0] * N_STATES, equilibrium_input(self.params, self.inputs).tolist(),
                                    self.params, self.inputs)
 
+    def _augment(self, A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """With integral action: the model with xi' = (y - y_d, z - z_d) appended."""
+        if self.integral_weights is None:
+            return A, B
+        A_aug = np.zeros((self.n, self.n))
+        A_aug[:N_STATES, :N_STATES] = A
+        A_aug[N_STATES, Y] = A_aug[N_STATES + 1, Z] = 1.0
+        B_aug = np.zeros((self.n, B.shape[1]))
+        B_aug[:N_STATES] = B
+        return A_aug, B_aug
+
     def reset(self) -> None:
-        """Forget the last input and gain: the next step linearises at the equilibrium input."""
+        """Forget the last input, gain and integral: the next step linearises at the equilibrium input."""
         self.u_prev = self.u_ref.copy()
         self.gain = self.hover_gain.copy()
+        self.integral = np.zeros(2)
 
     def target_state(self, setpoint_yz) -> np.ndarray:
         """x_d for a UAV position setpoint (y, z) in m: at rest there, payload hanging."""
@@ -142,7 +174,7 @@ class HinfController:
         xv = as_vector('xhat', xhat, N_STATES)
         sp = as_vector('setpoint_yz', setpoint_yz, 2)
         t0 = time.perf_counter()
-        A, B = jacobians_unchecked(xv.tolist(), self.u_prev.tolist(), self.params, self.inputs)
+        A, B = self._augment(*jacobians_unchecked(xv.tolist(), self.u_prev.tolist(), self.params, self.inputs))
         error = ''
         try:
             if self.solver == 'schur':
@@ -160,10 +192,18 @@ class HinfController:
         solve_time = time.perf_counter() - t0
         e = xv - self.target_state(sp)
         c = self.position_error_clamp_m
+        clamped = False
         if c is not None:
+            clamped = abs(e[Y]) > c or abs(e[Z]) > c
             e[Y] = min(c, max(-c, e[Y]))
             e[Z] = min(c, max(-c, e[Z]))
-        u, saturated = self.saturate(self.u_ref - self.gain @ e)
+        if self.integral_weights is None:
+            u, saturated = self.saturate(self.u_ref - self.gain @ e)
+        else:
+            u, saturated = self.saturate(self.u_ref - self.gain @ np.concatenate([e, self.integral]))
+            if not (saturated or clamped):
+                lim = self.integral_limit_m_s
+                self.integral = np.clip(self.integral + self.Ts * e[[Y, Z]], -lim, lim)
         self.u_prev = u
         status = ControlStatus(ok, not ok, self.failures, solve_time, saturated, error)
         return u.copy(), status

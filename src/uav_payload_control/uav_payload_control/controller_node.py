@@ -62,6 +62,8 @@ class ControllerNode(SuiteNode):
             raise ValueError('the current setpoint would be outside the new envelope')
         controller.u_prev = self.controller.u_prev
         controller.failures = self.controller.failures
+        if controller.n == self.controller.n:
+            controller.integral = self.controller.integral
         self.controller = controller
 
     def _on_setpoint(self, msg: PointStamped) -> None:

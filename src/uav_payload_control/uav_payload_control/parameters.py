@@ -33,6 +33,13 @@ CONTROLLER_PARAMETERS: tuple[ParamSpec, ...] = (
               kind='float_array', length=2, low=-1e4, high=1e4),
     ParamSpec('setpoint_z_range_m', [-100.0, 100.0], 'm', 'accepted setpoints: [z_min, z_max]',
               kind='float_array', length=2, low=-1e4, high=1e4),
+    ParamSpec('integral_action', False, '',
+              "add integral states on the y and z errors (10-state Riccati equation); false: the paper's law",
+              kind='bool'),
+    ParamSpec('integral_weight_diag', [5.0, 5.0], '', 'weights of the y and z integral states in Q',
+              kind='float_array', length=2, low=0.0, high=1e8, exclusive_low=True),
+    ParamSpec('integral_limit_m_s', 2.0, 'm s', 'bound on each integral state (anti-windup)', low=0.0, high=1e4,
+              exclusive_low=True),
     ParamSpec('estimate_timeout_s', 0.05, 's',
               'with no estimate for this long the controller commands a safe hover and reports ERROR',
               low=0.001, high=60.0),
@@ -50,6 +57,9 @@ def controller_from_parameters(values: dict[str, Any]) -> HinfController:
         inputs=values['inputs'],
         limits=ActuatorLimits(values['lift_force_min_n'], values['lift_force_max_n'], values['roll_torque_max_nm']),
         position_error_clamp_m=clamp if clamp > 0.0 else None,
+        integral_weights=values['integral_weight_diag'] if values['integral_action'] else None,
+        integral_limit_m_s=values['integral_limit_m_s'],
+        Ts=values['Ts'],
     )
 
 
