@@ -141,6 +141,8 @@ class ControllerNode(SuiteNode):
             'failsafe_commands': self.failsafe_commands,
             'setpoint_y_m': self.setpoint[0], 'setpoint_z_m': self.setpoint[1],
         }
+        if self.controller.integral_weights is not None:
+            values['integral_y_m_s'], values['integral_z_m_s'] = map(float, self.controller.integral)
         if self.failsafe_active:
             return ERROR, 'no state estimate: failsafe hover', values
         if st is None:
