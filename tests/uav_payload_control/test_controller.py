@@ -126,3 +126,26 @@ def test_integral_does_not_wind_up_while_saturated_or_clamped(params):
     assert status.saturated and ctl.integral[0] == pytest.approx(0.05 * 0.01)
     with pytest.raises(ValueError, match='integral_weights'):
         make(params, integral_weights=[1.0, -1.0])
+
+
+@pytest.mark.parametrize('inputs', [PHYSICAL, VIRTUAL])
+def test_lqr_baseline_has_one_fixed_gain_from_the_hover_riccati_equation(params, rng, inputs):
+    from uav_payload_control.controller import LqrController
+    from uav_payload_sim.model import jacobians
+
+    ctl = LqrController(params, Q_DEFAULT, 0.1, 10.0, inputs=inputs)
+    A, B = jacobians(np.zeros(8), equilibrium_input(params, inputs), params, inputs)
+    K = ctl.hover_gain
+    # K = (1/r) B'P with P solving the LQR equation: check the equation's residual through P from scipy
+    import scipy.linalg
+    P = scipy.linalg.solve_continuous_are(A, B, Q_DEFAULT, 0.1 * np.eye(B.shape[1]))
+    np.testing.assert_allclose(K, B.T @ P / 0.1, atol=1e-9)
+    assert np.abs(A.T @ P + P @ A - P @ B @ B.T @ P / 0.1 + Q_DEFAULT).max() < 1e-8
+    for _ in range(20):
+        _, status = ctl.compute(rng.normal(scale=0.3, size=8), [0.0, 0.0])
+        np.testing.assert_array_equal(ctl.gain, K)  # never re-linearised
+    x = np.array([0.0, 0.0, 1.0, 0.0, 0.2, 0.0, 0.0, 0.0])
+    for _ in range(1000):
+        u, _ = ctl.compute(x, [0.5, 1.5])
+        x = step(x, u, params, 0.01, inputs)
+    assert abs(x[Y] - 0.5) < 1e-3 and abs(x[Z] - 1.5) < 1e-3

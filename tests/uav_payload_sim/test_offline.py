@@ -122,3 +122,17 @@ def test_integral_action_holds_the_setpoints_with_wind_and_a_heavier_payload(tmp
                 assert err > 0.1  # the paper's law: a steady error of 27-30 cm
             else:
                 assert err < bound
+
+
+@pytest.mark.parametrize('inputs', INPUT_CONVENTIONS)
+def test_lqr_baseline_reaches_every_nominal_setpoint(tmp_path, inputs):
+    path = tmp_path / 'lqr.yaml'
+    path.write_text(PARAMS_FILE.read_text().replace('controller_type: hinf', 'controller_type: lqr'))
+    suite = load_suite_parameters(path, inputs)
+    for scenario in SCENARIOS.values():
+        result = run_closed_loop(suite, scenario)
+        for i, change in enumerate(scenario.setpoints):
+            end = scenario.setpoints[i + 1].t_s if i + 1 < len(scenario.setpoints) else scenario.duration_s
+            last = (result.t > end - 0.5) & (result.t < end)
+            err = np.hypot(result.state[last, 0] - change.y_m, result.state[last, 2] - change.z_m).max()
+            assert err < 0.02, f'scenario {scenario.number}, setpoint {i}: {err:.3f} m'

@@ -12,6 +12,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 
 from uav_payload_sim.checks import as_vector, positive_scalar, symmetric_psd
 from uav_payload_sim.layout import N_STATES, PHYSICAL, Y, Z, n_inputs
@@ -174,21 +175,7 @@ class HinfController:
         xv = as_vector('xhat', xhat, N_STATES)
         sp = as_vector('setpoint_yz', setpoint_yz, 2)
         t0 = time.perf_counter()
-        A, B = self._augment(*jacobians_unchecked(xv.tolist(), self.u_prev.tolist(), self.params, self.inputs))
-        error = ''
-        try:
-            if self.solver == 'schur':
-                P = _schur_solve(A, (2.0 / self.r) * (B @ B.T) - self._LLt, self.Q)
-            else:
-                P = _scipy_solve(A, B, self.Q, self.r, self.rho, self.L)
-            check_solution(P, A, B, self.r, hurwitz=self._check_hurwitz)
-        except RiccatiError as exc:
-            self.failures += 1
-            error = str(exc)
-            ok = False
-        else:
-            self.gain = (B.T @ P) / self.r
-            ok = True
+        ok, error = self._update_gain(xv)
         solve_time = time.perf_counter() - t0
         e = xv - self.target_state(sp)
         c = self.position_error_clamp_m
@@ -207,6 +194,22 @@ class HinfController:
         self.u_prev = u
         status = ControlStatus(ok, not ok, self.failures, solve_time, saturated, error)
         return u.copy(), status
+
+    def _update_gain(self, xv: np.ndarray) -> tuple[bool, str]:
+        """Re-linearise at (xhat, u_prev) and solve; keeps the last good gain on failure.
+        Returns (solved, why not)."""
+        A, B = self._augment(*jacobians_unchecked(xv.tolist(), self.u_prev.tolist(), self.params, self.inputs))
+        try:
+            if self.solver == 'schur':
+                P = _schur_solve(A, (2.0 / self.r) * (B @ B.T) - self._LLt, self.Q)
+            else:
+                P = _scipy_solve(A, B, self.Q, self.r, self.rho, self.L)
+            check_solution(P, A, B, self.r, hurwitz=self._check_hurwitz)
+        except RiccatiError as exc:
+            self.failures += 1
+            return False, str(exc)
+        self.gain = (B.T @ P) / self.r
+        return True, ''
 
     def saturate(self, u: np.ndarray) -> tuple[np.ndarray, bool]:
         """Clip u to the actuator limits; returns (u, whether anything was clipped)."""
@@ -233,3 +236,29 @@ class HinfController:
                     fy, fz = 0.0, clipped
                 u[0], u[1] = fy, fz - self.params.hover_force_n
         return u, bool(saturated)
+
+
+class LqrController(HinfController):
+    """The baseline most people try first: one LQR gain computed at hover, never re-linearised.
+
+    Minimises the integral of e'Qe + r u'u for the hover linearisation: K = (1/r) B'P with
+    A'P + PA - (1/r) P B B' P + Q = 0. Same error clamp, saturation and integral option as
+    HinfController (rho is not used)."""
+
+    def set_gains(self, Q, r: float, rho: float = math.inf, L=None) -> None:
+        Q = symmetric_psd('Q', Q, N_STATES, definite=False)
+        if self.integral_weights is not None:
+            Q = np.block([[Q, np.zeros((N_STATES, 2))], [np.zeros((2, N_STATES)), np.diag(self.integral_weights)]])
+        r = positive_scalar('r', r)
+        A, B = self._augment(*self._hover_jacobians())
+        try:
+            P = scipy.linalg.solve_continuous_are(A, B, Q, r * np.eye(B.shape[1]))
+            check_solution(P, A, B, r)
+        except (np.linalg.LinAlgError, ValueError, RiccatiError) as exc:
+            msg = f'no stabilising LQR gain at hover: {exc}'
+            raise ValueError(msg) from None
+        self.Q, self.r, self.rho, self.L = Q, r, rho, None
+        self.hover_gain = (B.T @ P) / r
+
+    def _update_gain(self, xv: np.ndarray) -> tuple[bool, str]:
+        return True, ''

@@ -9,9 +9,12 @@ import numpy as np
 from uav_payload_sim.config import physical_params
 from uav_payload_sim.parameters import ParamSpec
 
-from .controller import ActuatorLimits, HinfController
+from .controller import ActuatorLimits, HinfController, LqrController
 
 CONTROLLER_PARAMETERS: tuple[ParamSpec, ...] = (
+    ParamSpec('controller_type', 'hinf', '',
+              "hinf: the paper's nonlinear H-infinity law, re-linearised every step; lqr: one LQR gain at hover "
+              '(baseline)', kind='str', choices=('hinf', 'lqr')),
     ParamSpec('Q_diag', [10.0, 1.0, 10.0, 1.0, 1.0, 1.0, 1.0, 1.0], '',
               'diagonal of the state weight Q of the Riccati equation', kind='float_array', length=8,
               low=0.0, high=1e8),
@@ -47,9 +50,11 @@ CONTROLLER_PARAMETERS: tuple[ParamSpec, ...] = (
 
 
 def controller_from_parameters(values: dict[str, Any]) -> HinfController:
-    """A HinfController from validated shared + controller values; ValueError if they do not fit."""
+    """The configured controller (HinfController or the LqrController baseline) from validated shared +
+    controller values; ValueError if they do not fit."""
     clamp = values['position_error_clamp_m']
-    return HinfController(
+    kind = LqrController if values['controller_type'] == 'lqr' else HinfController
+    return kind(
         physical_params(values),
         np.diag(values['Q_diag']),
         values['r'],
