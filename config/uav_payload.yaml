@@ -22,6 +22,9 @@
     gust_amplitude_n: [0.0, 0.0]
     gust_period_s: 4.0
     force_noise_std_n: [0.0, 0.0]
+    sensor_bias: [0.0, 0.0, 0.0, 0.0]   # m, m, rad, rad
+    payload_mass_step_kg: 0.0           # > 0: the payload mass becomes this at payload_mass_step_time_s
+    payload_mass_step_time_s: 10.0
 
 /**/estimator_node:
   ros__parameters:

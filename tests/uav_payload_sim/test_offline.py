@@ -136,3 +136,22 @@ def test_lqr_baseline_reaches_every_nominal_setpoint(tmp_path, inputs):
             last = (result.t > end - 0.5) & (result.t < end)
             err = np.hypot(result.state[last, 0] - change.y_m, result.state[last, 2] - change.z_m).max()
             assert err < 0.02, f'scenario {scenario.number}, setpoint {i}: {err:.3f} m'
+
+
+@pytest.mark.parametrize('inputs', INPUT_CONVENTIONS)
+def test_integral_action_recovers_from_picking_up_a_load(tmp_path, inputs):
+    text = PARAMS_FILE.read_text().replace('payload_mass_step_kg: 0.0', 'payload_mass_step_kg: 0.45')
+    text = text.replace('payload_mass_step_time_s: 10.0', 'payload_mass_step_time_s: 2.0')
+    path = tmp_path / 'step.yaml'
+    path.write_text(text.replace('integral_action: false', 'integral_action: true'))
+    scenario = SCENARIOS[1]  # setpoint changes at 10 s: 8 s after the load is picked up
+    result = run_closed_loop(load_suite_parameters(path, inputs), scenario)
+    for end, change in ((10.0, scenario.setpoints[0]), (scenario.duration_s, scenario.setpoints[1])):
+        last = (result.t > end - 0.5) & (result.t < end)
+        err = np.hypot(result.state[last, 0] - change.y_m, result.state[last, 2] - change.z_m).max()
+        assert err < 0.01, f'{err:.3f} m before t = {end} s'
+    plain = tmp_path / 'plain.yaml'
+    plain.write_text(text)
+    result = run_closed_loop(load_suite_parameters(plain, inputs), scenario)
+    last = (result.t > 9.5) & (result.t < 10.0)
+    assert np.abs(result.state[last, 2] - 2.0).min() > 0.05  # the paper's law stays low with the load

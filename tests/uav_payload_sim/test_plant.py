@@ -57,3 +57,15 @@ def test_command_round_trip_and_wrong_frame(params, inputs, u):
 def test_virtual_command_carries_the_world_force(params):
     frame, fy, fz, tx = wrench_from_input(equilibrium_input(params, VIRTUAL), VIRTUAL, params)
     assert frame == 'world' and fy == 0.0 and fz == pytest.approx(params.hover_force_n)
+
+
+def test_sensor_bias_and_a_payload_mass_step(params):
+    plant = make(params, sensor_bias=[0.0, 0.0, 0.02, -0.01], mass_step=(0.05, 0.6))
+    np.testing.assert_allclose(plant.measure(), [0.0, 2.0, 0.02, -0.01])
+    hover = equilibrium_input(params)
+    for _ in range(5):
+        plant.advance(hover)
+    assert plant.params.m == 0.3 and abs(plant.x[ZDOT]) < 1e-12  # before the step: hover holds
+    for _ in range(5):
+        plant.advance(hover)
+    assert plant.params.m == 0.6 and plant.x[ZDOT] < -0.01  # after it: the same thrust sinks

@@ -143,6 +143,13 @@ SIM_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('gust_period_s', 4.0, 's', 'period of the gust', low=0.0, high=1e4, exclusive_low=True),
     ParamSpec('force_noise_std_n', [0.0, 0.0], 'N', 'white-noise force on the UAV per sampling period, (y, z)',
               kind='float_array', length=2, low=0.0, high=1e3),
+    ParamSpec('sensor_bias', [0.0, 0.0, 0.0, 0.0], 'm, m, rad, rad', 'constant bias on the measured y, z, theta, phi',
+              kind='float_array', length=4, low=-10.0, high=10.0),
+    ParamSpec('payload_mass_step_kg', 0.0, 'kg',
+              'picking up a load: from payload_mass_step_time_s on, the payload mass is this (0: no step)',
+              low=0.0, high=1e3, read_only=True),
+    ParamSpec('payload_mass_step_time_s', 10.0, 's', 'when the payload mass steps', low=0.0, high=1e6,
+              read_only=True),
     ParamSpec('time_mode', 'realtime', '',
               'realtime: step every Ts of wall-clock time; lockstep: publish /clock and step only when the '
               'command for the last step has arrived (deterministic, as fast as the nodes go)',

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -49,7 +49,10 @@ class Plant:
         substeps: int = 1,
         sensor_noise_std=(0.0, 0.0, 0.0, 0.0),
         disturbance: Disturbance | None = None,
+        sensor_bias=(0.0, 0.0, 0.0, 0.0),
+        mass_step: tuple[float, float] | None = None,
     ) -> None:
+        """mass_step: (time s, new payload mass kg), or None."""
         self.params = params
         self.inputs = check_inputs(inputs)
         self.x = as_vector('x0', x0, N_STATES).tolist()
@@ -58,6 +61,8 @@ class Plant:
         self.rng = rng
         self.sensor_noise_std = as_vector('sensor_noise_std', sensor_noise_std, len(MEASURED_INDEX))
         self.disturbance = disturbance if disturbance is not None else Disturbance()
+        self.sensor_bias = as_vector('sensor_bias', sensor_bias, len(MEASURED_INDEX))
+        self.mass_step = mass_step
         self.k = 0
 
     @property
@@ -73,11 +78,14 @@ class Plant:
     def measure(self) -> np.ndarray:
         """Noisy y, z, theta, phi (m, m, rad, rad) of the current state."""
         clean = np.array([self.x[i] for i in MEASURED_INDEX])
-        return clean + self.sensor_noise_std * self.rng.standard_normal(len(MEASURED_INDEX))
+        return clean + self.sensor_bias + self.sensor_noise_std * self.rng.standard_normal(len(MEASURED_INDEX))
 
     def advance(self, u) -> None:
         """Hold u (2,) physical or (3,) virtual for one sampling period."""
         uv = as_vector('u', u, n_inputs(self.inputs))
+        if self.mass_step is not None and self.t >= self.mass_step[0] - 1e-9:
+            self.params = replace(self.params, m=self.mass_step[1])  # the load is picked up
+            self.mass_step = None
         dy, dz = self.disturbance.force(self.t, self.rng)
         x = rk4_unchecked(self.x, uv.tolist(), self.params, self.Ts, self.inputs, self.substeps, dy, dz)
         if not all(math.isfinite(v) for v in x):
@@ -103,4 +111,7 @@ def plant_from_parameters(values: dict[str, Any], physical: Params, x0=None) -> 
             values['gust_period_s'],
             tuple(values['force_noise_std_n']),
         ),
+        sensor_bias=values['sensor_bias'],
+        mass_step=((values['payload_mass_step_time_s'], values['payload_mass_step_kg'])
+                   if values['payload_mass_step_kg'] > 0.0 else None),
     )

@@ -67,6 +67,7 @@ class SimNode(SuiteNode):
 
     def _apply(self, new: dict) -> None:
         self.plant.sensor_noise_std = np.asarray(new['sensor_noise_std'], dtype=float)
+        self.plant.sensor_bias = np.asarray(new['sensor_bias'], dtype=float)
         self.plant.disturbance = Disturbance(tuple(new['wind_force_n']), tuple(new['gust_amplitude_n']),
                                              new['gust_period_s'], tuple(new['force_noise_std_n']))
 
