@@ -37,7 +37,10 @@
 /**/controller_node:
   ros__parameters:
     # m: 0.45        # uncomment to give the controller a wrong payload mass on purpose
-    controller_type: hinf           # hinf: the paper's law; lqr: one LQR gain at hover (baseline)
+    controller_type: hinf           # hinf: the paper's law; lqr, nmpc: baselines
+    nmpc_horizon_steps: 20
+    nmpc_step_s: 0.05
+    nmpc_max_iterations: 50
     Q_diag: [10.0, 1.0, 10.0, 1.0, 1.0, 1.0, 1.0, 1.0]
     r: 0.1
     rho: 10.0

@@ -149,3 +149,28 @@ def test_lqr_baseline_has_one_fixed_gain_from_the_hover_riccati_equation(params,
         u, _ = ctl.compute(x, [0.5, 1.5])
         x = step(x, u, params, 0.01, inputs)
     assert abs(x[Y] - 0.5) < 1e-3 and abs(x[Z] - 1.5) < 1e-3
+
+
+@pytest.mark.parametrize('inputs', [PHYSICAL, VIRTUAL])
+def test_nmpc_baseline_reaches_a_setpoint_within_the_limits(params, inputs):
+    from uav_payload_control.nmpc import NmpcController
+
+    ctl = NmpcController(params, Q_DEFAULT, 0.1, inputs=inputs, limits=ActuatorLimits(3.0, 30.0, 2.0))
+    x = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    for _ in range(600):
+        u, status = ctl.compute(x, [1.0, 2.0])
+        assert status.riccati_ok and status.solve_time_s > 0 and abs(u[-1]) <= 2.0 + 1e-9
+        x = step(x, u, params, 0.01, inputs)
+    assert abs(x[Y] - 1.0) < 0.01 and abs(x[Z] - 2.0) < 0.01 and ctl.failures == 0
+
+
+def test_nmpc_solver_failure_is_reported_and_falls_back_to_a_safe_command(params):
+    from uav_payload_control.nmpc import NmpcController
+
+    ctl = NmpcController(params, Q_DEFAULT, 0.1, max_iterations=1)
+    x = np.zeros(8)
+    x[Y] = 0.8
+    u, status = ctl.compute(x, [0.0, 0.0])
+    assert not status.riccati_ok and status.using_fallback_gain and 'NMPC solver' in status.error
+    assert np.all(np.isfinite(u)) and 3.0 <= u[0] <= 30.0 and abs(u[1]) <= 2.0
+    assert ctl.failures == 1

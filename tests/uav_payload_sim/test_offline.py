@@ -124,13 +124,15 @@ def test_integral_action_holds_the_setpoints_with_wind_and_a_heavier_payload(tmp
                 assert err < bound
 
 
+@pytest.mark.parametrize('kind', ['lqr', 'nmpc'])
 @pytest.mark.parametrize('inputs', INPUT_CONVENTIONS)
-def test_lqr_baseline_reaches_every_nominal_setpoint(tmp_path, inputs):
-    path = tmp_path / 'lqr.yaml'
-    path.write_text(PARAMS_FILE.read_text().replace('controller_type: hinf', 'controller_type: lqr'))
+def test_baselines_reach_every_nominal_setpoint(tmp_path, inputs, kind):
+    path = tmp_path / f'{kind}.yaml'
+    path.write_text(PARAMS_FILE.read_text().replace('controller_type: hinf', f'controller_type: {kind}'))
     suite = load_suite_parameters(path, inputs)
     for scenario in SCENARIOS.values():
         result = run_closed_loop(suite, scenario)
+        assert result.riccati_failures == 0, f'scenario {scenario.number}: {result.riccati_failures} failed solves'
         for i, change in enumerate(scenario.setpoints):
             end = scenario.setpoints[i + 1].t_s if i + 1 < len(scenario.setpoints) else scenario.duration_s
             last = (result.t > end - 0.5) & (result.t < end)

@@ -10,11 +10,16 @@ from uav_payload_sim.config import physical_params
 from uav_payload_sim.parameters import ParamSpec
 
 from .controller import ActuatorLimits, HinfController, LqrController
+from .nmpc import NmpcController
 
 CONTROLLER_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('controller_type', 'hinf', '',
               "hinf: the paper's nonlinear H-infinity law, re-linearised every step; lqr: one LQR gain at hover "
-              '(baseline)', kind='str', choices=('hinf', 'lqr')),
+              '(baseline); nmpc: nonlinear MPC with CasADi and IPOPT (baseline)', kind='str',
+              choices=('hinf', 'lqr', 'nmpc')),
+    ParamSpec('nmpc_horizon_steps', 20, '', 'NMPC horizon in intervals', kind='int', low=1, high=500),
+    ParamSpec('nmpc_step_s', 0.05, 's', 'NMPC interval length', low=0.001, high=1.0),
+    ParamSpec('nmpc_max_iterations', 50, '', 'IPOPT iterations per NMPC solve', kind='int', low=1, high=10000),
     ParamSpec('Q_diag', [10.0, 1.0, 10.0, 1.0, 1.0, 1.0, 1.0, 1.0], '',
               'diagonal of the state weight Q of the Riccati equation', kind='float_array', length=8,
               low=0.0, high=1e8),
@@ -53,6 +58,12 @@ def controller_from_parameters(values: dict[str, Any]) -> HinfController:
     """The configured controller (HinfController or the LqrController baseline) from validated shared +
     controller values; ValueError if they do not fit."""
     clamp = values['position_error_clamp_m']
+    limits = ActuatorLimits(values['lift_force_min_n'], values['lift_force_max_n'], values['roll_torque_max_nm'])
+    if values['controller_type'] == 'nmpc':
+        return NmpcController(physical_params(values), np.diag(values['Q_diag']), values['r'], inputs=values['inputs'],
+                              limits=limits, position_error_clamp_m=clamp if clamp > 0.0 else None, Ts=values['Ts'],
+                              horizon_steps=values['nmpc_horizon_steps'], step_s=values['nmpc_step_s'],
+                              max_iterations=values['nmpc_max_iterations'])
     kind = LqrController if values['controller_type'] == 'lqr' else HinfController
     return kind(
         physical_params(values),

@@ -67,18 +67,19 @@ def equilibrium_input(params: Params, inputs: str = PHYSICAL) -> np.ndarray:
     return np.zeros(3)
 
 
-def world_force(u, x_phi: float, params: Params, inputs: str) -> tuple[float, float, float]:
-    """(Fy, Fz, tau): the force on the UAV in the world frame (N) and the roll torque (N m)."""
+def world_force(u, x_phi: float, params: Params, inputs: str, sin=math.sin, cos=math.cos):
+    """(Fy, Fz, tau): the force on the UAV in the world frame (N) and the roll torque (N m).
+    sin, cos: math's for floats, or a symbolic library's (CasADi) for the same equations."""
     if inputs == PHYSICAL:
         f = u[0]
-        return -f * math.sin(x_phi), f * math.cos(x_phi), u[1]
+        return -f * sin(x_phi), f * cos(x_phi), u[1]
     return u[0], u[1] + params.hover_force_n, u[2]
 
 
-def _accelerations(x, fy: float, fz: float, tau: float, p: Params):
+def _accelerations(x, fy: float, fz: float, tau: float, p: Params, sin=math.sin, cos=math.cos):
     """(yddot, zddot, thetaddot, phiddot) for a world force (fy, fz) on the UAV."""
-    s = math.sin(x[4])
-    c = math.cos(x[4])
+    s = sin(x[4])
+    c = cos(x[4])
     thd = x[5]
     sigma = fy * c + fz * s  # thrust component perpendicular to the link
     nu = fz * c - fy * s  # component along the link, payload towards UAV
@@ -92,10 +93,16 @@ def _accelerations(x, fy: float, fz: float, tau: float, p: Params):
     )
 
 
-def _derivative(x, u, p: Params, inputs: str, dy: float, dz: float) -> list[float]:
-    fy, fz, tau = world_force(u, x[6], p, inputs)
-    a_y, a_z, a_th, a_phi = _accelerations(x, fy + dy, fz + dz, tau, p)
+def _derivative(x, u, p: Params, inputs: str, dy: float, dz: float, sin=math.sin, cos=math.cos) -> list:
+    fy, fz, tau = world_force(u, x[6], p, inputs, sin, cos)
+    a_y, a_z, a_th, a_phi = _accelerations(x, fy + dy, fz + dz, tau, p, sin, cos)
     return [x[1], a_y, x[3], a_z, x[5], a_th, x[7], a_phi]
+
+
+def symbolic_derivative(x, u, params: Params, inputs: str, sin, cos) -> list:
+    """dx/dt of symbolic x (8 entries) and u, with the given sin and cos: the same equations as
+    state_derivative, for optimisers such as CasADi (nonlinear MPC)."""
+    return _derivative(x, u, params, check_inputs(inputs), 0.0, 0.0, sin, cos)
 
 
 def state_derivative(x, u, params: Params, inputs: str = PHYSICAL, disturbance_n=(0.0, 0.0)) -> np.ndarray:
