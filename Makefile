@@ -4,6 +4,7 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 VENV_STAMP := $(VENV)/.installed
+EDITABLE_STAMP := $(VENV)/.editable
 WS := ros2_ws
 BUILD_STAMP := $(WS)/install/.built
 PACKAGES := uav_payload_sim uav_payload_control uav_payload_estimation uav_payload_analysis uav_payload_bringup
@@ -23,7 +24,6 @@ $(VENV_STAMP): requirements.txt
 	touch $@
 
 # The packages themselves, editable, so that the venv's python imports them without sourcing.
-EDITABLE_STAMP := $(VENV)/.editable
 $(EDITABLE_STAMP): $(VENV_STAMP) $(wildcard src/*/setup.py)
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps $(addprefix -e src/,$(PACKAGES))
 	touch $@
