@@ -237,6 +237,11 @@ def run(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # Ctrl-C shuts the context down under the executor, which may then fail to take a message
+        # ("Unable to convert call argument"): a clean shutdown all the same. Otherwise a real error.
+        if node is None or node.context.ok():
+            raise
     finally:
         if node is not None:
             shutdown_hook = getattr(node, 'shutdown', None)
