@@ -12,7 +12,7 @@ PKG_SOURCES := $(shell find src -name setup.py -o -name package.xml -o -name set
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: all venv build test demo bench clean
+.PHONY: all venv build test demo bench compare clean
 
 all: build
 
@@ -48,6 +48,9 @@ demo: build
 
 bench: build
 	source $(WS)/install/setup.bash && $(PY) benchmarks/bench_core.py && $(PY) benchmarks/bench_live.py && $(PY) benchmarks/bench_analysis.py
+
+compare: build
+	source $(WS)/install/setup.bash && $(PY) -m uav_payload_bringup.compare --out out/compare
 
 clean:
 	rm -rf $(VENV) $(WS)/build $(WS)/install $(WS)/log

@@ -77,6 +77,7 @@ class RunResult:
     filter_violations: int
     saturated_steps: int
     seconds: dict[str, float] = field(default_factory=dict)  # wall time per component
+    solve_time_s: np.ndarray | None = None  # (N,) the controller's own step time (linearise + solve + gain)
 
 
 def run_closed_loop(suite: SuiteParameters, scenario: Scenario) -> RunResult:
@@ -94,6 +95,7 @@ def run_closed_loop(suite: SuiteParameters, scenario: Scenario) -> RunResult:
         'setpoint': np.empty((n_steps, 2)),
     }
     wrenches = []
+    solve_times = np.empty(n_steps)
     seconds = dict.fromkeys(('plant', 'filter', 'controller'), 0.0)
     estimator = None
     u_for_filter = None
@@ -114,6 +116,7 @@ def run_closed_loop(suite: SuiteParameters, scenario: Scenario) -> RunResult:
         sp = scenario.setpoint_at(t)
         u, status = controller.compute(estimator.x, sp)
         saturated += status.saturated
+        solve_times[k] = status.solve_time_s
         wrench = wrench_from_input(u, inputs, controller.params)
         u_for_filter = input_from_wrench(*wrench, inputs, est_params)
         t3 = clock()
@@ -129,7 +132,7 @@ def run_closed_loop(suite: SuiteParameters, scenario: Scenario) -> RunResult:
         wrenches.append(wrench)
     return RunResult(scenario, inputs, Ts, np.arange(n_steps) * Ts, wrench=wrenches,
                      riccati_failures=controller.failures, filter_violations=estimator.violations,
-                     saturated_steps=saturated, seconds=seconds, **arrays)
+                     saturated_steps=saturated, seconds=seconds, solve_time_s=solve_times, **arrays)
 
 
 def write_run_bag(result: RunResult, path: str | Path, params_file_text: str | None = None) -> float:
