@@ -68,3 +68,13 @@ def test_a_dying_node_makes_the_launcher_fail(ros_domain, tmp_path):
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 1
     assert 'died' in err and 'controller_node' in err
+
+
+def test_launcher_overrides_quote_strings_that_rcl_would_read_as_booleans():
+    import yaml
+
+    from uav_payload_bringup.launcher import _QuotingDumper
+
+    text = yaml.dump({'/**/recorder_node': {'ros__parameters': {'bag_name': 'n', 'use_sim_time': True}}},
+                     Dumper=_QuotingDumper)
+    assert "bag_name: 'n'" in text and 'use_sim_time: true' in text

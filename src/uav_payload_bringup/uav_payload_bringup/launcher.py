@@ -34,6 +34,14 @@ STOP_TIMEOUT_S = 10.0
 RECORDER_READY_TIMEOUT_S = 30.0
 
 
+class _QuotingDumper(yaml.SafeDumper):
+    """Quotes every string: rcl's parser reads a bare `n` or `y` (a bag name, say) as a boolean."""
+
+
+_QuotingDumper.add_representer(str, lambda dumper, value: dumper.represent_scalar('tag:yaml.org,2002:str', value,
+                                                                                  style="'"))
+
+
 class LaunchError(RuntimeError):
     """A node cannot be found or started."""
 
@@ -111,8 +119,9 @@ class Suite:
         """Start every node; LaunchError if one cannot be started."""
         self._tmp = tempfile.TemporaryDirectory(prefix='uav_payload_launch_')
         overrides_file = Path(self._tmp.name) / 'overrides.yaml'
-        overrides_file.write_text(yaml.safe_dump(
-            {f'/**/{name}': {'ros__parameters': values} for name, values in self.config.node_overrides().items()}))
+        overrides_file.write_text(yaml.dump(
+            {f'/**/{name}': {'ros__parameters': values} for name, values in self.config.node_overrides().items()},
+            Dumper=_QuotingDumper))
         commands = []
         for package, executable in NODES:
             if executable == 'recorder_node' and not self.config.record:
