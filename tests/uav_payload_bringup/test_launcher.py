@@ -77,4 +77,4 @@ def test_launcher_overrides_quote_strings_that_rcl_would_read_as_booleans():
 
     text = yaml.dump({'/**/recorder_node': {'ros__parameters': {'bag_name': 'n', 'use_sim_time': True}}},
                      Dumper=_QuotingDumper)
-    assert "bag_name: 'n'" in text and 'use_sim_time: true' in text
+    assert "'bag_name': 'n'" in text and "'use_sim_time': true" in text
