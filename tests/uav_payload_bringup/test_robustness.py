@@ -84,7 +84,14 @@ def test_bad_messages_on_every_topic_are_dropped_and_counted(ros_node, start_sui
         for msg in BAD_SETPOINTS:
             pubs['uav_payload/setpoint'].publish(msg)
         ros_node.spin_for(0.3)
-    ros_node.spin_for(2.5)  # a diagnostics period
+    def rejected_counts():
+        return {name.split(': ')[-1]: int(v.get('rejected_messages', 0)) for name, v in diagnostics.items()}
+
+    def all_counted():
+        r = rejected_counts()
+        return r.get('estimator_node', 0) >= 30 and r.get('controller_node', 0) >= 33 and r.get('sim_node', 0) >= 12
+
+    ros_node.spin_until(all_counted, 10.0)  # diagnostics come at 1 Hz
     assert not suite.dead(), suite.dead()
     # our own bad commands come back on the topic: judge the controller's only (frame uav_body, finite f)
     ours = [c for c in commands if c.header.frame_id == 'uav_body' and math.isfinite(c.wrench.force.z)
