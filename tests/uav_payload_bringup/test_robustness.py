@@ -74,7 +74,19 @@ def test_bad_messages_on_every_topic_are_dropped_and_counted(ros_node, start_sui
         'uav_payload/command': ros_node.create_publisher(WrenchStamped, 'uav_payload/command', 10),
         'uav_payload/setpoint': ros_node.create_publisher(PointStamped, 'uav_payload/setpoint', 10),
     }
-    assert ros_node.spin_until(lambda: all(p.get_subscription_count() > 0 for p in pubs.values()), 20.0)
+    # every node that must count the bad messages has to be matched first: a topic with two
+    # subscribers reports count > 0 as soon as the first one is discovered
+    expected = {'uav_payload/measurement': {'estimator_node'}, 'uav_payload/state_estimate': {'controller_node'},
+                'uav_payload/command': {'sim_node', 'estimator_node'}, 'uav_payload/setpoint': {'controller_node'}}
+
+    def all_matched():
+        for topic, pub in pubs.items():
+            infos = ros_node.get_subscriptions_info_by_topic(topic)
+            if not expected[topic] <= {i.node_name for i in infos} or pub.get_subscription_count() < len(infos):
+                return False
+        return True
+
+    assert ros_node.spin_until(all_matched, 20.0)
     for _ in range(3):
         for msg in BAD_JOINT_STATES:
             pubs['uav_payload/measurement'].publish(msg)
