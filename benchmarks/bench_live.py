@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import sys
 import tempfile
 import time
@@ -20,6 +21,27 @@ def cpu_seconds(pid: int) -> float:
     """User + system CPU time of a process (s), from /proc."""
     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def failsafe_reaction_ms(suite: Suite, user: User) -> float | None:
+    """SIGKILL the estimator; wall time until the user node sees the controller's hover command (ms)."""
+    from geometry_msgs.msg import WrenchStamped
+    from uav_payload_sim.config import load_yaml, node_section
+    seen = []
+    user.node.create_subscription(WrenchStamped, 'uav_payload/command',
+                                  lambda m: seen.append((time.monotonic(), m.wrench.force.z, m.wrench.torque.x)), 10)
+    shared = node_section(load_yaml(REPO / 'config' / 'uav_payload.yaml'), 'controller_node')
+    hover_n = (shared['M'] + shared['m']) * shared['g']
+    user.spin_for(0.3)
+    suite.processes['estimator_node'].send_signal(signal.SIGKILL)
+    killed = time.monotonic()
+    end = killed + 5.0
+    while time.monotonic() < end:
+        user.spin_for(0.01)
+        hits = [t for t, f, tau in seen if t > killed and abs(f - hover_n) < 1e-9 and tau == 0.0]
+        if hits:
+            return 1e3 * (hits[0] - killed)
+    return None
 
 
 def main() -> int:
@@ -43,6 +65,7 @@ def main() -> int:
                 user.spin_for(min(10.0, seconds - (time.monotonic() - t0)))
             wall = time.monotonic() - t0
             cpu = {n: (cpu_seconds(p.pid) - cpu0[n]) / wall for n, p in suite.processes.items()}
+            failsafe_ms = failsafe_reaction_ms(suite, user)
         finally:
             user.close()
             suite.stop()
@@ -59,6 +82,8 @@ def main() -> int:
         if 'deadline_misses' in d:
             print(f"  {name}: deadline misses {d['deadline_misses']}, max period {d.get('max_period_ms', 'n/a')} ms")
     print('  CPU per process: ' + ', '.join(f'{n} {100 * c:.1f} %' for n, c in cpu.items()))
+    print(f'  failsafe: first hover command {failsafe_ms:.1f} ms after the estimator was killed '
+          f'(estimate_timeout_s 50 ms)' if failsafe_ms is not None else '  failsafe: no hover command within 5 s')
     return 0
 
 
