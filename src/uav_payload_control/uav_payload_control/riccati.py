@@ -16,6 +16,9 @@ import scipy.linalg
 from uav_payload_sim.checks import as_matrix, positive_scalar, symmetric_psd
 
 _dgees = scipy.linalg.lapack.dgees
+_dtrsen = scipy.linalg.lapack.dtrsen
+_dgesv = scipy.linalg.lapack.dgesv
+_dpotrf = scipy.linalg.lapack.dpotrf
 _LWORK = 16 * 64  # ample for the 16x16 Hamiltonian of the 8-state model; LAPACK needs >= 3n
 
 
@@ -91,28 +94,34 @@ def lyapunov_certified(Q: np.ndarray, L: np.ndarray) -> bool:
 
 def _schur_solve(A: np.ndarray, S: np.ndarray, Q: np.ndarray) -> np.ndarray:
     n = A.shape[0]
-    H = np.empty((2 * n, 2 * n))
+    H = np.empty((2 * n, 2 * n), order='F')
     H[:n, :n] = A
     H[:n, n:] = -S
     H[n:, :n] = -Q
     H[n:, n:] = -A.T
-    # LAPACK's dgees directly: scipy.linalg.schur adds checks that cost as much as the solve.
-    _, sdim, _, _, Z, _, info = _dgees(_stable, H, compute_v=1, sort_t=1, lwork=_LWORK, overwrite_a=1)
-    if info != 0 and info != 2 * n + 2:
+    # LAPACK directly: scipy.linalg.schur adds checks that cost as much as the solve, and
+    # reordering with dtrsen from a select array is cheaper than dgees calling back into Python.
+    T, _, wr, _, Z, _, info = _dgees(_stable, H, compute_v=1, sort_t=0, lwork=_LWORK, overwrite_a=1)
+    if info != 0:
         msg = f'Schur decomposition of the Hamiltonian failed (LAPACK dgees info = {info})'
         raise RiccatiError(msg)
+    select = wr < 0.0
+    sdim = int(np.count_nonzero(select))
     if sdim != n:
         # Eigenvalues on (or numerically at) the imaginary axis: no stabilising solution.
         msg = f'Hamiltonian has {sdim} stable eigenvalues, needs {n}: no stabilising solution'
         raise RiccatiError(msg)
-    U11 = Z[:n, :n]
-    U21 = Z[n:, :n]
-    try:
-        P = np.linalg.solve(U11.T, U21.T).T
-    except np.linalg.LinAlgError:
+    _, Z, _, _, _, _, _, info = _dtrsen(select, T, Z, job='N', lwork=_LWORK, liwork=1,
+                                        overwrite_t=1, overwrite_q=1)
+    if info != 0:
+        msg = 'reordering the Schur form failed (eigenvalues too close to separate): no stabilising solution'
+        raise RiccatiError(msg)
+    # P U11 = U21, solved as U11' P' = U21'
+    _, _, Pt, info = _dgesv(Z[:n, :n].T, Z[n:, :n].T, overwrite_a=1, overwrite_b=1)
+    if info != 0:
         msg = 'stable subspace is not a graph (U11 singular): no stabilising solution'
-        raise RiccatiError(msg) from None
-    return 0.5 * (P + P.T)
+        raise RiccatiError(msg)
+    return 0.5 * (Pt + Pt.T)
 
 
 def _scipy_solve(A, B, Q, r, rho, L) -> np.ndarray:
@@ -137,11 +146,9 @@ def check_solution(P: np.ndarray, A: np.ndarray, B: np.ndarray, r: float, *, hur
     if not np.isfinite(P).all():
         msg = 'Riccati solution is not finite'
         raise RiccatiError(msg)
-    try:
-        np.linalg.cholesky(P)
-    except np.linalg.LinAlgError:
+    if _dpotrf(P)[1] != 0:
         msg = 'Riccati solution is not positive definite (rho below the attenuation level rho*?)'
-        raise RiccatiError(msg) from None
+        raise RiccatiError(msg)
     if not hurwitz:
         return
     closed_loop = A - (B @ (B.T @ P)) / r
