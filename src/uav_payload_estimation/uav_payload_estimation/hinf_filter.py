@@ -20,6 +20,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 
 from uav_payload_sim.checks import as_vector, positive_scalar, symmetric_psd
 from uav_payload_sim.layout import MEASURED_INDEX, N_MEASUREMENTS, N_STATES, PHYSICAL, n_inputs
@@ -43,7 +44,9 @@ def discretise(A: np.ndarray, Ts: float) -> np.ndarray:
     at a tenth of the cost of scipy.linalg.expm."""
     ATs = A * Ts
     ATs2 = ATs @ ATs
-    return np.eye(A.shape[0]) + ATs + 0.5 * ATs2 + (ATs2 @ ATs) / 6.0
+    Ad = ATs + 0.5 * ATs2 + (ATs2 @ ATs) / 6.0
+    Ad.flat[:: A.shape[0] + 1] += 1.0
+    return Ad
 
 
 @dataclass(frozen=True)
@@ -122,7 +125,12 @@ class HinfKalmanFilter:
     def update(self, y) -> FilterStatus:
         """Measurement update with y = [y, z, theta, phi] (m, m, rad, rad); sets x, P (posterior)."""
         yv = as_vector('measurement', y, N_MEASUREMENTS)
-        info = np.linalg.inv(self.P_prior) + self._Ct_Rinv_C
+        try:
+            info = _spd_inverse(self.P_prior) + self._Ct_Rinv_C
+        except FilterConditionError:
+            # Cannot happen with Q > 0 unless the numbers are broken: say which matrix.
+            msg = 'prior covariance P- is not positive definite'
+            raise FilterConditionError(msg) from None
         ok = True
         try:
             PD = _spd_inverse(info - self._theta_W)
@@ -159,11 +167,15 @@ class HinfKalmanFilter:
         return self.update(y)
 
 
+_dposv = scipy.linalg.lapack.dposv
+_IDENTITY = np.eye(N_STATES)
+_IDENTITY.setflags(write=False)
+
+
 def _spd_inverse(M: np.ndarray) -> np.ndarray:
-    """Inverse of a symmetric positive definite matrix; FilterConditionError if it is not one."""
-    try:
-        L = np.linalg.cholesky(M)
-    except np.linalg.LinAlgError:
-        raise FilterConditionError('matrix is not positive definite') from None
-    Linv = np.linalg.inv(L)
-    return Linv.T @ Linv
+    """Inverse of a symmetric positive definite matrix (8x8); FilterConditionError if it is not one."""
+    # LAPACK's Cholesky solve directly: numpy.linalg's wrappers cost more than the 8x8 work.
+    _, X, info = _dposv(M, _IDENTITY)
+    if info != 0:
+        raise FilterConditionError('matrix is not positive definite')
+    return 0.5 * (X + X.T)
