@@ -105,12 +105,14 @@ def test_two_lockstep_runs_with_the_same_seed_give_the_same_states(ros_node, sta
         assert sim_time_reaches(ros_node, 4.0, 240.0), 'lockstep simulation stalled'
         runs.append(check_lockstep_bag(suite)['state'])
     a, b = (dedupe(r) for r in runs)
-    n = min(len(a.stamp_s), len(b.stamp_s))
-    assert n > 350
-    np.testing.assert_array_equal(a.stamp_s[:n], b.stamp_s[:n])
-    np.testing.assert_array_equal(a.position[:n], b.position[:n])
-    np.testing.assert_array_equal(a.velocity[:n], b.velocity[:n])
-    assert a.position[n - 1, 0] > 0.5  # it did move towards the setpoint
+    # compare step by step: on a loaded machine a recorder may match the state topic a few steps late
+    common, i_a, i_b = np.intersect1d(np.round(a.stamp_s * 1e9).astype(np.int64),
+                                      np.round(b.stamp_s * 1e9).astype(np.int64), return_indices=True)
+    assert len(common) > 350 and common[0] <= 0.5e9, (a.stamp_s[:3], b.stamp_s[:3], len(common))
+    np.testing.assert_array_equal(np.diff(common), 10_000_000)  # a contiguous run of steps
+    np.testing.assert_array_equal(a.position[i_a], b.position[i_b])
+    np.testing.assert_array_equal(a.velocity[i_a], b.velocity[i_b])
+    assert a.position[i_a[-1], 0] > 0.5  # it did move towards the setpoint
 
 
 def test_killing_the_estimator_brings_a_hover_command_and_holds_it(ros_node, start_suite):

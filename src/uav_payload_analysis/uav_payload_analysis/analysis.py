@@ -22,6 +22,7 @@ from uav_payload_sim.offline import load_suite_parameters
 
 from . import metrics
 from .bagread import CommandSeries, JointSeries, SetpointSeries, read_suite_topics
+from .consistency import filter_consistency
 
 STATE_NAMES = ('y', 'ydot', 'z', 'zdot', 'theta', 'thetadot', 'phi', 'phidot')
 STATE_UNITS = ('m', 'm/s', 'm', 'm/s', 'rad', 'rad/s', 'rad', 'rad/s')
@@ -67,11 +68,7 @@ def saturated_mask(cmd: CommandSeries, limits: dict) -> np.ndarray:
 
 def state_matrix(series: JointSeries) -> np.ndarray:
     """(N, 8) in the state layout from a JointState series (zero velocities where it has none)."""
-    x = np.zeros((len(series.stamp_s), 8))
-    x[:, [0, 2, 4, 6]] = series.position
-    if series.velocity.shape[1]:
-        x[:, [1, 3, 5, 7]] = series.velocity
-    return x
+    return series.states()
 
 
 def _finite_rows(series):
@@ -159,9 +156,14 @@ def analyse_topics(topics: dict, period_s: float = 0.01, suite=None) -> dict:
             meas = topics.get('measurement')
             if suite is not None and meas is not None:
                 out['estimation']['consistency'] = _consistency(meas, est, state, suite.estimator)
+                replay = filter_consistency(state, meas, est, cmd, suite.estimator) if cmd is not None else None
+                if replay is not None:
+                    out['estimation']['nees_nis'] = replay
+                else:
+                    out['not_computed'].append('NEES and NIS (need command and enough matching steps)')
             else:
-                out['not_computed'].append('filter consistency (needs measurement and the parameters file)')
-            out['not_computed'].append('NEES (the filter covariance is not recorded)')
+                out['not_computed'].append('filter consistency, NEES and NIS (need measurement and the '
+                                           'parameters file)')
         else:
             out['not_computed'].append('estimation (no common stamps of state and estimate)')
     else:

@@ -15,7 +15,7 @@ from mcap.stream_reader import StreamReader
 from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.typesys import Stores, get_typestore
 
-from uav_payload_sim.layout import JOINT_NAMES
+from uav_payload_sim.layout import JOINT_NAMES, N_STATES, POSITION_INDEX, VELOCITY_INDEX
 
 from . import cdr_read
 
@@ -100,6 +100,14 @@ class JointSeries:
     log_s: np.ndarray
     position: np.ndarray
     velocity: np.ndarray
+
+    def states(self) -> np.ndarray:
+        """(N, 8) in the state layout (zero rates where the topic carries no velocity)."""
+        x = np.zeros((len(self.stamp_s), N_STATES))
+        x[:, list(POSITION_INDEX)] = self.position
+        if self.velocity.shape[1]:
+            x[:, list(VELOCITY_INDEX)] = self.velocity
+        return x
 
 
 @dataclass

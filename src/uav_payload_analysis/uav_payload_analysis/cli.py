@@ -18,7 +18,13 @@ Metrics (units SI; times in s):
   control      per input: peak |u|, min, max, RMS, total variation (sum of |du|); control_energy:
                integral of u'u dt; time_saturated_s: time at a limit of the params file kept in the bag.
   estimation   RMS of estimate - true per state (matched by stamp); consistency: RMS of the sensor noise
-               and of the estimate's error, each over the filter's assumed measurement std.
+               and of the estimate's error, each over the filter's assumed measurement std;
+               nees_nis: the filter's covariance replayed from the recorded estimates, commands and
+               the params file (first 600 s, after 100 warm-up steps): NEES = e'P^-1 e (8 dof) and
+               NIS = nu'S^-1 nu (4 dof) with mean, median, p95 and the fraction inside the chi-square
+               95 % interval (consistent: mean about 8 and 4, about 95 % inside); replay_max_abs_diff:
+               how far the replayed posterior is from the recorded estimate (0 when the bag holds what
+               the filter did), replay_mismatch_steps: steps where it is above 1e-9.
   loop         per topic: rate_hz, period and |period - Ts| (jitter) p50/p99/max in ms from receive
                times, gaps (> 1.5 Ts), missed_steps (from stamps); measurement-to-command latency
                (command receive time - its stamp, the measurement's) p50/p99/max in ms; the last
@@ -48,6 +54,8 @@ COMPARISON_ROWS = [
     ('time saturated [s]', lambda r: r.get('control', {}).get('time_saturated_s')),
     ('estimation RMS y [m]', lambda r: r.get('estimation', {}).get('rms_error', {}).get('y')),
     ('estimation RMS z [m]', lambda r: r.get('estimation', {}).get('rms_error', {}).get('z')),
+    ('NEES mean (8 if consistent)', lambda r: r.get('estimation', {}).get('nees_nis', {}).get('nees', {}).get('mean')),
+    ('NIS mean (4 if consistent)', lambda r: r.get('estimation', {}).get('nees_nis', {}).get('nis', {}).get('mean')),
     ('command rate [Hz]', lambda r: r.get('loop', {}).get('topics', {}).get('command', {}).get('rate_hz')),
     ('latency p99 [ms]', lambda r: r.get('loop', {}).get('measurement_to_command_latency_ms', {}).get('p99')),
 ]

@@ -133,6 +133,15 @@ def add_run_sections(report: Report, result: dict) -> None:
             report.table(['channel', 'sensor noise / assumed std', 'estimate error / assumed std'],
                          [[k, c['noise_to_assumed_std'][k], c['error_to_assumed_std'][k]]
                           for k in c['noise_to_assumed_std']])
+        replay = est.get('nees_nis')
+        if replay:
+            report.table(['statistic', 'dof', 'mean', 'median', 'p95', '95 % interval', 'fraction inside'],
+                         [[name.upper(), replay[name]['dof'], replay[name]['mean'], replay[name]['median'],
+                           replay[name]['p95'], '{:.2f} to {:.2f}'.format(*replay[name]['interval_95']),
+                           replay[name]['fraction_in_interval']] for name in ('nees', 'nis')])
+            report.text(f"Covariance replayed over {_fmt(replay['window_s'])} s ({replay['steps']} steps); "
+                        f"largest difference of the replayed posterior from the recorded estimate "
+                        f"{replay['replay_max_abs_diff']:.3g} ({replay['replay_mismatch_steps']} steps above 1e-9).")
     loop = result.get('loop', {})
     if loop.get('topics'):
         report.heading('Loop health')
