@@ -22,6 +22,7 @@
     gust_amplitude_n: [0.0, 0.0]
     gust_period_s: 4.0
     force_noise_std_n: [0.0, 0.0]
+    payload_drag_n_s2_m2: 0.0           # N s^2/m^2, quadratic air drag on the payload, F = -k |v| v
     sensor_bias: [0.0, 0.0, 0.0, 0.0]   # m, m, rad, rad
     payload_mass_step_kg: 0.0           # > 0: the payload mass becomes this at payload_mass_step_time_s
     payload_mass_step_time_s: 10.0

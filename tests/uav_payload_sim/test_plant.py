@@ -69,3 +69,28 @@ def test_sensor_bias_and_a_payload_mass_step(params):
     for _ in range(5):
         plant.advance(hover)
     assert plant.params.m == 0.6 and plant.x[ZDOT] < -0.01  # after it: the same thrust sinks
+
+
+def test_payload_drag_from_the_params_file_damps_the_swing(params):
+    from uav_payload_sim.config import node_parameters
+    from uav_payload_sim.parameters import SIM_PARAMETERS
+    from uav_payload_sim.plant import plant_from_parameters
+
+    from ..conftest import PARAMS_FILE
+
+    values = node_parameters(PARAMS_FILE, 'sim_node', SIM_PARAMETERS)
+    values['sensor_noise_std'] = [0.0] * 4
+    swinging = [0.0, 0.0, 2.0, 0.0, 0.4, 0.0, 0.0, 0.0]
+    hover = equilibrium_input(params, PHYSICAL)
+    peaks = {}
+    for k in (0.0, 0.5):
+        values['payload_drag_n_s2_m2'] = k
+        plant = plant_from_parameters(values, params, x0=swinging)
+        assert plant.disturbance.payload_drag_n_s2_m2 == k
+        theta = []
+        for _ in range(1000):
+            plant.advance(hover)
+            theta.append(plant.x[4])
+        peaks[k] = max(abs(t) for t in theta[-200:])
+    assert peaks[0.0] == pytest.approx(0.4, abs=0.01)  # no drag: the swing keeps its amplitude
+    assert peaks[0.5] < 0.5 * peaks[0.0]  # drag takes more than half of it in 10 s

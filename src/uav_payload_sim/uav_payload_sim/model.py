@@ -76,26 +76,41 @@ def world_force(u, x_phi: float, params: Params, inputs: str, sin=math.sin, cos=
     return u[0], u[1] + params.hover_force_n, u[2]
 
 
-def _accelerations(x, fy: float, fz: float, tau: float, p: Params, sin=math.sin, cos=math.cos):
-    """(yddot, zddot, thetaddot, phiddot) for a world force (fy, fz) on the UAV."""
+def _accelerations(x, fy: float, fz: float, tau: float, p: Params, sin=math.sin, cos=math.cos,
+                   py: float = 0.0, pz: float = 0.0):
+    """(yddot, zddot, thetaddot, phiddot) for a world force (fy, fz) on the UAV and (py, pz) on the payload."""
     s = sin(x[4])
     c = cos(x[4])
     thd = x[5]
     sigma = fy * c + fz * s  # thrust component perpendicular to the link
     nu = fz * c - fy * s  # component along the link, payload towards UAV
     mt = p.M + p.m
-    radial = (nu - p.m * p.l * thd * thd) / mt
+    # the payload force along the link (away from the UAV) pulls both bodies; across it, it swings the link
+    radial = (nu - (py * s - pz * c) - p.m * p.l * thd * thd) / mt
     return (
         sigma * c / p.M - radial * s,
         sigma * s / p.M + radial * c - p.g,
-        -sigma / (p.M * p.l),
+        ((py * c + pz * s) / p.m - sigma / p.M) / p.l,
         tau / p.J,
     )
 
 
-def _derivative(x, u, p: Params, inputs: str, dy: float, dz: float, sin=math.sin, cos=math.cos) -> list:
+def payload_velocity(x, p: Params, sin=math.sin, cos=math.cos) -> tuple[float, float]:
+    """World velocity (m/s) of the payload at (y + l sin theta, z - l cos theta)."""
+    return x[1] + p.l * x[5] * cos(x[4]), x[3] + p.l * x[5] * sin(x[4])
+
+
+def _derivative(x, u, p: Params, inputs: str, dy: float, dz: float, sin=math.sin, cos=math.cos,
+                drag: float = 0.0) -> list:
     fy, fz, tau = world_force(u, x[6], p, inputs, sin, cos)
-    a_y, a_z, a_th, a_phi = _accelerations(x, fy + dy, fz + dz, tau, p, sin, cos)
+    if drag:
+        # quadratic drag on the payload in still air: F = -k |v| v
+        vy, vz = payload_velocity(x, p)
+        speed = math.hypot(vy, vz)
+        a_y, a_z, a_th, a_phi = _accelerations(x, fy + dy, fz + dz, tau, p, sin, cos,
+                                               -drag * speed * vy, -drag * speed * vz)
+    else:
+        a_y, a_z, a_th, a_phi = _accelerations(x, fy + dy, fz + dz, tau, p, sin, cos)
     return [x[1], a_y, x[3], a_z, x[5], a_th, x[7], a_phi]
 
 
@@ -105,13 +120,28 @@ def symbolic_derivative(x, u, params: Params, inputs: str, sin, cos) -> list:
     return _derivative(x, u, params, check_inputs(inputs), 0.0, 0.0, sin, cos)
 
 
-def state_derivative(x, u, params: Params, inputs: str = PHYSICAL, disturbance_n=(0.0, 0.0)) -> np.ndarray:
-    """dx/dt, shape (8,), at state x (8,) and input u (2,) physical or (3,) virtual."""
+def state_derivative(x, u, params: Params, inputs: str = PHYSICAL, disturbance_n=(0.0, 0.0),
+                     payload_drag_n_s2_m2: float = 0.0) -> np.ndarray:
+    """dx/dt, shape (8,), at state x (8,) and input u (2,) physical or (3,) virtual, with a world force
+    disturbance_n (N) on the UAV and quadratic drag -k |v| v (k in N s^2/m^2) on the payload."""
     check_inputs(inputs)
     xv = as_vector('x', x, N_STATES)
     uv = as_vector('u', u, n_inputs(inputs))
     d = as_vector('disturbance_n', disturbance_n, 2)
-    return np.array(_derivative(xv.tolist(), uv.tolist(), params, inputs, d[0], d[1]))
+    drag = _drag_coefficient(payload_drag_n_s2_m2)
+    return np.array(_derivative(xv.tolist(), uv.tolist(), params, inputs, d[0], d[1], drag=drag))
+
+
+def _drag_coefficient(value) -> float:
+    try:
+        k = float(value)
+    except (TypeError, ValueError):
+        msg = f'payload_drag_n_s2_m2 must be a number, got {value!r}'
+        raise ValueError(msg) from None
+    if not (math.isfinite(k) and k >= 0.0):
+        msg = f'payload_drag_n_s2_m2 must be finite and >= 0, got {k}'
+        raise ValueError(msg)
+    return k
 
 
 def jacobians(x, u, params: Params, inputs: str = PHYSICAL) -> tuple[np.ndarray, np.ndarray]:
@@ -167,8 +197,10 @@ def step(
     inputs: str = PHYSICAL,
     substeps: int = 1,
     disturbance_n=(0.0, 0.0),
+    payload_drag_n_s2_m2: float = 0.0,
 ) -> np.ndarray:
-    """Advance x by dt (s) with u and the disturbance held constant: fixed-step RK4 in substeps."""
+    """Advance x by dt (s) with u and the UAV disturbance force held constant: fixed-step RK4 in
+    substeps; quadratic payload drag as in state_derivative."""
     check_inputs(inputs)
     xv = as_vector('x', x, N_STATES)
     uv = as_vector('u', u, n_inputs(inputs))
@@ -179,17 +211,19 @@ def step(
     if int(substeps) != substeps or substeps < 1:
         msg = f'substeps must be a whole number >= 1, got {substeps}'
         raise ValueError(msg)
-    return np.array(rk4_unchecked(xv.tolist(), uv.tolist(), params, dt, inputs, int(substeps), d[0], d[1]))
+    drag = _drag_coefficient(payload_drag_n_s2_m2)
+    return np.array(rk4_unchecked(xv.tolist(), uv.tolist(), params, dt, inputs, int(substeps), d[0], d[1], drag))
 
 
-def rk4_unchecked(x, u, p: Params, dt: float, inputs: str, substeps: int, dy: float, dz: float) -> list[float]:
+def rk4_unchecked(x, u, p: Params, dt: float, inputs: str, substeps: int, dy: float, dz: float,
+                  drag: float = 0.0) -> list[float]:
     """RK4 on float lists, for the simulation loop."""
     h = dt / substeps
     for _ in range(substeps):
-        k1 = _derivative(x, u, p, inputs, dy, dz)
-        k2 = _derivative([a + 0.5 * h * b for a, b in zip(x, k1)], u, p, inputs, dy, dz)
-        k3 = _derivative([a + 0.5 * h * b for a, b in zip(x, k2)], u, p, inputs, dy, dz)
-        k4 = _derivative([a + h * b for a, b in zip(x, k3)], u, p, inputs, dy, dz)
+        k1 = _derivative(x, u, p, inputs, dy, dz, drag=drag)
+        k2 = _derivative([a + 0.5 * h * b for a, b in zip(x, k1)], u, p, inputs, dy, dz, drag=drag)
+        k3 = _derivative([a + 0.5 * h * b for a, b in zip(x, k2)], u, p, inputs, dy, dz, drag=drag)
+        k4 = _derivative([a + h * b for a, b in zip(x, k3)], u, p, inputs, dy, dz, drag=drag)
         x = [a + h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
     return x
 

@@ -143,6 +143,9 @@ SIM_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('gust_period_s', 4.0, 's', 'period of the gust', low=0.0, high=1e4, exclusive_low=True),
     ParamSpec('force_noise_std_n', [0.0, 0.0], 'N', 'white-noise force on the UAV per sampling period, (y, z)',
               kind='float_array', length=2, low=0.0, high=1e3),
+    ParamSpec('payload_drag_n_s2_m2', 0.0, 'N s^2/m^2',
+              'quadratic air drag on the payload, F = -k |v| v (still air; 0: none). '
+              'A 0.3 kg box of 0.15 m side: about 0.014', low=0.0, high=100.0),
     ParamSpec('sensor_bias', [0.0, 0.0, 0.0, 0.0], 'm, m, rad, rad', 'constant bias on the measured y, z, theta, phi',
               kind='float_array', length=4, low=-10.0, high=10.0),
     ParamSpec('payload_mass_step_kg', 0.0, 'kg',

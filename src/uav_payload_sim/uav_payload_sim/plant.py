@@ -16,12 +16,14 @@ from .model import Params, check_inputs, rk4_unchecked
 @dataclass(frozen=True)
 class Disturbance:
     """External force on the UAV in the world frame (N): constant wind, a sinusoidal gust
-    of the given amplitude and period, and white noise drawn once per sampling period."""
+    of the given amplitude and period, and white noise drawn once per sampling period; and
+    quadratic drag -k |v| v on the payload (k in N s^2/m^2, still air)."""
 
     wind_force_n: tuple[float, float] = (0.0, 0.0)
     gust_amplitude_n: tuple[float, float] = (0.0, 0.0)
     gust_period_s: float = 4.0
     force_noise_std_n: tuple[float, float] = (0.0, 0.0)
+    payload_drag_n_s2_m2: float = 0.0
 
     def force(self, t: float, rng: np.random.Generator) -> tuple[float, float]:
         """(dy, dz) in N at time t (s)."""
@@ -87,12 +89,19 @@ class Plant:
             self.params = replace(self.params, m=self.mass_step[1])  # the load is picked up
             self.mass_step = None
         dy, dz = self.disturbance.force(self.t, self.rng)
-        x = rk4_unchecked(self.x, uv.tolist(), self.params, self.Ts, self.inputs, self.substeps, dy, dz)
+        x = rk4_unchecked(self.x, uv.tolist(), self.params, self.Ts, self.inputs, self.substeps, dy, dz,
+                          self.disturbance.payload_drag_n_s2_m2)
         if not all(math.isfinite(v) for v in x):
             msg = f'plant state became non-finite at t = {self.t:.2f} s'
             raise FloatingPointError(msg)
         self.x = x
         self.k += 1
+
+
+def disturbance_from_parameters(values: dict[str, Any]) -> Disturbance:
+    """The Disturbance of validated sim parameter values."""
+    return Disturbance(tuple(values['wind_force_n']), tuple(values['gust_amplitude_n']), values['gust_period_s'],
+                       tuple(values['force_noise_std_n']), values['payload_drag_n_s2_m2'])
 
 
 def plant_from_parameters(values: dict[str, Any], physical: Params, x0=None) -> Plant:
@@ -105,12 +114,7 @@ def plant_from_parameters(values: dict[str, Any], physical: Params, x0=None) -> 
         rng=np.random.default_rng(values['seed']),
         substeps=values['integration_substeps'],
         sensor_noise_std=values['sensor_noise_std'],
-        disturbance=Disturbance(
-            tuple(values['wind_force_n']),
-            tuple(values['gust_amplitude_n']),
-            values['gust_period_s'],
-            tuple(values['force_noise_std_n']),
-        ),
+        disturbance=disturbance_from_parameters(values),
         sensor_bias=values['sensor_bias'],
         mass_step=((values['payload_mass_step_time_s'], values['payload_mass_step_kg'])
                    if values['payload_mass_step_kg'] > 0.0 else None),

@@ -21,7 +21,7 @@ from .node_support import (
     joint_state, run, stamp_ns, steady_clock,
 )
 from .parameters import SIM_PARAMETERS
-from .plant import Disturbance, plant_from_parameters
+from .plant import disturbance_from_parameters, plant_from_parameters
 
 MAX_CATCH_UP_STEPS = 10
 LOCKSTEP_RESEND_S = 0.25
@@ -68,8 +68,7 @@ class SimNode(SuiteNode):
     def _apply(self, new: dict) -> None:
         self.plant.sensor_noise_std = np.asarray(new['sensor_noise_std'], dtype=float)
         self.plant.sensor_bias = np.asarray(new['sensor_bias'], dtype=float)
-        self.plant.disturbance = Disturbance(tuple(new['wind_force_n']), tuple(new['gust_amplitude_n']),
-                                             new['gust_period_s'], tuple(new['force_noise_std_n']))
+        self.plant.disturbance = disturbance_from_parameters(new)
 
     def _step_stamp_ns(self) -> int:
         return self.t0_ns + self.plant.k * self.Ts_ns
