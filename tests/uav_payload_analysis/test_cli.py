@@ -42,6 +42,10 @@ def test_one_bag_gives_metrics_figures_animation_and_a_report(run_bag, tmp_path,
         assert gif.n_frames == result['animation']['frames'] == int(6.0 * 5) + 1
     md = (out / 'report.md').read_text()
     assert '| (0, 1) |' in md and 'figures/states_a.png' in md and 'animation.gif' in md
+    # these estimates were written by the test, not by the filter: the covariance replay says so
+    replay = result['estimation']['nees_nis']
+    assert replay['replay_mismatch_steps'] > 0.9 * replay['steps']
+    assert '| NEES | 8 |' in md and '| NIS | 4 |' in md
     page = (out / 'report.html').read_text()
     assert page.count('data:image/png;base64,') == 6 and 'data:image/gif;base64,' in page
     header = (out / 'export' / 'aligned.csv').read_text().splitlines()[0].split(',')
