@@ -4,31 +4,34 @@ estimates exactly, a well-tuned filter is consistent, an overconfident one is ca
 import dataclasses
 
 import numpy as np
+import pytest
 import yaml
 
 from uav_payload_analysis.analysis import analyse_bag
 from uav_payload_analysis.bagread import read_suite_topics
 from uav_payload_analysis.consistency import filter_consistency
-from uav_payload_sim.offline import load_suite_parameters, run_closed_loop, write_run_bag
+from uav_payload_sim.layout import INPUT_CONVENTIONS
+from uav_payload_sim.offline import load_suite_parameters, run_closed_loop, suite_params_text, write_run_bag
 from uav_payload_sim.scenarios import load_scenarios
 
 from ..conftest import PARAMS_FILE, SCENARIOS_FILE
 
 
-def fly(tmp_path, name, estimator_overrides=None):
+def fly(tmp_path, name, estimator_overrides=None, inputs=None):
     document = yaml.safe_load(PARAMS_FILE.read_text())
     document['/**/estimator_node']['ros__parameters'].update(estimator_overrides or {})
     params_file = tmp_path / f'{name}.yaml'
     params_file.write_text(yaml.safe_dump(document))
-    suite = load_suite_parameters(params_file)
+    suite = load_suite_parameters(params_file, inputs)
     scenario = dataclasses.replace(load_scenarios(SCENARIOS_FILE)[1], duration_s=8.0)
     path = tmp_path / name
-    write_run_bag(run_closed_loop(suite, scenario), path, params_file.read_text())
+    write_run_bag(run_closed_loop(suite, scenario), path, suite_params_text(params_file, inputs))
     return path, suite
 
 
-def test_the_replay_reproduces_the_estimates_and_a_tuned_filter_is_consistent(tmp_path):
-    path, _ = fly(tmp_path, 'tuned')
+@pytest.mark.parametrize('inputs', INPUT_CONVENTIONS)
+def test_the_replay_reproduces_the_estimates_and_a_tuned_filter_is_consistent(tmp_path, inputs):
+    path, _ = fly(tmp_path, 'tuned', inputs=inputs)
     result = analyse_bag(path)['estimation']['nees_nis']
     assert result['replay_max_abs_diff'] < 1e-9 and result['replay_mismatch_steps'] == 0
     assert result['steps'] == 800 - result['warmup_steps']

@@ -93,6 +93,10 @@ def test_command_line_runs_one_scenario_and_reports_bad_files(tmp_path, capsys):
     bag = tmp_path / 'run'
     assert main(['--params-file', str(PARAMS_FILE), '--scenario', '4', '--inputs', 'virtual', '--bag', str(bag)]) == 0
     assert 'descent' in capsys.readouterr().out and (bag / 'metadata.yaml').exists()
+    # the params file kept with the bag says what was flown: the convention given on the command line
+    kept = load_suite_parameters(bag / PARAMS_FILE_NAME)
+    assert {kept.sim['inputs'], kept.estimator['inputs'], kept.controller['inputs']} == {'virtual'}
+    assert kept.controller['Q_diag'] == load_suite_parameters(PARAMS_FILE).controller['Q_diag']
     bad = tmp_path / 'bad.yaml'
     bad.write_text('/**:\n  ros__parameters: {Ts: -1}\n')
     (tmp_path / 'scenarios.yaml').write_text(SCENARIOS_FILE.read_text())

@@ -16,7 +16,7 @@ import numpy as np
 import yaml
 
 from uav_payload_analysis.analysis import analyse_bag
-from uav_payload_sim.offline import load_suite_parameters, run_closed_loop, write_run_bag
+from uav_payload_sim.offline import load_suite_parameters, run_closed_loop, suite_params_text, write_run_bag
 from uav_payload_sim.scenarios import load_scenarios
 
 CONTROLLERS = {
@@ -43,7 +43,7 @@ def params_file(base: dict, controller: dict, sim: dict, path: Path) -> Path:
 
 def fly(params: Path, inputs: str, scenario, bag: Path) -> dict:
     result = run_closed_loop(load_suite_parameters(params, inputs), scenario)
-    write_run_bag(result, bag, params.read_text())
+    write_run_bag(result, bag, suite_params_text(params, inputs))
     metrics = analyse_bag(bag)
     metrics['solve_ms'] = {'p50': float(np.median(result.solve_time_s) * 1e3),
                            'p99': float(np.percentile(result.solve_time_s, 99) * 1e3)}

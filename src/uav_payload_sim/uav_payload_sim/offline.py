@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
 from uav_payload_control.parameters import CONTROLLER_PARAMETERS, controller_from_parameters
 from uav_payload_estimation.parameters import ESTIMATOR_PARAMETERS, filter_from_parameters
@@ -40,6 +41,20 @@ class SuiteParameters:
     sim: dict[str, Any]
     estimator: dict[str, Any]
     controller: dict[str, Any]
+
+
+def suite_params_text(path: str | Path, inputs: str | None = None) -> str:
+    """The params file to keep with a bag: the file itself, or with inputs set for every node when
+    the run overrode the convention (so that the bag says what was flown)."""
+    path = Path(path)
+    if inputs is None:
+        return path.read_text()
+    document = load_yaml(path)
+    for key, section in document.items():
+        values = section.get('ros__parameters') if isinstance(section, dict) else None
+        if isinstance(values, dict) and (key == '/**' or 'inputs' in values):
+            values['inputs'] = inputs
+    return f'# {path.name} with inputs: {inputs} for every node\n' + yaml.safe_dump(document, sort_keys=False)
 
 
 def load_suite_parameters(path: str | Path, inputs: str | None = None) -> SuiteParameters:
@@ -220,7 +235,7 @@ def main(argv: list[str] | None = None) -> int:
             except (KeyError, ValueError):
                 msg = f"no scenario {args.scenario!r} in {scen_path}; have {sorted(scenarios)} or 'all'"
                 raise ConfigError(msg) from None
-        params_text = params_path.read_text()
+        params_text = suite_params_text(params_path, args.inputs)
         for scenario in chosen:
             result = run_closed_loop(suite, scenario)
             _print_result(result)
