@@ -65,11 +65,21 @@ def main() -> int:
                 user.spin_for(min(10.0, seconds - (time.monotonic() - t0)))
             wall = time.monotonic() - t0
             cpu = {n: (cpu_seconds(p.pid) - cpu0[n]) / wall for n, p in suite.processes.items()}
-            failsafe_ms = failsafe_reaction_ms(suite, user)
         finally:
             user.close()
             suite.stop()
         result = analyse_bag(suite.bag_path)
+        # the failsafe in a suite of its own, so that its hover tail stays out of the loop figures
+        failsafe_suite = Suite(SuiteConfig(REPO / 'config' / 'uav_payload.yaml', record=False),
+                               log_dir=Path(tmp) / 'logs_failsafe')
+        failsafe_suite.start()
+        user = User('')
+        try:
+            ready = user.wait_ready(60.0, lambda: not failsafe_suite.dead(), setpoint_listeners=1)
+            failsafe_ms = failsafe_reaction_ms(failsafe_suite, user) if ready else None
+        finally:
+            user.close()
+            failsafe_suite.stop()
     loop = result['loop']
     print(f'== live suite, real time, {wall:.0f} s, 4 processes (sim, estimator, controller, recorder) ==')
     for name, m in loop['topics'].items():

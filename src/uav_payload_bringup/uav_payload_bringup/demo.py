@@ -55,12 +55,13 @@ class User(SideNode):
     def _on_command(self, msg) -> None:
         self.commands += 1
 
-    def wait_ready(self, timeout_s: float, alive) -> bool:
-        """Until commands flow and the controller and the recorder listen to setpoints."""
+    def wait_ready(self, timeout_s: float, alive, setpoint_listeners: int = 2) -> bool:
+        """Until commands flow and the controller (and the recorder: setpoint_listeners 2) listen to setpoints."""
         end = time.monotonic() + timeout_s
         while time.monotonic() < end and alive():
             self.spin_for(0.1)
-            if self.commands > 5 and self.pub.get_subscription_count() >= 2 and self.stamp_s is not None:
+            if (self.commands > 5 and self.pub.get_subscription_count() >= setpoint_listeners
+                    and self.stamp_s is not None):
                 return True
         return False
 
