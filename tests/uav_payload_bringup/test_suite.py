@@ -13,6 +13,8 @@ from sensor_msgs.msg import JointState
 
 from uav_payload_bringup.launcher import NODES, executable_path
 from uav_payload_analysis.bagread import read_suite_topics
+from uav_payload_sim.bag import PARAMS_FILE_NAME
+from uav_payload_sim.offline import load_suite_parameters
 
 
 def wait_for_commands(node, timeout=60.0):
@@ -104,6 +106,9 @@ def test_two_lockstep_runs_with_the_same_seed_give_the_same_states(ros_node, sta
                             extra={'controller_node': {'initial_setpoint': [0.8, 2.0]}})
         assert sim_time_reaches(ros_node, 4.0, 240.0), 'lockstep simulation stalled'
         runs.append(check_lockstep_bag(suite)['state'])
+        # the bag keeps the parameters the nodes ran with, the launcher's overrides included
+        kept = load_suite_parameters(suite.bag_path / PARAMS_FILE_NAME)
+        assert kept.controller['initial_setpoint'] == [0.8, 2.0] and kept.sim['time_mode'] == 'lockstep'
     a, b = (dedupe(r) for r in runs)
     # compare step by step: on a loaded machine a recorder may match the state topic a few steps late
     common, i_a, i_b = np.intersect1d(np.round(a.stamp_s * 1e9).astype(np.int64),

@@ -85,6 +85,17 @@ class SuiteConfig:
             out.setdefault(name, {}).update(values)
         return {name: values for name, values in out.items() if values}
 
+    def effective_params(self, node_overrides: dict[str, dict]) -> dict:
+        """The params file as the nodes see it, overrides merged in: what the bag should keep."""
+        document = yaml.safe_load(self.params_file.read_text()) or {}
+        for name, values in node_overrides.items():
+            if name == 'recorder_node':
+                continue
+            # into the section that wins for this node (the last of node_section's order that exists)
+            key = next((k for k in (f'/{name}', name, f'/**/{name}') if k in document), f'/**/{name}')
+            document.setdefault(key, {}).setdefault('ros__parameters', {}).update(values)
+        return document
+
     def ros_args(self, executable: str, overrides_file: Path | None) -> list[str]:
         # A second params file, not -p: rcl lets a node's own section of the first file win over -p.
         args = ['--ros-args', '--params-file', str(self.params_file)]
@@ -118,9 +129,15 @@ class Suite:
     def start(self) -> None:
         """Start every node; LaunchError if one cannot be started."""
         self._tmp = tempfile.TemporaryDirectory(prefix='uav_payload_launch_')
+        node_overrides = self.config.node_overrides()
+        if self.config.record:
+            effective_file = Path(self._tmp.name) / 'params.yaml'
+            effective_file.write_text(f'# {self.config.params_file} with the launcher\'s overrides\n'
+                                      + yaml.safe_dump(self.config.effective_params(node_overrides), sort_keys=False))
+            node_overrides['recorder_node']['params_file'] = str(effective_file)
         overrides_file = Path(self._tmp.name) / 'overrides.yaml'
         overrides_file.write_text(yaml.dump(
-            {f'/**/{name}': {'ros__parameters': values} for name, values in self.config.node_overrides().items()},
+            {f'/**/{name}': {'ros__parameters': values} for name, values in node_overrides.items()},
             Dumper=_QuotingDumper))
         commands = []
         for package, executable in NODES:
