@@ -124,3 +124,23 @@ def test_fast_cdr_decoders_agree_with_rosbags(rng):
         7, 'world', (0.0, 1.0, 2.0, 3.0, 0.0, 0.0))
     with pytest.raises(ValueError):
         cdr_read.joint_state(b'\x00\x01\x00\x00' + b'\xff' * 20)
+
+
+def test_before_the_first_setpoint_message_the_initial_setpoint_of_the_params_file_is_a_segment(tmp_path):
+    # a live run flies to the controller's initial_setpoint (0, 1) until someone publishes one
+    from ..conftest import PARAMS_FILE
+
+    tau = 0.5
+    t, pos = first_order_step(tau)  # from (0, 0) to (0, 1) from t = 0
+    pos[:, 1] = np.where(t < 4.0, pos[:, 1], 1.0 + (1.0 - np.exp(-(t - 4.0) / tau)))  # then (0, 2) at 4 s
+    path = write_run(tmp_path / 'b', t, pos, setpoints=((4.0, 0.0, 2.0),), params_text=PARAMS_FILE.read_text())
+    result = analyse_bag(path)
+    assert result['initial_setpoint_from_params']
+    first, second = result['segments']
+    assert (first['setpoint_y_m'], first['setpoint_z_m'], first['start_s']) == (0.0, 1.0, 0.0)
+    assert first['settling_time_s'] == pytest.approx(tau * math.log(50), abs=TS)
+    assert (second['setpoint_z_m'], second['start_s']) == (2.0, 4.0)
+    assert second['settling_time_s'] == pytest.approx(tau * math.log(50), abs=TS)
+    # without the params file there is nothing to say where the controller was flying at first
+    (only,) = analyse_bag(write_run(tmp_path / 'c', t, pos, setpoints=((4.0, 0.0, 2.0),)))['segments']
+    assert only['start_s'] == 4.0

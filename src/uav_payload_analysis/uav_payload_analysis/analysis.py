@@ -107,10 +107,16 @@ def analyse_topics(topics: dict, period_s: float = 0.01, suite=None) -> dict:
     sp: SetpointSeries | None = topics.get('setpoint')
 
     out['segments'] = []
-    if state is not None and sp is not None and len(sp.log_s):
+    sp_t, sp_yz = (sp.log_s, sp.yz) if sp is not None else (np.empty(0), np.empty((0, 2)))
+    if state is not None and suite is not None and (len(sp_t) == 0 or sp_t[0] > state.log_s[0]):
+        # the controller flies to its initial_setpoint until the first message: a segment too
+        sp_t = np.concatenate([[state.log_s[0]], sp_t])
+        sp_yz = np.vstack([np.asarray(suite.controller['initial_setpoint'], dtype=float), sp_yz])
+        out['initial_setpoint_from_params'] = True
+    if state is not None and len(sp_t):
         t = state.log_s
         start = (state.position[0, 0], state.position[0, 1])
-        for seg in metrics.segments(sp.log_s, sp.yz, float(t[-1]) + 1e-9, start):
+        for seg in metrics.segments(sp_t, sp_yz, float(t[-1]) + 1e-9, start):
             mask = (t >= seg.start_s) & (t < seg.end_s)
             if not mask.any():
                 continue
@@ -123,7 +129,7 @@ def analyse_topics(topics: dict, period_s: float = 0.01, suite=None) -> dict:
                     row[f'peak_{name}'] = float(np.abs(u[cmask, k]).max()) if cmask.any() else math.nan
             out['segments'].append(row)
     else:
-        out['not_computed'].append('segments (needs state and setpoint)')
+        out['not_computed'].append('segments (need state, and setpoint messages or the params file)')
 
     hover = None
     if suite is not None:
@@ -261,6 +267,11 @@ def format_tables(result: dict) -> str:
         lines.append('estimation RMS error: ' + ', '.join(
             f"{n} {_f(rms[n], 100 if u == 'm' else 1, '.2f' if u == 'm' else '.3f')} {'cm' if u == 'm' else u}"
             for n, u in zip(STATE_NAMES, STATE_UNITS)))
+        replay = result['estimation'].get('nees_nis')
+        if replay:
+            lines.append(f"filter consistency: NEES mean {replay['nees']['mean']:.2f} (8 if consistent), NIS mean "
+                         f"{replay['nis']['mean']:.2f} (4); {replay['replay_mismatch_steps']} of {replay['steps']} "
+                         f"steps differ from the covariance replay")
     if result.get('truncated'):
         lines.append('note: the bag is truncated (recorder killed?); analysed what was written')
     if result.get('missing_topics'):

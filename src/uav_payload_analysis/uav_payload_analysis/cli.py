@@ -9,7 +9,8 @@ Bags of the project's recorder, of its offline runner, or of `ros2 bag record` (
 topics are found by name (…/uav_payload/state and so on, any namespace) and type.
 
 Metrics (units SI; times in s):
-  segments     a segment starts where the setpoint changes. rise_time_s: 10 % to 90 % of the step,
+  segments     a segment starts where the setpoint changes (before the first setpoint message, the
+               controller's initial_setpoint from the bag's params file). rise_time_s: 10 % to 90 % of the step,
                along its direction; settling_time_s: from which the distance to the setpoint stays
                within max(2 % of the step, 1 cm); overshoot_percent: beyond the setpoint along the
                step; steady_state_error_m: mean distance over the segment's last second;
