@@ -1,10 +1,13 @@
 """Benchmark of the numerical core (make bench): controller step and offline loop speed.
 
 Prints figures; asserts nothing (timing targets live here, never in unit tests).
+BENCH_QUICK=1 runs a tiny version (a smoke test that the benchmark works, not a measurement).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -31,7 +34,10 @@ def controller_step_times(controller: HinfController, states: np.ndarray, setpoi
 
 
 def main() -> None:
+    quick = os.environ.get('BENCH_QUICK') == '1'
     scenarios = load_scenarios(REPO / 'config' / 'scenarios.yaml')
+    if quick:
+        scenarios = {n: dataclasses.replace(scenarios[n], duration_s=1.0) for n in (1, 5)}
     print('== controller step (linearise + Riccati solve + gain), replaying scenario 5 estimates ==')
     for inputs in ('physical', 'virtual'):
         suite = load_suite_parameters(PARAMS, inputs)

@@ -1,5 +1,7 @@
 """Shared fixtures: the repository's config files and the default physical parameters."""
 
+import os
+import random
 from pathlib import Path
 
 import numpy as np
@@ -21,3 +23,11 @@ def params() -> Params:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)
+
+
+@pytest.fixture(scope='session', autouse=True)
+def ros_domain():
+    """A DDS domain of our own, so that concurrent runs on the machine do not hear each other."""
+    os.environ['ROS_DOMAIN_ID'] = str(random.Random(os.getpid()).randint(100, 200))
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    yield

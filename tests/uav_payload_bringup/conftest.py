@@ -1,5 +1,4 @@
-"""Fixtures for tests that start the real node processes: an isolated DDS domain per test session
-and an rclpy node in the test process."""
+"""Fixtures for tests that start the real node processes: an rclpy node in the test process and the suite."""
 
 import os
 import random
@@ -11,14 +10,6 @@ import rclpy
 from uav_payload_bringup.launcher import Suite, SuiteConfig
 
 from ..conftest import PARAMS_FILE
-
-
-@pytest.fixture(scope='session', autouse=True)
-def ros_domain():
-    """A DDS domain of our own, so that concurrent runs on the machine do not hear each other."""
-    os.environ['ROS_DOMAIN_ID'] = str(random.Random(os.getpid()).randint(100, 200))
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    yield
 
 
 @pytest.fixture

@@ -1,0 +1,22 @@
+"""make bench keeps working: each benchmark, shrunk, runs and prints its figures (no timing asserted)."""
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from ..conftest import REPO
+
+
+@pytest.mark.parametrize('script, env, expected', [
+    ('bench_core.py', {'BENCH_QUICK': '1'}, ['speed-up of the Schur solver', 'x real time', 'controller']),
+    ('bench_live.py', {'BENCH_LIVE_SECONDS': '3'}, ['measurement-to-command latency', 'failsafe: first hover']),
+    ('bench_analysis.py', {'BENCH_ANALYSIS_SECONDS': '20'}, ['metrics + figures + report', 'with the animation']),
+])
+def test_each_benchmark_runs_and_prints_its_figures(ros_domain, script, env, expected):
+    result = subprocess.run([sys.executable, str(REPO / 'benchmarks' / script)], capture_output=True, text=True,
+                            timeout=300, env={**os.environ, **env})
+    assert result.returncode == 0, result.stderr
+    for line in expected:
+        assert line in result.stdout, result.stdout
