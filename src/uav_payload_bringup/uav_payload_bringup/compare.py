@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import shutil
 import sys
 from pathlib import Path
 
@@ -16,6 +17,8 @@ import numpy as np
 import yaml
 
 from uav_payload_analysis.analysis import analyse_bag
+from uav_payload_sim.bag import BagWriteError
+from uav_payload_sim.config import ConfigError, load_yaml
 from uav_payload_sim.offline import load_suite_parameters, run_closed_loop, suite_params_text, write_run_bag
 from uav_payload_sim.scenarios import load_scenarios
 
@@ -57,12 +60,21 @@ def _max(values):
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Command line entry point; one line and exit code 2 on a bad params file or an unwritable --out."""
+    try:
+        return _campaign(argv)
+    except (ConfigError, BagWriteError, OSError) as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+
+
+def _campaign(argv: list[str] | None) -> int:
     parser = argparse.ArgumentParser(prog='compare', description=__doc__.split('\n\n')[0])
     parser.add_argument('--params-file', type=Path, default=Path('config/uav_payload.yaml'))
     parser.add_argument('--out', type=Path, default=Path('out/compare'))
     parser.add_argument('--quick', action='store_true', help='scenarios 1 and 2 only, no NMPC (a smoke test)')
     args = parser.parse_args(argv)
-    base = yaml.safe_load(args.params_file.read_text())
+    base = load_yaml(args.params_file)
     scenarios = load_scenarios(args.params_file.with_name('scenarios.yaml'))
     nominal = [1, 2] if args.quick else sorted(scenarios)
     controllers = {k: v for k, v in CONTROLLERS.items() if not (args.quick and k == 'nmpc')}
@@ -72,7 +84,9 @@ def main(argv: list[str] | None = None) -> int:
         for inputs in ('physical', 'virtual'):
             label = f'{name} {inputs}'
             folder = args.out / label.replace(' ', '_').replace('+', '_')
-            folder.mkdir(exist_ok=True)
+            if folder.exists():
+                shutil.rmtree(folder)  # this campaign's own bags from an earlier run: fly them again
+            folder.mkdir()
             nominal_params = params_file(base, overrides, {}, folder / 'params.yaml')
             runs = [fly(nominal_params, inputs, scenarios[n], folder / f'scenario{n}') for n in nominal]
             segs = [s for r in runs for s in r['segments']]
