@@ -15,6 +15,7 @@ from rcl_interfaces.srv import SetParameters
 from sensor_msgs.msg import JointState
 
 from uav_payload_bringup.launcher import executable_path
+from uav_payload_analysis.analysis import analyse_bag
 from uav_payload_analysis.bagread import iter_messages, read_suite_topics
 
 from ..conftest import PARAMS_FILE
@@ -158,7 +159,7 @@ def set_parameter(node, client, name, value):
 
 
 def test_parameters_change_at_run_time_only_when_valid(ros_node, start_suite):
-    suite = start_suite(record=False, name='params')
+    suite = start_suite(record=True, name='params')
     wait_for_commands(ros_node)
     ctl = ros_node.create_client(SetParameters, 'controller_node/set_parameters')
     est = ros_node.create_client(SetParameters, 'estimator_node/set_parameters')
@@ -181,6 +182,13 @@ def test_parameters_change_at_run_time_only_when_valid(ros_node, start_suite):
     assert ros_node.spin_until(lambda: 'uav_payload: controller_node' in diagnostics, 5.0)
     assert diagnostics['uav_payload: controller_node']['rho'] == '20'
     assert not suite.dead()
+    # the bag has the accepted changes, from /parameter_events, and none of the refused ones
+    assert all(c == 0 for c in suite.stop().values())
+    changes = analyse_bag(suite.bag_path)['parameter_changes']
+    got = {(c['node'].rsplit('/', 1)[-1], c['name']): c['value'] for c in changes}
+    assert got == {('controller_node', 'rho'): 20.0, ('estimator_node', 'theta'): 0.002,
+                   ('sim_node', 'wind_force_n'): [0.2, 0.0]}
+    assert all(c['t_s'] > 0.0 for c in changes)
 
 
 def test_a_recorder_killed_with_sigkill_leaves_a_readable_bag(ros_node, tmp_path):

@@ -193,6 +193,10 @@ def analyse_topics(topics: dict, period_s: float = 0.01, suite=None) -> dict:
     loop['diagnostics_last'] = latest
     loop['diagnostics_worst_level'] = worst
     out['loop'] = loop
+    t0 = float(state.log_s[0]) if state is not None and len(state.log_s) else None
+    out['parameter_changes'] = [
+        {'log_s': c.log_s, 't_s': c.log_s - t0 if t0 is not None else None, 'node': c.node, 'name': c.name,
+         'value': c.value} for c in topics.get('parameter_changes') or []]
     return out
 
 
@@ -272,6 +276,11 @@ def format_tables(result: dict) -> str:
             lines.append(f"filter consistency: NEES mean {replay['nees']['mean']:.2f} (8 if consistent), NIS mean "
                          f"{replay['nis']['mean']:.2f} (4); {replay['replay_mismatch_steps']} of {replay['steps']} "
                          f"steps differ from the covariance replay")
+    for change in result.get('parameter_changes', [])[:10]:
+        when = f"t = {change['t_s']:.2f} s" if change['t_s'] is not None else f"log time {change['log_s']:.2f} s"
+        lines.append(f"parameter set at run time: {when}, {change['node']}: {change['name']} = {change['value']}")
+    if len(result.get('parameter_changes', [])) > 10:
+        lines.append(f"... and {len(result['parameter_changes']) - 10} more parameter changes (metrics.json)")
     if result.get('truncated'):
         lines.append('note: the bag is truncated (recorder killed?); analysed what was written')
     if result.get('missing_topics'):

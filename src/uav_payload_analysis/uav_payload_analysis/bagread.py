@@ -140,6 +140,27 @@ class SetpointSeries:
     yz: np.ndarray
 
 
+@dataclass
+class ParameterChange:
+    """One parameter set on a node while it ran, from /parameter_events: log time (s), node, name, value."""
+
+    log_s: float
+    node: str
+    name: str
+    value: object
+
+
+def _parameter_value(value) -> object:
+    """The Python value of an rcl_interfaces/ParameterValue (None when not set)."""
+    field = {1: 'bool_value', 2: 'integer_value', 3: 'double_value', 4: 'string_value', 5: 'byte_array_value',
+             6: 'bool_array_value', 7: 'integer_array_value', 8: 'double_array_value',
+             9: 'string_array_value'}.get(int(value.type))
+    if field is None:
+        return None
+    v = getattr(value, field)
+    return v.tolist() if hasattr(v, 'tolist') else (list(v) if isinstance(v, (list, tuple)) else v)
+
+
 def _joint_order(names: list[str]) -> list[int]:
     try:
         return [names.index(n) for n in JOINT_NAMES]
@@ -186,19 +207,24 @@ def _topic_key(topic: str, msgtype: str) -> str | None:
 
 def read_suite_topics(path: str | Path) -> dict[str, object]:
     """{'state', 'measurement', 'state_estimate', 'command', 'setpoint'} -> series, for those present,
-    plus 'truncated' -> bool, 'diagnostics' -> records and 'malformed' -> {topic key: messages skipped
+    plus 'truncated' -> bool, 'diagnostics' -> records, 'parameter_changes' -> values set on running
+    nodes (/parameter_events, changed_parameters only) and 'malformed' -> {topic key: messages skipped
     for bad CDR, wrong joint names or lengths}. Topics are found by name suffix and type, so any
     namespace works. Non-finite values are kept (the analysis counts them)."""
     joints: dict[str, tuple[list, list, list, list]] = {}
     commands: tuple[list, list, list, list] = ([], [], [], [])
     setpoints: tuple[list, list, list] = ([], [], [])
     diagnostics: list[DiagnosticRecord] = []
+    parameter_changes: list[ParameterChange] = []
     malformed: dict[str, int] = {}
     keys: dict[tuple[str, str], str | None] = {}
     truncated, messages = iter_messages(path)
     for raw in messages:
         if raw.msgtype == 'diagnostic_msgs/msg/DiagnosticArray':
             diagnostics.extend(_diagnostics(raw))
+            continue
+        if raw.msgtype == 'rcl_interfaces/msg/ParameterEvent':
+            parameter_changes.extend(_parameter_changes(raw))
             continue
         tk = (raw.topic, raw.msgtype)
         if tk not in keys:
@@ -235,7 +261,8 @@ def read_suite_topics(path: str | Path) -> dict[str, object]:
             cols[1].append(raw.log_ns)
             cols[2].append(position)
             cols[3].append(velocity)
-    out: dict[str, object] = {'truncated': truncated, 'diagnostics': diagnostics, 'malformed': malformed}
+    out: dict[str, object] = {'truncated': truncated, 'diagnostics': diagnostics, 'malformed': malformed,
+                              'parameter_changes': parameter_changes}
     for key, (stamps, logs, positions, velocities) in joints.items():
         # a topic carries velocities (state, estimate) or not (measurement): the majority decides
         width = 4 if 2 * sum(1 for v in velocities if v) > len(velocities) else 0
@@ -267,3 +294,13 @@ def _diagnostics(raw: RawMessage) -> list[DiagnosticRecord]:
         records.append(DiagnosticRecord(raw.log_ns * 1e-9, st.name, level, st.message,
                                         {kv.key: kv.value for kv in st.values}))
     return records
+
+
+def _parameter_changes(raw: RawMessage) -> list[ParameterChange]:
+    try:
+        msg = TYPESTORE.deserialize_cdr(raw.data, raw.msgtype)
+    except Exception:  # noqa: BLE001 - a bad event is skipped, not fatal
+        return []
+    # new_parameters are the declarations at start-up, already in the params file: keep the changes
+    return [ParameterChange(raw.log_ns * 1e-9, msg.node, p.name, _parameter_value(p.value))
+            for p in msg.changed_parameters]

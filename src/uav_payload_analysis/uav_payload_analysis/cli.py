@@ -10,8 +10,8 @@ topics are found by name (…/uav_payload/state and so on, any namespace) and ty
 
 Metrics (units SI; times in s):
   segments     a segment starts where the setpoint changes (before the first setpoint message, the
-               controller's initial_setpoint from the bag's params file). rise_time_s: 10 % to 90 % of the step,
-               along its direction; settling_time_s: from which the distance to the setpoint stays
+               controller's initial_setpoint from the bag's params file). rise_time_s: 10 % to
+               90 % of the step, along its direction; settling_time_s: from which the distance to the setpoint stays
                within max(2 % of the step, 1 cm); overshoot_percent: beyond the setpoint along the
                step; steady_state_error_m: mean distance over the segment's last second;
                rms_error_y_m / _z_m; peak_theta_rad and rms_theta_rad: payload angle;
@@ -26,6 +26,7 @@ Metrics (units SI; times in s):
                95 % interval (consistent: mean about 8 and 4, about 95 % inside); replay_max_abs_diff:
                how far the replayed posterior is from the recorded estimate (0 when the bag holds what
                the filter did), replay_mismatch_steps: steps where it is above 1e-9.
+  parameters   parameter_changes: each value set on a running node (/parameter_events), with its time.
   loop         per topic: rate_hz, period and |period - Ts| (jitter) p50/p99/max in ms from receive
                times, gaps (> 1.5 Ts), missed_steps (from stamps); measurement-to-command latency
                (command receive time - its stamp, the measurement's) p50/p99/max in ms; the last

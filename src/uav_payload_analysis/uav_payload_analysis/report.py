@@ -142,6 +142,11 @@ def add_run_sections(report: Report, result: dict) -> None:
             report.text(f"Covariance replayed over {_fmt(replay['window_s'])} s ({replay['steps']} steps); "
                         f"largest difference of the replayed posterior from the recorded estimate "
                         f"{replay['replay_max_abs_diff']:.3g} ({replay['replay_mismatch_steps']} steps above 1e-9).")
+    changes = result.get('parameter_changes')
+    if changes:
+        report.heading('Parameters set at run time')
+        report.table(['t s (from the first state)', 'node', 'parameter', 'value'],
+                     [[c['t_s'], c['node'], c['name'], str(c['value'])] for c in changes])
     loop = result.get('loop', {})
     if loop.get('topics'):
         report.heading('Loop health')

@@ -1,5 +1,6 @@
-"""The recorder node: every suite topic, /diagnostics and /clock to a rosbag2 MCAP bag (rosbags),
-receive time as log time, flushed every half second so a killed recorder loses at most that.
+"""The recorder node: every suite topic, /diagnostics, /parameter_events and /clock to a rosbag2
+MCAP bag (rosbags), receive time as log time, flushed every half second so a killed recorder loses
+at most that.
 
     ros2 run uav_payload_bringup recorder_node --ros-args --params-file config/uav_payload.yaml \
         -p bag_directory:=bags -p params_file:=config/uav_payload.yaml
@@ -12,6 +13,7 @@ from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, WrenchStamped
+from rcl_interfaces.msg import ParameterEvent
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
@@ -38,6 +40,8 @@ TOPICS = {
     TOPIC_STATE: JointState, TOPIC_MEASUREMENT: JointState, TOPIC_ESTIMATE: JointState,
     TOPIC_COMMAND: WrenchStamped, TOPIC_SETPOINT: PointStamped,
     TOPIC_DIAGNOSTICS: DiagnosticArray, '/clock': Clock,
+    # every node announces its parameter changes here: the bag shows what was retuned, and when
+    '/parameter_events': ParameterEvent,
 }
 
 
