@@ -78,3 +78,24 @@ def test_launcher_overrides_quote_strings_that_rcl_would_read_as_booleans():
     text = yaml.dump({'/**/recorder_node': {'ros__parameters': {'bag_name': 'n', 'use_sim_time': True}}},
                      Dumper=_QuotingDumper)
     assert "'bag_name': 'n'" in text and "'use_sim_time': true" in text
+
+
+def test_sigusr1_makes_a_node_dump_its_stacks_and_carry_on(ros_domain, tmp_path):
+    from uav_payload_bringup.launcher import executable_path
+
+    log = tmp_path / 'controller.log'
+    with log.open('w') as out:
+        proc = subprocess.Popen([str(executable_path('uav_payload_control', 'controller_node')), '--ros-args',
+                                 '--params-file', str(PARAMS_FILE)], stdout=out, stderr=subprocess.STDOUT)
+        try:
+            end = time.monotonic() + 30.0
+            while 'H-infinity controller' not in log.read_text() and time.monotonic() < end:
+                time.sleep(0.1)
+            proc.send_signal(signal.SIGUSR1)
+            time.sleep(1.0)
+            assert proc.poll() is None  # still running
+            text = log.read_text()
+            assert 'most recent call first' in text and 'in spin' in text
+        finally:
+            proc.send_signal(signal.SIGINT)
+            assert proc.wait(timeout=20) == 0

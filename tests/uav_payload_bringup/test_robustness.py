@@ -116,8 +116,12 @@ def test_bad_messages_on_every_topic_are_dropped_and_counted(ros_node, start_sui
     assert rejected['estimator_node'] >= 3 * 7 + 3 * 3  # bad measurements (all but the velocity one) + commands
     assert rejected['controller_node'] >= 3 * 8 + 3 * 3  # every bad estimate and setpoint
     assert rejected['sim_node'] >= 3 * 4
-    # the controller still holds the last valid setpoint, and the loop is still converging there
+    # the controller still holds the last valid setpoint, and the loop gets there
     assert diagnostics['uav_payload: controller_node']['setpoint_y_m'] == '0.4'
+    latest = {}
+    ros_node.create_subscription(JointState, 'uav_payload/state', lambda m: latest.update(p=list(m.position)), 10)
+    assert ros_node.spin_until(lambda: 'p' in latest and abs(latest['p'][0] - 0.4) < 0.02
+                               and abs(latest['p'][1] - 1.4) < 0.02, 20.0), latest
     codes = suite.stop()
     assert all(c == 0 for c in codes.values()), codes
     state = read_suite_topics(suite.bag_path)['state']

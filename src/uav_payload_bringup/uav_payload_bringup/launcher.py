@@ -209,6 +209,11 @@ class Suite:
         try:
             return proc.wait(timeout=STOP_TIMEOUT_S)
         except subprocess.TimeoutExpired:
+            name = Path(proc.args[0]).name if isinstance(proc.args, list) else proc.args
+            print(f'launcher: {name} did not stop within {STOP_TIMEOUT_S:g} s; its stacks are in its log',
+                  file=sys.stderr)
+            proc.send_signal(signal.SIGUSR1)  # the node dumps its threads' stacks (faulthandler)
+            time.sleep(0.5)
             proc.terminate()
             try:
                 return proc.wait(timeout=3.0)

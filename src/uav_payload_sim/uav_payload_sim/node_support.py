@@ -4,7 +4,9 @@ messages into arrays, call the core, and turn the result back."""
 
 from __future__ import annotations
 
+import faulthandler
 import math
+import signal
 import sys
 import time
 from collections.abc import Callable, Iterable
@@ -31,6 +33,7 @@ TOPIC_COMMAND = 'uav_payload/command'
 TOPIC_SETPOINT = 'uav_payload/setpoint'
 TOPIC_DIAGNOSTICS = '/diagnostics'
 QOS_DEPTH = 10
+SHUTDOWN_REPORT_S = 5.0  # s: a node still cleaning up after this long dumps its threads' stacks
 WARN_THROTTLE_S = 1.0
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
@@ -226,6 +229,9 @@ def make_executor():
 def run(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """Init rclpy, build the node, spin until Ctrl-C or shutdown; a bad parameter ends it with one line."""
     rclpy.init(args=args if args is not None else sys.argv)
+    # A node that hangs shows where in its log: on SIGUSR1 (`kill -USR1`; the launcher sends it to a
+    # node that does not stop), and by itself if cleanup after Ctrl-C takes over SHUTDOWN_REPORT_S.
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     node = None
     try:
         node = node_factory()
@@ -243,6 +249,7 @@ def run(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
         if node is None or node.context.ok():
             raise
     finally:
+        faulthandler.dump_traceback_later(SHUTDOWN_REPORT_S)
         if node is not None:
             shutdown_hook = getattr(node, 'shutdown', None)
             if shutdown_hook is not None:
@@ -250,4 +257,5 @@ def run(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
             node.destroy_node()
         if rclpy.ok():
             rclpy.try_shutdown()
+        faulthandler.cancel_dump_traceback_later()
     return 0
