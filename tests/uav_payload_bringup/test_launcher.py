@@ -99,3 +99,12 @@ def test_sigusr1_makes_a_node_dump_its_stacks_and_carry_on(ros_domain, tmp_path)
         finally:
             proc.send_signal(signal.SIGINT)
             assert proc.wait(timeout=20) == 0
+
+
+def test_an_unsourced_workspace_is_one_clear_line(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != 'AMENT_PREFIX_PATH'}
+    result = subprocess.run([sys.executable, '-m', 'uav_payload_bringup.launcher', '--params-file', str(PARAMS_FILE),
+                             '--no-record', '--log-dir', str(tmp_path)], capture_output=True, text=True, env=env,
+                            timeout=60)
+    assert result.returncode != 0 and 'Traceback' not in result.stderr
+    assert 'source ros2_ws/install/setup.bash' in result.stderr

@@ -50,7 +50,7 @@ def executable_path(package: str, executable: str) -> Path:
     """What `ros2 run package executable` runs: <prefix>/lib/<package>/<executable> from the ament index."""
     try:
         prefix = Path(get_package_prefix(package))
-    except PackageNotFoundError:
+    except (PackageNotFoundError, OSError):  # OSError: AMENT_PREFIX_PATH is not set at all
         raise LaunchError(f"package '{package}' is not in the ament index: source ros2_ws/install/setup.bash") from None
     path = prefix / 'lib' / package / executable
     if not os.access(path, os.X_OK):
