@@ -32,6 +32,13 @@ def _ns(stamps_s: np.ndarray) -> np.ndarray:
     return np.round(np.asarray(stamps_s) * 1e9).astype(np.int64)
 
 
+def _by_stamp(stamps_s: np.ndarray, rows: np.ndarray, last_ns: int) -> dict:
+    """stamp (ns) -> row, for the stamps up to last_ns (the replayed window) only."""
+    ns = _ns(stamps_s)
+    within = ns <= last_ns
+    return dict(zip(ns[within].tolist(), rows[within]))
+
+
 def _interval_fraction(values: np.ndarray, dof: int) -> tuple[float, float, float]:
     lo, hi = scipy.stats.chi2.ppf([0.025, 0.975], dof)
     return float(lo), float(hi), float(np.mean((values >= lo) & (values <= hi)))
@@ -68,8 +75,8 @@ def filter_consistency(
         return None
     keep = est_ns <= est_ns[0] + int(window_s * 1e9)
     est_ns, est_x = est_ns[keep], est_x[keep]
-    meas = dict(zip(_ns(measurement.stamp_s).tolist(), measurement.position))
-    true = dict(zip(_ns(state.stamp_s).tolist(), state.states()))
+    meas = _by_stamp(measurement.stamp_s, measurement.position, est_ns[-1])
+    true = _by_stamp(state.stamp_s, state.states(), est_ns[-1])
     cmd_ns = _ns(command.stamp_s)
     cmd_order = np.argsort(cmd_ns, kind='stable')
     cmd_ns = cmd_ns[cmd_order]

@@ -18,7 +18,7 @@ import yaml
 
 from uav_payload_analysis.analysis import analyse_bag
 from uav_payload_sim.bag import BagWriteError
-from uav_payload_sim.config import ConfigError, load_yaml
+from uav_payload_sim.config import ConfigError, load_yaml, merge_node_overrides
 from uav_payload_sim.offline import load_suite_parameters, run_closed_loop, suite_params_text, write_run_bag
 from uav_payload_sim.scenarios import load_scenarios
 
@@ -37,10 +37,7 @@ CASES = {
 
 
 def params_file(base: dict, controller: dict, sim: dict, path: Path) -> Path:
-    doc = json.loads(json.dumps(base))
-    doc.setdefault('/**/controller_node', {'ros__parameters': {}})['ros__parameters'].update(controller)
-    doc.setdefault('/**/sim_node', {'ros__parameters': {}})['ros__parameters'].update(sim)
-    path.write_text(yaml.safe_dump(doc))
+    path.write_text(yaml.safe_dump(merge_node_overrides(base, {'controller_node': controller, 'sim_node': sim})))
     return path
 
 

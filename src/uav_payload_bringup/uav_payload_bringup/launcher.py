@@ -22,6 +22,8 @@ from pathlib import Path
 import yaml
 from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 
+from uav_payload_sim.config import merge_node_overrides
+
 #: (package, executable) of each node, in start order: the recorder first, the sim last, once the
 #: recorder hears the others, so that the bag misses nothing.
 NODES = (
@@ -87,14 +89,8 @@ class SuiteConfig:
 
     def effective_params(self, node_overrides: dict[str, dict]) -> dict:
         """The params file as the nodes see it, overrides merged in: what the bag should keep."""
-        document = yaml.safe_load(self.params_file.read_text()) or {}
-        for name, values in node_overrides.items():
-            if name == 'recorder_node':
-                continue
-            # into the section that wins for this node (the last of node_section's order that exists)
-            key = next((k for k in (f'/{name}', name, f'/**/{name}') if k in document), f'/**/{name}')
-            document.setdefault(key, {}).setdefault('ros__parameters', {}).update(values)
-        return document
+        return merge_node_overrides(yaml.safe_load(self.params_file.read_text()),
+                                    {name: v for name, v in node_overrides.items() if name != 'recorder_node'})
 
     def ros_args(self, executable: str, overrides_file: Path | None) -> list[str]:
         # A second params file, not -p: rcl lets a node's own section of the first file win over -p.

@@ -16,13 +16,12 @@ game-theory H-infinity filter of D. Simon, Optimal State Estimation (2006), ch. 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 
-from uav_payload_sim.checks import as_vector, positive_scalar, symmetric_psd
+from uav_payload_sim.checks import as_vector, nonnegative_scalar, positive_scalar, symmetric_psd
 from uav_payload_sim.layout import MEASURED_INDEX, N_MEASUREMENTS, N_STATES, PHYSICAL, n_inputs
 from uav_payload_sim.model import Params, check_inputs, jacobians_unchecked, rk4_unchecked
 
@@ -103,14 +102,7 @@ class HinfKalmanFilter:
 
     def set_theta(self, theta: float, W=None) -> None:
         """The H-infinity level theta >= 0 and the weight W (default C'C)."""
-        try:
-            theta = float(theta)
-        except (TypeError, ValueError):
-            msg = f'theta must be a number, got {theta!r}'
-            raise ValueError(msg) from None
-        if not (math.isfinite(theta) and theta >= 0.0):
-            msg = f'theta must be finite and >= 0, got {theta}'
-            raise ValueError(msg)
+        theta = nonnegative_scalar('theta', theta)
         W = self.C.T @ self.C if W is None else symmetric_psd('W', W, N_STATES, definite=False)
         self.theta, self.W = theta, W
         self._theta_W = theta * W

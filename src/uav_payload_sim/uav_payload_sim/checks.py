@@ -53,13 +53,22 @@ def as_square(name: str, value) -> np.ndarray:
 
 def positive_scalar(name: str, value) -> float:
     """A finite float > 0, or ValueError naming it."""
+    return _bounded_scalar(name, value, allow_zero=False)
+
+
+def nonnegative_scalar(name: str, value) -> float:
+    """A finite float >= 0, or ValueError naming it."""
+    return _bounded_scalar(name, value, allow_zero=True)
+
+
+def _bounded_scalar(name: str, value, *, allow_zero: bool) -> float:
     try:
         v = float(value)
     except (TypeError, ValueError):
         msg = f'{name} must be a number, got {value!r}'
         raise ValueError(msg) from None
-    if not math.isfinite(v) or v <= 0.0:
-        msg = f'{name} must be finite and > 0, got {v}'
+    if not math.isfinite(v) or v < 0.0 or (v == 0.0 and not allow_zero):
+        msg = f"{name} must be finite and {'>=' if allow_zero else '>'} 0, got {v}"
         raise ValueError(msg)
     return v
 

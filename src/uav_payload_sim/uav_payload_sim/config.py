@@ -6,6 +6,7 @@ Each node's values come from the `/**` section, overridden by the node's own sec
 
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 from typing import Any
 
@@ -53,6 +54,16 @@ def node_section(document: Any, node_name: str, path: str | Path = '<params>') -
             msg = f"{path}: section '{key}' must hold a 'ros__parameters' mapping"
             raise ConfigError(msg)
         merged.update(section['ros__parameters'])
+    return merged
+
+
+def merge_node_overrides(document: Any, overrides: dict[str, dict]) -> dict:
+    """A copy of a parsed params file with per-node values set, each in the section that wins for
+    its node (the last of node_section's order that exists, else `/**/<node>`)."""
+    merged = copy.deepcopy(document) if isinstance(document, dict) else {}
+    for name, values in overrides.items():
+        key = next((k for k in (f'/{name}', name, f'/**/{name}') if k in merged), f'/**/{name}')
+        merged.setdefault(key, {}).setdefault('ros__parameters', {}).update(values)
     return merged
 
 

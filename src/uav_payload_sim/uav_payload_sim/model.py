@@ -19,7 +19,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .checks import as_vector, positive_scalar
+from .checks import as_vector, nonnegative_scalar, positive_scalar
 from .layout import N_STATES, PHYSICAL, VIRTUAL, n_inputs
 
 
@@ -128,20 +128,8 @@ def state_derivative(x, u, params: Params, inputs: str = PHYSICAL, disturbance_n
     xv = as_vector('x', x, N_STATES)
     uv = as_vector('u', u, n_inputs(inputs))
     d = as_vector('disturbance_n', disturbance_n, 2)
-    drag = _drag_coefficient(payload_drag_n_s2_m2)
+    drag = nonnegative_scalar('payload_drag_n_s2_m2', payload_drag_n_s2_m2)
     return np.array(_derivative(xv.tolist(), uv.tolist(), params, inputs, d[0], d[1], drag=drag))
-
-
-def _drag_coefficient(value) -> float:
-    try:
-        k = float(value)
-    except (TypeError, ValueError):
-        msg = f'payload_drag_n_s2_m2 must be a number, got {value!r}'
-        raise ValueError(msg) from None
-    if not (math.isfinite(k) and k >= 0.0):
-        msg = f'payload_drag_n_s2_m2 must be finite and >= 0, got {k}'
-        raise ValueError(msg)
-    return k
 
 
 def jacobians(x, u, params: Params, inputs: str = PHYSICAL) -> tuple[np.ndarray, np.ndarray]:
@@ -211,7 +199,7 @@ def step(
     if int(substeps) != substeps or substeps < 1:
         msg = f'substeps must be a whole number >= 1, got {substeps}'
         raise ValueError(msg)
-    drag = _drag_coefficient(payload_drag_n_s2_m2)
+    drag = nonnegative_scalar('payload_drag_n_s2_m2', payload_drag_n_s2_m2)
     return np.array(rk4_unchecked(xv.tolist(), uv.tolist(), params, dt, inputs, int(substeps), d[0], d[1], drag))
 
 

@@ -25,7 +25,7 @@ from uav_payload_estimation.parameters import ESTIMATOR_PARAMETERS, filter_from_
 
 from .bag import BagWriteError, SuiteBagWriter
 from .commands import input_from_wrench, wrench_from_input
-from .config import ConfigError, load_yaml, node_parameters, physical_params
+from .config import ConfigError, load_yaml, merge_node_overrides, node_parameters, physical_params
 from .layout import INPUT_CONVENTIONS, N_STATES, Y, Z, n_inputs
 from .parameters import SIM_PARAMETERS
 from .plant import plant_from_parameters
@@ -49,11 +49,7 @@ def suite_params_text(path: str | Path, inputs: str | None = None) -> str:
     path = Path(path)
     if inputs is None:
         return path.read_text()
-    document = load_yaml(path)
-    for key, section in document.items():
-        values = section.get('ros__parameters') if isinstance(section, dict) else None
-        if isinstance(values, dict) and (key == '/**' or 'inputs' in values):
-            values['inputs'] = inputs
+    document = merge_node_overrides(load_yaml(path), {name: {'inputs': inputs} for name in NODE_NAMES})
     return f'# {path.name} with inputs: {inputs} for every node\n' + yaml.safe_dump(document, sort_keys=False)
 
 
