@@ -118,9 +118,7 @@ class HinfController:
 
     def set_gains(self, Q, r: float, rho: float, L=None) -> None:
         """Change Q, r, rho, L; raises ValueError (and keeps the old ones) if rho < rho* at hover."""
-        Q = symmetric_psd('Q', Q, N_STATES, definite=False)
-        if self.integral_weights is not None:
-            Q = np.block([[Q, np.zeros((N_STATES, 2))], [np.zeros((2, N_STATES)), np.diag(self.integral_weights)]])
+        Q = self._state_weights(Q)
         r = positive_scalar('r', r)
         rho = positive_scalar('rho', rho)
         L = np.eye(self.n) if L is None else np.asarray(L, dtype=float)
@@ -146,6 +144,13 @@ class HinfController:
     def _hover_jacobians(self):
         return jacobians_unchecked([0.0] * N_STATES, equilibrium_input(self.params, self.inputs).tolist(),
                                    self.params, self.inputs)
+
+    def _state_weights(self, Q) -> np.ndarray:
+        """Q (8x8, checked), with the integral weights appended when integral action is on."""
+        Q = symmetric_psd('Q', Q, N_STATES, definite=False)
+        if self.integral_weights is None:
+            return Q
+        return np.block([[Q, np.zeros((N_STATES, 2))], [np.zeros((2, N_STATES)), np.diag(self.integral_weights)]])
 
     def _augment(self, A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """With integral action: the model with xi' = (y - y_d, z - z_d) appended."""
@@ -246,9 +251,7 @@ class LqrController(HinfController):
     HinfController (rho is not used)."""
 
     def set_gains(self, Q, r: float, rho: float = math.inf, L=None) -> None:
-        Q = symmetric_psd('Q', Q, N_STATES, definite=False)
-        if self.integral_weights is not None:
-            Q = np.block([[Q, np.zeros((N_STATES, 2))], [np.zeros((2, N_STATES)), np.diag(self.integral_weights)]])
+        Q = self._state_weights(Q)
         r = positive_scalar('r', r)
         A, B = self._augment(*self._hover_jacobians())
         try:
