@@ -7,7 +7,7 @@ VENV_STAMP := $(VENV)/.installed
 EDITABLE_STAMP := $(VENV)/.editable
 WS := ros2_ws
 BUILD_STAMP := $(WS)/install/.built
-PACKAGES := uav_payload_sim uav_payload_control uav_payload_estimation uav_payload_analysis uav_payload_bringup
+PACKAGES := uav_payload_core uav_payload_ros uav_payload_sim uav_payload_estimation uav_payload_control uav_payload_analysis uav_payload_offline uav_payload_bringup
 PKG_SOURCES := $(shell find src -name setup.py -o -name package.xml -o -name setup.cfg -o -name '*.launch.py' 2>/dev/null) $(wildcard config/*.yaml)
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export PYTHONDONTWRITEBYTECODE := 1
@@ -50,7 +50,7 @@ bench: build
 	source $(WS)/install/setup.bash && $(PY) benchmarks/bench_core.py && $(PY) benchmarks/bench_live.py && $(PY) benchmarks/bench_analysis.py
 
 compare: build
-	source $(WS)/install/setup.bash && $(PY) -m uav_payload_bringup.compare --out out/compare
+	source $(WS)/install/setup.bash && $(VENV)/bin/uav_payload_compare --out out/compare
 
 clean:
 	rm -rf $(VENV) $(WS)/build $(WS)/install $(WS)/log

@@ -15,43 +15,39 @@ from pathlib import Path
 
 import numpy as np
 
-from uav_payload_sim.bag import SuiteBagWriter
-from uav_payload_sim.node_support import TOPIC_DIAGNOSTICS  # noqa: F401 - the recorder's topic set
+from uav_payload_core import cdr
+from uav_payload_core.bag import SuiteBagWriter
+from uav_payload_core.config import DEFAULT_PARAMS_FILE
+from uav_payload_core.contract import BODY_FRAME, CLOCK, COMMAND, ESTIMATE, MEASUREMENT, SETPOINT, STATE, \
+    WORLD_FRAME
 
-REPO = Path(__file__).resolve().parents[1]
+
 
 
 def write_bag(path: Path, seconds: float) -> int:
     """A bag like the live recorder's: state, measurement, estimate, command, /clock at 100 Hz,
     setpoints every 20 s. Returns the number of messages."""
-    from uav_payload_sim import cdr
-
-    topics = {'/uav_payload/state': 'sensor_msgs/msg/JointState',
-              '/uav_payload/measurement': 'sensor_msgs/msg/JointState',
-              '/uav_payload/state_estimate': 'sensor_msgs/msg/JointState',
-              '/uav_payload/command': 'geometry_msgs/msg/WrenchStamped',
-              '/uav_payload/setpoint': 'geometry_msgs/msg/PointStamped',
-              '/clock': 'rosgraph_msgs/msg/Clock'}
+    topics = {t.resolved(): t.msgtype for t in (STATE, MEASUREMENT, ESTIMATE, COMMAND, SETPOINT, CLOCK)}
     n = int(seconds * 100)
     rng = np.random.default_rng(3)
     count = 0
-    with SuiteBagWriter(path, topics=topics, params_file_text=(REPO / 'config' / 'uav_payload.yaml').read_text()) as bag:
+    with SuiteBagWriter(path, topics=topics, params_file_text=DEFAULT_PARAMS_FILE.read_text()) as bag:
         for k in range(n):
             t_ns = k * 10_000_000
             if k % 2000 == 0:
-                bag.write_raw('/uav_payload/setpoint', t_ns, cdr.point_stamped(t_ns, 'world', 0.0,
+                bag.write_raw(SETPOINT.resolved(), t_ns, cdr.point_stamped(t_ns, WORLD_FRAME, 0.0,
                                                                                 float(rng.uniform(-2, 2)), 2.0))
                 count += 1
             pos = [0.1 * np.sin(k * 1e-3), 2.0, 0.01 * np.sin(k * 0.04), 0.0]
             vel = [1e-4 * np.cos(k * 1e-3), 0.0, 0.0, 0.0]
             clock = b'\x00\x01\x00\x00' + int(t_ns // 10**9).to_bytes(4, 'little') + \
                 int(t_ns % 10**9).to_bytes(4, 'little')
-            bag.write_raw('/clock', t_ns, clock)
-            bag.write_raw('/uav_payload/state', t_ns + 200_000, cdr.joint_state(t_ns, pos, vel))
-            bag.write_raw('/uav_payload/measurement', t_ns + 300_000, cdr.joint_state(t_ns, pos))
-            bag.write_raw('/uav_payload/state_estimate', t_ns + 1_000_000, cdr.joint_state(t_ns, pos, vel))
-            bag.write_raw('/uav_payload/command', t_ns + 3_000_000,
-                          cdr.wrench_stamped(t_ns, 'uav_body', 0.0, 12.75, 0.0))
+            bag.write_raw(CLOCK.resolved(), t_ns, clock)
+            bag.write_raw(STATE.resolved(), t_ns + 200_000, cdr.joint_state(t_ns, pos, vel))
+            bag.write_raw(MEASUREMENT.resolved(), t_ns + 300_000, cdr.joint_state(t_ns, pos))
+            bag.write_raw(ESTIMATE.resolved(), t_ns + 1_000_000, cdr.joint_state(t_ns, pos, vel))
+            bag.write_raw(COMMAND.resolved(), t_ns + 3_000_000,
+                          cdr.wrench_stamped(t_ns, BODY_FRAME, 0.0, 12.75, 0.0))
             count += 5
     return count
 

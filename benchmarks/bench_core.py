@@ -14,28 +14,27 @@ from pathlib import Path
 
 import numpy as np
 
-from uav_payload_control.parameters import controller_from_parameters
-from uav_payload_control.controller import HinfController
-from uav_payload_sim.offline import load_suite_parameters, run_closed_loop, write_run_bag
-from uav_payload_sim.scenarios import load_scenarios
+from uav_payload_control.base import Controller, hover_target
+from uav_payload_control.factory import controller_from_parameters
+from uav_payload_core.config import DEFAULT_PARAMS_FILE as PARAMS
+from uav_payload_core.config import load_suite_parameters
+from uav_payload_core.scenarios import load_scenarios
+from uav_payload_offline.closed_loop import run_closed_loop, write_run_bag
 
-REPO = Path(__file__).resolve().parents[1]
-PARAMS = REPO / 'config' / 'uav_payload.yaml'
 
-
-def controller_step_times(controller: HinfController, states: np.ndarray, setpoints: np.ndarray) -> np.ndarray:
+def controller_step_times(controller: Controller, states: np.ndarray, setpoints: np.ndarray) -> np.ndarray:
     """Linearise + solve + gain time (s) of each step, replaying an estimate trajectory."""
     controller.reset()
     times = np.empty(len(states))
     for k, (x, sp) in enumerate(zip(states, setpoints)):
-        _, status = controller.compute(x, sp)
+        _, status = controller.compute(x, hover_target(sp))
         times[k] = status.solve_time_s
     return times
 
 
 def main() -> None:
     quick = os.environ.get('BENCH_QUICK') == '1'
-    scenarios = load_scenarios(REPO / 'config' / 'scenarios.yaml')
+    scenarios = load_scenarios()
     if quick:
         scenarios = {n: dataclasses.replace(scenarios[n], duration_s=1.0) for n in (1, 5)}
     print('== controller step (linearise + Riccati solve + gain), replaying scenario 5 estimates ==')

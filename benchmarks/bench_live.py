@@ -10,11 +10,12 @@ import tempfile
 import time
 from pathlib import Path
 
+from uav_payload_analysis.analysis import analyse_bag
 from uav_payload_bringup.demo import User
 from uav_payload_bringup.launcher import Suite, SuiteConfig
-from uav_payload_analysis.analysis import analyse_bag
-
-REPO = Path(__file__).resolve().parents[1]
+from uav_payload_core.config import DEFAULT_PARAMS_FILE as PARAMS
+from uav_payload_core.config import load_suite_parameters, physical_params
+from uav_payload_core.contract import COMMAND, ESTIMATOR_NODE
 
 
 def cpu_seconds(pid: int) -> float:
@@ -26,14 +27,13 @@ def cpu_seconds(pid: int) -> float:
 def failsafe_reaction_ms(suite: Suite, user: User) -> float | None:
     """SIGKILL the estimator; wall time until the user node sees the controller's hover command (ms)."""
     from geometry_msgs.msg import WrenchStamped
-    from uav_payload_sim.config import load_yaml, node_section
+
     seen = []
-    user.node.create_subscription(WrenchStamped, 'uav_payload/command',
+    user.node.create_subscription(WrenchStamped, COMMAND.name,
                                   lambda m: seen.append((time.monotonic(), m.wrench.force.z, m.wrench.torque.x)), 10)
-    shared = node_section(load_yaml(REPO / 'config' / 'uav_payload.yaml'), 'controller_node')
-    hover_n = (shared['M'] + shared['m']) * shared['g']
+    hover_n = physical_params(load_suite_parameters(PARAMS).controller).hover_force_n
     user.spin_for(0.3)
-    suite.processes['estimator_node'].send_signal(signal.SIGKILL)
+    suite.processes[ESTIMATOR_NODE].send_signal(signal.SIGKILL)
     killed = time.monotonic()
     end = killed + 5.0
     while time.monotonic() < end:
@@ -47,7 +47,7 @@ def failsafe_reaction_ms(suite: Suite, user: User) -> float | None:
 def main() -> int:
     seconds = float(os.environ.get('BENCH_LIVE_SECONDS', '60'))
     with tempfile.TemporaryDirectory() as tmp:
-        suite = Suite(SuiteConfig(REPO / 'config' / 'uav_payload.yaml', bag_directory=Path(tmp)),
+        suite = Suite(SuiteConfig(PARAMS, bag_directory=Path(tmp)),
                       log_dir=Path(tmp) / 'logs')
         suite.start()
         user = User('')
@@ -70,7 +70,7 @@ def main() -> int:
             suite.stop()
         result = analyse_bag(suite.bag_path)
         # the failsafe in a suite of its own, so that its hover tail stays out of the loop figures
-        failsafe_suite = Suite(SuiteConfig(REPO / 'config' / 'uav_payload.yaml', record=False),
+        failsafe_suite = Suite(SuiteConfig(PARAMS, record=False),
                                log_dir=Path(tmp) / 'logs_failsafe')
         failsafe_suite.start()
         user = User('')

@@ -6,19 +6,19 @@ package_name = 'uav_payload_bringup'
 
 setup(
     name=package_name,
-    version='0.1.0',
+    version='0.2.0',
     packages=find_packages(exclude=['test']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
-        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.json')),
     ],
     install_requires=['setuptools'],
-    zip_safe=True,
+    zip_safe=False,
     maintainer='uav-payload maintainers',
     maintainer_email='maintainers@uav-payload.org',
-    description='Launch file, recorder, project launcher and demo of the uav-payload suite',
+    description='Bringing the uav-payload suite up: launch file, project launcher, recorder node and demo',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -4,17 +4,17 @@ package_name = 'uav_payload_control'
 
 setup(
     name=package_name,
-    version='0.1.0',
+    version='0.2.0',
     packages=find_packages(exclude=['test']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
     ],
     install_requires=['setuptools'],
-    zip_safe=True,
+    zip_safe=False,
     maintainer='uav-payload maintainers',
     maintainer_email='maintainers@uav-payload.org',
-    description='Nonlinear H-infinity controller node for a planar UAV with a suspended payload',
+    description='Nonlinear H-infinity controller of a planar UAV with a suspended payload, LQR and NMPC baselines, and the controller node',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

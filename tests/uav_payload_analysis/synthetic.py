@@ -8,7 +8,8 @@ import numpy as np
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from uav_payload_sim.bag import SuiteBagWriter
+from uav_payload_core.bag import SuiteBagWriter
+from uav_payload_core.contract import ESTIMATE, MEASUREMENT, STATE
 
 TS = 0.01
 
@@ -30,11 +31,11 @@ def write_run(path: Path, t: np.ndarray, position: np.ndarray, velocity: np.ndar
                 _, y, z = sp_iter.pop(0)
                 bag.write_setpoint(ns, ns, y, z)
             if 'state' in topics:
-                bag.write_joint_state('uav_payload/state', ns, ns, position[k], velocity[k])
+                bag.write_joint_state(STATE, ns, ns, position[k], velocity[k])
             if 'measurement' in topics:
-                bag.write_joint_state('uav_payload/measurement', ns + 500_000, ns, position[k])
+                bag.write_joint_state(MEASUREMENT, ns + 500_000, ns, position[k])
             if 'state_estimate' in topics:
-                bag.write_joint_state('uav_payload/state_estimate', ns + 1_000_000, ns,
+                bag.write_joint_state(ESTIMATE, ns + 1_000_000, ns,
                                       position[k] + estimate_offset, velocity[k])
             if 'command' in topics:
                 bag.write_command(ns + int(round(latency_s[k] * 1e9)), ns, 'uav_body', 0.0, *command[k])

@@ -8,7 +8,8 @@ import pytest
 from PIL import Image
 
 from uav_payload_analysis.cli import main
-from uav_payload_sim.bag import PARAMS_FILE_NAME
+from uav_payload_core.bag import PARAMS_FILE_NAME
+from uav_payload_core.bagread import read_suite_topics
 
 from ..conftest import PARAMS_FILE
 from .synthetic import first_order_step, write_run
@@ -100,13 +101,11 @@ def test_bad_paths_give_one_clear_line(tmp_path, capsys, make_path, message):
     assert message in err and 'Traceback' not in err and len(err.strip().splitlines()) == 1
 
 
-def test_parquet_without_pyarrow_is_a_clear_error(run_bag, tmp_path, capsys):
-    # pyarrow is not a dependency: without it the option must say what is missing
-    try:
-        import pyarrow  # noqa: F401
-    except ImportError:
-        assert main([str(run_bag), '--out', str(tmp_path / 'o'), '--no-animation', '--parquet']) == 2
-        assert 'needs pyarrow' in capsys.readouterr().err
-    else:
-        assert main([str(run_bag), '--out', str(tmp_path / 'o'), '--no-animation', '--parquet']) == 0
-        assert (tmp_path / 'o' / 'export' / 'state.parquet').exists()
+def test_parquet_export_reads_back_as_the_bag(run_bag, tmp_path):
+    import pyarrow.parquet as pq
+
+    assert main([str(run_bag), '--out', str(tmp_path / 'o'), '--no-animation', '--parquet']) == 0
+    table = pq.read_table(tmp_path / 'o' / 'export' / 'state.parquet')
+    state = read_suite_topics(run_bag)['state']
+    np.testing.assert_array_equal(table.column('y_pos').to_numpy(), state.position[:, 0])
+    np.testing.assert_array_equal(table.column('stamp_s').to_numpy(), state.stamp_s)

@@ -8,11 +8,12 @@ import pytest
 import yaml
 
 from uav_payload_analysis.analysis import analyse_bag
-from uav_payload_analysis.bagread import read_suite_topics
+from uav_payload_core.bagread import read_suite_topics
 from uav_payload_analysis.consistency import filter_consistency
-from uav_payload_sim.layout import INPUT_CONVENTIONS
-from uav_payload_sim.offline import load_suite_parameters, run_closed_loop, suite_params_text, write_run_bag
-from uav_payload_sim.scenarios import load_scenarios
+from uav_payload_core.layout import INPUT_CONVENTIONS
+from uav_payload_core.config import load_suite_parameters, suite_params_text
+from uav_payload_offline.closed_loop import run_closed_loop, write_run_bag
+from uav_payload_core.scenarios import load_scenarios
 
 from ..conftest import PARAMS_FILE, SCENARIOS_FILE
 

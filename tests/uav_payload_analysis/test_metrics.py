@@ -7,7 +7,7 @@ import pytest
 
 from uav_payload_analysis import metrics
 from uav_payload_analysis.analysis import analyse_bag
-from uav_payload_analysis.bagread import read_suite_topics
+from uav_payload_core.bagread import read_suite_topics
 
 from .synthetic import TS, first_order_step, second_order_step, write_run, write_ros2_bag_record_style
 
@@ -100,30 +100,6 @@ def test_a_bag_written_like_ros2_bag_record(tmp_path):
     assert result['segments'][0]['settling_time_s'] == pytest.approx(0.4 * math.log(50), abs=TS)
     assert set(result['missing_topics']) == {'measurement', 'state_estimate', 'command'}
     assert any('parameter' in n for n in result['not_computed'])
-
-
-def test_fast_cdr_decoders_agree_with_rosbags(rng):
-    from rosbags.typesys import Stores, get_typestore
-
-    from uav_payload_analysis import cdr_read
-    from uav_payload_sim import cdr
-
-    store = get_typestore(Stores.ROS2_JAZZY)
-    T = store.types
-    for names, frame, vel in ((['y', 'z', 'theta', 'phi'], '', 4), (['phi', 'y', 'z', 'theta'], 'base', 4),
-                              (['y', 'z', 'theta', 'phi'], '', 0), (['a', 'bb', 'ccc'], 'xyz', 3)):
-        pos, v = rng.normal(size=len(names)), rng.normal(size=vel)
-        header = T['std_msgs/msg/Header'](stamp=T['builtin_interfaces/msg/Time'](sec=12, nanosec=345), frame_id=frame)
-        msg = T['sensor_msgs/msg/JointState'](header=header, name=names, position=pos, velocity=v, effort=np.zeros(0))
-        data = bytes(store.serialize_cdr(msg, 'sensor_msgs/msg/JointState'))
-        stamp, got_names, got_pos, got_vel = cdr_read.joint_state(data)
-        assert stamp == 12 * 10**9 + 345 and got_names == names
-        np.testing.assert_array_equal(got_pos, pos)
-        np.testing.assert_array_equal(got_vel, v)
-    assert cdr_read.wrench_stamped(cdr.wrench_stamped(7, 'world', 1.0, 2.0, 3.0)) == (
-        7, 'world', (0.0, 1.0, 2.0, 3.0, 0.0, 0.0))
-    with pytest.raises(ValueError):
-        cdr_read.joint_state(b'\x00\x01\x00\x00' + b'\xff' * 20)
 
 
 def test_before_the_first_setpoint_message_the_initial_setpoint_of_the_params_file_is_a_segment(tmp_path):

@@ -1,29 +1,77 @@
-"""The ROS 2 launch file, checked without ros2launch (not installable here): it parses, names only
-executables that the packages install, and is installed into the package's share folder."""
+"""The ROS 2 launch file, checked without ros2launch (not installable here). The file is executed
+with a stand-in for the launch API that records what the file asks for (nodes, their parameters,
+arguments), and that is compared with what the project launcher starts: the same executables with
+the same per-node settings. It is installed into the package's share folder, with the config."""
 
-import ast
+import importlib.util
+import sys
+import types
 from pathlib import Path
 
+import pytest
 from ament_index_python.packages import get_package_share_directory
 
-from uav_payload_bringup.launcher import NODES, executable_path
+from uav_payload_bringup.launcher import NODES, SuiteConfig, executable_path
 
-from ..conftest import REPO
+from ..conftest import PARAMS_FILE, REPO
 
 LAUNCH = REPO / 'src' / 'uav_payload_bringup' / 'launch' / 'uav_payload.launch.py'
 
 
-def test_launch_file_starts_the_same_nodes_as_the_project_launcher():
-    tree = ast.parse(LAUNCH.read_text())
-    started = set()
-    for call in ast.walk(tree):
-        if isinstance(call, ast.Call) and getattr(call.func, 'id', '') == 'Node':
-            kwargs = {k.arg: k.value for k in call.keywords}
-            started.add((kwargs['package'].value, kwargs['executable'].value))
-    assert started == set(NODES)
-    for package, executable in started:
-        assert executable_path(package, executable).exists()
-    assert any(isinstance(f, ast.FunctionDef) and f.name == 'generate_launch_description' for f in tree.body)
+class _Recorded:
+    def __init__(self, *args, **kwargs):
+        self.args, self.kwargs = args, kwargs
+
+
+class _LaunchConfiguration:
+    def __init__(self, name):
+        self.name = name
+
+    def perform(self, context):
+        return context[self.name]
+
+
+@pytest.fixture
+def launch_api(monkeypatch):
+    """Modules launch, launch.actions, launch.substitutions, launch_ros.actions as the file imports them."""
+    modules = {
+        'launch': types.SimpleNamespace(LaunchDescription=_Recorded),
+        'launch.actions': types.SimpleNamespace(DeclareLaunchArgument=_Recorded, OpaqueFunction=_Recorded),
+        'launch.substitutions': types.SimpleNamespace(LaunchConfiguration=_LaunchConfiguration),
+        'launch_ros': types.SimpleNamespace(),
+        'launch_ros.actions': types.SimpleNamespace(Node=_Recorded),
+    }
+    for name, module in modules.items():
+        monkeypatch.setitem(sys.modules, name, module)
+    spec = importlib.util.spec_from_file_location('uav_payload_launch', LAUNCH)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def nodes_of(module, **arguments):
+    description = module.generate_launch_description()
+    declared = {a.args[0]: a.kwargs['default_value'] for a in description.args[0] if 'default_value' in a.kwargs}
+    context = {**declared, **arguments}
+    (opaque,) = [a for a in description.args[0] if 'function' in a.kwargs]
+    return {n.kwargs['executable']: n for n in opaque.kwargs['function'](context)}, declared
+
+
+@pytest.mark.parametrize('lockstep', [False, True])
+@pytest.mark.parametrize('record', [False, True])
+def test_launch_file_starts_what_the_project_launcher_starts(launch_api, lockstep, record):
+    nodes, declared = nodes_of(launch_api, params_file=str(PARAMS_FILE), lockstep=str(lockstep).lower(),
+                               record=str(record).lower(), namespace='/drone1', bag_directory='bags')
+    assert Path(declared['params_file']).name == 'uav_payload.yaml'
+    config = SuiteConfig(PARAMS_FILE, '/drone1', lockstep, record, Path('bags'))
+    expected = config.node_overrides()
+    started = {(n.kwargs['package'], name) for name, n in nodes.items()}
+    assert started == {(p, e) for p, e in NODES if record or e != 'recorder_node'}
+    for name, node in nodes.items():
+        params_file, overrides = node.kwargs['parameters']
+        assert params_file == str(PARAMS_FILE) and node.kwargs['namespace'] == '/drone1'
+        assert overrides == expected.get(name, {}), name
+        assert executable_path(node.kwargs['package'], name).exists()
 
 
 def test_launch_file_and_config_are_installed():

@@ -7,7 +7,7 @@ import subprocess
 import sys
 import time
 
-from uav_payload_analysis.bagread import read_suite_topics
+from uav_payload_core.bagread import read_suite_topics
 
 from ..conftest import PARAMS_FILE
 

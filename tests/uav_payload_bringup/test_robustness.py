@@ -16,7 +16,8 @@ from sensor_msgs.msg import JointState
 
 from uav_payload_bringup.launcher import executable_path
 from uav_payload_analysis.analysis import analyse_bag
-from uav_payload_analysis.bagread import iter_messages, read_suite_topics
+from uav_payload_core.bagread import iter_messages, read_suite_topics
+from uav_payload_core.contract import COMMAND, ESTIMATE, MEASUREMENT, SETPOINT, STATE
 
 from ..conftest import PARAMS_FILE
 from .test_suite import publish_setpoint, wait_for_commands
@@ -65,20 +66,20 @@ def test_bad_messages_on_every_topic_are_dropped_and_counted(ros_node, start_sui
     wait_for_commands(ros_node)
     publish_setpoint(ros_node, 0.4, 1.4)
     commands, diagnostics = [], {}
-    ros_node.create_subscription(WrenchStamped, 'uav_payload/command', commands.append, 100)
+    ros_node.create_subscription(WrenchStamped, COMMAND.name, commands.append, 100)
     ros_node.create_subscription(
         DiagnosticArray, '/diagnostics',
         lambda m: diagnostics.update({s.name: {kv.key: kv.value for kv in s.values} for s in m.status}), 100)
     pubs = {
-        'uav_payload/measurement': ros_node.create_publisher(JointState, 'uav_payload/measurement', 10),
-        'uav_payload/state_estimate': ros_node.create_publisher(JointState, 'uav_payload/state_estimate', 10),
-        'uav_payload/command': ros_node.create_publisher(WrenchStamped, 'uav_payload/command', 10),
-        'uav_payload/setpoint': ros_node.create_publisher(PointStamped, 'uav_payload/setpoint', 10),
+        MEASUREMENT.name: ros_node.create_publisher(JointState, MEASUREMENT.name, 10),
+        ESTIMATE.name: ros_node.create_publisher(JointState, ESTIMATE.name, 10),
+        COMMAND.name: ros_node.create_publisher(WrenchStamped, COMMAND.name, 10),
+        SETPOINT.name: ros_node.create_publisher(PointStamped, SETPOINT.name, 10),
     }
     # every node that must count the bad messages has to be matched first: a topic with two
     # subscribers reports count > 0 as soon as the first one is discovered
-    expected = {'uav_payload/measurement': {'estimator_node'}, 'uav_payload/state_estimate': {'controller_node'},
-                'uav_payload/command': {'sim_node', 'estimator_node'}, 'uav_payload/setpoint': {'controller_node'}}
+    expected = {MEASUREMENT.name: {'estimator_node'}, ESTIMATE.name: {'controller_node'},
+                COMMAND.name: {'sim_node', 'estimator_node'}, SETPOINT.name: {'controller_node'}}
 
     def all_matched():
         for topic, pub in pubs.items():
@@ -88,14 +89,18 @@ def test_bad_messages_on_every_topic_are_dropped_and_counted(ros_node, start_sui
         return True
 
     assert ros_node.spin_until(all_matched, 20.0)
+    # paced: the subscribers keep the last 10 messages, and the suite's own 100 Hz traffic shares them
     for _ in range(3):
         for msg in BAD_JOINT_STATES:
-            pubs['uav_payload/measurement'].publish(msg)
-            pubs['uav_payload/state_estimate'].publish(msg)
+            pubs[MEASUREMENT.name].publish(msg)
+            pubs[ESTIMATE.name].publish(msg)
+            ros_node.spin_for(0.01)
         for msg in BAD_COMMANDS:
-            pubs['uav_payload/command'].publish(msg)
+            pubs[COMMAND.name].publish(msg)
+            ros_node.spin_for(0.01)
         for msg in BAD_SETPOINTS:
-            pubs['uav_payload/setpoint'].publish(msg)
+            pubs[SETPOINT.name].publish(msg)
+            ros_node.spin_for(0.01)
         ros_node.spin_for(0.3)
     def rejected_counts():
         return {name.split(': ')[-1]: int(v.get('rejected_messages', 0)) for name, v in diagnostics.items()}
@@ -119,7 +124,7 @@ def test_bad_messages_on_every_topic_are_dropped_and_counted(ros_node, start_sui
     # the controller still holds the last valid setpoint, and the loop gets there
     assert diagnostics['uav_payload: controller_node']['setpoint_y_m'] == '0.4'
     latest = {}
-    ros_node.create_subscription(JointState, 'uav_payload/state', lambda m: latest.update(p=list(m.position)), 10)
+    ros_node.create_subscription(JointState, STATE.name, lambda m: latest.update(p=list(m.position)), 10)
     assert ros_node.spin_until(lambda: 'p' in latest and abs(latest['p'][0] - 0.4) < 0.02
                                and abs(latest['p'][1] - 1.4) < 0.02, 20.0), latest
     codes = suite.stop()
@@ -199,7 +204,7 @@ def test_a_recorder_killed_with_sigkill_leaves_a_readable_bag(ros_node, tmp_path
     recorder = subprocess.Popen([str(executable_path('uav_payload_bringup', 'recorder_node')), '--ros-args',
                                  '--params-file', str(PARAMS_FILE), '-p', f'bag_directory:={tmp_path}',
                                  '-p', 'bag_name:=killed'])
-    pub = ros_node.create_publisher(JointState, 'uav_payload/state', 10)
+    pub = ros_node.create_publisher(JointState, STATE.name, 10)
     try:
         assert ros_node.spin_until(lambda: pub.get_subscription_count() > 0, 30.0)
         sent = 0

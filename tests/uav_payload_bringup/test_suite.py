@@ -12,21 +12,22 @@ from geometry_msgs.msg import PointStamped, WrenchStamped
 from sensor_msgs.msg import JointState
 
 from uav_payload_bringup.launcher import NODES, executable_path
-from uav_payload_analysis.bagread import read_suite_topics
-from uav_payload_sim.bag import PARAMS_FILE_NAME
-from uav_payload_sim.offline import load_suite_parameters
+from uav_payload_core.bagread import read_suite_topics
+from uav_payload_core.bag import PARAMS_FILE_NAME
+from uav_payload_core.config import load_suite_parameters
+from uav_payload_core.contract import COMMAND, SETPOINT, STATE
 
 
 def wait_for_commands(node, timeout=60.0):
     seen = []
-    sub = node.create_subscription(WrenchStamped, 'uav_payload/command', seen.append, 10)
+    sub = node.create_subscription(WrenchStamped, COMMAND.name, seen.append, 10)
     assert node.spin_until(lambda: len(seen) > 3, timeout), 'the suite sent no command'
     node.destroy_subscription(sub)
 
 
 def publish_setpoint(node, y, z, subscribers=2):
     """Publish once the controller (and the recorder) listen."""
-    pub = node.create_publisher(PointStamped, 'uav_payload/setpoint', 10)
+    pub = node.create_publisher(PointStamped, SETPOINT.name, 10)
     assert node.spin_until(lambda: pub.get_subscription_count() >= subscribers, 30.0)
     msg = PointStamped()
     msg.point.y, msg.point.z = y, z
@@ -37,7 +38,7 @@ def publish_setpoint(node, y, z, subscribers=2):
 
 def sim_time_reaches(node, seconds, timeout):
     latest = {}
-    sub = node.create_subscription(JointState, 'uav_payload/state',
+    sub = node.create_subscription(JointState, STATE.name,
                                    lambda m: latest.update(t=m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec), 10)
     ok = node.spin_until(lambda: latest.get('t', 0.0) >= seconds, timeout)
     node.destroy_subscription(sub)
@@ -54,7 +55,7 @@ def test_every_executable_resolves_through_the_ament_index():
 
 def current_stamp(node):
     latest = {}
-    sub = node.create_subscription(JointState, 'uav_payload/state',
+    sub = node.create_subscription(JointState, STATE.name,
                                    lambda m: latest.update(t=m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec), 10)
     node.spin_until(lambda: 't' in latest, 10.0)
     node.destroy_subscription(sub)
@@ -126,7 +127,7 @@ def test_killing_the_estimator_brings_a_hover_command_and_holds_it(ros_node, sta
     publish_setpoint(ros_node, 0.3, 1.2, subscribers=1)
     ros_node.spin_for(1.0)
     commands = []
-    ros_node.create_subscription(WrenchStamped, 'uav_payload/command',
+    ros_node.create_subscription(WrenchStamped, COMMAND.name,
                                  lambda m: commands.append((time.monotonic(), m)), 10)
     ros_node.spin_for(0.3)
     suite.processes['estimator_node'].send_signal(signal.SIGKILL)

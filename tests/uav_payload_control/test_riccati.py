@@ -5,8 +5,8 @@ import pytest
 import scipy.linalg
 
 from uav_payload_control.riccati import RiccatiError, min_attenuation, riccati_residual, solve_hinf_riccati
-from uav_payload_sim.layout import PHYSICAL, VIRTUAL
-from uav_payload_sim.model import equilibrium_input, jacobians
+from uav_payload_core.layout import PHYSICAL, VIRTUAL
+from uav_payload_core.model import equilibrium_input, jacobians
 
 from ..conftest import Q_DEFAULT
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from uav_payload_estimation.hinf_filter import FilterConditionError, HinfKalmanFilter, discretise, measurement_matrix
-from uav_payload_sim.layout import MEASURED_INDEX, PHYSICAL, VIRTUAL
-from uav_payload_sim.model import equilibrium_input, jacobians, step
+from uav_payload_core.layout import MEASURED_INDEX, PHYSICAL, VIRTUAL
+from uav_payload_core.model import equilibrium_input, jacobians, step
 
 NOISE_STD = np.array([0.01, 0.01, 0.005, 0.005])
 Q_PROCESS = np.diag([1e-6, 1e-3] * 4)

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from uav_payload_sim.commands import CommandError, input_from_wrench, wrench_from_input
-from uav_payload_sim.layout import PHYSICAL, VIRTUAL, YDOT, ZDOT
-from uav_payload_sim.model import equilibrium_input
+from uav_payload_core.commands import CommandError, input_from_wrench, wrench_from_input
+from uav_payload_core.layout import PHYSICAL, VIRTUAL, YDOT, ZDOT
+from uav_payload_core.model import equilibrium_input
 from uav_payload_sim.plant import Disturbance, Plant
 
 HOVER = [0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0]
@@ -72,8 +72,8 @@ def test_sensor_bias_and_a_payload_mass_step(params):
 
 
 def test_payload_drag_from_the_params_file_damps_the_swing(params):
-    from uav_payload_sim.config import node_parameters
-    from uav_payload_sim.parameters import SIM_PARAMETERS
+    from uav_payload_core.config import node_parameters
+    from uav_payload_core.parameters import SIM_PARAMETERS
     from uav_payload_sim.plant import plant_from_parameters
 
     from ..conftest import PARAMS_FILE

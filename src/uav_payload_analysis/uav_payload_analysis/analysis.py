@@ -15,23 +15,21 @@ from pathlib import Path
 
 import numpy as np
 
-from uav_payload_sim.bag import PARAMS_FILE_NAME
-from uav_payload_sim.config import ConfigError
-from uav_payload_sim.layout import JOINT_NAMES
-from uav_payload_sim.offline import load_suite_parameters
+from uav_payload_core.bag import PARAMS_FILE_NAME
+from uav_payload_core.bagread import CommandSeries, JointSeries, SetpointSeries, read_suite_topics
+from uav_payload_core.config import ConfigError, load_suite_parameters
+from uav_payload_core.contract import BODY_FRAME
+from uav_payload_core.layout import JOINT_NAMES, STATE_NAMES, STATE_UNITS
+from uav_payload_core.model import Params
 
 from . import metrics
-from .bagread import CommandSeries, JointSeries, SetpointSeries, read_suite_topics
 from .consistency import filter_consistency
-
-STATE_NAMES = ('y', 'ydot', 'z', 'zdot', 'theta', 'thetadot', 'phi', 'phidot')
-STATE_UNITS = ('m', 'm/s', 'm', 'm/s', 'rad', 'rad/s', 'rad', 'rad/s')
 
 
 def command_inputs(cmd: CommandSeries, hover_force_n: float | None = None) -> tuple[np.ndarray, tuple[str, ...]]:
     """Command columns and their names: (f, tau) in the physical frame (uav_body); in the world frame
     the paper's (v1, v2, tau) when the controller's (M+m) g is known, else the world force (Fy, Fz, tau)."""
-    if cmd.frame_id and all(f == 'uav_body' for f in cmd.frame_id):
+    if cmd.frame_id and all(f == BODY_FRAME for f in cmd.frame_id):
         return cmd.wrench[:, 1:], ('lift_force_n', 'roll_torque_nm')
     if hover_force_n is not None:
         u = cmd.wrench.copy()
@@ -42,7 +40,7 @@ def command_inputs(cmd: CommandSeries, hover_force_n: float | None = None) -> tu
 
 def lift_force(cmd: CommandSeries) -> np.ndarray:
     """The lift force f (N) of every command: force.z (physical) or |(Fy, Fz)| (virtual)."""
-    physical = np.array([f == 'uav_body' for f in cmd.frame_id])
+    physical = np.array([f == BODY_FRAME for f in cmd.frame_id])
     return np.where(physical, cmd.wrench[:, 1], np.hypot(cmd.wrench[:, 0], cmd.wrench[:, 1]))
 
 
@@ -55,6 +53,14 @@ def bag_parameters(path: str | Path):
         return load_suite_parameters(params_file), ''
     except ConfigError as exc:
         return None, f'{PARAMS_FILE_NAME} unusable: {exc}'
+
+
+def controller_hover_force_n(suite) -> float | None:
+    """(M+m) g of the controller's model (what a virtual command adds to v2), None without parameters."""
+    if suite is None:
+        return None
+    c = suite.controller
+    return Params(c['M'], c['m'], c['l'], c['J'], c['g']).hover_force_n
 
 
 def saturated_mask(cmd: CommandSeries, limits: dict) -> np.ndarray:
@@ -131,10 +137,7 @@ def analyse_topics(topics: dict, period_s: float = 0.01, suite=None) -> dict:
     else:
         out['not_computed'].append('segments (need state, and setpoint messages or the params file)')
 
-    hover = None
-    if suite is not None:
-        c = suite.controller
-        hover = (c['M'] + c['m']) * c['g']
+    hover = controller_hover_force_n(suite)
     if cmd is not None and len(cmd.stamp_s) > 1:
         u, names = command_inputs(cmd, hover)
         saturated = saturated_mask(cmd, suite.controller) if suite is not None else None

@@ -41,8 +41,9 @@ import math
 import sys
 from pathlib import Path
 
-from .analysis import analyse_bag, bag_parameters, format_tables
-from .bagread import BagReadError, read_suite_topics
+from uav_payload_core.bagread import BagReadError, read_suite_topics
+
+from .analysis import analyse_bag, bag_parameters, controller_hover_force_n, format_tables
 from .report import Report, add_run_sections
 
 COMPARISON_ROWS = [
@@ -78,7 +79,7 @@ def analyse_one(bag: Path, out: Path, args) -> tuple[dict, dict]:
     result = analyse_bag(bag, args.period, topics)
     out.mkdir(parents=True, exist_ok=True)
     suite, _ = bag_parameters(bag)
-    hover = (suite.controller['M'] + suite.controller['m']) * suite.controller['g'] if suite else None
+    hover = controller_hover_force_n(suite)
     link = suite.sim['l'] if suite else 0.8
     fig_paths = figures.run_figures(topics, out / 'figures', result['period_s'], hover,
                                     result['segments'] if args.per_segment else None)

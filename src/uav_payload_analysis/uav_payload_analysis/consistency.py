@@ -3,9 +3,9 @@
 The bag has no covariance, but the recursion P-(k+1) = A(k) P(k) A(k)' + Q,
 P(k) = (P-(k)^-1 - theta W + C'R^-1 C)^-1 depends only on the linearisation points (the
 recorded estimates), the commands and the estimator's parameters (kept with the bag). The
-replay runs the project's own filter from the recorded estimate at every step, so it also
-shows whether the bag is what the filter did: the replayed posterior must equal the recorded
-estimate (replay_max_abs_diff).
+replay runs the estimator's own loop (EstimatorLoop: the same sequencing and filter) from the
+recorded estimate at every step, so it also shows whether the bag is what the filter did: the
+replayed posterior must equal the recorded estimate (replay_max_abs_diff).
 
 NEES(k) = e' P(k)^-1 e with e = xhat(k) - x(k) (8 dof); NIS(k) = nu' S^-1 nu with
 nu = y(k) - C xhat-(k), S = C P-(k) C' + R (4 dof). For a consistent Kalman filter their means
@@ -17,12 +17,11 @@ from __future__ import annotations
 import numpy as np
 import scipy.stats
 
-from uav_payload_estimation.parameters import filter_from_parameters
-from uav_payload_sim.commands import CommandError, input_from_wrench
-from uav_payload_sim.config import physical_params
-from uav_payload_sim.layout import MEASURED_INDEX, N_MEASUREMENTS, N_STATES
-
-from .bagread import CommandSeries, JointSeries
+from uav_payload_core.bagread import CommandSeries, JointSeries
+from uav_payload_core.commands import CommandError, input_from_wrench
+from uav_payload_core.config import physical_params
+from uav_payload_core.layout import N_MEASUREMENTS, N_STATES
+from uav_payload_estimation.loop import EstimatorLoop
 
 DEFAULT_WINDOW_S = 600.0  # the statistics settle long before; this keeps an hour-long bag quick
 REPLAY_TOLERANCE = 1e-9  # m, rad (and rates): above it the estimator did not do what the replay did
@@ -84,12 +83,11 @@ def filter_consistency(
         return None
 
     # as the estimator starts: prior at the first measurement, then its update
-    filt = filter_from_parameters(estimator_values, meas[int(est_ns[0])])
-    filt.update(meas[int(est_ns[0])])
-    C, R = filt.C, filt.R
+    loop = EstimatorLoop(estimator_values, wait_for_command=False)
+    loop.on_measurement(meas[int(est_ns[0])], int(est_ns[0]))
+    C, R = loop.filter.C, loop.filter.R
     nees, nis, replay_diff = [], [], []
     skipped = 0
-    P = filt.P.copy()
     for k in range(1, len(est_ns)):
         t_prev, t = int(est_ns[k - 1]), int(est_ns[k])
         steps = int(round((t - t_prev) / Ts_ns))
@@ -105,13 +103,13 @@ def filter_consistency(
         except CommandError:
             skipped += 1
             continue
-        filt.x, filt.P = est_x[k - 1].copy(), P
-        for _ in range(steps):
-            filt.predict(u)
-        innovation = y - filt.x_prior[list(MEASURED_INDEX)]
+        loop.resync(est_x[k - 1], t_prev)
+        loop.on_command(u, int(cmd_ns[j]))
+        loop.on_measurement(y, t)
+        filt = loop.filter
+        innovation = loop.last_status.innovation
         S = C @ filt.P_prior @ C.T + R
-        filt.update(y)
-        P = filt.P.copy()
+        P = filt.P
         if k <= warmup_steps:
             continue
         nis.append(float(innovation @ np.linalg.solve(S, innovation)))

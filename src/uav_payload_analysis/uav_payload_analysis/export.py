@@ -7,12 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .analysis import STATE_NAMES, state_matrix
-from .bagread import CommandSeries, JointSeries, SetpointSeries
+from uav_payload_core.bagread import CommandSeries, JointSeries, SetpointSeries
+from uav_payload_core.layout import STATE_NAMES
 
-
-class ExportError(RuntimeError):
-    """An export cannot be written (e.g. Parquet without pyarrow)."""
+from .analysis import state_matrix
 
 
 def topic_tables(topics: dict) -> dict[str, tuple[list[str], np.ndarray]]:
@@ -82,8 +80,7 @@ def write_csv(path: Path, cols: list[str], rows: np.ndarray) -> Path:
 
 
 def export(topics: dict, out: Path, parquet: bool = False) -> list[Path]:
-    """<topic>.csv per topic and aligned.csv into out/; also .parquet files when parquet is True
-    (needs pyarrow: ExportError if it is missing)."""
+    """<topic>.csv per topic and aligned.csv into out/; also .parquet files when parquet is True."""
     out.mkdir(parents=True, exist_ok=True)
     tables = topic_tables(topics)
     aligned = aligned_table(topics)
@@ -91,11 +88,8 @@ def export(topics: dict, out: Path, parquet: bool = False) -> list[Path]:
         tables['aligned'] = aligned
     paths = [write_csv(out / f'{name}.csv', cols, rows) for name, (cols, rows) in tables.items()]
     if parquet:
-        try:
-            import pyarrow as pa
-            import pyarrow.parquet as pq
-        except ImportError:
-            raise ExportError('--parquet needs pyarrow: .venv/bin/pip install pyarrow') from None
+        import pyarrow as pa  # here: the import costs a quarter of a second, and only Parquet needs it
+        import pyarrow.parquet as pq
         for name, (cols, rows) in tables.items():
             table = pa.table({c: rows[:, k] for k, c in enumerate(cols)})
             pq.write_table(table, out / f'{name}.parquet')

@@ -11,7 +11,9 @@ matplotlib.use('Agg')  # files only: no display on a server or in CI
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .analysis import STATE_NAMES, STATE_UNITS, command_inputs, lift_force, state_matrix  # noqa: E402
+from uav_payload_core.layout import STATE_NAMES, STATE_UNITS  # noqa: E402
+
+from .analysis import command_inputs, lift_force, state_matrix  # noqa: E402
 from .metrics import SWING_THRESHOLD_RAD  # noqa: E402
 
 LABELS = {'y': 'y (x1)', 'ydot': 'dy/dt (x2)', 'z': 'z (x3)', 'zdot': 'dz/dt (x4)', 'theta': 'theta (x5)',

@@ -3,8 +3,8 @@
     ros2 launch uav_payload_bringup uav_payload.launch.py [namespace:=/drone1] [lockstep:=true]
         [params_file:=/path/to/uav_payload.yaml] [record:=false] [bag_directory:=bags]
 
-The same processes as the project's launcher (uav_payload_bringup.launcher), which is what runs
-where `ros2 launch` is not available.
+The same processes with the same per-node settings (uav_payload_bringup.overrides) as the project's
+launcher (uav_payload_bringup.launcher), which is what runs where `ros2 launch` is not available.
 """
 
 import os
@@ -15,32 +15,24 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from uav_payload_bringup.overrides import SUITE_NODES, node_overrides
+from uav_payload_core.contract import RECORDER_NODE
+
+
+def _flag(context, name: str) -> bool:
+    return LaunchConfiguration(name).perform(context).lower() in ('true', '1', 'yes')
+
 
 def _nodes(context):
     params_file = LaunchConfiguration('params_file').perform(context)
     namespace = LaunchConfiguration('namespace').perform(context)
-    lockstep = LaunchConfiguration('lockstep').perform(context).lower() in ('true', '1', 'yes')
-    record = LaunchConfiguration('record').perform(context).lower() in ('true', '1', 'yes')
-    bag_directory = LaunchConfiguration('bag_directory').perform(context)
-    sim_time = {'use_sim_time': lockstep}
-    nodes = []
-    if record:
-        nodes.append(Node(package='uav_payload_bringup', executable='recorder_node', name='recorder_node',
-                          namespace=namespace, output='screen',
-                          parameters=[params_file, sim_time, {'bag_directory': bag_directory,
-                                                              'params_file': params_file}]))
-    nodes += [
-        Node(package='uav_payload_estimation', executable='estimator_node', name='estimator_node',
-             namespace=namespace, output='screen', parameters=[params_file, sim_time]),
-        Node(package='uav_payload_control', executable='controller_node', name='controller_node',
-             namespace=namespace, output='screen', parameters=[params_file, sim_time]),
-        Node(package='uav_payload_sim', executable='sim_node', name='sim_node', namespace=namespace,
-             output='screen',
-             parameters=[params_file, {'time_mode': 'lockstep' if lockstep else 'realtime',
-                                       'start_subscribers': 2 if record else 1,
-                                       'start_delay_s': 1.0}]),
-    ]
-    return nodes
+    record = _flag(context, 'record')
+    overrides = node_overrides(lockstep=_flag(context, 'lockstep'), record=record,
+                               bag_directory=LaunchConfiguration('bag_directory').perform(context),
+                               params_file=params_file)
+    return [Node(package=package, executable=executable, name=executable, namespace=namespace, output='screen',
+                 parameters=[params_file, overrides.get(executable, {})])
+            for package, executable in SUITE_NODES if record or executable != RECORDER_NODE]
 
 
 def generate_launch_description():

@@ -1,1 +1,1 @@
-"""Bringup of the uav-payload suite: recorder node, launch file, project launcher, demo."""
+"""Bringing the live suite up: the launch file, the project launcher, the recorder node and the demo."""

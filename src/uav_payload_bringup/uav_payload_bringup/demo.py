@@ -13,8 +13,9 @@ import time
 from pathlib import Path
 
 from uav_payload_analysis.cli import main as analyze_main
-from uav_payload_sim.config import ConfigError
-from uav_payload_sim.scenarios import load_scenarios
+from uav_payload_core.config import DEFAULT_PARAMS_FILE, DEFAULT_SCENARIOS_FILE, ConfigError
+from uav_payload_core.contract import COMMAND, SETPOINT, STATE, WORLD_FRAME
+from uav_payload_core.scenarios import load_scenarios
 
 from .launcher import LaunchError, SideNode, Suite, SuiteConfig
 
@@ -41,12 +42,12 @@ class User(SideNode):
 
         super().__init__('demo_user', namespace)
         self.PointStamped = PointStamped
-        self.pub = self.node.create_publisher(PointStamped, 'uav_payload/setpoint', 10)
+        self.pub = self.node.create_publisher(PointStamped, SETPOINT.name, 10)
         self.stamp_s = None
         self.commands = 0
         self.last_state = None
-        self.node.create_subscription(JointState, 'uav_payload/state', self._on_state, 10)
-        self.node.create_subscription(WrenchStamped, 'uav_payload/command', self._on_command, 10)
+        self.node.create_subscription(JointState, STATE.name, self._on_state, 10)
+        self.node.create_subscription(WrenchStamped, COMMAND.name, self._on_command, 10)
 
     def _on_state(self, msg) -> None:
         self.stamp_s = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
@@ -68,7 +69,7 @@ class User(SideNode):
     def publish(self, y: float, z: float) -> None:
         msg = self.PointStamped()
         msg.header.stamp = self.node.get_clock().now().to_msg()
-        msg.header.frame_id = 'world'
+        msg.header.frame_id = WORLD_FRAME
         msg.point.y, msg.point.z = float(y), float(z)
         self.pub.publish(msg)
 
@@ -76,9 +77,9 @@ class User(SideNode):
 def main(argv: list[str] | None = None) -> int:
     """Command line entry point."""
     parser = argparse.ArgumentParser(prog='demo', description=__doc__.split('\n\n')[0])
-    parser.add_argument('--params-file', type=Path, default=Path('config/uav_payload.yaml'))
-    parser.add_argument('--scenarios-file', type=Path, default=None,
-                        help='setpoint scenarios (default: scenarios.yaml beside the params file)')
+    parser.add_argument('--params-file', type=Path, default=DEFAULT_PARAMS_FILE)
+    parser.add_argument('--scenarios-file', type=Path, default=DEFAULT_SCENARIOS_FILE,
+                        help="setpoint scenarios (default: the project's)")
     parser.add_argument('--hold', type=float, default=8.0, help='seconds (of the suite clock) per setpoint')
     parser.add_argument('--duration', type=float, default=0.0, help='cut the demo short after this many seconds')
     parser.add_argument('--lockstep', action='store_true', help='simulated time, lockstep (deterministic)')
@@ -86,9 +87,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--out', type=Path, default=Path('out/demo'), help='folder for the analysis')
     parser.add_argument('--namespace', default='')
     args = parser.parse_args(argv)
-    scen_file = args.scenarios_file or args.params_file.with_name('scenarios.yaml')
     try:
-        schedule = setpoint_schedule(scen_file)
+        schedule = setpoint_schedule(args.scenarios_file)
     except ConfigError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2

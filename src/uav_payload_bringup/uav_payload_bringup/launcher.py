@@ -22,18 +22,13 @@ from pathlib import Path
 import yaml
 from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 
-from uav_payload_sim.config import merge_node_overrides
+from uav_payload_core.config import DEFAULT_PARAMS_FILE, merge_node_overrides
+from uav_payload_core.contract import CONTROLLER_NODE, ESTIMATOR_NODE, RECORDER_NODE, SETPOINT, SIM_NODE, STATE
 
-#: (package, executable) of each node, in start order: the recorder first, the sim last, once the
-#: recorder hears the others, so that the bag misses nothing.
-NODES = (
-    ('uav_payload_bringup', 'recorder_node'),
-    ('uav_payload_estimation', 'estimator_node'),
-    ('uav_payload_control', 'controller_node'),
-    ('uav_payload_sim', 'sim_node'),
-)
+from .overrides import SUITE_NODES, node_overrides
+
+NODES = SUITE_NODES
 STOP_TIMEOUT_S = 10.0
-RECORDER_READY_TIMEOUT_S = 30.0
 
 
 class _QuotingDumper(yaml.SafeDumper):
@@ -73,24 +68,18 @@ class SuiteConfig:
     overrides: dict[str, dict] = field(default_factory=dict)  # node name -> parameters to set
 
     def node_overrides(self) -> dict[str, dict]:
-        """What the launcher sets per node, on top of the params file (and of `overrides`)."""
-        out: dict[str, dict] = {name: {} for _, name in NODES}
-        if self.lockstep:
-            out['sim_node'].update(time_mode='lockstep', start_delay_s=0.5)
-            for name in ('estimator_node', 'controller_node', 'recorder_node'):
-                out[name]['use_sim_time'] = True
-        out['sim_node']['start_subscribers'] = 2 if self.record else 1
-        if self.record:
-            out['recorder_node'].update(bag_directory=str(self.bag_directory), bag_name=self.bag_name,
-                                        params_file=str(self.params_file))
+        """What the launcher sets per node, on top of the params file: the suite's settings
+        (overrides.node_overrides, as the launch file) and this config's `overrides`."""
+        out = node_overrides(lockstep=self.lockstep, record=self.record, bag_directory=self.bag_directory,
+                             bag_name=self.bag_name, params_file=self.params_file)
         for name, values in self.overrides.items():
             out.setdefault(name, {}).update(values)
-        return {name: values for name, values in out.items() if values}
+        return out
 
     def effective_params(self, node_overrides: dict[str, dict]) -> dict:
         """The params file as the nodes see it, overrides merged in: what the bag should keep."""
         return merge_node_overrides(yaml.safe_load(self.params_file.read_text()),
-                                    {name: v for name, v in node_overrides.items() if name != 'recorder_node'})
+                                    {name: v for name, v in node_overrides.items() if name != RECORDER_NODE})
 
     def ros_args(self, executable: str, overrides_file: Path | None) -> list[str]:
         # A second params file, not -p: rcl lets a node's own section of the first file win over -p.
@@ -130,20 +119,18 @@ class Suite:
             effective_file = Path(self._tmp.name) / 'params.yaml'
             effective_file.write_text(f'# {self.config.params_file} with the launcher\'s overrides\n'
                                       + yaml.safe_dump(self.config.effective_params(node_overrides), sort_keys=False))
-            node_overrides['recorder_node']['params_file'] = str(effective_file)
+            node_overrides[RECORDER_NODE]['params_file'] = str(effective_file)
         overrides_file = Path(self._tmp.name) / 'overrides.yaml'
         overrides_file.write_text(yaml.dump(
             {f'/**/{name}': {'ros__parameters': values} for name, values in node_overrides.items()},
             Dumper=_QuotingDumper))
         commands = []
         for package, executable in NODES:
-            if executable == 'recorder_node' and not self.config.record:
+            if executable == RECORDER_NODE and not self.config.record:
                 continue
             commands.append((executable, [str(executable_path(package, executable)),
                                           *self.config.ros_args(executable, overrides_file)]))
         for executable, cmd in commands:
-            if executable == 'sim_node' and self.config.record:
-                self._wait_for_recorder()
             out = None
             if self.log_dir is not None:
                 self.log_dir.mkdir(parents=True, exist_ok=True)
@@ -151,36 +138,6 @@ class Suite:
             # own session: Ctrl-C reaches the launcher only, which stops the nodes in order
             self.processes[executable] = subprocess.Popen(cmd, env=self.env, stdout=out, stderr=subprocess.STDOUT
                                                           if out else None, start_new_session=True)
-
-    def _wait_for_recorder(self) -> None:
-        """Until the recorder hears the estimator and the controller (from its diagnostics), so that the
-        bag has the run from its first step: DDS discovery here sometimes takes seconds for one pair."""
-        from diagnostic_msgs.msg import DiagnosticArray
-
-        side = SideNode('suite_launcher', self.config.namespace)
-        ready = []
-
-        def on_diagnostics(msg) -> None:
-            for status in msg.status:
-                if status.name.endswith('recorder_node'):
-                    values = {kv.key: kv.value for kv in status.values}
-                    heard = [k for k, v in values.items() if k.startswith('publishers ') and v != '0']
-                    if any(k.endswith('uav_payload/command') for k in heard) and \
-                            any(k.endswith('uav_payload/state_estimate') for k in heard):
-                        ready.append(True)
-
-        side.node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 10)
-        deadline = time.monotonic() + RECORDER_READY_TIMEOUT_S
-        try:
-            while not ready and time.monotonic() < deadline:
-                side.spin_for(0.1)
-                if self.dead():
-                    raise LaunchError(f'node(s) died while starting: {self.dead()}')
-        finally:
-            side.close()
-        if not ready:
-            raise LaunchError(f'the recorder did not hear the estimator and the controller within '
-                              f'{RECORDER_READY_TIMEOUT_S:g} s')
 
     def dead(self) -> dict[str, int]:
         """Nodes that exited, with their exit codes."""
@@ -190,7 +147,7 @@ class Suite:
         """SIGINT to every node and wait: the sim first (no step without its command), the recorder
         last (the bag gets everything); returns exit codes."""
         self.stopping = True
-        order = [n for n in ('sim_node', 'controller_node', 'estimator_node', 'recorder_node') if n in self.processes]
+        order = [n for n in (SIM_NODE, CONTROLLER_NODE, ESTIMATOR_NODE, RECORDER_NODE) if n in self.processes]
         codes = {}
         for group in (order[:1], order[1:-1], order[-1:]) if len(order) > 2 else ([n] for n in order):
             for name in group:
@@ -265,8 +222,8 @@ class Progress(SideNode):
         self.state = None
         self.setpoint = None
         self.count = 0
-        self.node.create_subscription(JointState, 'uav_payload/state', self._on_state, 10)
-        self.node.create_subscription(PointStamped, 'uav_payload/setpoint', self._on_setpoint, 10)
+        self.node.create_subscription(JointState, STATE.name, self._on_state, 10)
+        self.node.create_subscription(PointStamped, SETPOINT.name, self._on_setpoint, 10)
 
     def _on_state(self, msg) -> None:
         self.state = msg
@@ -277,7 +234,7 @@ class Progress(SideNode):
 
     def line(self, elapsed: float) -> str:
         if self.state is None:
-            return f'[{elapsed:6.1f} s] waiting for uav_payload/state'
+            return f'[{elapsed:6.1f} s] waiting for {STATE.name}'
         s = self.state
         t = s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec
         pos = dict(zip(s.name, s.position))
@@ -289,7 +246,7 @@ class Progress(SideNode):
 def main(argv: list[str] | None = None) -> int:
     """Command line entry point."""
     parser = argparse.ArgumentParser(prog='launch_suite', description=__doc__.split('\n\n')[0])
-    parser.add_argument('--params-file', type=Path, default=Path('config/uav_payload.yaml'))
+    parser.add_argument('--params-file', type=Path, default=DEFAULT_PARAMS_FILE)
     parser.add_argument('--namespace', default='', help='namespace of every node, e.g. /drone1')
     parser.add_argument('--lockstep', action='store_true', help='simulated time, lockstep stepping')
     parser.add_argument('--no-record', action='store_true', help='do not record a bag')

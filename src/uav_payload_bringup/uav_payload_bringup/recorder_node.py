@@ -1,6 +1,10 @@
-"""The recorder node: every suite topic, /diagnostics, /parameter_events and /clock to a rosbag2
-MCAP bag (rosbags), receive time as log time, flushed every half second so a killed recorder loses
-at most that.
+"""The recorder node: every topic of contract.RECORDED_TOPICS (the suite's topics, /diagnostics,
+/parameter_events, /clock) to a rosbag2 MCAP bag (rosbags), receive time as log time, flushed every
+half second so a killed recorder loses at most that.
+
+It subscribes to the measurements only once it hears the sim, the estimator and the controller (or
+after READY_TIMEOUT_S): the sim's first step waits for the recorder's measurement subscription
+(start_subscribers 2), so the bag has the run from its first step however the suite was started.
 
     ros2 run uav_payload_bringup recorder_node --ros-args --params-file config/uav_payload.yaml \
         -p bag_directory:=bags -p params_file:=config/uav_payload.yaml
@@ -9,47 +13,26 @@ at most that.
 from __future__ import annotations
 
 import datetime
+import time
 from pathlib import Path
 
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PointStamped, WrenchStamped
-from rcl_interfaces.msg import ParameterEvent
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
-
-from uav_payload_sim.bag import BagWriteError, SuiteBagWriter
-from uav_payload_sim.node_support import (
-    OK, TOPIC_COMMAND, TOPIC_DIAGNOSTICS, TOPIC_ESTIMATE, TOPIC_MEASUREMENT, TOPIC_SETPOINT, TOPIC_STATE,
-    ParameterError, SuiteNode, run,
-)
-from uav_payload_sim.parameters import ParamSpec
-
-RECORDER_PARAMETERS: tuple[ParamSpec, ...] = (
-    ParamSpec('bag_directory', 'bags', '', 'folder that receives one bag folder per run', kind='str',
-              read_only=True),
-    ParamSpec('bag_name', '', '', "this run's bag folder (default: uav_payload_<date>_<time>)", kind='str',
-              read_only=True),
-    ParamSpec('params_file', '', '', 'parameters file to keep with the bag (params.yaml in the bag folder)',
-              kind='str', read_only=True),
-)
+from uav_payload_core.bag import BagWriteError, SuiteBagWriter
+from uav_payload_core.contract import COMMAND, ESTIMATE, MEASUREMENT, RECORDED_TOPICS, RECORDER_NODE, STATE, Topic
+from uav_payload_core.parameters import RECORDER_PARAMETERS
+from uav_payload_ros.node_support import OK, WARN, ParameterError, SuiteNode, message_class, run, steady_clock
 
 #: Deep queues: in lockstep the suite may outrun the recorder for a moment, and a full queue drops.
 RECORDER_QUEUE_DEPTH = 2000
-
-TOPICS = {
-    TOPIC_STATE: JointState, TOPIC_MEASUREMENT: JointState, TOPIC_ESTIMATE: JointState,
-    TOPIC_COMMAND: WrenchStamped, TOPIC_SETPOINT: PointStamped,
-    TOPIC_DIAGNOSTICS: DiagnosticArray, '/clock': Clock,
-    # every node announces its parameter changes here: the bag shows what was retuned, and when
-    '/parameter_events': ParameterEvent,
-}
+#: The publishers heard before the measurements are recorded, and how long to wait for them (s).
+READY_PUBLISHERS = (STATE, ESTIMATE, COMMAND)
+READY_TIMEOUT_S = 30.0
 
 
 class RecorderNode(SuiteNode):
     """Writes what it receives, serialised as received (raw CDR), to the bag."""
 
     def __init__(self) -> None:
-        super().__init__('recorder_node', RECORDER_PARAMETERS)
+        super().__init__(RECORDER_NODE, RECORDER_PARAMETERS)
         v = self.values
         name = v['bag_name'] or datetime.datetime.now().strftime('uav_payload_%Y%m%d_%H%M%S')
         self.path = Path(v['bag_directory']) / name
@@ -58,22 +41,37 @@ class RecorderNode(SuiteNode):
             try:
                 params_text = Path(v['params_file']).read_text()
             except OSError as exc:
-                raise ParameterError(f"recorder_node: parameter 'params_file': {exc}") from None
+                raise ParameterError(f"{RECORDER_NODE}: parameter 'params_file': {exc}") from None
         # names as remapped and namespaced for this node, so the bag shows what was on the wire
-        resolved = {topic: self.resolve_topic_name(topic) for topic in TOPICS}
-        types = {resolved[t]: f'{m.__module__.split(".")[0]}/msg/{m.__name__}' for t, m in TOPICS.items()}
+        self.resolved = {topic: self.resolve_topic_name(topic.name) for topic in RECORDED_TOPICS}
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self.bag = SuiteBagWriter(self.path, topics=types, params_file_text=params_text, flush=True)
+            self.bag = SuiteBagWriter(self.path, topics={self.resolved[t]: t.msgtype for t in RECORDED_TOPICS},
+                                      params_file_text=params_text, flush=True)
         except (BagWriteError, OSError) as exc:
-            raise ParameterError(f'recorder_node: {exc}') from None
+            raise ParameterError(f'{RECORDER_NODE}: {exc}') from None
         self.counts: dict[str, int] = {}
         self.subscriptions_by_topic = {}
-        for topic, msg_type in TOPICS.items():
-            self.subscriptions_by_topic[resolved[topic]] = self.create_subscription(msg_type, topic, self._writer_for(resolved[topic]), RECORDER_QUEUE_DEPTH,
-                                     raw=True)
+        for topic in RECORDED_TOPICS:
+            if topic != MEASUREMENT:
+                self._subscribe(topic)
         self.closed = False
+        self.started_s = time.monotonic()
+        self.ready_timer = self.create_timer(0.05, self._wait_for_publishers, clock=steady_clock())
         self.get_logger().info(f'recording to {self.path}')
+
+    def _subscribe(self, topic: Topic) -> None:
+        self.subscriptions_by_topic[self.resolved[topic]] = self.create_subscription(
+            message_class(topic), topic.name, self._writer_for(self.resolved[topic]), RECORDER_QUEUE_DEPTH, raw=True)
+
+    def _wait_for_publishers(self) -> None:
+        heard = all(self.subscriptions_by_topic[self.resolved[t]].get_publisher_count() > 0 for t in READY_PUBLISHERS)
+        if heard or time.monotonic() - self.started_s > READY_TIMEOUT_S:
+            self.ready_timer.cancel()
+            self._subscribe(MEASUREMENT)
+            if not heard:
+                self.get_logger().warn(f'not every publisher of {[t.name for t in READY_PUBLISHERS]} heard within '
+                                       f'{READY_TIMEOUT_S:g} s; recording the measurements anyway')
 
     def _writer_for(self, topic: str):
         def write(data: bytes) -> None:
@@ -94,6 +92,8 @@ class RecorderNode(SuiteNode):
         values = {f'messages {k}': v for k, v in sorted(self.counts.items())}
         values.update({f'publishers {k}': sub.get_publisher_count()
                        for k, sub in sorted(self.subscriptions_by_topic.items())})
+        if self.resolved[MEASUREMENT] not in self.subscriptions_by_topic:
+            return WARN, f'waiting for the suite before recording to {self.path}', values
         return OK, f'recording to {self.path}', values
 
 

@@ -1,5 +1,5 @@
-"""The controller node: a nonlinear H-infinity command for each state estimate, towards the
-latest valid setpoint; a safe hover when the estimates stop.
+"""The controller node: a command of the configured law (controller_type) for each state estimate,
+towards the latest valid setpoint; a safe hover when the estimates stop.
 
     ros2 run uav_payload_control controller_node --ros-args --params-file config/uav_payload.yaml
 """
@@ -11,36 +11,42 @@ import math
 from geometry_msgs.msg import PointStamped, WrenchStamped
 from sensor_msgs.msg import JointState
 
-from uav_payload_sim.commands import wrench_from_input
-from uav_payload_sim.layout import state_from_joints
-from uav_payload_sim.model import equilibrium_input
-from uav_payload_sim.node_support import (
-    ERROR, OK, QOS_DEPTH, TOPIC_COMMAND, TOPIC_ESTIMATE, TOPIC_SETPOINT, WARN, LoopStats, MessageError,
-    ParameterError, StallGuard, SuiteNode, parse_joint_state, run, set_stamp, stamp_ns, steady_clock,
+from uav_payload_core.commands import wrench_from_input
+from uav_payload_core.contract import COMMAND, CONTROLLER_NODE, ESTIMATE, SETPOINT
+from uav_payload_core.layout import state_from_joints
+from uav_payload_core.model import equilibrium_input
+from uav_payload_core.parameters import CONTROLLER_PARAMETERS
+from uav_payload_ros.node_support import (
+    ERROR, OK, QOS_DEPTH, WARN, LoopStats, MessageError, ParameterError, StallGuard, SuiteNode, parse_joint_state,
+    run, set_stamp, stamp_ns, steady_clock,
 )
 
-from .controller import HinfController
-from .parameters import CONTROLLER_PARAMETERS, controller_from_parameters, setpoint_in_envelope
+from .base import Controller, hover_target
+from .factory import controller_from_parameters, reconfigure, setpoint_in_envelope
+
+#: How the log names each law.
+LAW_NAMES = {'hinf': 'H-infinity controller', 'lqr': 'LQR controller (fixed hover gain)',
+             'nmpc': 'NMPC controller (CasADi, IPOPT)'}
 
 
 class ControllerNode(SuiteNode):
     """Computes and publishes the command; failsafe hover on stale estimates."""
 
     def __init__(self) -> None:
-        super().__init__('controller_node', CONTROLLER_PARAMETERS)
+        super().__init__(CONTROLLER_NODE, CONTROLLER_PARAMETERS)
         v = self.values
         try:
-            self.controller: HinfController = controller_from_parameters(v)
+            self.controller: Controller = controller_from_parameters(v)
         except ValueError as exc:
-            raise ParameterError(f'controller_node: {exc}') from None
+            raise ParameterError(f'{CONTROLLER_NODE}: {exc}') from None
         if not setpoint_in_envelope(v, v['initial_setpoint']):
-            raise ParameterError("controller_node: parameter 'initial_setpoint' is outside the setpoint envelope")
+            raise ParameterError(f"{CONTROLLER_NODE}: parameter 'initial_setpoint' is outside the setpoint envelope")
         self.setpoint = tuple(v['initial_setpoint'])
         self.inputs = v['inputs']
         self.hover = equilibrium_input(self.controller.params, self.inputs)
-        self.pub = self.create_publisher(WrenchStamped, TOPIC_COMMAND, QOS_DEPTH)
-        self.create_subscription(JointState, TOPIC_ESTIMATE, self._on_estimate, QOS_DEPTH)
-        self.create_subscription(PointStamped, TOPIC_SETPOINT, self._on_setpoint, QOS_DEPTH)
+        self.pub = self.create_publisher(WrenchStamped, COMMAND.name, QOS_DEPTH)
+        self.create_subscription(JointState, ESTIMATE.name, self._on_estimate, QOS_DEPTH)
+        self.create_subscription(PointStamped, SETPOINT.name, self._on_setpoint, QOS_DEPTH)
         self.on_parameters_change(self._apply)
         self.stats = LoopStats(v['Ts'])
         self.last_estimate_stamp_ns = None
@@ -53,23 +59,22 @@ class ControllerNode(SuiteNode):
         self.steps = 0
         self.stall_guard = StallGuard(v['Ts'])
         self.create_timer(v['Ts'], self._watch_estimates, clock=steady_clock())
-        self.get_logger().info(f"H-infinity controller, rho = {v['rho']}, {self.inputs} inputs, "
+        gains = f", rho = {v['rho']}" if self.controller.kind == 'hinf' else ''
+        self.get_logger().info(f"{LAW_NAMES[self.controller.kind]}{gains}, {self.inputs} inputs, "
                                f'setpoint {self.setpoint}')
 
     def _apply(self, new: dict) -> None:
-        controller = controller_from_parameters(new)  # ValueError (e.g. rho < rho*) rejects the change
         if not setpoint_in_envelope(new, self.setpoint):
             raise ValueError('the current setpoint would be outside the new envelope')
-        controller.u_prev = self.controller.u_prev
-        controller.failures = self.controller.failures
-        if controller.n == self.controller.n:
-            controller.integral = self.controller.integral
-        self.controller = controller
+        previous = self.controller.kind
+        self.controller = reconfigure(self.controller, new)  # ValueError (e.g. rho < rho*) rejects the change
+        if self.controller.kind != previous:
+            self.get_logger().info(f'now {LAW_NAMES[self.controller.kind]}')
 
     def _on_setpoint(self, msg: PointStamped) -> None:
         sp = (msg.point.y, msg.point.z)
         if not setpoint_in_envelope(self.values, sp):
-            self.reject(TOPIC_SETPOINT, f'setpoint {sp} is not finite or outside the envelope '
+            self.reject(SETPOINT.name, f'setpoint {sp} is not finite or outside the envelope '
                                         f"y {self.values['setpoint_y_range_m']}, z {self.values['setpoint_z_range_m']}")
             return
         if sp != self.setpoint:
@@ -80,19 +85,19 @@ class ControllerNode(SuiteNode):
         try:
             position, velocity = parse_joint_state(msg, with_velocity=True)
         except MessageError as exc:
-            self.reject(TOPIC_ESTIMATE, str(exc))
+            self.reject(ESTIMATE.name, str(exc))
             return
         t_ns = stamp_ns(msg)
         if t_ns == self.last_estimate_stamp_ns and self.last_command is not None:
             self.pub.publish(self.last_command)  # a repeated step (lockstep re-send): same answer
             return
         if self.last_estimate_stamp_ns is not None and t_ns < self.last_estimate_stamp_ns:
-            self.reject(TOPIC_ESTIMATE, 'stamp went backwards')
+            self.reject(ESTIMATE.name, 'stamp went backwards')
             return
         self.last_estimate_stamp_ns = t_ns
         self.last_estimate_time_ns = self.get_clock().now().nanoseconds
         self.failsafe_active = False
-        u, status = self.controller.compute(state_from_joints(position, velocity), self.setpoint)
+        u, status = self.controller.compute(state_from_joints(position, velocity), hover_target(self.setpoint))
         self.last_status = status
         self.saturated_steps += status.saturated
         self.steps += 1
@@ -134,15 +139,16 @@ class ControllerNode(SuiteNode):
         values = {
             'loop_rate_hz': self.stats.rate_hz(), 'target_rate_hz': 1.0 / self.values['Ts'],
             'deadline_misses': self.stats.deadline_misses, 'max_period_ms': 1e3 * self.stats.max_period_s,
-            'rho': self.values['rho'], 'riccati_ok': st.riccati_ok if st else 'n/a',
+            'controller_type': self.controller.kind, 'rho': self.values['rho'], 'riccati_ok': st.riccati_ok if st else 'n/a',
             'riccati_failures': self.controller.failures,
             'last_solve_ms': 1e3 * st.solve_time_s if st else math.nan,
             'saturated_steps': self.saturated_steps, 'steps': self.steps,
             'failsafe_commands': self.failsafe_commands,
             'setpoint_y_m': self.setpoint[0], 'setpoint_z_m': self.setpoint[1],
         }
-        if self.controller.integral_weights is not None:
-            values['integral_y_m_s'], values['integral_z_m_s'] = map(float, self.controller.integral)
+        shaping = self.controller.shaping
+        if shaping.integral_weights is not None:
+            values['integral_y_m_s'], values['integral_z_m_s'] = map(float, shaping.integral)
         if self.failsafe_active:
             return ERROR, 'no state estimate: failsafe hover', values
         if st is None:

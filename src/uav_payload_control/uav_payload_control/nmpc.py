@@ -1,45 +1,87 @@
-"""Nonlinear MPC baseline (CasADi, IPOPT): the same model, limits and interface as HinfController.
+"""Nonlinear MPC baseline (CasADi, IPOPT): the same model, limits and interface as the other laws.
 
 Multiple shooting over horizon_steps intervals of step_s, RK4 on the model's own equations
-(uav_payload_sim.model.symbolic_derivative); cost dt * sum((x-x_d)'Q(x-x_d) + r |u-u_ref|^2)
-plus the hover LQR cost-to-go as terminal cost; input bounds as actuator limits (in the virtual
-convention the world force's magnitude is bounded). Warm-started from the last solution. A failed
-solve is reported and the step falls back to the hover LQR law, saturated: a safe command.
+(uav_payload_core.model.symbolic_derivative); cost dt * sum((x-x_d)'Q(x-x_d) + r |u-u_d|^2) plus
+the hover LQR cost-to-go as terminal cost; input bounds as actuator limits (in the virtual
+convention the world force's magnitude is bounded). Q, r, the terminal cost, the reference and
+the limits are parameters of the compiled problem, so retuning them does not recompile it; the
+horizon does. Warm-started from the last solution. A failed solve is reported and the step falls
+back to the hover LQR law, saturated: a safe command. No integral action.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from uav_payload_sim.checks import as_vector, positive_scalar
-from uav_payload_sim.layout import N_STATES, PHYSICAL, Y, Z, n_inputs
-from uav_payload_sim.model import Params, symbolic_derivative
+from uav_payload_core.checks import positive_scalar
+from uav_payload_core.config import physical_params
+from uav_payload_core.layout import N_STATES, PHYSICAL, Y, Z, n_inputs
+from uav_payload_core.model import Params, check_inputs, equilibrium_input, symbolic_derivative
 
-from .controller import ActuatorLimits, ControlStatus, LqrController
+from .base import ControlStatus, step_arguments
+from .lqr import hover_lqr
+from .shaping import ErrorShaping
 
 
-class NmpcController(LqrController):
-    """NMPC with the LqrController's hover gain as terminal cost and fallback."""
+class NmpcController:
+    """NMPC with the hover LQR's cost-to-go as terminal cost and its gain as fallback.
 
-    def __init__(self, params: Params, Q, r: float, rho: float = math.inf, *, inputs: str = PHYSICAL,
-                 limits: ActuatorLimits | None = None, position_error_clamp_m: float | None = 1.0,
-                 Ts: float = 0.01, horizon_steps: int = 20, step_s: float = 0.05, max_iterations: int = 50,
-                 **_ignored) -> None:
-        super().__init__(params, Q, r, rho, inputs=inputs, limits=limits,
-                         position_error_clamp_m=position_error_clamp_m, Ts=Ts)
+    params: the controller's model. Q (8x8), r. shaping: clamp and saturation (its integral is not
+    used). horizon_steps intervals of step_s (s); max_iterations of IPOPT per solve.
+    """
+
+    kind = 'nmpc'
+
+    def __init__(self, params: Params, Q, r: float, *, inputs: str = PHYSICAL, shaping: ErrorShaping | None = None,
+                 horizon_steps: int = 20, step_s: float = 0.05, max_iterations: int = 50) -> None:
+        self.params = params
+        self.inputs = check_inputs(inputs)
+        self.shaping = shaping if shaping is not None else ErrorShaping(params, inputs)
+        if self.shaping.integral_weights is not None:
+            msg = 'the NMPC baseline has no integral action'
+            raise ValueError(msg)
+        self.u_ref = equilibrium_input(params, inputs)
+        self.failures = 0
+        self._set_costs(Q, r)
+        self._build(horizon_steps, step_s, max_iterations)
+        self._warm = None
+
+    @classmethod
+    def from_parameters(cls, values: dict[str, Any]) -> NmpcController:
+        """The controller of validated shared + controller parameter values."""
+        params = physical_params(values)
+        return cls(params, np.diag(values['Q_diag']), values['r'], inputs=values['inputs'],
+                   shaping=ErrorShaping.from_parameters(values, params, integral=False),
+                   horizon_steps=values['nmpc_horizon_steps'], step_s=values['nmpc_step_s'],
+                   max_iterations=values['nmpc_max_iterations'])
+
+    def configure(self, values: dict[str, Any]) -> None:
+        shaping = self.shaping.reconfigured(values, integral=False)
+        Q = np.diag(values['Q_diag'])
+        if values['r'] != self.r or not np.array_equal(Q, self.Q):
+            self._set_costs(Q, values['r'])  # ValueError: unchanged
+        self.shaping = shaping
+        self._set_bounds()
+        structure = (values['nmpc_horizon_steps'], values['nmpc_step_s'], values['nmpc_max_iterations'])
+        if structure != (self.horizon_steps, self.step_s, self.max_iterations):
+            self._build(*structure)
+            self._warm = None
+
+    def _set_costs(self, Q, r: float) -> None:
+        Q, P_f, gain = hover_lqr(self.params, self.inputs, Q, r, self.shaping)
+        self.Q, self.r, self._P_f, self.hover_gain = Q, float(r), P_f, gain
+
+    def _build(self, horizon_steps: int, step_s: float, max_iterations: int) -> None:
         if int(horizon_steps) != horizon_steps or horizon_steps < 1:
             msg = f'horizon_steps must be a whole number >= 1, got {horizon_steps}'
             raise ValueError(msg)
-        self.horizon_steps = int(horizon_steps)
-        self.step_s = positive_scalar('step_s', step_s)
-        self._build(int(max_iterations))
-        self._warm = None
-
-    def _build(self, max_iterations: int) -> None:
+        self.horizon_steps, self.step_s = int(horizon_steps), positive_scalar('step_s', step_s)
+        self.max_iterations = int(max_iterations)
         n, m, N, h = N_STATES, n_inputs(self.inputs), self.horizon_steps, self.step_s
         x = ca.SX.sym('x', n)
         u = ca.SX.sym('u', m)
@@ -57,73 +99,65 @@ class NmpcController(LqrController):
         U = ca.SX.sym('U', m, N)
         x0 = ca.SX.sym('x0', n)
         xd = ca.SX.sym('xd', n)
-        Q = ca.DM(self.Q[:n, :n])
-        P_f = ca.DM(self._terminal_cost())
-        u_ref = ca.DM(self.u_ref)
+        ud = ca.SX.sym('ud', m)
+        Q = ca.SX.sym('Q', n, n)
+        r = ca.SX.sym('r')
+        P_f = ca.SX.sym('P_f', n, n)
         cost = 0
         g = [X[:, 0] - x0]
-        lbg, ubg = [0.0] * n, [0.0] * n
-        lim = self.limits
         for k in range(N):
             e = X[:, k] - xd
-            du = U[:, k] - u_ref
-            cost += h * (ca.mtimes([e.T, Q, e]) + self.r * ca.dot(du, du))
+            du = U[:, k] - ud
+            cost += h * (ca.mtimes([e.T, Q, e]) + r * ca.dot(du, du))
             g.append(step(X[:, k], U[:, k]) - X[:, k + 1])
-            lbg += [0.0] * n
-            ubg += [0.0] * n
             if self.inputs != PHYSICAL:
-                force_sq = U[0, k] ** 2 + (U[1, k] + self.params.hover_force_n) ** 2
-                g.append(force_sq)
-                lbg.append(lim.lift_force_min_n ** 2)
-                ubg.append(lim.lift_force_max_n ** 2)
+                g.append(U[0, k] ** 2 + (U[1, k] + self.params.hover_force_n) ** 2)
         eN = X[:, N] - xd
         cost += ca.mtimes([eN.T, P_f, eN])
         variables = ca.vertcat(ca.reshape(X, -1, 1), ca.reshape(U, -1, 1))
-        nlp = {'x': variables, 'f': cost, 'g': ca.vertcat(*g), 'p': ca.vertcat(x0, xd)}
+        params = ca.vertcat(x0, xd, ud, ca.reshape(Q, -1, 1), r, ca.reshape(P_f, -1, 1))
+        nlp = {'x': variables, 'f': cost, 'g': ca.vertcat(*g), 'p': params}
         options = {'ipopt.print_level': 0, 'print_time': False, 'ipopt.sb': 'yes',
-                   'ipopt.max_iter': max_iterations, 'ipopt.tol': 1e-6, 'ipopt.warm_start_init_point': 'yes'}
+                   'ipopt.max_iter': self.max_iterations, 'ipopt.tol': 1e-6, 'ipopt.warm_start_init_point': 'yes'}
         self._solver = ca.nlpsol('nmpc', 'ipopt', nlp, options)
-        inf = math.inf
+        self._n_x = n * (N + 1)
+        self._set_bounds()
+
+    def _set_bounds(self) -> None:
+        n, N, lim, inf = N_STATES, self.horizon_steps, self.shaping.limits, math.inf
         if self.inputs == PHYSICAL:
             u_lo = [lim.lift_force_min_n, -lim.roll_torque_max_nm]
             u_hi = [lim.lift_force_max_n, lim.roll_torque_max_nm]
+            per_interval_lo, per_interval_hi = [0.0] * n, [0.0] * n
         else:
             big = lim.lift_force_max_n + self.params.hover_force_n
             u_lo, u_hi = [-big, -big, -lim.roll_torque_max_nm], [big, big, lim.roll_torque_max_nm]
+            per_interval_lo = [0.0] * n + [lim.lift_force_min_n ** 2]
+            per_interval_hi = [0.0] * n + [lim.lift_force_max_n ** 2]
         self._lbx = [-inf] * (n * (N + 1)) + u_lo * N
         self._ubx = [inf] * (n * (N + 1)) + u_hi * N
-        self._lbg, self._ubg = lbg, ubg
-        self._n_x = n * (N + 1)
-
-    def _terminal_cost(self) -> np.ndarray:
-        import scipy.linalg
-
-        A, B = self._hover_jacobians()
-        return scipy.linalg.solve_continuous_are(A, B, self.Q[:N_STATES, :N_STATES], self.r * np.eye(B.shape[1]))
+        self._lbg = [0.0] * n + per_interval_lo * N
+        self._ubg = [0.0] * n + per_interval_hi * N
 
     def reset(self) -> None:
-        super().reset()
+        """Forget the warm start."""
         self._warm = None
 
-    def compute(self, xhat, setpoint_yz) -> tuple[np.ndarray, ControlStatus]:
-        """Solve the NMPC problem from xhat (8,) towards setpoint (y, z); the first input."""
-        xv = as_vector('xhat', xhat, N_STATES)
-        sp = as_vector('setpoint_yz', setpoint_yz, 2)
-        xd = self.target_state(sp)
-        c = self.position_error_clamp_m
+    def compute(self, xhat, x_d, u_d=None) -> tuple[np.ndarray, ControlStatus]:
+        """Solve the NMPC problem from xhat (8,) towards x_d (8,) with feedforward u_d; the first input."""
+        xv, xd, ud = step_arguments(xhat, x_d, u_d, self.u_ref)
+        xd = xd.copy()
+        c = self.shaping.position_error_clamp_m
         if c is not None:  # the same reference clamp as the H-infinity law
             xd[Y] = xv[Y] + min(c, max(-c, xd[Y] - xv[Y]))
             xd[Z] = xv[Z] + min(c, max(-c, xd[Z] - xv[Z]))
         m, N = n_inputs(self.inputs), self.horizon_steps
-        if self._warm is None:
-            guess = np.concatenate([np.tile(xv, N + 1), np.tile(self.u_ref, N)])
-        else:
-            guess = self._warm
+        guess = np.concatenate([np.tile(xv, N + 1), np.tile(ud, N)]) if self._warm is None else self._warm
         t0 = time.perf_counter()
         error = ''
+        p = np.concatenate([xv, xd, ud, self.Q.ravel(order='F'), [self.r], self._P_f.ravel(order='F')])
         try:
-            sol = self._solver(x0=guess, p=np.concatenate([xv, xd]), lbx=self._lbx, ubx=self._ubx,
-                               lbg=self._lbg, ubg=self._ubg)
+            sol = self._solver(x0=guess, p=p, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg)
             stats = self._solver.stats()
             ok = bool(stats.get('success', False))
             if not ok:
@@ -138,11 +172,9 @@ class NmpcController(LqrController):
             xs = z[:self._n_x].reshape(N + 1, N_STATES)
             us = z[self._n_x:].reshape(N, m)
             self._warm = np.concatenate([np.vstack([xs[1:], xs[-1:]]).ravel(), np.vstack([us[1:], us[-1:]]).ravel()])
-            u, saturated = self.saturate(u)
+            u, saturated = self.shaping.saturate(u)
         else:
             self.failures += 1
             self._warm = None
-            e = xv - xd
-            u, saturated = self.saturate(self.u_ref - self.hover_gain @ e)
-        self.u_prev = u
+            u, saturated = self.shaping.saturate(ud - self.hover_gain @ (xv - xd))
         return u.copy(), ControlStatus(ok, not ok, self.failures, solve_time, saturated, error)

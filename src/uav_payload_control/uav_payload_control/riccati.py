@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from uav_payload_sim.checks import as_matrix, positive_scalar, symmetric_psd
+from uav_payload_core.checks import as_matrix, positive_scalar, symmetric_psd
 
 _dgees = scipy.linalg.lapack.dgees
 _dtrsen = scipy.linalg.lapack.dtrsen
@@ -71,9 +71,9 @@ def solve_hinf_riccati(A, B, Q, r, rho, L=None, *, method: str = 'schur') -> np.
     """
     A, B, Q, r, rho, L = _coerce(A, B, Q, r, rho, L)
     if method == 'schur':
-        P = _schur_solve(A, coupling_matrix(B, r, rho, L), Q)
+        P = schur_solve(A, coupling_matrix(B, r, rho, L), Q)
     elif method == 'scipy':
-        P = _scipy_solve(A, B, Q, r, rho, L)
+        P = scipy_solve(A, B, Q, r, rho, L)
     else:
         msg = f"method must be 'schur' or 'scipy', got {method!r}"
         raise ValueError(msg)
@@ -92,7 +92,14 @@ def lyapunov_certified(Q: np.ndarray, L: np.ndarray) -> bool:
     return False
 
 
-def _schur_solve(A: np.ndarray, S: np.ndarray, Q: np.ndarray) -> np.ndarray:
+def schur_solve(A: np.ndarray, S: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """The stabilising solution of A'P + PA + Q - P S P = 0 from the ordered real Schur form of the
+    Hamiltonian [[A, -S], [-Q, -A']]: the unchecked entry for the control loop.
+
+    A, S, Q: n x n float arrays (S, Q symmetric), not checked. Raises RiccatiError when the Hamiltonian
+    has eigenvalues on the imaginary axis or its stable subspace is not a graph; the caller checks the
+    result with check_solution.
+    """
     n = A.shape[0]
     H = np.empty((2 * n, 2 * n), order='F')
     H[:n, :n] = A
@@ -124,7 +131,9 @@ def _schur_solve(A: np.ndarray, S: np.ndarray, Q: np.ndarray) -> np.ndarray:
     return 0.5 * (Pt + Pt.T)
 
 
-def _scipy_solve(A, B, Q, r, rho, L) -> np.ndarray:
+def scipy_solve(A, B, Q, r, rho, L) -> np.ndarray:
+    """The same solution through scipy.linalg.solve_continuous_are on the extended input [B L]
+    (for comparison; unchecked as schur_solve)."""
     m, p = B.shape[1], L.shape[1]
     B_ext = np.hstack([B, L])
     R_ext = np.diag(np.concatenate([np.full(m, r / 2.0), np.full(p, -rho * rho)]))

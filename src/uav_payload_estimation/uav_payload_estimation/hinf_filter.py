@@ -16,14 +16,14 @@ game-theory H-infinity filter of D. Simon, Optimal State Estimation (2006), ch. 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg
 
-from uav_payload_sim.checks import as_vector, nonnegative_scalar, positive_scalar, symmetric_psd
-from uav_payload_sim.layout import MEASURED_INDEX, N_MEASUREMENTS, N_STATES, PHYSICAL, n_inputs
-from uav_payload_sim.model import Params, check_inputs, jacobians_unchecked, rk4_unchecked
+from uav_payload_core.checks import as_vector, nonnegative_scalar, positive_scalar, symmetric_psd
+from uav_payload_core.layout import MEASURED_INDEX, N_MEASUREMENTS, N_STATES, PHYSICAL, n_inputs
+from uav_payload_core.model import Params, check_inputs, jacobians_unchecked, rk4_unchecked
 
 
 class FilterConditionError(ArithmeticError):
@@ -48,8 +48,7 @@ def discretise(A: np.ndarray, Ts: float) -> np.ndarray:
     return Ad
 
 
-@dataclass(frozen=True)
-class FilterStatus:
+class FilterStatus(NamedTuple):
     """condition_ok: the H-infinity condition held at this update; if not, the update fell back to
     theta = 0 (strict=False) for this step. violations: updates where it did not hold, in all."""
 
@@ -135,7 +134,7 @@ class HinfKalmanFilter:
                 raise FilterConditionError(msg) from None
             PD = _spd_inverse(info)
         K = PD @ self._Ct_Rinv
-        innovation = yv - self.x_prior[list(MEASURED_INDEX)]
+        innovation = yv - self.x_prior[_MEASURED]
         self.x = self.x_prior + K @ innovation
         self.P = PD
         return FilterStatus(ok, self.violations, innovation)
@@ -143,15 +142,19 @@ class HinfKalmanFilter:
     def predict(self, u, dt: float | None = None) -> None:
         """Time update over dt (default Ts) with input u held: sets x_prior, P_prior from x, P."""
         uv = as_vector('u', u, n_inputs(self.inputs))
-        dt = self.Ts if dt is None else positive_scalar('dt', dt)
-        x_list, u_list = self.x.tolist(), uv.tolist()
-        A, _ = jacobians_unchecked(x_list, u_list, self.params, self.inputs)
+        self.predict_unchecked(uv.tolist(), self.Ts if dt is None else positive_scalar('dt', dt))
+
+    def predict_unchecked(self, u: list[float], dt: float) -> None:
+        """predict() for a checked input (a float list) and step: the estimator loop's entry."""
+        x_list = self.x.tolist()
+        A, _ = jacobians_unchecked(x_list, u, self.params, self.inputs)
         Ad = discretise(A, dt)
-        self.x_prior = np.array(rk4_unchecked(x_list, u_list, self.params, dt, self.inputs, self.substeps, 0.0, 0.0))
+        self.x_prior = np.array(rk4_unchecked(x_list, u, self.params, dt, self.inputs, self.substeps, 0.0, 0.0))
         P = Ad @ self.P @ Ad.T + self.Q
         self.P_prior = 0.5 * (P + P.T)
-        # With no measurement the prior is the best estimate.
-        self.x, self.P = self.x_prior.copy(), self.P_prior.copy()
+        # With no measurement the prior is the best estimate. (Every step assigns new arrays and
+        # none is changed in place, so x and x_prior may be the same array.)
+        self.x, self.P = self.x_prior, self.P_prior
 
     def step(self, y, u_prev) -> FilterStatus:
         """predict(u_prev) then update(y): one sampling period of the filter."""
@@ -160,6 +163,7 @@ class HinfKalmanFilter:
 
 
 _dposv = scipy.linalg.lapack.dposv
+_MEASURED = np.array(MEASURED_INDEX)
 _IDENTITY = np.eye(N_STATES)
 _IDENTITY.setflags(write=False)
 

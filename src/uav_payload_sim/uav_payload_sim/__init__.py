@@ -1,1 +1,2 @@
-"""Plant model, simulator node and offline closed loop of the UAV with a suspended payload."""
+"""The plant simulator of the UAV with a suspended payload: the simulated plant (true state, disturbances,
+sensors) and the simulator node."""

@@ -8,9 +8,9 @@ from typing import Any
 
 import numpy as np
 
-from .checks import as_vector
-from .layout import MEASURED_INDEX, N_STATES, n_inputs
-from .model import Params, check_inputs, rk4_unchecked
+from uav_payload_core.checks import as_vector
+from uav_payload_core.layout import MEASURED_INDEX, N_STATES, n_inputs
+from uav_payload_core.model import Params, check_inputs, rk4_unchecked
 
 
 @dataclass(frozen=True)

@@ -12,15 +12,18 @@ import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from rosgraph_msgs.msg import Clock
 
-from .commands import CommandError, input_from_wrench
-from .config import physical_params
-from .layout import MEASURED_INDEX, joint_vectors
-from .model import equilibrium_input
-from .node_support import (
-    ERROR, OK, QOS_DEPTH, TOPIC_COMMAND, TOPIC_MEASUREMENT, TOPIC_STATE, WARN, LoopStats, ParameterError, SuiteNode,
-    joint_state, run, stamp_ns, steady_clock,
+from sensor_msgs.msg import JointState
+
+from uav_payload_core.commands import CommandError, input_from_wrench
+from uav_payload_core.config import physical_params
+from uav_payload_core.contract import CLOCK, COMMAND, MEASUREMENT, SIM_NODE, STATE
+from uav_payload_core.layout import joint_vectors
+from uav_payload_core.model import equilibrium_input
+from uav_payload_core.parameters import SIM_PARAMETERS
+from uav_payload_ros.node_support import (
+    ERROR, OK, QOS_DEPTH, WARN, LoopStats, ParameterError, SuiteNode, joint_state, run, stamp_ns, steady_clock,
 )
-from .parameters import SIM_PARAMETERS
+
 from .plant import disturbance_from_parameters, plant_from_parameters
 
 MAX_CATCH_UP_STEPS = 10
@@ -31,20 +34,20 @@ class SimNode(SuiteNode):
     """Plant simulator: realtime (wall clock) or lockstep (simulated time, /clock)."""
 
     def __init__(self) -> None:
-        super().__init__('sim_node', SIM_PARAMETERS)
+        super().__init__(SIM_NODE, SIM_PARAMETERS)
         v = self.values
         try:
             self.physical = physical_params(v)
             self.plant = plant_from_parameters(v, self.physical)
         except ValueError as exc:
-            raise ParameterError(f'sim_node: {exc}') from None
+            raise ParameterError(f'{SIM_NODE}: {exc}') from None
         self.inputs = v['inputs']
         self.Ts_ns = int(round(v['Ts'] * 1e9))
         self.u = equilibrium_input(self.physical, self.inputs)
         self.lockstep = v['time_mode'] == 'lockstep'
-        self.state_pub = self.create_publisher(type(joint_state(0, [])), TOPIC_STATE, QOS_DEPTH)
-        self.meas_pub = self.create_publisher(type(joint_state(0, [])), TOPIC_MEASUREMENT, QOS_DEPTH)
-        self.create_subscription(WrenchStamped, TOPIC_COMMAND, self._on_command, QOS_DEPTH)
+        self.state_pub = self.create_publisher(JointState, STATE.name, QOS_DEPTH)
+        self.meas_pub = self.create_publisher(JointState, MEASUREMENT.name, QOS_DEPTH)
+        self.create_subscription(WrenchStamped, COMMAND.name, self._on_command, QOS_DEPTH)
         self.on_parameters_change(self._apply)
         self.stats = LoopStats(v['Ts'])
         self.commands_received = 0
@@ -55,7 +58,7 @@ class SimNode(SuiteNode):
         self.started = False
         self.ready_since = None
         if self.lockstep:
-            self.clock_pub = self.create_publisher(Clock, '/clock', QOS_DEPTH)
+            self.clock_pub = self.create_publisher(Clock, CLOCK.name, QOS_DEPTH)
             self.t0_ns = 0
             self.published_at = 0.0
             self.last_send = 0.0
@@ -98,11 +101,11 @@ class SimNode(SuiteNode):
             if not all(np.isfinite([msg.wrench.force.x, msg.wrench.torque.y, msg.wrench.torque.z])):
                 raise CommandError('non-finite values')
         except CommandError as exc:
-            self.reject(TOPIC_COMMAND, str(exc))
+            self.reject(COMMAND.name, str(exc))
             return
         t_ns = stamp_ns(msg)
         if t_ns < self.last_command_stamp_ns:
-            self.reject(TOPIC_COMMAND, 'stamp went backwards')
+            self.reject(COMMAND.name, 'stamp went backwards')
             return
         self.last_command_stamp_ns = t_ns
         self.u = u
@@ -140,7 +143,7 @@ class SimNode(SuiteNode):
         now = time.monotonic()
         if self.ready_since is None:
             if (self.meas_pub.get_subscription_count() >= self.values['start_subscribers']
-                    and self.count_publishers(TOPIC_COMMAND) > 0):
+                    and self.count_publishers(COMMAND.name) > 0):
                 self.ready_since = now
             return False
         return now - self.ready_since >= self.values['start_delay_s']

@@ -1,0 +1,106 @@
+"""What every controller of the suite is: the protocol the node, the offline runner and the tests
+use, the actuator limits and the status of one step."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
+
+import numpy as np
+
+from uav_payload_core.checks import as_vector, positive_scalar
+from uav_payload_core.layout import N_STATES, Y, Z
+from uav_payload_core.model import Params, equilibrium_input, jacobians_unchecked
+
+if TYPE_CHECKING:
+    from .shaping import ErrorShaping
+
+
+@dataclass(frozen=True)
+class ActuatorLimits:
+    """Actuator limits: lift force range (N) and roll torque bound (N m).
+
+    In the virtual convention the force range bounds the magnitude of the world force.
+    """
+
+    lift_force_min_n: float = 3.0
+    lift_force_max_n: float = 30.0
+    roll_torque_max_nm: float = 2.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.lift_force_min_n) and self.lift_force_min_n >= 0.0):
+            msg = f'lift_force_min_n must be finite and >= 0, got {self.lift_force_min_n}'
+            raise ValueError(msg)
+        if not (math.isfinite(self.lift_force_max_n) and self.lift_force_max_n > self.lift_force_min_n):
+            msg = f'lift_force_max_n must be finite and > lift_force_min_n, got {self.lift_force_max_n}'
+            raise ValueError(msg)
+        positive_scalar('roll_torque_max_nm', self.roll_torque_max_nm)
+
+    @classmethod
+    def from_parameters(cls, values: dict[str, Any]) -> ActuatorLimits:
+        """The limits of validated controller parameter values."""
+        return cls(values['lift_force_min_n'], values['lift_force_max_n'], values['roll_torque_max_nm'])
+
+
+class ControlStatus(NamedTuple):
+    """What one controller step did.
+
+    riccati_ok: this step's gain (or optimisation) succeeded. using_fallback_gain: the input applied
+    comes from the last good gain (or the hover law), not this step's. failures: failed steps since
+    construction. solve_time_s: linearise + solve + gain (or the optimisation). saturated: an input
+    hit a limit. error: why this step failed ('' if it did not).
+    """
+
+    riccati_ok: bool
+    using_fallback_gain: bool
+    failures: int
+    solve_time_s: float
+    saturated: bool
+    error: str
+
+
+class Controller(Protocol):
+    """A control law of the suite.
+
+    kind: the controller_type it implements. params: its model of the plant. inputs: the input
+    convention. shaping: its clamp, integral states and saturation. failures: failed steps since
+    construction.
+    """
+
+    kind: str
+    params: Params
+    inputs: str
+    shaping: ErrorShaping
+    failures: int
+
+    def compute(self, xhat, x_d, u_d=None) -> tuple[np.ndarray, ControlStatus]:
+        """The input for the estimate xhat (8,), towards the desired state x_d (8,) with the
+        feedforward input u_d (None: the equilibrium input)."""
+
+    def reset(self) -> None:
+        """Forget the past (last input, gain, integral): after a failsafe."""
+
+    def configure(self, values: dict[str, Any]) -> None:
+        """Apply changed validated parameter values, updating only what they change; ValueError
+        (with the old configuration kept) if they do not fit."""
+
+
+def hover_target(setpoint_yz) -> np.ndarray:
+    """x_d for a UAV position setpoint (y, z) in m: at rest there, payload hanging."""
+    x_d = np.zeros(N_STATES)
+    x_d[Y], x_d[Z] = float(setpoint_yz[0]), float(setpoint_yz[1])
+    return x_d
+
+
+def hover_jacobians(params: Params, inputs: str) -> tuple[np.ndarray, np.ndarray]:
+    """A (8x8), B (8 x n_inputs) of the model at rest with the equilibrium input."""
+    return jacobians_unchecked([0.0] * N_STATES, equilibrium_input(params, inputs).tolist(), params, inputs)
+
+
+def step_arguments(xhat, x_d, u_d, u_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """compute()'s arguments checked: (xhat (8,), x_d (8,), u_d (m,), u_ref where u_d is None)."""
+    xv = as_vector('xhat', xhat, N_STATES)
+    xd = as_vector('x_d', x_d, N_STATES)
+    ud = u_ref if u_d is None else as_vector('u_d', u_d, len(u_ref))
+    return xv, xd, ud

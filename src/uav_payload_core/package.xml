@@ -1,0 +1,21 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>uav_payload_core</name>
+  <version>0.2.0</version>
+  <description>ROS-free core of uav-payload: state layout, model, checks, parameter declarations, config, command conversion, scenarios, the interface contract and the bag format</description>
+  <maintainer email="maintainers@uav-payload.org">uav-payload maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>python3-mcap-pip</exec_depend>
+  <!-- *-pip keys: PyPI packages (requirements.txt pins them) -->
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

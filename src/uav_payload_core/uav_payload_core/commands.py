@@ -1,0 +1,46 @@
+"""The command contract (interfaces.md): input vectors <-> WrenchStamped fields, without ROS.
+
+physical: frame 'uav_body', force.z = f, torque.x = tau.
+virtual:  frame 'world', force.y = v1, force.z = v2 + (M+m) g (the world force on the UAV), torque.x = tau.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .contract import BODY_FRAME, WORLD_FRAME
+from .layout import PHYSICAL, VIRTUAL
+from .model import Params, check_inputs
+
+COMMAND_FRAME: dict[str, str] = {PHYSICAL: BODY_FRAME, VIRTUAL: WORLD_FRAME}
+
+
+class CommandError(ValueError):
+    """A command does not fit the plant: wrong frame or non-finite values."""
+
+
+def wrench_from_input(u, inputs: str, params: Params) -> tuple[str, float, float, float]:
+    """(frame_id, force_y, force_z, torque_x) of a command for input vector u."""
+    if check_inputs(inputs) == PHYSICAL:
+        return COMMAND_FRAME[PHYSICAL], 0.0, float(u[0]), float(u[1])
+    return COMMAND_FRAME[VIRTUAL], float(u[0]), float(u[1]) + params.hover_force_n, float(u[2])
+
+
+def input_from_wrench(
+    frame_id: str, force_y: float, force_z: float, torque_x: float, inputs: str, params: Params
+) -> np.ndarray:
+    """The plant's input vector for a received command; CommandError if it does not fit."""
+    check_inputs(inputs)
+    if frame_id != COMMAND_FRAME[inputs]:
+        msg = (f"command frame '{frame_id}' does not match the {inputs} input convention "
+               f"(expects '{COMMAND_FRAME[inputs]}')")
+        raise CommandError(msg)
+    values = (force_y, force_z, torque_x)
+    if not all(math.isfinite(v) for v in values):
+        msg = f'command has non-finite values {values}'
+        raise CommandError(msg)
+    if inputs == PHYSICAL:
+        return np.array([force_z, torque_x])
+    return np.array([force_y, force_z - params.hover_force_n, torque_x])

@@ -1,0 +1,58 @@
+"""The interface contract of the suite (shared/design/interfaces.md and the README's topic table),
+defined once: topic names and message types, frames and node names. The nodes, the recorder, the
+bag writer and reader, the launcher and the benchmarks are all built from these definitions."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Topic:
+    """A topic: name (relative to the node's namespace unless it starts with '/') and its message
+    type in rosbag2 form ('sensor_msgs/msg/JointState')."""
+
+    name: str
+    msgtype: str
+
+    @property
+    def key(self) -> str:
+        """The last name component ('state', 'command', ...): how the bag reader finds it in any namespace."""
+        return self.name.rsplit('/', 1)[-1]
+
+    def resolved(self, namespace: str = '/') -> str:
+        """The absolute name under a namespace ('/' or '' for none)."""
+        if self.name.startswith('/'):
+            return self.name
+        ns = '/' + namespace.strip('/')
+        return ns.rstrip('/') + '/' + self.name
+
+
+JOINT_STATE = 'sensor_msgs/msg/JointState'
+WRENCH_STAMPED = 'geometry_msgs/msg/WrenchStamped'
+POINT_STAMPED = 'geometry_msgs/msg/PointStamped'
+
+STATE = Topic('uav_payload/state', JOINT_STATE)
+MEASUREMENT = Topic('uav_payload/measurement', JOINT_STATE)
+ESTIMATE = Topic('uav_payload/state_estimate', JOINT_STATE)
+COMMAND = Topic('uav_payload/command', WRENCH_STAMPED)
+SETPOINT = Topic('uav_payload/setpoint', POINT_STAMPED)
+DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
+CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock')
+PARAMETER_EVENTS = Topic('/parameter_events', 'rcl_interfaces/msg/ParameterEvent')
+
+#: The suite's own data topics, in the order of interfaces.md.
+SUITE_TOPICS: tuple[Topic, ...] = (STATE, MEASUREMENT, ESTIMATE, COMMAND, SETPOINT)
+#: What the recorder writes: the suite's topics, every node's health, parameter changes and the clock.
+RECORDED_TOPICS: tuple[Topic, ...] = SUITE_TOPICS + (DIAGNOSTICS, CLOCK, PARAMETER_EVENTS)
+
+#: The world frame (z up, REP 103) and the UAV body frame of a physical command.
+WORLD_FRAME = 'world'
+BODY_FRAME = 'uav_body'
+
+SIM_NODE = 'sim_node'
+ESTIMATOR_NODE = 'estimator_node'
+CONTROLLER_NODE = 'controller_node'
+RECORDER_NODE = 'recorder_node'
+#: The nodes of the closed loop (each has a section in the params file).
+LOOP_NODES: tuple[str, ...] = (SIM_NODE, ESTIMATOR_NODE, CONTROLLER_NODE)

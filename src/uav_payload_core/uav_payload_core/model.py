@@ -1,0 +1,259 @@
+"""Planar UAV with a payload on a rigid link: dynamics, Jacobians, integration.
+
+Derived from the Euler-Lagrange equations of the seed paper (its eq. 1), not from its
+matrix form, which has the wrong (3,3) inertia entry (see shared/design/model.md).
+Units: SI. State layout: uav_payload_sim.layout. Two input conventions:
+
+- ``physical``: u = [f, tau], lift force f (N) along the body axis, roll torque tau (N m);
+  the force on the UAV is (Fy, Fz) = (-f sin phi, f cos phi).
+- ``virtual`` (the paper's eq. 11): u = [v1, v2, tau], (Fy, Fz) = (v1, v2 + (M+m) g)
+  applied in the world frame whatever the roll angle.
+
+An external disturbance force (dy, dz) in N acts on the UAV in the world frame.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from .checks import as_vector, nonnegative_scalar, positive_scalar
+from .layout import N_STATES, PHYSICAL, VIRTUAL, n_inputs
+
+
+@dataclass(frozen=True)
+class Params:
+    """Physical parameters: UAV mass M (kg), payload mass m (kg), link length l (m),
+    roll inertia J (kg m^2), gravity g (m/s^2)."""
+
+    M: float
+    m: float
+    l: float  # noqa: E741 - the paper's name
+    J: float
+    g: float = 9.81
+
+    def __post_init__(self) -> None:
+        for field in fields(self):
+            object.__setattr__(self, field.name, positive_scalar(f'Params.{field.name}', getattr(self, field.name)))
+
+    @property
+    def total_mass(self) -> float:
+        """M + m in kg."""
+        return self.M + self.m
+
+    @property
+    def hover_force_n(self) -> float:
+        """Lift force that holds the system at rest, (M + m) g in N."""
+        return (self.M + self.m) * self.g
+
+    @property
+    def pendulum_frequency_rad_s(self) -> float:
+        """Payload swing frequency at hover with the UAV free (rad/s): sqrt((M+m) g / (M l))."""
+        return math.sqrt(self.g * (self.M + self.m) / (self.M * self.l))
+
+
+def check_inputs(inputs: str) -> str:
+    """Return inputs if it names an input convention, else raise ValueError."""
+    n_inputs(inputs)
+    return inputs
+
+
+def equilibrium_input(params: Params, inputs: str = PHYSICAL) -> np.ndarray:
+    """The input that holds the system at rest at any position (physical: hover thrust)."""
+    if check_inputs(inputs) == PHYSICAL:
+        return np.array([params.hover_force_n, 0.0])
+    return np.zeros(3)
+
+
+def world_force(u, x_phi: float, params: Params, inputs: str, sin=math.sin, cos=math.cos):
+    """(Fy, Fz, tau): the force on the UAV in the world frame (N) and the roll torque (N m).
+    sin, cos: math's for floats, or a symbolic library's (CasADi) for the same equations."""
+    if inputs == PHYSICAL:
+        f = u[0]
+        return -f * sin(x_phi), f * cos(x_phi), u[1]
+    return u[0], u[1] + params.hover_force_n, u[2]
+
+
+def _accelerations(x, fy: float, fz: float, tau: float, p: Params, sin=math.sin, cos=math.cos,
+                   py: float = 0.0, pz: float = 0.0):
+    """(yddot, zddot, thetaddot, phiddot) for a world force (fy, fz) on the UAV and (py, pz) on the payload."""
+    s = sin(x[4])
+    c = cos(x[4])
+    thd = x[5]
+    M, m, l = p.M, p.m, p.l
+    sigma = fy * c + fz * s  # thrust component perpendicular to the link
+    nu = fz * c - fy * s  # component along the link, payload towards UAV
+    # the payload force along the link (away from the UAV) pulls both bodies; across it, it swings the link
+    radial = (nu - (py * s - pz * c) - m * l * thd * thd) / (M + m)
+    sigma_M = sigma / M
+    return (
+        sigma_M * c - radial * s,
+        sigma_M * s + radial * c - p.g,
+        ((py * c + pz * s) / m - sigma_M) / l,
+        tau / p.J,
+    )
+
+
+def payload_velocity(x, p: Params, sin=math.sin, cos=math.cos) -> tuple[float, float]:
+    """World velocity (m/s) of the payload at (y + l sin theta, z - l cos theta)."""
+    return x[1] + p.l * x[5] * cos(x[4]), x[3] + p.l * x[5] * sin(x[4])
+
+
+def _derivative(x, u, p: Params, inputs: str, dy: float, dz: float, sin=math.sin, cos=math.cos,
+                drag: float = 0.0) -> list:
+    fy, fz, tau = world_force(u, x[6], p, inputs, sin, cos)
+    if drag:
+        # quadratic drag on the payload in still air: F = -k |v| v
+        vy, vz = payload_velocity(x, p)
+        speed = math.hypot(vy, vz)
+        a_y, a_z, a_th, a_phi = _accelerations(x, fy + dy, fz + dz, tau, p, sin, cos,
+                                               -drag * speed * vy, -drag * speed * vz)
+    else:
+        a_y, a_z, a_th, a_phi = _accelerations(x, fy + dy, fz + dz, tau, p, sin, cos)
+    return [x[1], a_y, x[3], a_z, x[5], a_th, x[7], a_phi]
+
+
+def symbolic_derivative(x, u, params: Params, inputs: str, sin, cos) -> list:
+    """dx/dt of symbolic x (8 entries) and u, with the given sin and cos: the same equations as
+    state_derivative, for optimisers such as CasADi (nonlinear MPC)."""
+    return _derivative(x, u, params, check_inputs(inputs), 0.0, 0.0, sin, cos)
+
+
+def state_derivative(x, u, params: Params, inputs: str = PHYSICAL, disturbance_n=(0.0, 0.0),
+                     payload_drag_n_s2_m2: float = 0.0) -> np.ndarray:
+    """dx/dt, shape (8,), at state x (8,) and input u (2,) physical or (3,) virtual, with a world force
+    disturbance_n (N) on the UAV and quadratic drag -k |v| v (k in N s^2/m^2) on the payload."""
+    check_inputs(inputs)
+    xv = as_vector('x', x, N_STATES)
+    uv = as_vector('u', u, n_inputs(inputs))
+    d = as_vector('disturbance_n', disturbance_n, 2)
+    drag = nonnegative_scalar('payload_drag_n_s2_m2', payload_drag_n_s2_m2)
+    return np.array(_derivative(xv.tolist(), uv.tolist(), params, inputs, d[0], d[1], drag=drag))
+
+
+def jacobians(x, u, params: Params, inputs: str = PHYSICAL) -> tuple[np.ndarray, np.ndarray]:
+    """A = df/dx (8x8) and B = df/du (8x2 physical, 8x3 virtual) at (x, u), no disturbance."""
+    check_inputs(inputs)
+    xv = as_vector('x', x, N_STATES)
+    uv = as_vector('u', u, n_inputs(inputs))
+    return jacobians_unchecked(xv.tolist(), uv.tolist(), params, inputs)
+
+
+def jacobians_unchecked(x, u, p: Params, inputs: str) -> tuple[np.ndarray, np.ndarray]:
+    """jacobians() without input checks, for the control loop; x, u are float sequences."""
+    th, thd, phi = x[4], x[5], x[6]
+    s, c = math.sin(th), math.cos(th)
+    M, m, l = p.M, p.m, p.l
+    mt = M + m
+    fy, fz, _ = world_force(u, phi, p, inputs)
+    sigma = fy * c + fz * s
+    nu = fz * c - fy * s
+    A = np.zeros((N_STATES, N_STATES))
+    A[0, 1] = A[2, 3] = A[4, 5] = A[6, 7] = 1.0
+    A[1, 4] = m * (nu * c - sigma * s) / (M * mt) + m * l * thd * thd * c / mt
+    A[1, 5] = 2.0 * m * l * thd * s / mt
+    A[3, 4] = m * (nu * s + sigma * c) / (M * mt) + m * l * thd * thd * s / mt
+    A[3, 5] = -2.0 * m * l * thd * c / mt
+    A[5, 4] = -nu / (M * l)
+    if inputs == PHYSICAL:
+        A[1, 6] = -nu * c / M - sigma * s / mt
+        A[3, 6] = -nu * s / M + sigma * c / mt
+        A[5, 6] = nu / (M * l)
+        sd, cd = math.sin(th - phi), math.cos(th - phi)
+        B = np.zeros((N_STATES, 2))
+        B[1, 0] = sd * c / M - cd * s / mt
+        B[3, 0] = sd * s / M + cd * c / mt
+        B[5, 0] = -sd / (M * l)
+        B[7, 1] = 1.0 / p.J
+    else:
+        B = np.zeros((N_STATES, 3))
+        B[1, 0] = (M + m * c * c) / (M * mt)
+        B[1, 1] = B[3, 0] = m * s * c / (M * mt)
+        B[3, 1] = (M + m * s * s) / (M * mt)
+        B[5, 0] = -c / (M * l)
+        B[5, 1] = -s / (M * l)
+        B[7, 2] = 1.0 / p.J
+    return A, B
+
+
+def step(
+    x,
+    u,
+    params: Params,
+    dt: float,
+    inputs: str = PHYSICAL,
+    substeps: int = 1,
+    disturbance_n=(0.0, 0.0),
+    payload_drag_n_s2_m2: float = 0.0,
+) -> np.ndarray:
+    """Advance x by dt (s) with u and the UAV disturbance force held constant: fixed-step RK4 in
+    substeps; quadratic payload drag as in state_derivative."""
+    check_inputs(inputs)
+    xv = as_vector('x', x, N_STATES)
+    uv = as_vector('u', u, n_inputs(inputs))
+    d = as_vector('disturbance_n', disturbance_n, 2)
+    if not (math.isfinite(dt) and dt > 0.0):
+        msg = f'dt must be finite and > 0, got {dt}'
+        raise ValueError(msg)
+    if int(substeps) != substeps or substeps < 1:
+        msg = f'substeps must be a whole number >= 1, got {substeps}'
+        raise ValueError(msg)
+    drag = nonnegative_scalar('payload_drag_n_s2_m2', payload_drag_n_s2_m2)
+    return np.array(rk4_unchecked(xv.tolist(), uv.tolist(), params, dt, inputs, int(substeps), d[0], d[1], drag))
+
+
+def rk4_unchecked(x, u, p: Params, dt: float, inputs: str, substeps: int, dy: float, dz: float,
+                  drag: float = 0.0) -> list[float]:
+    """RK4 on float lists, for the simulation loop."""
+    h = dt / substeps
+    half, sixth = 0.5 * h, h / 6.0
+    for _ in range(substeps):
+        k1 = _derivative(x, u, p, inputs, dy, dz, drag=drag)
+        k2 = _derivative([a + half * b for a, b in zip(x, k1)], u, p, inputs, dy, dz, drag=drag)
+        k3 = _derivative([a + half * b for a, b in zip(x, k2)], u, p, inputs, dy, dz, drag=drag)
+        k4 = _derivative([a + h * b for a, b in zip(x, k3)], u, p, inputs, dy, dz, drag=drag)
+        x = [a + sixth * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
+    return x
+
+
+def energy(x, params: Params) -> float:
+    """Total mechanical energy (J): kinetic of UAV, payload and roll, plus potential."""
+    xv = as_vector('x', x, N_STATES)
+    yd, zd, th, thd, phid = xv[1], xv[3], xv[4], xv[5], xv[7]
+    p = params
+    kinetic = (
+        0.5 * p.total_mass * (yd * yd + zd * zd)
+        + p.m * p.l * thd * (yd * math.cos(th) + zd * math.sin(th))
+        + 0.5 * p.m * p.l * p.l * thd * thd
+        + 0.5 * p.J * phid * phid
+    )
+    potential = p.total_mass * p.g * xv[2] - p.m * p.g * p.l * math.cos(th)
+    return float(kinetic + potential)
+
+
+def mass_matrix(theta: float, params: Params) -> np.ndarray:
+    """The 3x3 inertia matrix of (y, z, theta) from the Lagrangian (for tests and docs)."""
+    s, c = math.sin(theta), math.cos(theta)
+    p = params
+    return np.array(
+        [
+            [p.total_mass, 0.0, p.m * p.l * c],
+            [0.0, p.total_mass, p.m * p.l * s],
+            [p.m * p.l * c, p.m * p.l * s, p.m * p.l * p.l],
+        ]
+    )
+
+
+__all__ = [
+    'PHYSICAL',
+    'VIRTUAL',
+    'Params',
+    'energy',
+    'equilibrium_input',
+    'jacobians',
+    'mass_matrix',
+    'state_derivative',
+    'step',
+]

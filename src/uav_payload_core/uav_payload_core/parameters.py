@@ -1,0 +1,251 @@
+"""Parameter declarations: every tunable of every node declared once, with unit, range and mutability.
+
+The nodes declare ROS parameters from these specs, and the offline runner, the analysis and the
+tests read config/uav_payload.yaml through the same specs, so a value is validated the same way
+wherever it is used. The specs are data: what a value does is up to the package that builds
+from it (uav_payload_sim.plant, uav_payload_estimation.factory, uav_payload_control.factory).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from .contract import CONTROLLER_NODE, ESTIMATOR_NODE, RECORDER_NODE, SIM_NODE
+
+
+class ParameterError(ValueError):
+    """A parameter has a wrong type, length or value."""
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One parameter.
+
+    kind: 'float', 'int', 'bool', 'str' or 'float_array'. length: required length of a
+    float_array. low/high: inclusive bounds on each number. choices: allowed strings.
+    read_only: fixed after start-up (physical parameters, Ts).
+    """
+
+    name: str
+    default: Any
+    unit: str
+    description: str
+    kind: str = 'float'
+    low: float | None = None
+    high: float | None = None
+    length: int | None = None
+    choices: tuple[str, ...] | None = None
+    read_only: bool = False
+    exclusive_low: bool = False
+
+    def full_description(self) -> str:
+        """Description with unit and range, as shown by `ros2 param describe`."""
+        parts = [self.description]
+        if self.unit:
+            parts.append(f'[{self.unit}]')
+        if self.low is not None or self.high is not None:
+            lo = '-inf' if self.low is None else f'{self.low:g}'
+            hi = 'inf' if self.high is None else f'{self.high:g}'
+            parts.append(f'range {"(" if self.exclusive_low else "["}{lo}, {hi}]')
+        if self.length is not None:
+            parts.append(f'length {self.length}')
+        if self.choices:
+            parts.append('one of ' + ', '.join(self.choices))
+        return ' '.join(parts)
+
+    def _number(self, value: Any) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            msg = f"parameter '{self.name}' must be a number, got {value!r}"
+            raise ParameterError(msg)
+        v = float(value)
+        if not math.isfinite(v):
+            msg = f"parameter '{self.name}' must be finite, got {value!r}"
+            raise ParameterError(msg)
+        if self.low is not None and (v < self.low or (self.exclusive_low and v == self.low)):
+            msg = f"parameter '{self.name}' = {v:g} is out of range: {self.full_description()}"
+            raise ParameterError(msg)
+        if self.high is not None and v > self.high:
+            msg = f"parameter '{self.name}' = {v:g} is out of range: {self.full_description()}"
+            raise ParameterError(msg)
+        return v
+
+    def validate(self, value: Any) -> Any:
+        """The value coerced to the spec's kind, or ParameterError saying which parameter and why."""
+        if self.kind == 'float':
+            return self._number(value)
+        if self.kind == 'int':
+            if isinstance(value, bool) or not isinstance(value, int):
+                msg = f"parameter '{self.name}' must be an integer, got {value!r}"
+                raise ParameterError(msg)
+            return int(self._number(value))
+        if self.kind == 'bool':
+            if not isinstance(value, bool):
+                msg = f"parameter '{self.name}' must be true or false, got {value!r}"
+                raise ParameterError(msg)
+            return value
+        if self.kind == 'str':
+            if not isinstance(value, str):
+                msg = f"parameter '{self.name}' must be a string, got {value!r}"
+                raise ParameterError(msg)
+            if self.choices is not None and value not in self.choices:
+                msg = f"parameter '{self.name}' = {value!r} must be one of {', '.join(self.choices)}"
+                raise ParameterError(msg)
+            return value
+        if self.kind == 'float_array':
+            if isinstance(value, (str, bytes)) or not hasattr(value, '__len__'):
+                msg = f"parameter '{self.name}' must be a list of numbers, got {value!r}"
+                raise ParameterError(msg)
+            if self.length is not None and len(value) != self.length:
+                msg = f"parameter '{self.name}' must have {self.length} entries, got {len(value)}"
+                raise ParameterError(msg)
+            return [self._number(v) for v in value]
+        msg = f'unknown parameter kind {self.kind!r}'
+        raise ValueError(msg)
+
+
+def spec_table(specs: tuple[ParamSpec, ...]) -> dict[str, ParamSpec]:
+    """Specs by name."""
+    return {s.name: s for s in specs}
+
+
+def validate_all(specs: tuple[ParamSpec, ...], values: dict[str, Any]) -> dict[str, Any]:
+    """Every spec's value: from values if given (validated), else its default."""
+    return {s.name: s.validate(values[s.name]) if s.name in values else s.default for s in specs}
+
+
+#: Shared by all nodes (the params file's `/**` section); a node may override them.
+SHARED_PARAMETERS: tuple[ParamSpec, ...] = (
+    ParamSpec('M', 1.0, 'kg', 'UAV mass', low=0.0, high=1e3, exclusive_low=True, read_only=True),
+    ParamSpec('m', 0.3, 'kg', 'payload mass', low=0.0, high=1e3, exclusive_low=True, read_only=True),
+    ParamSpec('l', 0.8, 'm', 'payload link length', low=0.0, high=100.0, exclusive_low=True, read_only=True),
+    ParamSpec('J', 0.02, 'kg m^2', 'UAV roll inertia', low=0.0, high=1e3, exclusive_low=True, read_only=True),
+    ParamSpec('g', 9.81, 'm/s^2', 'gravity', low=0.0, high=100.0, exclusive_low=True, read_only=True),
+    ParamSpec('Ts', 0.01, 's', 'sampling period', low=1e-4, high=1.0, read_only=True),
+    ParamSpec('inputs', 'physical', '', 'input convention: physical (lift force, roll torque) or '
+              "virtual (the paper's world-frame force)", kind='str', choices=('physical', 'virtual'),
+              read_only=True),
+)
+
+#: The plant simulator.
+SIM_PARAMETERS: tuple[ParamSpec, ...] = (
+    ParamSpec('initial_state', [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0], 'SI',
+              'initial state [y, ydot, z, zdot, theta, thetadot, phi, phidot] (m, m/s, rad, rad/s)',
+              kind='float_array', length=8, low=-1e4, high=1e4, read_only=True),
+    ParamSpec('integration_substeps', 2, '', 'RK4 substeps per sampling period', kind='int', low=1, high=1000,
+              read_only=True),
+    ParamSpec('seed', 1, '', 'seed of the noise generator', kind='int', low=0, high=2**31 - 1, read_only=True),
+    ParamSpec('sensor_noise_std', [0.01, 0.01, 0.005, 0.005], 'm, m, rad, rad',
+              'standard deviation of the measurement noise on y, z, theta, phi', kind='float_array', length=4,
+              low=0.0, high=10.0),
+    ParamSpec('wind_force_n', [0.0, 0.0], 'N', 'constant wind force on the UAV, world (y, z)',
+              kind='float_array', length=2, low=-1e3, high=1e3),
+    ParamSpec('gust_amplitude_n', [0.0, 0.0], 'N', 'amplitude of a sinusoidal gust force on the UAV, world (y, z)',
+              kind='float_array', length=2, low=0.0, high=1e3),
+    ParamSpec('gust_period_s', 4.0, 's', 'period of the gust', low=0.0, high=1e4, exclusive_low=True),
+    ParamSpec('force_noise_std_n', [0.0, 0.0], 'N', 'white-noise force on the UAV per sampling period, (y, z)',
+              kind='float_array', length=2, low=0.0, high=1e3),
+    ParamSpec('payload_drag_n_s2_m2', 0.0, 'N s^2/m^2',
+              'quadratic air drag on the payload, F = -k |v| v (still air; 0: none). '
+              'A 0.3 kg box of 0.15 m side: about 0.014', low=0.0, high=100.0),
+    ParamSpec('sensor_bias', [0.0, 0.0, 0.0, 0.0], 'm, m, rad, rad', 'constant bias on the measured y, z, theta, phi',
+              kind='float_array', length=4, low=-10.0, high=10.0),
+    ParamSpec('payload_mass_step_kg', 0.0, 'kg',
+              'picking up a load: from payload_mass_step_time_s on, the payload mass is this (0: no step)',
+              low=0.0, high=1e3, read_only=True),
+    ParamSpec('payload_mass_step_time_s', 10.0, 's', 'when the payload mass steps', low=0.0, high=1e6,
+              read_only=True),
+    ParamSpec('time_mode', 'realtime', '',
+              'realtime: step every Ts of wall-clock time; lockstep: publish /clock and step only when the '
+              'command for the last step has arrived (deterministic, as fast as the nodes go)',
+              kind='str', choices=('realtime', 'lockstep'), read_only=True),
+    ParamSpec('lockstep_timeout_s', 2.0, 's',
+              'lockstep: how long to wait for a command before stepping with the last one', low=0.01, high=600.0),
+    ParamSpec('start_subscribers', 1, '',
+              'the first step waits until this many subscribers (estimator, recorder, ...) take the '
+              'measurements and a controller publishes commands', kind='int', low=0, high=100, read_only=True),
+    ParamSpec('start_delay_s', 0.0, 's',
+              'then waits this long more, for the rest of discovery (the launcher sets 1 s in lockstep)',
+              low=0.0, high=60.0, read_only=True),
+)
+
+#: The H-infinity Kalman filter.
+ESTIMATOR_PARAMETERS: tuple[ParamSpec, ...] = (
+    ParamSpec('theta', 1e-3, '', 'H-infinity level of the filter (0: Kalman filter)', low=0.0, high=1e6),
+    ParamSpec('weight_diag', [1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0], '',
+              'diagonal of W, the weight of the estimation error the filter bounds', kind='float_array',
+              length=8, low=0.0, high=1e6),
+    ParamSpec('process_noise_diag', [1e-6, 1e-3, 1e-6, 1e-3, 1e-6, 1e-3, 1e-6, 1e-3], 'SI^2',
+              'diagonal of the process noise covariance Q per sampling period', kind='float_array', length=8,
+              low=0.0, high=1e6, exclusive_low=True),
+    ParamSpec('measurement_noise_std', [0.01, 0.01, 0.005, 0.005], 'm, m, rad, rad',
+              'standard deviation assumed for the measurements of y, z, theta, phi', kind='float_array',
+              length=4, low=0.0, high=1e3, exclusive_low=True),
+    ParamSpec('initial_velocity_std', 1.0, 'm/s, rad/s',
+              'prior standard deviation of the velocities at the first measurement', low=0.0, high=1e3,
+              exclusive_low=True),
+    ParamSpec('max_prediction_steps', 50, 'steps',
+              'steps the estimator predicts through missing measurements before it reports an error and '
+              'restarts from the next measurement', kind='int', low=1, high=100000),
+)
+
+#: The controller.
+CONTROLLER_PARAMETERS: tuple[ParamSpec, ...] = (
+    ParamSpec('controller_type', 'hinf', '',
+              "hinf: the paper's nonlinear H-infinity law, re-linearised every step; lqr: one LQR gain at hover "
+              '(baseline); nmpc: nonlinear MPC with CasADi and IPOPT (baseline)', kind='str',
+              choices=('hinf', 'lqr', 'nmpc')),
+    ParamSpec('nmpc_horizon_steps', 20, '', 'NMPC horizon in intervals', kind='int', low=1, high=500),
+    ParamSpec('nmpc_step_s', 0.05, 's', 'NMPC interval length', low=0.001, high=1.0),
+    ParamSpec('nmpc_max_iterations', 50, '', 'IPOPT iterations per NMPC solve', kind='int', low=1, high=10000),
+    ParamSpec('Q_diag', [10.0, 1.0, 10.0, 1.0, 1.0, 1.0, 1.0, 1.0], '',
+              'diagonal of the state weight Q of the Riccati equation', kind='float_array', length=8,
+              low=0.0, high=1e8),
+    ParamSpec('r', 0.1, '', 'input weight r of the Riccati equation', low=0.0, high=1e8, exclusive_low=True),
+    ParamSpec('rho', 10.0, '', 'H-infinity attenuation level rho (must exceed rho*)', low=0.0, high=1e8,
+              exclusive_low=True),
+    ParamSpec('lift_force_min_n', 3.0, 'N', 'smallest lift force (magnitude of the world force if virtual)',
+              low=0.0, high=1e4),
+    ParamSpec('lift_force_max_n', 30.0, 'N', 'largest lift force (magnitude of the world force if virtual)',
+              low=0.0, high=1e4, exclusive_low=True),
+    ParamSpec('roll_torque_max_nm', 2.0, 'N m', 'bound on the roll torque', low=0.0, high=1e4,
+              exclusive_low=True),
+    ParamSpec('position_error_clamp_m', 1.0, 'm',
+              'the y and z errors fed to the law are clamped to +-this; 0 turns the clamp off',
+              low=0.0, high=1e4),
+    ParamSpec('initial_setpoint', [0.0, 1.0], 'm', 'setpoint (y, z) until one arrives on the topic',
+              kind='float_array', length=2, low=-1e4, high=1e4),
+    ParamSpec('setpoint_y_range_m', [-100.0, 100.0], 'm', 'accepted setpoints: [y_min, y_max]',
+              kind='float_array', length=2, low=-1e4, high=1e4),
+    ParamSpec('setpoint_z_range_m', [-100.0, 100.0], 'm', 'accepted setpoints: [z_min, z_max]',
+              kind='float_array', length=2, low=-1e4, high=1e4),
+    ParamSpec('integral_action', False, '',
+              "add integral states on the y and z errors (10-state Riccati equation); false: the paper's law",
+              kind='bool'),
+    ParamSpec('integral_weight_diag', [5.0, 5.0], '', 'weights of the y and z integral states in Q',
+              kind='float_array', length=2, low=0.0, high=1e8, exclusive_low=True),
+    ParamSpec('integral_limit_m_s', 2.0, 'm s', 'bound on each integral state (anti-windup)', low=0.0, high=1e4,
+              exclusive_low=True),
+    ParamSpec('estimate_timeout_s', 0.05, 's',
+              'with no estimate for this long the controller commands a safe hover and reports ERROR',
+              low=0.001, high=60.0),
+)
+
+#: The recorder.
+RECORDER_PARAMETERS: tuple[ParamSpec, ...] = (
+    ParamSpec('bag_directory', 'bags', '', 'folder that receives one bag folder per run', kind='str',
+              read_only=True),
+    ParamSpec('bag_name', '', '', "this run's bag folder (default: uav_payload_<date>_<time>)", kind='str',
+              read_only=True),
+    ParamSpec('params_file', '', '', 'parameters file to keep with the bag (params.yaml in the bag folder)',
+              kind='str', read_only=True),
+)
+
+#: Node name -> its own specs (besides SHARED_PARAMETERS).
+NODE_PARAMETERS: dict[str, tuple[ParamSpec, ...]] = {
+    SIM_NODE: SIM_PARAMETERS,
+    ESTIMATOR_NODE: ESTIMATOR_PARAMETERS,
+    CONTROLLER_NODE: CONTROLLER_PARAMETERS,
+    RECORDER_NODE: RECORDER_PARAMETERS,
+}

@@ -1,0 +1,167 @@
+"""The estimator's sequencing, without ROS: which command the filter predicts with, how many
+predictions a measurement needs, and what happens to repeated, late and missing measurements.
+
+One object serves the estimator node (messages in, estimates out), the offline closed loop and
+the NEES/NIS replay of a bag, so the three do the same thing step for step.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from uav_payload_core.checks import as_vector
+from uav_payload_core.config import physical_params
+from uav_payload_core.layout import N_MEASUREMENTS, N_STATES, n_inputs
+from uav_payload_core.model import equilibrium_input
+
+from .factory import filter_from_parameters
+from .hinf_filter import FilterStatus, HinfKalmanFilter
+
+
+class StampError(ValueError):
+    """A measurement older than the last one: time does not go back, so it is dropped."""
+
+
+class Estimate(NamedTuple):
+    """An estimate to publish: the stamp of its step (ns) and the state (8,), read-only (the filter's own)."""
+
+    stamp_ns: int
+    x: np.ndarray
+
+
+class EstimatorLoop:
+    """The filter driven by measurements and commands as they arrive.
+
+    values: validated shared + estimator parameter values (uav_payload_core.parameters).
+    wait_for_command: a measurement waits for the command of the step before it (simulated time:
+    the sim steps only once that command exists, so every run predicts with the same input, and a
+    gap is never a lost measurement). False (real time): predict with the latest command received,
+    and predict through missing measurements on tick() up to max_prediction_steps.
+    """
+
+    def __init__(self, values: dict[str, Any], *, wait_for_command: bool) -> None:
+        self.values = values
+        self.wait_for_command = wait_for_command
+        self.Ts_ns = int(round(values['Ts'] * 1e9))
+        self.n_inputs = n_inputs(values['inputs'])
+        self.u = equilibrium_input(physical_params(values), values['inputs']).tolist()
+        self.u_stamp_ns = -1
+        self.filter: HinfKalmanFilter | None = None
+        self.filter_stamp_ns: int | None = None  # the step of the filter's current estimate
+        self.last_measurement_stamp_ns: int | None = None
+        self.last_measurement_clock_ns: int | None = None  # when it arrived, on the caller's clock
+        self.last_status: FilterStatus | None = None
+        self.predicted_without_measurement = 0
+        self.gap_steps = 0
+        self.restarts = 0
+        self._pending: tuple[np.ndarray, int] | None = None
+        self._posterior: tuple[np.ndarray, np.ndarray] | None = None
+
+    @property
+    def withheld(self) -> bool:
+        """True when the prediction limit is reached: no estimate is worth publishing."""
+        return self.predicted_without_measurement >= self.values['max_prediction_steps']
+
+    @property
+    def waiting(self) -> bool:
+        """True while a measurement waits for the command of the step before it."""
+        return self._pending is not None
+
+    def configure(self, values: dict[str, Any]) -> None:
+        """New noise levels and theta (validated values); ValueError on a bad combination, nothing changed."""
+        probe = filter_from_parameters(values, np.zeros(N_MEASUREMENTS))
+        if self.filter is not None:
+            self.filter.set_noise(probe.Q, probe.R)
+            self.filter.set_theta(probe.theta, probe.W)
+        self.values = values
+
+    def on_command(self, u, stamp_ns: int) -> list[Estimate]:
+        """The input (n_inputs,) the plant applies from the step stamp_ns on; returns the estimates
+        a waiting measurement releases."""
+        self.u = as_vector('u', u, self.n_inputs).tolist()
+        self.u_stamp_ns = int(stamp_ns)
+        if self._pending is not None and self.u_stamp_ns >= self.last_measurement_stamp_ns:
+            (y, t_ns), self._pending = self._pending, None
+            return self._process(y, t_ns, self.last_measurement_clock_ns)
+        return []
+
+    def on_measurement(self, y, stamp_ns: int, clock_ns: int | None = None) -> list[Estimate]:
+        """A measurement (4,) of the step stamp_ns, received at clock_ns (the caller's clock, for tick());
+        returns the estimates to publish. StampError if it is older than the last one; ValueError
+        (from the filter's update) if y is not 4 finite numbers."""
+        stamp_ns = int(stamp_ns)
+        if (self.wait_for_command and self.filter is not None and self.last_measurement_stamp_ns is not None
+                and self.u_stamp_ns < self.last_measurement_stamp_ns and stamp_ns > self.last_measurement_stamp_ns):
+            self._pending = (y, stamp_ns)  # the last step's command may reach us after this measurement
+            return []
+        return self._process(y, stamp_ns, clock_ns)
+
+    def _process(self, y: np.ndarray, t_ns: int, clock_ns: int | None) -> list[Estimate]:
+        if t_ns == self.last_measurement_stamp_ns:
+            return [self._current()]  # a repeated step (lockstep re-send): the same answer again
+        if self.last_measurement_stamp_ns is not None and t_ns < self.last_measurement_stamp_ns:
+            msg = 'stamp went backwards'
+            raise StampError(msg)
+        steps = 0
+        if self.filter is not None:
+            steps = int(round((t_ns - self.last_measurement_stamp_ns) / self.Ts_ns))
+            if steps > self.values['max_prediction_steps']:
+                self.filter = None  # too long without measurements: start again from this one
+                self.restarts += 1
+        self.last_measurement_stamp_ns = t_ns
+        self.last_measurement_clock_ns = clock_ns
+        if self.filter is None:
+            self.filter = filter_from_parameters(self.values, y)
+            self.filter_stamp_ns = None
+        else:
+            # redo any prediction tick() made from the last update, now that the gap is known
+            self.filter.x, self.filter.P = self._posterior
+            self.gap_steps += max(0, steps - 1)
+            for _ in range(max(1, steps)):
+                self.filter.predict_unchecked(self.u, self.filter.Ts)
+        self.last_status = self.filter.update(y)
+        self._posterior = (self.filter.x, self.filter.P)  # the filter replaces them, never changes them
+        if self.filter_stamp_ns is None or t_ns > self.filter_stamp_ns:
+            self.filter_stamp_ns = t_ns
+            self.predicted_without_measurement = 0
+            return [self._current()]
+        # a late measurement: estimates up to filter_stamp_ns are out already and time never goes back,
+        # so carry the corrected estimate forward to it and publish from the next step on
+        ahead = int(round((self.filter_stamp_ns - t_ns) / self.Ts_ns))
+        for _ in range(ahead):
+            self.filter.predict_unchecked(self.u, self.filter.Ts)
+        self.predicted_without_measurement = ahead
+        return []
+
+    def tick(self, clock_ns: int, on_time: bool = True) -> Estimate | None:
+        """Called every Ts on the caller's clock: in real time, predict one step through a missing
+        measurement (up to max_prediction_steps). on_time False: the caller itself was stalled, so the
+        silence says nothing about the measurements."""
+        if self.filter is None or self.wait_for_command or self.last_measurement_clock_ns is None:
+            return None
+        if not on_time:
+            self.last_measurement_clock_ns = clock_ns
+            return None
+        behind_ns = clock_ns - self.last_measurement_clock_ns
+        if behind_ns < 1.5 * self.Ts_ns * (self.predicted_without_measurement + 1) or self.withheld:
+            return None
+        self.filter.predict_unchecked(self.u, self.filter.Ts)
+        self.predicted_without_measurement += 1
+        self.filter_stamp_ns += self.Ts_ns
+        return self._current()
+
+    def resync(self, x, stamp_ns: int) -> None:
+        """Continue from the estimate x (8,) of the step stamp_ns, keeping the covariance: the replay
+        of a bag follows the recorded estimates, so that one differing step does not carry on."""
+        if self.filter is None:
+            msg = 'resync needs a running filter (after the first measurement)'
+            raise ValueError(msg)
+        x = as_vector('x', x, N_STATES).copy()
+        self.filter.x = x
+        self._posterior = (x, self._posterior[1])
+        self.filter_stamp_ns = self.last_measurement_stamp_ns = int(stamp_ns)
+
+    def _current(self) -> Estimate:
+        return Estimate(self.filter_stamp_ns, self.filter.x)

@@ -1,0 +1,140 @@
+"""The offline closed loop: plant, H-infinity Kalman filter (through EstimatorLoop) and controller
+without middleware.
+
+The same core classes as the nodes, the same parameters file, the same command conversion
+(input vector -> WrenchStamped fields -> plant input), the same estimator sequencing and the same
+bag topics, stamped with simulated time.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from uav_payload_analysis import metrics
+from uav_payload_control.base import hover_target
+from uav_payload_control.factory import controller_from_parameters
+from uav_payload_core.bag import SuiteBagWriter
+from uav_payload_core.commands import input_from_wrench, wrench_from_input
+from uav_payload_core.config import SuiteParameters, physical_params
+from uav_payload_core.contract import ESTIMATE, MEASUREMENT, STATE
+from uav_payload_core.layout import N_MEASUREMENTS, N_STATES, POSITION_INDEX, THETA, VELOCITY_INDEX, Y, Z, n_inputs
+from uav_payload_core.scenarios import Scenario
+from uav_payload_estimation.loop import EstimatorLoop
+from uav_payload_sim.plant import plant_from_parameters
+
+
+@dataclass
+class RunResult:
+    """A closed-loop run sampled every Ts: arrays have one row per step k (t = k Ts)."""
+
+    scenario: Scenario
+    inputs: str
+    Ts: float
+    t: np.ndarray  # (N,) s
+    state: np.ndarray  # (N, 8) true state
+    measurement: np.ndarray  # (N, 4)
+    estimate: np.ndarray  # (N, 8)
+    command: np.ndarray  # (N, n_inputs) in the controller's convention
+    wrench: list[tuple[str, float, float, float]]  # (frame, force_y, force_z, torque_x) per step
+    setpoint: np.ndarray  # (N, 2)
+    riccati_failures: int
+    filter_violations: int
+    saturated_steps: int
+    seconds: dict[str, float] = field(default_factory=dict)  # wall time per component
+    solve_time_s: np.ndarray | None = None  # (N,) the controller's own step time (linearise + solve + gain)
+
+
+def run_closed_loop(suite: SuiteParameters, scenario: Scenario) -> RunResult:
+    """Fly one scenario; the plant starts at the scenario's initial state."""
+    inputs = suite.sim['inputs']
+    Ts = suite.sim['Ts']
+    Ts_ns = int(round(Ts * 1e9))
+    n_steps = int(round(scenario.duration_s / Ts)) + 1
+    plant = plant_from_parameters(suite.sim, physical_params(suite.sim), x0=scenario.initial_state)
+    controller = controller_from_parameters(suite.controller)
+    est_params = physical_params(suite.estimator)
+    # offline every measurement follows the command of the step before, as in lockstep
+    estimator = EstimatorLoop(suite.estimator, wait_for_command=True)
+    arrays = {
+        'state': np.empty((n_steps, N_STATES)), 'measurement': np.empty((n_steps, N_MEASUREMENTS)),
+        'estimate': np.empty((n_steps, N_STATES)), 'command': np.empty((n_steps, n_inputs(inputs))),
+        'setpoint': np.empty((n_steps, 2)),
+    }
+    wrenches = []
+    solve_times = np.empty(n_steps)
+    seconds = dict.fromkeys(('plant', 'filter', 'controller'), 0.0)
+    saturated = 0
+    clock = time.perf_counter
+    sp = x_d = None
+    for k in range(n_steps):
+        t = k * Ts
+        t0 = clock()
+        arrays['state'][k] = plant.x
+        y = plant.measure()
+        t1 = clock()
+        (estimate,) = estimator.on_measurement(y, k * Ts_ns)
+        t2 = clock()
+        setpoint = scenario.setpoint_at(t)
+        if setpoint != sp:
+            sp, x_d = setpoint, hover_target(setpoint)
+        u, status = controller.compute(estimate.x, x_d)
+        saturated += status.saturated
+        solve_times[k] = status.solve_time_s
+        wrench = wrench_from_input(u, inputs, controller.params)
+        estimator.on_command(input_from_wrench(*wrench, inputs, est_params), k * Ts_ns)
+        t3 = clock()
+        plant.advance(input_from_wrench(*wrench, inputs, plant.params))
+        t4 = clock()
+        seconds['plant'] += (t1 - t0) + (t4 - t3)
+        seconds['filter'] += t2 - t1
+        seconds['controller'] += t3 - t2
+        arrays['measurement'][k] = y
+        arrays['estimate'][k] = estimate.x
+        arrays['command'][k] = u
+        arrays['setpoint'][k] = sp
+        wrenches.append(wrench)
+    return RunResult(scenario, inputs, Ts, np.arange(n_steps) * Ts, wrench=wrenches,
+                     riccati_failures=controller.failures, filter_violations=estimator.filter.violations,
+                     saturated_steps=saturated, seconds=seconds, solve_time_s=solve_times, **arrays)
+
+
+def write_run_bag(result: RunResult, path: str | Path, params_file_text: str | None = None) -> float:
+    """Write a run as a bag (log time = stamp = simulated time); returns the seconds it took."""
+    t0 = time.perf_counter()
+    position, velocity = list(POSITION_INDEX), list(VELOCITY_INDEX)
+    with SuiteBagWriter(path, params_file_text=params_file_text) as bag:
+        last_sp = None
+        for k, t in enumerate(result.t):
+            ns = int(round(t * 1e9))
+            x = result.state[k]
+            sp = tuple(result.setpoint[k])
+            if sp != last_sp:
+                bag.write_setpoint(ns, ns, *sp)
+                last_sp = sp
+            bag.write_joint_state(STATE, ns, ns, x[position], x[velocity])
+            bag.write_joint_state(MEASUREMENT, ns, ns, result.measurement[k])
+            xh = result.estimate[k]
+            bag.write_joint_state(ESTIMATE, ns, ns, xh[position], xh[velocity])
+            bag.write_command(ns, ns, *result.wrench[k])
+    return time.perf_counter() - t0
+
+
+def segment_table(result: RunResult) -> list[dict[str, float]]:
+    """metrics.step_metrics of each setpoint segment of the scenario (the report's metrics), from
+    the true state, plus final_theta_rad: the peak |theta| over the segment's last second."""
+    rows = []
+    changes = result.scenario.setpoints
+    start = (result.state[0, Y], result.state[0, Z])
+    segments = metrics.segments(np.array([c.t_s for c in changes]), np.array([(c.y_m, c.z_m) for c in changes]),
+                                result.scenario.duration_s + result.Ts / 2, start)
+    for seg in segments:
+        mask = (result.t >= seg.start_s - 1e-9) & (result.t < seg.end_s - 1e-9)
+        t, x = result.t[mask], result.state[mask]
+        row = metrics.step_metrics(t - seg.start_s, x[:, Y], x[:, Z], x[:, THETA], seg)
+        row['final_theta_rad'] = float(np.abs(x[t >= t[-1] - 1.0, THETA]).max())
+        rows.append(row)
+    return rows

@@ -1,0 +1,128 @@
+"""make compare: each controller in both conventions through the six scenarios and the disturbance
+cases, flown by the offline runner, recorded to bags, analysed; one table.
+
+    uav_payload_compare [--out out/compare] [--quick]     (or python -m uav_payload_offline.compare)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shutil
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from uav_payload_analysis.analysis import analyse_bag
+from uav_payload_core.bag import BagWriteError
+from uav_payload_core.config import DEFAULT_PARAMS_FILE, DEFAULT_SCENARIOS_FILE, ConfigError, load_suite_parameters, \
+    load_yaml, merge_node_overrides, suite_params_text
+from uav_payload_core.contract import CONTROLLER_NODE, SIM_NODE
+from uav_payload_core.scenarios import load_scenarios
+
+from .closed_loop import run_closed_loop, write_run_bag
+
+CONTROLLERS = {
+    'hinf': {'controller_type': 'hinf'},
+    'hinf+integral': {'controller_type': 'hinf', 'integral_action': True},
+    'lqr': {'controller_type': 'lqr'},
+    'nmpc': {'controller_type': 'nmpc'},
+}
+#: name -> (scenario, sim overrides): the disturbance cases
+CASES = {
+    'heavier payload (+50 %)': (2, {'m': 0.45}),
+    'side wind 0.5 N': (2, {'wind_force_n': [0.5, 0.0]}),
+    'load picked up at 2 s': (1, {'payload_mass_step_kg': 0.45, 'payload_mass_step_time_s': 2.0}),
+}
+
+
+def params_file(base: dict, controller: dict, sim: dict, path: Path) -> Path:
+    path.write_text(yaml.safe_dump(merge_node_overrides(base, {CONTROLLER_NODE: controller, SIM_NODE: sim})))
+    return path
+
+
+def fly(params: Path, inputs: str, scenario, bag: Path) -> dict:
+    result = run_closed_loop(load_suite_parameters(params, inputs), scenario)
+    write_run_bag(result, bag, suite_params_text(params, inputs))
+    metrics = analyse_bag(bag)
+    metrics['solve_ms'] = {'p50': float(np.median(result.solve_time_s) * 1e3),
+                           'p99': float(np.percentile(result.solve_time_s, 99) * 1e3)}
+    metrics['failed_solves'] = result.riccati_failures
+    return metrics
+
+
+def _max(values):
+    values = [v for v in values if v is not None and not math.isnan(v)]
+    return max(values) if values else math.nan
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line entry point; one line and exit code 2 on a bad params file or an unwritable --out."""
+    try:
+        return _campaign(argv)
+    except (ConfigError, BagWriteError, OSError) as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+
+
+def _campaign(argv: list[str] | None) -> int:
+    parser = argparse.ArgumentParser(prog='compare', description=__doc__.split('\n\n')[0])
+    parser.add_argument('--params-file', type=Path, default=DEFAULT_PARAMS_FILE)
+    parser.add_argument('--scenarios-file', type=Path, default=DEFAULT_SCENARIOS_FILE)
+    parser.add_argument('--out', type=Path, default=Path('out/compare'))
+    parser.add_argument('--quick', action='store_true', help='scenarios 1 and 2 only, no NMPC (a smoke test)')
+    args = parser.parse_args(argv)
+    base = load_yaml(args.params_file)
+    scenarios = load_scenarios(args.scenarios_file)
+    nominal = [1, 2] if args.quick else sorted(scenarios)
+    controllers = {k: v for k, v in CONTROLLERS.items() if not (args.quick and k == 'nmpc')}
+    args.out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for name, overrides in controllers.items():
+        for inputs in ('physical', 'virtual'):
+            label = f'{name} {inputs}'
+            folder = args.out / label.replace(' ', '_').replace('+', '_')
+            if folder.exists():
+                shutil.rmtree(folder)  # this campaign's own bags from an earlier run: fly them again
+            folder.mkdir()
+            nominal_params = params_file(base, overrides, {}, folder / 'params.yaml')
+            runs = [fly(nominal_params, inputs, scenarios[n], folder / f'scenario{n}') for n in nominal]
+            segs = [s for r in runs for s in r['segments']]
+            row = {
+                'controller': label,
+                'settling s (max)': _max(s['settling_time_s'] for s in segs),
+                'overshoot % (max)': _max(s['overshoot_percent'] for s in segs),
+                'steady error cm (max)': 100 * _max(s['steady_state_error_m'] for s in segs),
+                'peak swing rad': _max(s['peak_theta_rad'] for s in segs),
+                'control energy': sum(r['control']['control_energy'] for r in runs),
+                'peak f N': _max(r['control']['lift_force_n']['peak'] for r in runs),
+                'peak tau N m': _max(r['control']['roll_torque_nm']['peak'] for r in runs),
+                'saturated s': sum(r['control'].get('time_saturated_s', 0.0) for r in runs),
+                'compute ms p50': float(np.median([r['solve_ms']['p50'] for r in runs])),
+                'compute ms p99': _max(r['solve_ms']['p99'] for r in runs),
+                'failed solves': sum(r['failed_solves'] for r in runs),
+            }
+            for case, (number, sim) in CASES.items():
+                case_params = params_file(base, overrides, sim, folder / f'params_{number}_{len(sim)}.yaml')
+                bag = folder / ('case_' + case.split()[0] + case.split()[1])
+                r = fly(case_params, inputs, scenarios[number], bag)
+                row[f'{case}: steady error cm'] = 100 * _max(s['steady_state_error_m'] for s in r['segments'])
+            rows.append(row)
+            print(f"{label:24s} " + '  '.join(f'{k} {v:.3g}' for k, v in row.items() if k != 'controller'),
+                  flush=True)
+    keys = list(rows[0])
+    lines = ['| ' + ' | '.join(keys) + ' |', '|' + '---|' * len(keys)]
+    lines += ['| ' + ' | '.join(r['controller'] if k == 'controller' else f'{r[k]:.3g}' for k in keys) + ' |'
+              for r in rows]
+    (args.out / 'table.md').write_text('\n'.join(lines) + '\n')
+    (args.out / 'table.json').write_text(json.dumps(rows, indent=2))
+    print('\n'.join(lines))
+    print(f"table: {args.out / 'table.md'}")
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

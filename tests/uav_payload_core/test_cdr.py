@@ -1,0 +1,60 @@
+"""The fast CDR serialisers and decoders against rosbags' generic ones, byte for byte."""
+
+import numpy as np
+import pytest
+from rosbags.typesys import Stores, get_typestore
+
+from uav_payload_core import cdr
+from uav_payload_core.layout import JOINT_NAMES
+
+STORE = get_typestore(Stores.ROS2_JAZZY)
+T = STORE.types
+
+
+def header(stamp_ns, frame):
+    sec, nsec = divmod(stamp_ns, 10**9)
+    return T['std_msgs/msg/Header'](stamp=T['builtin_interfaces/msg/Time'](sec=sec, nanosec=nsec), frame_id=frame)
+
+
+@pytest.mark.parametrize('stamp_ns', [0, 1, 10**9 + 5, 1234 * 10**9 + 999_999_999])
+@pytest.mark.parametrize('with_velocity', [True, False])
+def test_joint_state_bytes(rng, stamp_ns, with_velocity):
+    pos = rng.normal(size=4)
+    vel = rng.normal(size=4) if with_velocity else np.zeros(0)
+    msg = T['sensor_msgs/msg/JointState'](header=header(stamp_ns, ''), name=list(JOINT_NAMES), position=pos,
+                                          velocity=vel, effort=np.zeros(0))
+    assert cdr.joint_state(stamp_ns, pos.tolist(), vel.tolist()) == bytes(
+        STORE.serialize_cdr(msg, 'sensor_msgs/msg/JointState'))
+
+
+@pytest.mark.parametrize('frame', ['uav_body', 'world', '', 'abc'])
+def test_wrench_and_point_bytes(rng, frame):
+    fy, fz, tx = rng.normal(size=3)
+    vec = T['geometry_msgs/msg/Vector3']
+    wrench = T['geometry_msgs/msg/WrenchStamped'](
+        header=header(77 * 10**7, frame),
+        wrench=T['geometry_msgs/msg/Wrench'](force=vec(x=0.0, y=fy, z=fz), torque=vec(x=tx, y=0.0, z=0.0)))
+    assert cdr.wrench_stamped(77 * 10**7, frame, fy, fz, tx) == bytes(
+        STORE.serialize_cdr(wrench, 'geometry_msgs/msg/WrenchStamped'))
+    point = T['geometry_msgs/msg/PointStamped'](header=header(5, frame), point=T['geometry_msgs/msg/Point'](
+        x=0.0, y=fy, z=fz))
+    assert cdr.point_stamped(5, frame, 0.0, fy, fz) == bytes(
+        STORE.serialize_cdr(point, 'geometry_msgs/msg/PointStamped'))
+
+
+def test_fast_cdr_decoders_agree_with_rosbags(rng):
+    store = STORE
+    for names, frame, vel in ((['y', 'z', 'theta', 'phi'], '', 4), (['phi', 'y', 'z', 'theta'], 'base', 4),
+                              (['y', 'z', 'theta', 'phi'], '', 0), (['a', 'bb', 'ccc'], 'xyz', 3)):
+        pos, v = rng.normal(size=len(names)), rng.normal(size=vel)
+        header = T['std_msgs/msg/Header'](stamp=T['builtin_interfaces/msg/Time'](sec=12, nanosec=345), frame_id=frame)
+        msg = T['sensor_msgs/msg/JointState'](header=header, name=names, position=pos, velocity=v, effort=np.zeros(0))
+        data = bytes(store.serialize_cdr(msg, 'sensor_msgs/msg/JointState'))
+        stamp, got_names, got_pos, got_vel = cdr.read_joint_state(data)
+        assert stamp == 12 * 10**9 + 345 and got_names == names
+        np.testing.assert_array_equal(got_pos, pos)
+        np.testing.assert_array_equal(got_vel, v)
+    assert cdr.read_wrench_stamped(cdr.wrench_stamped(7, 'world', 1.0, 2.0, 3.0)) == (
+        7, 'world', (0.0, 1.0, 2.0, 3.0, 0.0, 0.0))
+    with pytest.raises(ValueError):
+        cdr.read_joint_state(b'\x00\x01\x00\x00' + b'\xff' * 20)

@@ -1,0 +1,155 @@
+"""The estimator's sequencing without processes: which command, how many predictions, repeated,
+late, waiting and missing measurements, restarts. Checked against the filter driven by hand."""
+
+import numpy as np
+import pytest
+
+from uav_payload_core.config import load_suite_parameters, physical_params
+from uav_payload_core.model import equilibrium_input
+from uav_payload_estimation.factory import filter_from_parameters
+from uav_payload_estimation.loop import EstimatorLoop, StampError
+
+from ..conftest import PARAMS_FILE
+
+TS_NS = 10_000_000
+
+
+@pytest.fixture
+def values():
+    return dict(load_suite_parameters(PARAMS_FILE).estimator)
+
+
+def measurements(rng, n):
+    return [np.array([0.01 * k, 1.0 + 0.002 * k, 0.0, 0.0]) + 0.005 * rng.standard_normal(4) for k in range(n)]
+
+
+def commands(n):
+    return [np.array([12.75 + 0.01 * k, 0.001 * k]) for k in range(n)]
+
+
+def by_hand(values, ys, us, steps_between=None):
+    """The filter driven directly: the first update, then predict (n times) and update."""
+    f = filter_from_parameters(values, ys[0])
+    f.update(ys[0])
+    out = [f.x.copy()]
+    for k in range(1, len(ys)):
+        for _ in range((steps_between or [1] * len(ys))[k]):
+            f.predict(us[k - 1])
+        f.update(ys[k])
+        out.append(f.x.copy())
+    return out
+
+
+def test_in_order_steps_are_the_filter_step_for_step(values, rng):
+    ys, us = measurements(rng, 50), commands(50)
+    loop = EstimatorLoop(values, wait_for_command=True)
+    got = []
+    for k, (y, u) in enumerate(zip(ys, us)):
+        (est,) = loop.on_measurement(y, k * TS_NS)
+        assert est.stamp_ns == k * TS_NS
+        got.append(est.x)
+        assert loop.on_command(u, k * TS_NS) == []
+    np.testing.assert_array_equal(np.array(got), np.array(by_hand(values, ys, us)))
+
+
+def test_a_measurement_waits_for_the_command_of_the_step_before(values, rng):
+    ys, us = measurements(rng, 3), commands(3)
+    loop = EstimatorLoop(values, wait_for_command=True)
+    loop.on_measurement(ys[0], 0)
+    assert loop.on_measurement(ys[1], TS_NS) == [] and loop.waiting  # the command of step 0 is late
+    (est,) = loop.on_command(us[0], 0)
+    assert not loop.waiting and est.stamp_ns == TS_NS
+    np.testing.assert_array_equal(est.x, by_hand(values, ys[:2], us)[1])
+    # in real time it does not wait: it predicts with the latest command it has (the equilibrium input)
+    rt = EstimatorLoop(values, wait_for_command=False)
+    rt.on_measurement(ys[0], 0)
+    (est,) = rt.on_measurement(ys[1], TS_NS)
+    hover = equilibrium_input(physical_params(values), 'physical')
+    np.testing.assert_array_equal(est.x, by_hand(values, ys[:2], [hover])[1])
+
+
+def test_a_repeated_step_gets_the_same_answer_and_an_older_one_is_refused(values, rng):
+    ys = measurements(rng, 3)
+    loop = EstimatorLoop(values, wait_for_command=False)
+    loop.on_measurement(ys[0], 0)
+    (first,) = loop.on_measurement(ys[1], TS_NS)
+    (again,) = loop.on_measurement(ys[2], TS_NS)  # a lockstep re-send of the same step
+    np.testing.assert_array_equal(first.x, again.x)
+    with pytest.raises(StampError, match='backwards'):
+        loop.on_measurement(ys[2], 0)
+
+
+def test_missing_measurements_are_predicted_through_and_redone_when_the_next_comes(values, rng):
+    ys, us = measurements(rng, 2), commands(2)
+    loop = EstimatorLoop(values, wait_for_command=False)
+    loop.on_measurement(ys[0], 0, clock_ns=0)
+    loop.on_command(us[0], 0)
+    assert loop.tick(clock_ns=TS_NS) is None  # not late yet
+    predicted = [loop.tick(clock_ns=k * 20_000_000) for k in (1, 2, 3)]
+    assert [p.stamp_ns for p in predicted] == [TS_NS, 2 * TS_NS, 3 * TS_NS]
+    assert loop.predicted_without_measurement == 3
+    # the measurement of step 4: four predictions from the last update, as if none had been made
+    (est,) = loop.on_measurement(ys[1], 4 * TS_NS, clock_ns=90_000_000)
+    np.testing.assert_array_equal(est.x, by_hand(values, ys, us, [0, 4])[1])
+    assert loop.gap_steps == 3 and loop.predicted_without_measurement == 0
+    assert loop.tick(clock_ns=90_000_000, on_time=False) is None  # a stall of our own says nothing
+
+
+def test_the_prediction_limit_withholds_the_estimate_and_a_longer_gap_restarts_the_filter(values, rng):
+    values['max_prediction_steps'] = 5
+    ys = measurements(rng, 2)
+    loop = EstimatorLoop(values, wait_for_command=False)
+    loop.on_measurement(ys[0], 0, clock_ns=0)
+    out = [loop.tick(clock_ns=k * 20_000_000) for k in range(1, 20)]
+    assert sum(e is not None for e in out) == 5 and loop.withheld
+    (est,) = loop.on_measurement(ys[1], 100 * TS_NS, clock_ns=10**9)
+    assert loop.restarts == 1 and not loop.withheld
+    fresh = filter_from_parameters(values, ys[1])
+    fresh.update(ys[1])
+    np.testing.assert_array_equal(est.x, fresh.x)
+
+
+def test_a_late_measurement_corrects_the_estimate_and_carries_it_forward(values, rng):
+    ys, us = measurements(rng, 2), commands(2)
+    loop = EstimatorLoop(values, wait_for_command=False)
+    loop.on_measurement(ys[0], 0, clock_ns=0)
+    loop.on_command(us[0], 0)
+    loop.tick(clock_ns=20_000_000)
+    loop.tick(clock_ns=40_000_000)  # estimates of steps 1 and 2 are out by prediction
+    assert loop.on_measurement(ys[1], TS_NS, clock_ns=45_000_000) == []  # step 1 arrives late
+    f = filter_from_parameters(values, ys[0])
+    f.update(ys[0])
+    f.predict(us[0])
+    f.update(ys[1])
+    f.predict(us[0])
+    np.testing.assert_array_equal(loop.filter.x, f.x)
+    assert loop.predicted_without_measurement == 1
+
+
+def test_resync_continues_from_a_given_estimate(values, rng):
+    ys, us = measurements(rng, 2), commands(2)
+    loop = EstimatorLoop(values, wait_for_command=False)
+    with pytest.raises(ValueError, match='running filter'):
+        loop.resync(np.zeros(8), 0)
+    loop.on_measurement(ys[0], 0)
+    x = loop.filter.x + 0.01
+    loop.resync(x, 0)
+    loop.on_command(us[0], 0)
+    (est,) = loop.on_measurement(ys[1], TS_NS)
+    f = filter_from_parameters(values, ys[0])
+    f.update(ys[0])
+    f.x = x
+    f.predict(us[0])
+    f.update(ys[1])
+    np.testing.assert_array_equal(est.x, f.x)
+
+
+def test_new_noise_levels_apply_and_a_bad_combination_changes_nothing(values, rng):
+    loop = EstimatorLoop(values, wait_for_command=False)
+    loop.on_measurement(measurements(rng, 1)[0], 0)
+    changed = dict(values, measurement_noise_std=[0.02, 0.02, 0.01, 0.01])
+    loop.configure(changed)
+    np.testing.assert_allclose(np.diag(loop.filter.R), [4e-4, 4e-4, 1e-4, 1e-4])
+    with pytest.raises(ValueError):
+        loop.configure(dict(values, process_noise_diag=[0.0] * 8))
+    np.testing.assert_allclose(np.diag(loop.filter.R), [4e-4, 4e-4, 1e-4, 1e-4])
