@@ -95,11 +95,11 @@ class HinfController:
                 rho_star = 'unbounded (not stabilisable)'
             msg = f'rho = {rho} admits no stabilising solution at hover ({exc}); rho* = {rho_star}'
             raise ValueError(msg) from None
-        return {'Q': Q, 'r': r, 'rho': rho, 'L': L, 'hover_gain': (B.T @ P) / r}
+        return {'Q': Q, 'r': r, 'rho': rho, 'L': L, 'hover_gain': (B.T @ P) / r, 'hover_P': P}
 
     def _commit(self, gains: dict) -> None:
         self.Q, self.r, self.rho, self.L = gains['Q'], gains['r'], gains['rho'], gains['L']
-        self.hover_gain = gains['hover_gain']
+        self.hover_gain, self.hover_P = gains['hover_gain'], gains['hover_P']
         self._LLt = (self.L @ self.L.T) / (self.rho * self.rho)
         self._check_hurwitz = not lyapunov_certified(self.Q, self.L)
 

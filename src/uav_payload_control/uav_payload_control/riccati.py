@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg
+import scipy.sparse
 
 from uav_payload_core.checks import as_matrix, positive_scalar, symmetric_psd
 
@@ -206,3 +207,83 @@ def min_attenuation(A, B, Q, r, L=None, *, rho_max: float = 1e4, rel_tol: float 
         else:
             lo = mid
     return hi
+
+
+class LyapunovOperator:
+    """Solves Acl'X + X Acl = -C for symmetric X, many at once: the n(n+1)/2 unknowns of the upper
+    triangle as one linear system per matrix, built from Acl by a fixed sparse map (no Kronecker
+    products at run time)."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.upper = np.triu_indices(n)
+        size = len(self.upper[0])
+        position = {}
+        for m, (k, l) in enumerate(zip(*self.upper)):
+            position[k, l] = position[l, k] = m
+        rows, sources = [], []
+        for eq, (i, j) in enumerate(zip(*self.upper)):
+            # (Acl' X)_ij = sum_k Acl'_ik X_kj and (X Acl)_ij = sum_k X_ik Acl'_jk
+            for k in range(n):
+                rows.append(eq * size + position[k, j])
+                sources.append(i * n + k)
+                rows.append(eq * size + position[i, k])
+                sources.append(j * n + k)
+        self.size = size
+        self._map_t = scipy.sparse.csr_matrix((np.ones(len(rows)), (rows, sources)), shape=(size * size, n * n))
+
+    def solve(self, Acl: np.ndarray, C: np.ndarray) -> np.ndarray:
+        """X (R, n, n) of Acl (R, n, n), C (R, n, n) symmetric. LinAlgError if a system is singular."""
+        runs = len(Acl)
+        acl_t = np.swapaxes(Acl, 1, 2).reshape(runs, -1)
+        system = (self._map_t @ acl_t.T).T.reshape(runs, self.size, self.size)
+        s = np.linalg.solve(system, -C[:, self.upper[0], self.upper[1]][..., None])[..., 0]
+        X = np.empty_like(Acl)
+        X[:, self.upper[0], self.upper[1]] = s
+        X[:, self.upper[1], self.upper[0]] = s
+        return X
+
+
+#: Accept a Newton iterate when max |A'P + PA + Q - PSP| / max(1, max |Q|) is below this. Then P is
+#: within 1e-9 (relative) of the Schur solution (tests/uav_payload_control/test_riccati.py).
+NEWTON_RESIDUAL_TOL = 1e-11
+#: A warm start more than this far (relative) from the solution is not continued: Schur instead.
+NEWTON_MAX_STEP = 0.5
+
+
+def newton_kleinman_batch(A: np.ndarray, S: np.ndarray, Q: np.ndarray, P0: np.ndarray, operator: LyapunovOperator,
+                          *, max_iterations: int = 4) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Many Riccati equations A'P + PA + Q - P S P = 0 at once, by Newton's method from the warm
+    starts P0 (e.g. each run's solution of the step before):
+
+        (A - S P_k)' P_k+1 + P_k+1 (A - S P_k) = -(Q + P_k S P_k)
+
+    A, S, P0: (R, n, n); Q: (n, n). Returns (P, converged (R,) bool, iterations (R,)). A run converges
+    when its residual is below NEWTON_RESIDUAL_TOL within max_iterations and it stays within
+    NEWTON_MAX_STEP (relative) of its warm start: the continuation of the warm start's solution, not a
+    jump to another one. Converged P are symmetric; the caller solves the rest with schur_solve and
+    checks SPD.
+    """
+    runs = len(A)
+    P = P0.copy()
+    converged = np.zeros(runs, dtype=bool)
+    iterations = np.zeros(runs, dtype=int)
+    todo = np.arange(runs)
+    scale = max(1.0, float(np.abs(Q).max()))
+    for _ in range(max_iterations):
+        a, s, p = A[todo], S[todo], P[todo]
+        try:
+            new = operator.solve(a - s @ p, Q + p @ s @ p)
+        except np.linalg.LinAlgError:
+            break  # a singular step somewhere: leave those that remain to the Schur solve
+        iterations[todo] += 1
+        moved = np.abs(new - P0[todo]).max(axis=(1, 2)) / np.maximum(np.abs(new).max(axis=(1, 2)), 1e-300)
+        residual = np.abs(np.swapaxes(a, 1, 2) @ new + new @ a + Q - new @ s @ new).max(axis=(1, 2)) / scale
+        P[todo] = new
+        near = moved < NEWTON_MAX_STEP
+        done = (residual < NEWTON_RESIDUAL_TOL) & near
+        converged[todo[done]] = True
+        todo = todo[~done & near & np.isfinite(residual)]
+        if len(todo) == 0:
+            break
+    return P, converged, iterations

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from typing import NamedTuple
 
 import numpy as np
 
@@ -107,7 +108,7 @@ def _derivative(x, u, p: Params, inputs: str, dy: float, dz: float, sin=math.sin
     if drag:
         # quadratic drag on the payload in still air: F = -k |v| v
         vy, vz = payload_velocity(x, p)
-        speed = math.hypot(vy, vz)
+        speed = math.sqrt(vy * vy + vz * vz)  # as state_derivative_batch: the same bits
         a_y, a_z, a_th, a_phi = _accelerations(x, fy + dy, fz + dz, tau, p, sin, cos,
                                                -drag * speed * vy, -drag * speed * vz)
     else:
@@ -141,41 +142,63 @@ def jacobians(x, u, params: Params, inputs: str = PHYSICAL) -> tuple[np.ndarray,
     return jacobians_unchecked(xv.tolist(), uv.tolist(), params, inputs)
 
 
-def jacobians_unchecked(x, u, p: Params, inputs: str) -> tuple[np.ndarray, np.ndarray]:
-    """jacobians() without input checks, for the control loop; x, u are float sequences."""
+#: (row, column) of each value _jacobian_entries gives, per input convention: A, then B.
+_A_ENTRIES = ((0, 1), (2, 3), (4, 5), (6, 7), (1, 4), (1, 5), (3, 4), (3, 5), (5, 4))
+_JACOBIAN_ENTRIES = {
+    PHYSICAL: (_A_ENTRIES + ((1, 6), (3, 6), (5, 6)), ((1, 0), (3, 0), (5, 0), (7, 1))),
+    VIRTUAL: (_A_ENTRIES, ((1, 0), (1, 1), (3, 0), (3, 1), (5, 0), (5, 1), (7, 2))),
+}
+_JACOBIAN_FLAT = {inputs: (np.array([r * N_STATES + c for r, c in a]), np.array([r * n_inputs(inputs) + c for r, c in b]))
+                  for inputs, (a, b) in _JACOBIAN_ENTRIES.items()}
+
+
+def _jacobian_entries(x, u, p: Params, inputs: str, sin, cos) -> tuple[tuple, tuple]:
+    """The nonzero entries of A and B (in _JACOBIAN_ENTRIES order) at (x, u): floats, or arrays of
+    runs side by side with sin, cos from numpy."""
     th, thd, phi = x[4], x[5], x[6]
-    s, c = math.sin(th), math.cos(th)
+    s, c = sin(th), cos(th)
     M, m, l = p.M, p.m, p.l
     mt = M + m
-    fy, fz, _ = world_force(u, phi, p, inputs)
+    fy, fz, _ = world_force(u, phi, p, inputs, sin, cos)
     sigma = fy * c + fz * s
     nu = fz * c - fy * s
-    A = np.zeros((N_STATES, N_STATES))
-    A[0, 1] = A[2, 3] = A[4, 5] = A[6, 7] = 1.0
-    A[1, 4] = m * (nu * c - sigma * s) / (M * mt) + m * l * thd * thd * c / mt
-    A[1, 5] = 2.0 * m * l * thd * s / mt
-    A[3, 4] = m * (nu * s + sigma * c) / (M * mt) + m * l * thd * thd * s / mt
-    A[3, 5] = -2.0 * m * l * thd * c / mt
-    A[5, 4] = -nu / (M * l)
+    a = (1.0, 1.0, 1.0, 1.0,
+         m * (nu * c - sigma * s) / (M * mt) + m * l * thd * thd * c / mt,
+         2.0 * m * l * thd * s / mt,
+         m * (nu * s + sigma * c) / (M * mt) + m * l * thd * thd * s / mt,
+         -2.0 * m * l * thd * c / mt,
+         -nu / (M * l))
     if inputs == PHYSICAL:
-        A[1, 6] = -nu * c / M - sigma * s / mt
-        A[3, 6] = -nu * s / M + sigma * c / mt
-        A[5, 6] = nu / (M * l)
-        sd, cd = math.sin(th - phi), math.cos(th - phi)
-        B = np.zeros((N_STATES, 2))
-        B[1, 0] = sd * c / M - cd * s / mt
-        B[3, 0] = sd * s / M + cd * c / mt
-        B[5, 0] = -sd / (M * l)
-        B[7, 1] = 1.0 / p.J
+        a += (-nu * c / M - sigma * s / mt, -nu * s / M + sigma * c / mt, nu / (M * l))
+        sd, cd = sin(th - phi), cos(th - phi)
+        b = (sd * c / M - cd * s / mt, sd * s / M + cd * c / mt, -sd / (M * l), 1.0 / p.J)
     else:
-        B = np.zeros((N_STATES, 3))
-        B[1, 0] = (M + m * c * c) / (M * mt)
-        B[1, 1] = B[3, 0] = m * s * c / (M * mt)
-        B[3, 1] = (M + m * s * s) / (M * mt)
-        B[5, 0] = -c / (M * l)
-        B[5, 1] = -s / (M * l)
-        B[7, 2] = 1.0 / p.J
-    return A, B
+        b = ((M + m * c * c) / (M * mt), m * s * c / (M * mt), m * s * c / (M * mt), (M + m * s * s) / (M * mt),
+             -c / (M * l), -s / (M * l), 1.0 / p.J)
+    return a, b
+
+
+def jacobians_unchecked(x, u, p: Params, inputs: str) -> tuple[np.ndarray, np.ndarray]:
+    """jacobians() without input checks, for the control loop; x, u are float sequences."""
+    a, b = _jacobian_entries(x, u, p, inputs, math.sin, math.cos)
+    a_index, b_index = _JACOBIAN_FLAT[inputs]
+    A = np.zeros(N_STATES * N_STATES)
+    A[a_index] = a
+    B = np.zeros(N_STATES * n_inputs(inputs))
+    B[b_index] = b
+    return A.reshape(N_STATES, N_STATES), B.reshape(N_STATES, -1)
+
+
+def jacobians_batch(x: np.ndarray, u: np.ndarray, p: Params, inputs: str) -> tuple[np.ndarray, np.ndarray]:
+    """The Jacobians of many runs at once: x (8, R), u (m, R) -> A (R, 8, 8), B (R, 8, m). Unchecked."""
+    a, b = _jacobian_entries(x, u, p, inputs, np.sin, np.cos)
+    a_index, b_index = _JACOBIAN_FLAT[inputs]
+    runs = x.shape[1]
+    A = np.zeros((runs, N_STATES * N_STATES))
+    A[:, a_index] = np.column_stack(np.broadcast_arrays(*a, x[0]))[:, :-1]
+    B = np.zeros((runs, N_STATES * n_inputs(inputs)))
+    B[:, b_index] = np.column_stack(np.broadcast_arrays(*b, x[0]))[:, :-1]
+    return A.reshape(runs, N_STATES, N_STATES), B.reshape(runs, N_STATES, -1)
 
 
 def step(
@@ -215,6 +238,44 @@ def rk4_unchecked(x, u, p: Params, dt: float, inputs: str, substeps: int, dy: fl
         k3 = _derivative([a + half * b for a, b in zip(x, k2)], u, p, inputs, dy, dz, drag=drag)
         k4 = _derivative([a + h * b for a, b in zip(x, k3)], u, p, inputs, dy, dz, drag=drag)
         x = [a + sixth * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
+    return x
+
+
+class BatchParams(NamedTuple):
+    """Physical parameters of many runs side by side: M, m, l, J arrays (R,), g a float. For
+    state_derivative_batch and rk4_batch; the same attribute names as Params."""
+
+    M: np.ndarray
+    m: np.ndarray
+    l: np.ndarray  # noqa: E741 - the paper's name
+    J: np.ndarray
+    g: float
+
+    @property
+    def hover_force_n(self) -> np.ndarray:
+        return (self.M + self.m) * self.g
+
+
+def state_derivative_batch(x: np.ndarray, u: np.ndarray, p, inputs: str, dy, dz, drag) -> np.ndarray:
+    """dx/dt of many runs at once, by the same equations as state_derivative: x (8, R), u (m, R),
+    p a Params (one model) or BatchParams (one per run), disturbance force dy, dz and payload drag
+    coefficient drag (floats or (R,)). Unchecked."""
+    fy, fz, tau = world_force(u, x[6], p, inputs, np.sin, np.cos)
+    vy, vz = payload_velocity(x, p, np.sin, np.cos)
+    k = drag * np.sqrt(vy * vy + vz * vz)
+    a_y, a_z, a_th, a_phi = _accelerations(x, fy + dy, fz + dz, tau, p, np.sin, np.cos, -k * vy, -k * vz)
+    return np.stack([x[1], a_y, x[3], a_z, x[5], a_th, x[7], a_phi])
+
+
+def rk4_batch(x: np.ndarray, u: np.ndarray, p, dt: float, inputs: str, substeps: int, dy, dz, drag) -> np.ndarray:
+    """rk4_unchecked for many runs at once (x (8, R)), by state_derivative_batch."""
+    h = dt / substeps
+    for _ in range(substeps):
+        k1 = state_derivative_batch(x, u, p, inputs, dy, dz, drag)
+        k2 = state_derivative_batch(x + 0.5 * h * k1, u, p, inputs, dy, dz, drag)
+        k3 = state_derivative_batch(x + 0.5 * h * k2, u, p, inputs, dy, dz, drag)
+        k4 = state_derivative_batch(x + h * k3, u, p, inputs, dy, dz, drag)
+        x = x + h / 6.0 * (k1 + 2.0 * (k2 + k3) + k4)
     return x
 
 

@@ -40,11 +40,12 @@ def measurement_matrix() -> np.ndarray:
 
 def discretise(A: np.ndarray, Ts: float) -> np.ndarray:
     """Third-order Taylor approximation of expm(A Ts): within 1e-5 of it for this model at Ts = 0.01 s,
-    at a tenth of the cost of scipy.linalg.expm."""
+    at a tenth of the cost of scipy.linalg.expm. A: (n, n), or (R, n, n) for many at once."""
     ATs = A * Ts
     ATs2 = ATs @ ATs
     Ad = ATs + 0.5 * ATs2 + (ATs2 @ ATs) / 6.0
-    Ad.flat[:: A.shape[0] + 1] += 1.0
+    diagonal = np.arange(A.shape[-1])
+    Ad[..., diagonal, diagonal] += 1.0
     return Ad
 
 

@@ -27,6 +27,32 @@ from uav_payload_estimation.loop import EstimatorLoop
 from uav_payload_sim.plant import plant_from_parameters
 
 
+@dataclass(frozen=True)
+class FailureLimits:
+    """When a run has failed and ends early: the UAV out of y_range_m or z_range_m (m), the payload
+    beyond max_theta_rad, a non-finite state, or solver_failure_storm failed solves in a row."""
+
+    y_range_m: tuple[float, float] = (-100.0, 100.0)
+    z_range_m: tuple[float, float] = (-100.0, 100.0)
+    max_theta_rad: float = np.pi / 2
+    solver_failure_storm: int = 25
+
+    def reasons(self, x: np.ndarray, consecutive_failures) -> np.ndarray:
+        """The reason each run of x (R, 8) has failed ('' where it has not), from its state and its
+        failed solves in a row (R,)."""
+        x = np.atleast_2d(x)
+        why = np.full(len(x), '', dtype=object)
+        storm = np.asarray(consecutive_failures) >= self.solver_failure_storm
+        why[storm] = f'solver failure storm ({self.solver_failure_storm} failed solves in a row)'
+        theta = np.abs(x[:, THETA]) > self.max_theta_rad
+        why[theta] = f'payload beyond {self.max_theta_rad:.3g} rad'
+        out = (x[:, Y] < self.y_range_m[0]) | (x[:, Y] > self.y_range_m[1]) | (x[:, Z] < self.z_range_m[0]) | \
+            (x[:, Z] > self.z_range_m[1])
+        why[out] = 'left the flight envelope'
+        why[~np.isfinite(x).all(axis=1)] = 'non-finite state'
+        return why
+
+
 @dataclass
 class RunResult:
     """A closed-loop run sampled every Ts: arrays have one row per step k (t = k Ts)."""
@@ -46,10 +72,13 @@ class RunResult:
     saturated_steps: int
     seconds: dict[str, float] = field(default_factory=dict)  # wall time per component
     solve_time_s: np.ndarray | None = None  # (N,) the controller's own step time (linearise + solve + gain)
+    failure_reason: str = ''  # why the run ended early ('' if it flew the whole scenario; see FailureLimits)
 
 
-def run_closed_loop(suite: SuiteParameters, scenario: Scenario) -> RunResult:
-    """Fly one scenario; the plant starts at the scenario's initial state."""
+def run_closed_loop(suite: SuiteParameters, scenario: Scenario, limits: FailureLimits | None = None) -> RunResult:
+    """Fly one scenario; the plant starts at the scenario's initial state. limits: end the run early
+    (failure_reason set, the arrays up to the last step flown) when it fails; None: fly it all (a
+    non-finite state raises FloatingPointError)."""
     inputs = suite.sim['inputs']
     Ts = suite.sim['Ts']
     Ts_ns = int(round(Ts * 1e9))
@@ -70,6 +99,7 @@ def run_closed_loop(suite: SuiteParameters, scenario: Scenario) -> RunResult:
     saturated = 0
     clock = time.perf_counter
     sp = x_d = None
+    failure_reason, consecutive_failures, flown = '', 0, n_steps
     for k in range(n_steps):
         t = k * Ts
         t0 = clock()
@@ -87,7 +117,12 @@ def run_closed_loop(suite: SuiteParameters, scenario: Scenario) -> RunResult:
         wrench = wrench_from_input(u, inputs, controller.params)
         estimator.on_command(input_from_wrench(*wrench, inputs, est_params), k * Ts_ns)
         t3 = clock()
-        plant.advance(input_from_wrench(*wrench, inputs, plant.params))
+        try:
+            plant.advance(input_from_wrench(*wrench, inputs, plant.params))
+        except FloatingPointError:
+            if limits is None:
+                raise
+            plant.x = [float('nan')] * N_STATES
         t4 = clock()
         seconds['plant'] += (t1 - t0) + (t4 - t3)
         seconds['filter'] += t2 - t1
@@ -97,9 +132,17 @@ def run_closed_loop(suite: SuiteParameters, scenario: Scenario) -> RunResult:
         arrays['command'][k] = u
         arrays['setpoint'][k] = sp
         wrenches.append(wrench)
-    return RunResult(scenario, inputs, Ts, np.arange(n_steps) * Ts, wrench=wrenches,
+        if limits is not None:
+            consecutive_failures = 0 if status.riccati_ok else consecutive_failures + 1
+            failure_reason = limits.reasons(np.array(plant.x), [consecutive_failures])[0]
+            if failure_reason:
+                flown = k + 1
+                break
+    arrays = {name: a[:flown] for name, a in arrays.items()}
+    return RunResult(scenario, inputs, Ts, np.arange(flown) * Ts, wrench=wrenches,
                      riccati_failures=controller.failures, filter_violations=estimator.filter.violations,
-                     saturated_steps=saturated, seconds=seconds, solve_time_s=solve_times, **arrays)
+                     saturated_steps=saturated, seconds=seconds, solve_time_s=solve_times[:flown],
+                     failure_reason=failure_reason, **arrays)
 
 
 def write_run_bag(result: RunResult, path: str | Path, params_file_text: str | None = None) -> float:

@@ -9,8 +9,8 @@ from typing import Any
 import numpy as np
 
 from uav_payload_core.checks import as_vector
-from uav_payload_core.layout import MEASURED_INDEX, N_STATES, n_inputs
-from uav_payload_core.model import Params, check_inputs, rk4_unchecked
+from uav_payload_core.layout import MEASURED_INDEX, N_MEASUREMENTS, N_STATES, n_inputs
+from uav_payload_core.model import BatchParams, Params, check_inputs, rk4_batch, rk4_unchecked
 
 
 @dataclass(frozen=True)
@@ -119,3 +119,83 @@ def plant_from_parameters(values: dict[str, Any], physical: Params, x0=None) -> 
         mass_step=((values['payload_mass_step_time_s'], values['payload_mass_step_kg'])
                    if values['payload_mass_step_kg'] > 0.0 else None),
     )
+
+
+class BatchPlant:
+    """Many plants side by side (one per run of a campaign batch), each the same as its own Plant:
+    the same equations (model.rk4_batch), disturbances and sensors, and the same noise from a
+    generator seeded as its Plant's, drawn in the same order.
+
+    values: each run's validated shared + sim values (the same inputs, Ts and substeps); x0 (R, 8);
+    n_steps: the steps that will be flown (the noise of all of them is drawn up front).
+    """
+
+    def __init__(self, values: list[dict[str, Any]], x0: np.ndarray, n_steps: int) -> None:
+        first = values[0]
+        for key in ('inputs', 'Ts', 'integration_substeps', 'g'):
+            if any(v[key] != first[key] for v in values):
+                msg = f'every run of a batch needs the same {key}'
+                raise ValueError(msg)
+        self.inputs, self.Ts, self.substeps = first['inputs'], first['Ts'], first['integration_substeps']
+
+        def column(key, width=None):
+            return np.array([v[key] for v in values], dtype=float) if width is None else \
+                np.array([v[key] for v in values], dtype=float).reshape(len(values), width)
+
+        self.params = BatchParams(column('M'), column('m'), column('l'), column('J'), first['g'])
+        self.x = np.array(x0, dtype=float).T.copy()  # (8, R): the model's batch layout
+        self.sensor_noise_std = column('sensor_noise_std', 4)
+        self.sensor_bias = column('sensor_bias', 4)
+        self.wind = column('wind_force_n', 2)
+        self.gust = column('gust_amplitude_n', 2)
+        self.gust_period_s = column('gust_period_s')
+        self.force_noise_std = column('force_noise_std_n', 2)
+        self.drag = column('payload_drag_n_s2_m2')
+        self.mass_step_time_s = column('payload_mass_step_time_s')
+        self.mass_step_kg = column('payload_mass_step_kg')
+        self.sensor_noise = np.empty((n_steps, len(values), N_MEASUREMENTS))
+        self.force_noise = np.zeros((n_steps, len(values), 2))
+        for r, v in enumerate(values):
+            rng = np.random.default_rng(v['seed'])
+            # a Plant draws the sensor noise of a step, then (with force noise) the force noise
+            forced = self.force_noise_std[r, 0] > 0.0 or self.force_noise_std[r, 1] > 0.0
+            draws = rng.standard_normal((n_steps, N_MEASUREMENTS + (2 if forced else 0)))
+            self.sensor_noise[:, r] = draws[:, :N_MEASUREMENTS]
+            if forced:
+                self.force_noise[:, r] = draws[:, N_MEASUREMENTS:]
+        self.k = 0
+
+    @property
+    def t(self) -> float:
+        """Simulated time of the current states (s)."""
+        return self.k * self.Ts
+
+    def keep(self, index: np.ndarray) -> None:
+        """Go on with these runs only (indices into the current runs)."""
+        for name in ('sensor_noise_std', 'sensor_bias', 'wind', 'gust', 'gust_period_s', 'force_noise_std', 'drag',
+                     'mass_step_time_s', 'mass_step_kg'):
+            setattr(self, name, getattr(self, name)[index])
+        self.sensor_noise, self.force_noise = self.sensor_noise[:, index], self.force_noise[:, index]
+        self.params = BatchParams(self.params.M[index], self.params.m[index], self.params.l[index],
+                                  self.params.J[index], self.params.g)
+        self.x = self.x[:, index]
+
+    def measure(self) -> np.ndarray:
+        """Noisy y, z, theta, phi of every run (R, 4)."""
+        clean = self.x[list(MEASURED_INDEX)].T
+        return clean + self.sensor_bias + self.sensor_noise_std * self.sensor_noise[self.k]
+
+    def advance(self, u: np.ndarray) -> np.ndarray:
+        """Hold u (R, m) for one sampling period; returns the runs whose state became non-finite (R,) bool."""
+        t = self.t
+        stepped = (self.mass_step_kg > 0.0) & (t >= self.mass_step_time_s - 1e-9)
+        if stepped.any():
+            m = np.where(stepped, self.mass_step_kg, self.params.m)  # the load is picked up
+            self.params = self.params._replace(m=m)
+            self.mass_step_kg = np.where(stepped, 0.0, self.mass_step_kg)
+        phase = np.sin(2.0 * np.pi * t / self.gust_period_s)
+        force = self.wind + self.gust * phase[:, None] + self.force_noise_std * self.force_noise[self.k]
+        self.x = rk4_batch(self.x, np.asarray(u, dtype=float).T, self.params, self.Ts, self.inputs, self.substeps,
+                           force[:, 0], force[:, 1], self.drag)
+        self.k += 1
+        return ~np.isfinite(self.x).all(axis=0)
