@@ -14,12 +14,13 @@ setup(
     zip_safe=False,
     maintainer='uav-payload maintainers',
     maintainer_email='maintainers@uav-payload.org',
-    description='Offline studies of uav-payload without middleware: the closed loop, its command and the controller comparison',
+    description='Offline studies of uav-payload without middleware: the closed loop, its command, the controller comparison and the robustness campaigns on Dask',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'uav_payload_offline = uav_payload_offline.cli:main',
             'uav_payload_compare = uav_payload_offline.compare:main',
+            'uav_payload_campaign = uav_payload_offline.campaign:main',
         ],
     },
 )

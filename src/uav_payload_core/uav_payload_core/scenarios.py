@@ -54,39 +54,51 @@ def load_scenarios(path: str | Path = DEFAULT_SCENARIOS_FILE) -> dict[int, Scena
         raise ConfigError(msg)
     result: dict[int, Scenario] = {}
     for index, entry in enumerate(document['scenarios']):
-        where = f'{path}: scenarios[{index}]'
-        if not isinstance(entry, dict):
-            msg = f'{where} must be a mapping'
+        scenario = parse_scenario(entry, f'{path}: scenarios[{index}]')
+        if scenario.number in result:
+            msg = f'{path}: scenarios[{index}]: scenario number {scenario.number} is used twice'
             raise ConfigError(msg)
-        try:
-            number, name = int(entry['number']), str(entry['name'])
-            duration = _number(f'{where}.duration_s', entry['duration_s'])
-            x0 = [_number(f'{where}.initial_state', v) for v in entry['initial_state']]
-            raw_setpoints = entry['setpoints']
-        except (KeyError, TypeError, ValueError) as exc:
-            msg = f'{where}: missing or bad field {exc}'
-            raise ConfigError(msg) from None
-        if len(x0) != N_STATES:
-            msg = f'{where}.initial_state must have {N_STATES} entries'
-            raise ConfigError(msg)
-        if not isinstance(raw_setpoints, list) or not raw_setpoints:
-            msg = f'{where}.setpoints must be a non-empty list'
-            raise ConfigError(msg)
-        changes = []
-        for k, sp in enumerate(raw_setpoints):
-            if not isinstance(sp, dict) or not {'t', 'y', 'z'} <= set(sp):
-                msg = f'{where}.setpoints[{k}] needs t, y and z'
-                raise ConfigError(msg)
-            changes.append(SetpointChange(_number(f'{where}.setpoints[{k}].t', sp['t']),
-                                          _number(f'{where}.setpoints[{k}].y', sp['y']),
-                                          _number(f'{where}.setpoints[{k}].z', sp['z'])))
-        times = [c.t_s for c in changes]
-        if times[0] != 0.0 or times != sorted(times) or times[-1] >= duration:
-            msg = f'{where}.setpoints must start at t = 0 and increase within duration_s'
-            raise ConfigError(msg)
-        if number in result:
-            msg = f'{where}: scenario number {number} is used twice'
-            raise ConfigError(msg)
-        result[number] = Scenario(number, name, str(entry.get('description', '')), duration, tuple(x0),
-                                  tuple(changes))
+        result[scenario.number] = scenario
     return result
+
+
+def parse_scenario(entry, where: str) -> Scenario:
+    """One scenario from its mapping (number, name, duration_s, initial_state, setpoints, description);
+    ConfigError naming `where` and the field on any problem."""
+    if not isinstance(entry, dict):
+        msg = f'{where} must be a mapping'
+        raise ConfigError(msg)
+    try:
+        number, name = int(entry['number']), str(entry['name'])
+        duration = _number(f'{where}.duration_s', entry['duration_s'])
+        x0 = [_number(f'{where}.initial_state', v) for v in entry['initial_state']]
+        raw_setpoints = entry['setpoints']
+    except (KeyError, TypeError, ValueError) as exc:
+        msg = f'{where}: missing or bad field {exc}'
+        raise ConfigError(msg) from None
+    if len(x0) != N_STATES:
+        msg = f'{where}.initial_state must have {N_STATES} entries'
+        raise ConfigError(msg)
+    if not isinstance(raw_setpoints, list) or not raw_setpoints:
+        msg = f'{where}.setpoints must be a non-empty list'
+        raise ConfigError(msg)
+    changes = []
+    for k, sp in enumerate(raw_setpoints):
+        if not isinstance(sp, dict) or not {'t', 'y', 'z'} <= set(sp):
+            msg = f'{where}.setpoints[{k}] needs t, y and z'
+            raise ConfigError(msg)
+        changes.append(SetpointChange(_number(f'{where}.setpoints[{k}].t', sp['t']),
+                                      _number(f'{where}.setpoints[{k}].y', sp['y']),
+                                      _number(f'{where}.setpoints[{k}].z', sp['z'])))
+    times = [c.t_s for c in changes]
+    if times[0] != 0.0 or times != sorted(times) or times[-1] >= duration:
+        msg = f'{where}.setpoints must start at t = 0 and increase within duration_s'
+        raise ConfigError(msg)
+    return Scenario(number, name, str(entry.get('description', '')), duration, tuple(x0), tuple(changes))
+
+
+def scenario_document(scenario: Scenario) -> dict:
+    """The mapping parse_scenario reads back as this scenario (for a scenarios file)."""
+    return {'number': scenario.number, 'name': scenario.name, 'description': scenario.description,
+            'duration_s': scenario.duration_s, 'initial_state': [float(v) for v in scenario.initial_state],
+            'setpoints': [{'t': c.t_s, 'y': c.y_m, 'z': c.z_m} for c in scenario.setpoints]}

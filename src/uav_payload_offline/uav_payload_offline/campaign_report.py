@@ -1,0 +1,272 @@
+"""The report of a robustness campaign, and re-flying one of its runs alone.
+
+    uav_payload_campaign report DIR [--factors payload_mass_ratio,wind_y_n] [--worst 3] [--out DIR/report]
+    uav_payload_campaign refly DIR RUN_ID --bag BAG
+
+The report (report.md, a self-contained report.html, PNG maps): the success rate of each variant
+with a 95 % Wilson interval and its failures by reason; percentiles of every metric; robustness maps
+(success rate and median steady error over two factors, a heat map per variant); and the k worst
+runs of each variant re-flown with the offline runner to bags that uav_payload_analyze reads like
+any other (each with the params file and the scenario that fly it again with uav_payload_offline).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import scipy.stats
+import yaml
+
+from uav_payload_analysis.report import Report
+from uav_payload_core.bag import BagWriteError
+from uav_payload_core.config import merge_node_overrides
+from uav_payload_core.contract import CONTROLLER_NODE, ESTIMATOR_NODE, SIM_NODE
+from uav_payload_core.scenarios import scenario_document
+
+from .campaign import CAMPAIGN_COPY, read_table
+from .campaign_spec import Campaign, CampaignError, load_campaign
+from .closed_loop import run_closed_loop, write_run_bag
+
+#: The metrics the report summarises, with their units.
+REPORTED = {
+    'settling_time_s': 's', 'overshoot_percent': '%', 'steady_error_m': 'm', 'peak_swing_rad': 'rad',
+    'final_swing_rad': 'rad', 'peak_lift_force_n': 'N', 'peak_roll_torque_nm': 'N m', 'time_saturated_s': 's',
+    'failed_solves': '', 'compute_ms_per_step': 'ms',
+}
+PERCENTILES = (5, 50, 95)
+
+
+def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """The Wilson score interval of a success rate (robust at 0 and at n)."""
+    if n == 0:
+        return math.nan, math.nan
+    z = float(scipy.stats.norm.ppf(0.5 + confidence / 2))
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def columns(table) -> dict[str, np.ndarray]:
+    """The table's columns as numpy arrays."""
+    return {name: table.column(name).to_numpy(zero_copy_only=False) for name in table.column_names}
+
+
+def success_rates(cols: dict[str, np.ndarray]) -> list[dict]:
+    """Per variant: runs, successes, rate, its 95 % interval, and the failures by reason."""
+    out = []
+    for variant in sorted(set(cols['variant'])):
+        mine = cols['variant'] == variant
+        n, k = int(mine.sum()), int(cols['success'][mine].sum())
+        reasons = {}
+        for reason in cols['failure_reason'][mine]:
+            if reason:
+                key = reason.split(':')[0] if reason.startswith('exception') else reason
+                reasons[key] = reasons.get(key, 0) + 1
+        lo, hi = wilson_interval(k, n)
+        out.append({'variant': variant, 'runs': n, 'successes': k, 'rate': k / n if n else math.nan,
+                    'ci_low': lo, 'ci_high': hi, 'failures': reasons})
+    return out
+
+
+def percentile_rows(cols: dict[str, np.ndarray]) -> list[dict]:
+    """Per variant and metric: p5, p50, p95 and max over the runs where the metric is defined."""
+    rows = []
+    for variant in sorted(set(cols['variant'])):
+        mine = cols['variant'] == variant
+        for metric, unit in REPORTED.items():
+            values = cols[metric][mine].astype(float)
+            values = values[np.isfinite(values)]
+            row = {'variant': variant, 'metric': f'{metric} [{unit}]' if unit else metric, 'defined': len(values)}
+            for q in PERCENTILES:
+                row[f'p{q}'] = float(np.percentile(values, q)) if len(values) else math.nan
+            row['max'] = float(values.max()) if len(values) else math.nan
+            rows.append(row)
+    return rows
+
+
+def robustness_maps(cols: dict[str, np.ndarray], factors: tuple[str, str], out: Path, bins: int) -> list[Path]:
+    """A PNG per variant: success rate and median steady error over the two factors."""
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    fx, fy = factors
+    x, y = cols[fx].astype(float), cols[fy].astype(float)
+    edges_x = np.linspace(x.min(), x.max(), bins + 1)
+    edges_y = np.linspace(y.min(), y.max(), bins + 1)
+    ix = np.clip(np.searchsorted(edges_x, x, side='right') - 1, 0, bins - 1)
+    iy = np.clip(np.searchsorted(edges_y, y, side='right') - 1, 0, bins - 1)
+    paths = []
+    out.mkdir(parents=True, exist_ok=True)
+    for variant in sorted(set(cols['variant'])):
+        mine = cols['variant'] == variant
+        rate = np.full((bins, bins), np.nan)
+        error = np.full((bins, bins), np.nan)
+        for i in range(bins):
+            for j in range(bins):
+                cell = mine & (ix == i) & (iy == j)
+                if cell.any():
+                    rate[j, i] = cols['success'][cell].mean()
+                    steady = cols['steady_error_m'][cell].astype(float)
+                    steady = steady[np.isfinite(steady)]
+                    error[j, i] = np.median(steady) * 100 if len(steady) else np.nan
+        fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+        extent = (edges_x[0], edges_x[-1], edges_y[0], edges_y[-1])
+        for ax, data, title, cmap, vmin, vmax in ((axes[0], rate, 'success rate', 'RdYlGn', 0.0, 1.0),
+                                                  (axes[1], error, 'median steady error [cm]', 'viridis', None, None)):
+            image = ax.imshow(data, origin='lower', extent=extent, aspect='auto', cmap=cmap, vmin=vmin, vmax=vmax)
+            ax.set_xlabel(fx)
+            ax.set_ylabel(fy)
+            ax.set_title(f'{variant}: {title}')
+            fig.colorbar(image, ax=ax)
+        fig.tight_layout()
+        path = out / f'map_{"".join(c if c.isalnum() else "_" for c in variant)}.png'
+        fig.savefig(path, dpi=90)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def worst_runs(cols: dict[str, np.ndarray], variant: str, k: int) -> list[str]:
+    """The k worst runs of a variant: failed runs first, then the largest steady error."""
+    mine = np.flatnonzero(cols['variant'] == variant)
+    steady = cols['steady_error_m'][mine].astype(float)
+    failed = cols['failure_reason'][mine] != ''
+    key = np.where(failed, np.inf, np.where(np.isfinite(steady), steady, np.inf))
+    order = mine[np.argsort(-key, kind='stable')]
+    return [str(cols['run_id'][i]) for i in order[:k]]
+
+
+def refly(campaign: Campaign, run: str, bag: Path) -> dict:
+    """Fly one run of the campaign alone (run_id variant/scenario/sample) with the offline runner and
+    write it as a bag, with the params file and the scenario that fly it again; returns its metrics."""
+    from .campaign import run_metrics
+
+    try:
+        variant_name, scenario_number, sample = run.rsplit('/', 2)
+        variant = next(v for v in campaign.variants if v.name == variant_name)
+        scenario = next(s for s in campaign.scenarios if s.number == int(scenario_number))
+        sample = int(sample)
+    except (ValueError, StopIteration):
+        msg = f'no run {run!r} in this campaign (variant/scenario/sample)'
+        raise CampaignError(msg) from None
+    draws = campaign.draws()
+    values = dict(zip(campaign.uncertain, map(float, draws[sample])))
+    suite, sc = campaign.run(variant, scenario, sample, values)
+    result = run_closed_loop(suite, sc, campaign.limits)
+    overrides = {SIM_NODE: {k: v for k, v in suite.sim.items() if campaign.base.sim.get(k) != v},
+                 ESTIMATOR_NODE: {'inputs': suite.estimator['inputs']},
+                 CONTROLLER_NODE: {k: v for k, v in suite.controller.items() if campaign.base.controller.get(k) != v}}
+    overrides[SIM_NODE]['initial_state'] = list(sc.initial_state)
+    for node in overrides.values():
+        node['inputs'] = suite.sim['inputs']
+    params_text = (f'# run {run} of {campaign.path} ({values})\n'
+                   + yaml.safe_dump(merge_node_overrides(campaign.base_document, overrides), sort_keys=False))
+    write_run_bag(result, bag, params_text)
+    (bag / 'scenario.yaml').write_text(yaml.safe_dump({'scenarios': [scenario_document(sc)]}, sort_keys=False))
+    return {'run_id': run, 'bag': str(bag), **values,
+            **run_metrics(result, suite, campaign.max_steady_error_m, campaign.max_final_swing_rad)}
+
+
+def _fmt(value) -> str:
+    if isinstance(value, float):
+        return 'n/a' if math.isnan(value) else f'{value:.3g}'
+    return str(value)
+
+
+def write_report(results: Path, out: Path, factors: tuple[str, str] | None, worst: int) -> list[Path]:
+    """The report of a results folder into out/; returns [report.md, report.html]."""
+    campaign = load_campaign(results / CAMPAIGN_COPY)
+    cols = columns(read_table(results))
+    quantities = list(campaign.uncertain)
+    if factors is None:
+        if len(quantities) < 2:
+            factors = None
+        else:
+            factors = (quantities[0], quantities[1])
+    elif any(f not in cols for f in factors):
+        msg = f'--factors must name two of the uncertain quantities {quantities}, got {list(factors)}'
+        raise CampaignError(msg)
+    report = Report(f'uav-payload robustness campaign: {campaign.path.name}')
+    report.text(f'{len(cols["run_id"])} runs: {campaign.samples} samples ({campaign.sampler}, seed {campaign.seed}) '
+                f'over {", ".join(f"{n} ~ {d.kind}({d.a:g}, {d.b:g})" for n, d in campaign.uncertain.items())}; '
+                f'scenarios {", ".join(str(s.number) for s in campaign.scenarios)}. A run succeeds when it flies to '
+                f'the end, every setpoint settles, the steady error stays within {campaign.max_steady_error_m:g} m '
+                f'and the final swing within {campaign.max_final_swing_rad:g} rad.')
+    report.heading('Success rate')
+    rates = success_rates(cols)
+    report.table(['variant', 'runs', 'successes', 'rate', '95 % interval', 'failures by reason'],
+                 [[r['variant'], r['runs'], r['successes'], r['rate'], f"{r['ci_low']:.3f} - {r['ci_high']:.3f}",
+                   ', '.join(f'{k}: {v}' for k, v in r['failures'].items()) or 'none'] for r in rates])
+    report.heading('Percentiles of the metrics')
+    pct = percentile_rows(cols)
+    report.table(['variant', 'metric', 'runs'] + [f'p{q}' for q in PERCENTILES] + ['max'],
+                 [[r['variant'], r['metric'], r['defined']] + [r[f'p{q}'] for q in PERCENTILES] + [r['max']]
+                  for r in pct])
+    if factors is not None:
+        report.heading(f'Robustness maps: {factors[0]} x {factors[1]}')
+        bins = int(np.clip(round(math.sqrt(campaign.samples / 8)), 3, 12))
+        for path in robustness_maps(cols, factors, out / 'maps', bins):
+            report.image(path, path.stem.replace('map_', '').replace('_', ' '))
+    if worst:
+        report.heading(f'The {worst} worst runs of each variant, re-flown to bags')
+        rows = []
+        for rate in rates:
+            for run in worst_runs(cols, rate['variant'], worst):
+                bag = out / 'worst' / run.replace('/', '_')
+                if bag.exists():
+                    import shutil
+
+                    shutil.rmtree(bag)  # this report's own bag of an earlier run: fly it again
+                bag.parent.mkdir(parents=True, exist_ok=True)
+                m = refly(campaign, run, bag)
+                rows.append([run, m['failure_reason'] or 'flown', m['steady_error_m'], m['peak_swing_rad'],
+                             str(bag)])
+        report.table(['run', 'outcome', 'steady error [m]', 'peak swing [rad]', 'bag (uav_payload_analyze BAG)'], rows)
+    return report.write(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """uav_payload_campaign report."""
+    parser = argparse.ArgumentParser(prog='uav_payload_campaign report', description=__doc__.split('\n\n')[0])
+    parser.add_argument('results', type=Path, help='the results folder of a campaign (--out)')
+    parser.add_argument('--out', type=Path, default=None, help='report folder (default: RESULTS/report)')
+    parser.add_argument('--factors', default=None, help='two uncertain quantities for the maps, comma-separated')
+    parser.add_argument('--worst', type=int, default=3, help='worst runs of each variant to re-fly to bags')
+    args = parser.parse_args(argv)
+    factors = tuple(args.factors.split(',')) if args.factors else None
+    if factors is not None and len(factors) != 2:
+        print('error: --factors takes two names, comma-separated', file=sys.stderr)
+        return 2
+    try:
+        md, page = write_report(args.results, args.out or args.results / 'report', factors, args.worst)
+    except (CampaignError, BagWriteError, OSError) as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    print(f'report: {page}')
+    return 0
+
+
+def refly_main(argv: list[str] | None = None) -> int:
+    """uav_payload_campaign refly."""
+    parser = argparse.ArgumentParser(prog='uav_payload_campaign refly', description='fly one run of a campaign alone '
+                                     'and write it as a bag')
+    parser.add_argument('results', type=Path, help='the results folder of a campaign (--out)')
+    parser.add_argument('run', help='the run_id of the table: variant/scenario/sample')
+    parser.add_argument('--bag', type=Path, required=True, help='bag folder to write')
+    args = parser.parse_args(argv)
+    try:
+        m = refly(load_campaign(args.results / CAMPAIGN_COPY), args.run, args.bag)
+    except (CampaignError, BagWriteError, OSError) as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    print(' '.join(f'{k} {_fmt(v)}' for k, v in m.items() if k != 'traceback'))
+    print(f'bag: {args.bag} (fly it again: uav_payload_offline --params-file {args.bag}/params.yaml '
+          f'--scenarios-file {args.bag}/scenario.yaml --scenario {args.run.rsplit("/", 2)[1]})')
+    return 0

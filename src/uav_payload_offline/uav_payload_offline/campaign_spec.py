@@ -1,0 +1,385 @@
+"""The campaign file: what a robustness campaign flies, validated with one-line errors naming the key.
+
+    params_file: uav_payload.yaml   # the base parameters (relative to this file; default: the project's)
+    scenarios_file: scenarios.yaml  # default: the project's
+    scenarios: [2]                  # scenario numbers, or inline definitions as in scenarios.yaml
+    samples: 1000
+    seed: 7
+    sampler: sobol                  # random, sobol or lhs (scipy.stats.qmc)
+    batch_size: 50                  # runs one task flies side by side
+    variants:                       # name -> controller parameters, and optionally inputs, samples
+      hinf: {controller_type: hinf}
+      hinf+integral: {controller_type: hinf, integral_action: true}
+      nmpc: {controller_type: nmpc, samples: 20}   # the first 20 samples only
+    uncertain:                      # quantity -> distribution: {uniform: [lo, hi]}, {normal: [mean, std]},
+      payload_mass_ratio: {uniform: [0.5, 1.5]}   # {loguniform: [lo, hi]} or a number
+      wind_y_n: {uniform: [0.0, 1.0]}
+    success: {max_steady_error_m: 0.05, max_final_swing_rad: 0.05}
+    limits: {y_range_m: [-50, 50], z_range_m: [-50, 50], max_theta_rad: 1.5708, solver_failure_storm: 25}
+
+Each sample is one seeded run of the offline closed loop per variant and scenario, so every variant
+sees the same draws. The ratios scale the plant's value of the base file; the controller and the
+filter keep the base file's model.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import math
+import warnings
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.stats
+
+from uav_payload_core.config import DEFAULT_PARAMS_FILE, DEFAULT_SCENARIOS_FILE, ConfigError, SuiteParameters, \
+    load_suite_parameters, load_yaml
+from uav_payload_core.layout import INPUT_CONVENTIONS, PHI, THETA
+from uav_payload_core.parameters import CONTROLLER_PARAMETERS, SHARED_PARAMETERS, SIM_PARAMETERS, ParameterError, \
+    spec_table
+from uav_payload_core.scenarios import Scenario, load_scenarios, parse_scenario
+
+from .closed_loop import FailureLimits
+
+SAMPLERS = ('random', 'sobol', 'lhs')
+DISTRIBUTIONS = ('uniform', 'normal', 'loguniform')
+
+
+def _ratio(key):
+    return lambda sim, base, value: sim.__setitem__(key, base[key] * value)
+
+
+def _component(key, index):
+    def apply(sim, base, value):
+        sim[key] = list(sim[key])
+        sim[key][index] = value
+    return apply
+
+
+def _scaled_vector(key):
+    return lambda sim, base, value: sim.__setitem__(key, [value * v for v in base[key]])
+
+
+def _both(key):
+    return lambda sim, base, value: sim.__setitem__(key, [value, value])
+
+
+#: quantity -> (what it sets on the plant's values (sim, the base's sim values, value), unit, meaning).
+#: initial_theta_rad and initial_phi_rad set the scenario's initial state instead.
+QUANTITIES: dict[str, tuple[Any, str, str]] = {
+    'payload_mass_ratio': (_ratio('m'), '', "plant payload mass over the model's"),
+    'link_length_ratio': (_ratio('l'), '', "plant link length over the model's"),
+    'uav_mass_ratio': (_ratio('M'), '', "plant UAV mass over the model's"),
+    'inertia_ratio': (_ratio('J'), '', "plant roll inertia over the model's"),
+    'wind_y_n': (_component('wind_force_n', 0), 'N', 'constant wind force on the UAV, y'),
+    'wind_z_n': (_component('wind_force_n', 1), 'N', 'constant wind force on the UAV, z'),
+    'gust_amplitude_y_n': (_component('gust_amplitude_n', 0), 'N', 'sinusoidal gust amplitude, y'),
+    'gust_amplitude_z_n': (_component('gust_amplitude_n', 1), 'N', 'sinusoidal gust amplitude, z'),
+    'gust_period_s': (lambda sim, base, v: sim.__setitem__('gust_period_s', v), 's', 'gust period'),
+    'force_noise_std_n': (_both('force_noise_std_n'), 'N', 'white-noise force on the UAV, y and z'),
+    'sensor_noise_ratio': (_scaled_vector('sensor_noise_std'), '', "sensor noise over the base file's"),
+    'sensor_bias_y_m': (_component('sensor_bias', 0), 'm', 'bias of the measured y'),
+    'sensor_bias_z_m': (_component('sensor_bias', 1), 'm', 'bias of the measured z'),
+    'sensor_bias_theta_rad': (_component('sensor_bias', 2), 'rad', 'bias of the measured theta'),
+    'sensor_bias_phi_rad': (_component('sensor_bias', 3), 'rad', 'bias of the measured phi'),
+    'payload_drag_n_s2_m2': (lambda sim, base, v: sim.__setitem__('payload_drag_n_s2_m2', v), 'N s^2/m^2',
+                             'quadratic drag on the payload'),
+    'initial_theta_rad': (None, 'rad', 'initial payload swing'),
+    'initial_phi_rad': (None, 'rad', 'initial roll'),
+}
+INITIAL_STATE_QUANTITIES = {'initial_theta_rad': THETA, 'initial_phi_rad': PHI}
+TOP_KEYS = {'params_file', 'scenarios_file', 'scenarios', 'samples', 'seed', 'sampler', 'batch_size', 'variants',
+            'uncertain', 'success', 'limits'}
+
+
+class CampaignError(ValueError):
+    """The campaign file is missing, malformed or has a bad value; the message names the key."""
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """kind: uniform, normal, loguniform or constant; a, b: (lo, hi), (mean, std) or (value, value)."""
+
+    kind: str
+    a: float
+    b: float
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        """The values at the quantiles u in (0, 1)."""
+        if self.kind == 'constant':
+            return np.full(len(u), self.a)
+        if self.kind == 'uniform':
+            return self.a + (self.b - self.a) * u
+        if self.kind == 'loguniform':
+            return np.exp(math.log(self.a) + (math.log(self.b) - math.log(self.a)) * u)
+        return scipy.stats.norm.ppf(np.clip(u, 1e-12, 1 - 1e-12), loc=self.a, scale=self.b)
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A law to compare: its controller parameters, its input convention and how many samples it flies."""
+
+    name: str
+    controller: dict[str, Any]
+    inputs: str | None
+    samples: int
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """A validated campaign file."""
+
+    path: Path
+    text: str
+    base: SuiteParameters
+    base_document: dict
+    params_file: Path
+    scenarios: tuple[Scenario, ...]
+    samples: int
+    seed: int
+    sampler: str
+    batch_size: int
+    variants: tuple[Variant, ...]
+    uncertain: dict[str, Distribution]
+    max_steady_error_m: float
+    max_final_swing_rad: float
+    limits: FailureLimits
+
+    @property
+    def digest(self) -> str:
+        """A fingerprint of the file: a results folder belongs to one campaign."""
+        return hashlib.sha256(self.text.encode()).hexdigest()[:16]
+
+    def draws(self) -> np.ndarray:
+        """(samples, quantities) values of every uncertain quantity, in the order of `uncertain`."""
+        d = len(self.uncertain)
+        if d == 0:
+            return np.empty((self.samples, 0))
+        if self.sampler == 'random':
+            u = np.random.default_rng(self.seed).random((self.samples, d))
+        elif self.sampler == 'sobol':
+            with warnings.catch_warnings():  # balance needs a power of 2; any count is still a valid design
+                warnings.simplefilter('ignore', UserWarning)
+                u = scipy.stats.qmc.Sobol(d, scramble=True, seed=self.seed).random(self.samples)
+        else:
+            u = scipy.stats.qmc.LatinHypercube(d, seed=self.seed).random(self.samples)
+        return np.column_stack([dist.ppf(u[:, k]) for k, dist in enumerate(self.uncertain.values())])
+
+    def sample_seed(self, sample: int) -> int:
+        """The sim's seed of a sample: independent of the other samples and of the variant."""
+        return int(np.random.SeedSequence([self.seed, sample]).generate_state(1)[0] % (2**31 - 1))
+
+    def run(self, variant: Variant, scenario: Scenario, sample: int, values: dict[str, float]) -> tuple[SuiteParameters, Scenario]:
+        """The (suite, scenario) of one run; CampaignError if a drawn value does not fit its parameter."""
+        inputs = variant.inputs or self.base.sim['inputs']
+        sim = copy.deepcopy(self.base.sim)
+        sim['seed'] = self.sample_seed(sample)
+        x0 = list(scenario.initial_state)
+        for name, value in values.items():
+            apply, _, _ = QUANTITIES[name]
+            if name in INITIAL_STATE_QUANTITIES:
+                x0[INITIAL_STATE_QUANTITIES[name]] = float(value)
+            else:
+                apply(sim, self.base.sim, float(value))
+        specs = spec_table(SIM_PARAMETERS) | spec_table(SHARED_PARAMETERS)
+        for key in ('m', 'l', 'M', 'J', 'wind_force_n', 'gust_amplitude_n', 'gust_period_s', 'force_noise_std_n',
+                    'sensor_noise_std', 'sensor_bias', 'payload_drag_n_s2_m2'):
+            try:
+                sim[key] = specs[key].validate(sim[key])
+            except ParameterError as exc:
+                msg = f'{self.path}: sample {sample} ({values}) gives a bad plant: {exc}'
+                raise CampaignError(msg) from None
+        estimator = dict(self.base.estimator)
+        controller = dict(self.base.controller, **variant.controller)
+        for v in (sim, estimator, controller):
+            v['inputs'] = inputs
+        return SuiteParameters(sim, estimator, controller), replace(scenario, initial_state=tuple(x0))
+
+
+
+def _where(path: Path, key: str) -> str:
+    return f'{path}: {key}'
+
+
+def _number(path, key, value, *, integer=False, low=None) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or \
+            (integer and int(value) != value):
+        kind = 'a whole number' if integer else 'a finite number'
+        msg = f'{_where(path, key)} must be {kind}, got {value!r}'
+        raise CampaignError(msg)
+    if low is not None and value < low:
+        msg = f'{_where(path, key)} must be >= {low}, got {value!r}'
+        raise CampaignError(msg)
+    return int(value) if integer else float(value)
+
+
+def _distribution(path, key, spec) -> Distribution:
+    if isinstance(spec, (int, float)) and not isinstance(spec, bool):
+        value = _number(path, key, spec)
+        return Distribution('constant', value, value)
+    if not isinstance(spec, dict) or len(spec) != 1:
+        msg = f'{_where(path, key)} must be a number or one of {{{", ".join(DISTRIBUTIONS)}: [a, b]}}'
+        raise CampaignError(msg)
+    (kind, args), = spec.items()
+    if kind not in DISTRIBUTIONS:
+        msg = f'{_where(path, key)}: unknown distribution {kind!r}; expected one of {", ".join(DISTRIBUTIONS)}'
+        raise CampaignError(msg)
+    if not isinstance(args, list) or len(args) != 2:
+        msg = f'{_where(path, key)}.{kind} must be a list of two numbers'
+        raise CampaignError(msg)
+    a, b = (_number(path, f'{key}.{kind}', v) for v in args)
+    if kind in ('uniform', 'loguniform') and not a < b:
+        msg = f'{_where(path, key)}.{kind} needs low < high, got [{a:g}, {b:g}]'
+        raise CampaignError(msg)
+    if kind == 'loguniform' and a <= 0.0:
+        msg = f'{_where(path, key)}.loguniform needs low > 0, got {a:g}'
+        raise CampaignError(msg)
+    if kind == 'normal' and b <= 0.0:
+        msg = f'{_where(path, key)}.normal needs a standard deviation > 0, got {b:g}'
+        raise CampaignError(msg)
+    return Distribution(kind, a, b)
+
+
+def load_campaign(path: str | Path) -> Campaign:
+    """The campaign of a file; CampaignError with a one-line message naming the key on any problem."""
+    path = Path(path)
+    try:
+        doc = load_yaml(path)
+        text = path.read_text()
+    except ConfigError as exc:
+        raise CampaignError(str(exc)) from None
+    if not isinstance(doc, dict):
+        msg = f'{path}: a campaign file is a mapping of {", ".join(sorted(TOP_KEYS))}'
+        raise CampaignError(msg)
+    unknown = sorted(set(doc) - TOP_KEYS)
+    if unknown:
+        msg = f'{path}: unknown key(s) {", ".join(unknown)}; expected {", ".join(sorted(TOP_KEYS))}'
+        raise CampaignError(msg)
+    here = path.resolve().parent
+    params_file = here / doc['params_file'] if 'params_file' in doc else DEFAULT_PARAMS_FILE
+    scenarios_file = here / doc['scenarios_file'] if 'scenarios_file' in doc else DEFAULT_SCENARIOS_FILE
+    try:
+        base_document = load_yaml(params_file)
+        base = load_suite_parameters(params_file, document=base_document)
+    except ConfigError as exc:
+        msg = f'{_where(path, "params_file")}: {exc}'
+        raise CampaignError(msg) from None
+    scenarios = _scenarios(path, doc.get('scenarios'), scenarios_file)
+    samples = _number(path, 'samples', doc.get('samples', 100), integer=True, low=1)
+    seed = _number(path, 'seed', doc.get('seed', 1), integer=True, low=0)
+    sampler = doc.get('sampler', 'random')
+    if sampler not in SAMPLERS:
+        msg = f'{_where(path, "sampler")} must be one of {", ".join(SAMPLERS)}, got {sampler!r}'
+        raise CampaignError(msg)
+    batch_size = _number(path, 'batch_size', doc.get('batch_size', 50), integer=True, low=1)
+    variants = _variants(path, doc.get('variants'), samples)
+    uncertain_doc = doc.get('uncertain') or {}
+    if not isinstance(uncertain_doc, dict):
+        msg = f'{_where(path, "uncertain")} must map quantities to distributions'
+        raise CampaignError(msg)
+    uncertain = {}
+    for name, spec in uncertain_doc.items():
+        if name not in QUANTITIES:
+            msg = f'{_where(path, "uncertain")}: unknown quantity {name!r}; expected one of {", ".join(QUANTITIES)}'
+            raise CampaignError(msg)
+        uncertain[name] = _distribution(path, f'uncertain.{name}', spec)
+    success = doc.get('success') or {}
+    limits_doc = doc.get('limits') or {}
+    for key, section, known in (('success', success, {'max_steady_error_m', 'max_final_swing_rad'}),
+                                ('limits', limits_doc, {'y_range_m', 'z_range_m', 'max_theta_rad',
+                                                        'solver_failure_storm'})):
+        if not isinstance(section, dict) or set(section) - known:
+            msg = f'{_where(path, key)} takes {", ".join(sorted(known))}'
+            raise CampaignError(msg)
+    limits = FailureLimits(
+        y_range_m=_range(path, 'limits.y_range_m', limits_doc.get('y_range_m', FailureLimits.y_range_m)),
+        z_range_m=_range(path, 'limits.z_range_m', limits_doc.get('z_range_m', FailureLimits.z_range_m)),
+        max_theta_rad=_number(path, 'limits.max_theta_rad', limits_doc.get('max_theta_rad', math.pi / 2), low=0.0),
+        solver_failure_storm=_number(path, 'limits.solver_failure_storm',
+                                     limits_doc.get('solver_failure_storm', 25), integer=True, low=1))
+    campaign = Campaign(path, text, base, base_document, params_file, scenarios, samples, seed, sampler, batch_size,
+                        variants, uncertain,
+                        _number(path, 'success.max_steady_error_m', success.get('max_steady_error_m', 0.05), low=0.0),
+                        _number(path, 'success.max_final_swing_rad', success.get('max_final_swing_rad', 0.05), low=0.0),
+                        limits)
+    # every draw must make a valid plant: find out now, not in a worker
+    draws = campaign.draws()
+    names = list(uncertain)
+    for sample in range(samples):
+        campaign.run(variants[0], scenarios[0], sample, dict(zip(names, draws[sample])))
+    return campaign
+
+
+def _range(path, key, value) -> tuple[float, float]:
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        msg = f'{_where(path, key)} must be [low, high]'
+        raise CampaignError(msg)
+    lo, hi = (_number(path, key, v) for v in value)
+    if not lo < hi:
+        msg = f'{_where(path, key)} needs low < high'
+        raise CampaignError(msg)
+    return lo, hi
+
+
+def _scenarios(path, entries, scenarios_file) -> tuple[Scenario, ...]:
+    if entries is None:
+        entries = [1]
+    if not isinstance(entries, list) or not entries:
+        msg = f'{_where(path, "scenarios")} must be a non-empty list of scenario numbers or definitions'
+        raise CampaignError(msg)
+    known = None
+    out = []
+    for index, entry in enumerate(entries):
+        where = f'scenarios[{index}]'
+        if isinstance(entry, dict):
+            try:
+                out.append(parse_scenario(entry, f'{path}: {where}'))
+            except ConfigError as exc:
+                raise CampaignError(str(exc)) from None
+            continue
+        if known is None:
+            try:
+                known = load_scenarios(scenarios_file)
+            except ConfigError as exc:
+                msg = f'{_where(path, "scenarios_file")}: {exc}'
+                raise CampaignError(msg) from None
+        if isinstance(entry, bool) or not isinstance(entry, int) or entry not in known:
+            msg = f'{_where(path, where)}: no scenario {entry!r} in {scenarios_file}; have {sorted(known)}'
+            raise CampaignError(msg)
+        out.append(known[entry])
+    numbers = [s.number for s in out]
+    if len(set(numbers)) != len(numbers):
+        msg = f'{_where(path, "scenarios")}: scenario numbers must be distinct, got {numbers}'
+        raise CampaignError(msg)
+    return tuple(out)
+
+
+def _variants(path, doc, samples) -> tuple[Variant, ...]:
+    if not isinstance(doc, dict) or not doc:
+        msg = f'{_where(path, "variants")} must map names to controller parameters, e.g. hinf: {{controller_type: hinf}}'
+        raise CampaignError(msg)
+    specs = spec_table(CONTROLLER_PARAMETERS)
+    out = []
+    for name, settings in doc.items():
+        where = f'variants.{name}'
+        settings = dict(settings or {})
+        inputs = settings.pop('inputs', None)
+        if inputs is not None and inputs not in INPUT_CONVENTIONS:
+            msg = f'{_where(path, where)}.inputs must be one of {", ".join(INPUT_CONVENTIONS)}, got {inputs!r}'
+            raise CampaignError(msg)
+        count = _number(path, f'{where}.samples', settings.pop('samples', samples), integer=True, low=1)
+        controller = {}
+        for key, value in settings.items():
+            if key not in specs:
+                msg = f'{_where(path, where)}: unknown controller parameter {key!r}'
+                raise CampaignError(msg)
+            try:
+                controller[key] = specs[key].validate(value)
+            except ParameterError as exc:
+                msg = f'{_where(path, where)}: {exc}'
+                raise CampaignError(msg) from None
+        out.append(Variant(str(name), controller, inputs, min(count, samples)))
+    return tuple(out)

@@ -1,0 +1,169 @@
+"""The batched closed loop against the plain runner, and each batched part against its one-run
+counterpart: plant (noise included), filter, shaping, Newton-Kleinman against the Schur solve."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from uav_payload_control.base import ActuatorLimits
+from uav_payload_control.batch import BatchShaping
+from uav_payload_control.riccati import LyapunovOperator, newton_kleinman_batch, schur_solve
+from uav_payload_control.shaping import ErrorShaping
+from uav_payload_core.config import SuiteParameters, load_suite_parameters, physical_params
+from uav_payload_core.layout import INPUT_CONVENTIONS, PHYSICAL, n_inputs
+from uav_payload_core.model import Params, equilibrium_input, jacobians_unchecked
+from uav_payload_core.scenarios import load_scenarios
+from uav_payload_estimation.batch import BatchHinfFilter
+from uav_payload_estimation.factory import filter_from_parameters
+from uav_payload_offline.batch import fly_batch
+from uav_payload_offline.closed_loop import FailureLimits, run_closed_loop
+from uav_payload_sim.plant import BatchPlant, plant_from_parameters
+
+from ..conftest import PARAMS_FILE, Q_DEFAULT
+
+SCENARIOS = load_scenarios()
+
+
+def varied_runs(inputs, controller_changes, n=5, scenario=2, seed=3):
+    """n runs of one variant with different plants: mass, link, wind, force noise, drag, initial swing."""
+    base = load_suite_parameters(PARAMS_FILE, inputs)
+    controller = dict(base.controller, **controller_changes)
+    rng = np.random.default_rng(seed)
+    sc = SCENARIOS[scenario]
+    runs = []
+    for r in range(n):
+        sim = dict(base.sim, m=0.3 * rng.uniform(0.5, 1.5), l=0.8 * rng.uniform(0.8, 1.2), seed=100 + r,
+                   wind_force_n=[rng.uniform(0.0, 1.0), 0.0], gust_amplitude_n=[0.2 * (r % 2), 0.0],
+                   force_noise_std_n=[0.1, 0.05] if r % 2 else [0.0, 0.0], payload_drag_n_s2_m2=0.02 * (r % 3))
+        x0 = list(sc.initial_state)
+        x0[4] = rng.uniform(-0.3, 0.3)
+        runs.append((SuiteParameters(sim, base.estimator, controller), dataclasses.replace(sc, initial_state=tuple(x0))))
+    return runs
+
+
+@pytest.mark.parametrize('inputs', INPUT_CONVENTIONS)
+@pytest.mark.parametrize('law', [{'controller_type': 'hinf'}, {'controller_type': 'hinf', 'integral_action': True},
+                                 {'controller_type': 'lqr'}], ids=['hinf', 'hinf+integral', 'lqr'])
+def test_the_batch_flies_what_the_plain_runner_flies(inputs, law):
+    runs = varied_runs(inputs, law)
+    limits = FailureLimits()
+    batch = fly_batch(runs, limits)
+    for (suite, scenario), b in zip(runs, batch):
+        plain = run_closed_loop(suite, scenario, limits)
+        assert len(b.t) == len(plain.t) and b.failure_reason == plain.failure_reason == ''
+        np.testing.assert_allclose(b.state, plain.state, rtol=0, atol=1e-8)
+        np.testing.assert_allclose(b.estimate, plain.estimate, rtol=0, atol=1e-8)
+        np.testing.assert_allclose(b.command, plain.command, rtol=0, atol=1e-7)
+        assert (b.riccati_failures, b.filter_violations) == (plain.riccati_failures, plain.filter_violations)
+        assert b.saturated_steps == plain.saturated_steps
+
+
+def test_a_run_that_fails_leaves_the_batch_with_its_reason_and_the_others_fly_on():
+    runs = varied_runs(PHYSICAL, {'controller_type': 'hinf'}, n=3, scenario=2)
+    limits = FailureLimits(y_range_m=(-0.5, 0.5))  # the 1 m move of scenario 2 leaves this envelope
+    narrow = fly_batch(runs[:2], limits)
+    wide = fly_batch(runs[2:], FailureLimits())
+    for (suite, scenario), b in zip(runs[:2], narrow):
+        plain = run_closed_loop(suite, scenario, limits)
+        assert b.failure_reason == plain.failure_reason == 'left the flight envelope'
+        assert len(b.t) == len(plain.t) < 2401
+        np.testing.assert_allclose(b.state, plain.state, atol=1e-8)
+    assert wide[0].failure_reason == '' and len(wide[0].t) == 2401
+    mixed = fly_batch([runs[0], runs[2]], FailureLimits(y_range_m=(-0.5, 0.5)))
+    assert mixed[0].failure_reason == 'left the flight envelope'
+
+
+def test_the_batch_plant_draws_the_same_noise_and_moves_as_each_plant():
+    base = load_suite_parameters(PARAMS_FILE)
+    values = [dict(base.sim, seed=7, force_noise_std_n=[0.2, 0.1], payload_mass_step_kg=0.4,
+                   payload_mass_step_time_s=0.05, m=0.35),
+              dict(base.sim, seed=8, wind_force_n=[0.5, -0.2], gust_amplitude_n=[0.3, 0.0], payload_drag_n_s2_m2=0.1)]
+    x0 = np.array([[0.0, 0.1, 1.0, 0.0, 0.2, 0.0, 0.0, 0.0], [0.5, 0.0, 2.0, 0.1, -0.1, 0.3, 0.05, 0.0]])
+    batch = BatchPlant(values, x0, 30)
+    plants = [plant_from_parameters(v, physical_params(v), x0=x) for v, x in zip(values, x0)]
+    u = np.array([[13.0, 0.01], [12.0, -0.02]])
+    for _ in range(30):
+        np.testing.assert_allclose(batch.measure(), [p.measure() for p in plants], rtol=0, atol=1e-15)
+        batch.advance(u)
+        for p, ui in zip(plants, u):
+            p.advance(ui)
+        np.testing.assert_allclose(batch.x.T, [p.x for p in plants], rtol=0, atol=1e-13)
+
+
+@pytest.mark.parametrize('inputs', INPUT_CONVENTIONS)
+def test_the_batch_filter_estimates_as_each_filter(inputs, rng):
+    values = load_suite_parameters(PARAMS_FILE, inputs).estimator
+    y0 = rng.normal(scale=0.1, size=(4, 4)) + [0.0, 1.0, 0.0, 0.0]
+    filters = [filter_from_parameters(values, y) for y in y0]
+    batch = BatchHinfFilter(filter_from_parameters(values, np.zeros(4)), y0)
+    u = np.tile(equilibrium_input(physical_params(values), inputs), (4, 1)) + rng.normal(scale=0.1, size=(4, n_inputs(inputs)))
+    for k in range(50):
+        y = y0 + 0.01 * k + rng.normal(scale=0.01, size=(4, 4))
+        if k:
+            batch.predict(u)
+            for f, ui in zip(filters, u):
+                f.predict(ui)
+        batch.update(y)
+        for f, yi in zip(filters, y):
+            f.update(yi)
+        np.testing.assert_allclose(batch.x, [f.x for f in filters], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(batch.P, [f.P for f in filters], rtol=1e-10, atol=1e-16)
+
+
+@pytest.mark.parametrize('inputs', INPUT_CONVENTIONS)
+@pytest.mark.parametrize('integral', [None, [5.0, 5.0]])
+def test_batch_shaping_clamps_integrates_and_saturates_as_the_shaping(params, rng, inputs, integral):
+    one = ErrorShaping(params, inputs, ActuatorLimits(4.0, 20.0, 0.5), position_error_clamp_m=0.7,
+                       integral_weights=integral)
+    many = BatchShaping(one, 40)
+    singles = [ErrorShaping(params, inputs, ActuatorLimits(4.0, 20.0, 0.5), position_error_clamp_m=0.7,
+                            integral_weights=integral) for _ in range(40)]
+    gain = rng.normal(scale=3.0, size=(40, n_inputs(inputs), one.n))
+    for _ in range(5):
+        x, x_d = rng.normal(scale=0.6, size=(40, 8)), rng.normal(scale=0.6, size=(40, 8))
+        u_d = equilibrium_input(params, inputs) + rng.normal(scale=2.0, size=(40, n_inputs(inputs)))
+        u, saturated = many.apply(gain, x, x_d, u_d)
+        for r, s in enumerate(singles):
+            ur, sr = s.apply(gain[r], x[r].copy(), x_d[r], u_d[r])
+            np.testing.assert_allclose(u[r], ur, rtol=0, atol=1e-12)
+            assert saturated[r] == sr
+            np.testing.assert_array_equal(many.integral[r], s.integral)
+    assert saturated.any() and not saturated.all()
+
+
+@pytest.mark.parametrize('inputs', INPUT_CONVENTIONS)
+@pytest.mark.parametrize('scenario', [5, 6])
+def test_newton_from_the_last_solution_gives_the_schur_solution(inputs, scenario):
+    """Along a closed-loop trajectory (the re-linearisations the controller makes), warm-started
+    Newton-Kleinman agrees with the ordered Schur solve to 1e-9 relative at every step."""
+    suite = load_suite_parameters(PARAMS_FILE, inputs)
+    run = run_closed_loop(suite, SCENARIOS[scenario])
+    p = Params(1.0, 0.3, 0.8, 0.02)
+    u_prev = np.vstack([equilibrium_input(p, inputs), run.command[:-1]])
+    A, B = zip(*(jacobians_unchecked(x.tolist(), u.tolist(), p, inputs) for x, u in zip(run.estimate, u_prev)))
+    A, B = np.array(A)[::4], np.array(B)[::4]
+    S = (2.0 / 0.1) * B @ np.swapaxes(B, 1, 2) - np.eye(8) / 100.0
+    schur = np.array([schur_solve(a, s, Q_DEFAULT) for a, s in zip(A, S)])
+    operator = LyapunovOperator(8)
+    P = schur[:1]
+    worst = 0.0
+    converged_steps = 0
+    for k in range(1, len(A)):
+        P, converged, _ = newton_kleinman_batch(A[k:k + 1], S[k:k + 1], Q_DEFAULT, P, operator)
+        if not converged[0]:
+            P = schur[k:k + 1]  # what the batch law does: the Schur solve
+            continue
+        converged_steps += 1
+        worst = max(worst, float(np.abs(P[0] - schur[k]).max() / np.abs(schur[k]).max()))
+    assert worst < 1e-9
+    assert converged_steps > 0.95 * (len(A) - 1)
+
+
+def test_newton_from_a_far_start_does_not_converge_to_a_wrong_solution(params):
+    A, B = jacobians_unchecked([0.0] * 8, [params.hover_force_n, 0.0], params, PHYSICAL)
+    S = (2.0 / 0.1) * B @ B.T - np.eye(8) / 100.0
+    schur = schur_solve(A, S, Q_DEFAULT)
+    far = -np.eye(8)[None] * 50.0  # negative definite: nowhere near the stabilising solution
+    P, converged, _ = newton_kleinman_batch(A[None], S[None], Q_DEFAULT, far, LyapunovOperator(8))
+    assert not converged[0] or np.abs(P[0] - schur).max() < 1e-9 * np.abs(schur).max()
