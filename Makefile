@@ -18,7 +18,7 @@ all: build
 
 venv: $(EDITABLE_STAMP)
 
-$(VENV_STAMP): requirements.txt
+$(VENV_STAMP): requirements.txt requirements-worker.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.txt
 	touch $@
@@ -47,7 +47,8 @@ demo: build
 	  --hold $(HOLD) --duration $(DURATION)
 
 bench: build
-	source $(WS)/install/setup.bash && $(PY) benchmarks/bench_core.py && $(PY) benchmarks/bench_live.py && $(PY) benchmarks/bench_analysis.py
+	source $(WS)/install/setup.bash && $(PY) benchmarks/bench_core.py && $(PY) benchmarks/bench_live.py && $(PY) benchmarks/bench_analysis.py \
+	  && $(PY) benchmarks/bench_campaign.py
 
 compare: build
 	source $(WS)/install/setup.bash && $(VENV)/bin/uav_payload_compare --out out/compare

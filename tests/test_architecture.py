@@ -152,7 +152,7 @@ def test_a_ros_import_in_a_core_module_is_caught(tmp_path):
 
 
 @pytest.mark.parametrize('module', ['uav_payload_analysis.cli', 'uav_payload_core.bagread',
-                                    'uav_payload_offline.closed_loop'])
+                                    'uav_payload_offline.closed_loop', 'uav_payload_offline.campaign'])
 def test_reading_and_analysing_a_bag_imports_no_ros_and_no_controller_unless_it_flies(module):
     code = (f'import sys, {module}\n'
             "print(sorted({m.split('.')[0] for m in sys.modules} & {'rclpy', 'casadi', 'uav_payload_control'}))")

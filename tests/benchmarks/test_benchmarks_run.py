@@ -13,6 +13,7 @@ from ..conftest import REPO
     ('bench_core.py', {'BENCH_QUICK': '1'}, ['speed-up of the Schur solver', 'x real time', 'controller']),
     ('bench_live.py', {'BENCH_LIVE_SECONDS': '3'}, ['measurement-to-command latency', 'failsafe: first hover']),
     ('bench_analysis.py', {'BENCH_ANALYSIS_SECONDS': '20'}, ['metrics + figures + report', 'with the animation']),
+    ('bench_campaign.py', {'BENCH_QUICK': '1'}, ['simulated s per CPU s', '2 workers', 'campaign of']),
 ])
 def test_each_benchmark_runs_and_prints_its_figures(ros_domain, script, env, expected):
     result = subprocess.run([sys.executable, str(REPO / 'benchmarks' / script)], capture_output=True, text=True,

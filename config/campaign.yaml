@@ -1,0 +1,33 @@
+# The robustness study of the README: uav_payload_campaign config/campaign.yaml --out out/campaign
+# 1,000 Sobol samples of the plant around the controller's and filter's model, flown by each law
+# through a 20 s move (1 m lateral, then 1.5 m back and 0.5 m up), with the default sensor noise.
+scenarios:
+  - number: 1
+    name: lateral_and_climb
+    description: 1 m to the right, then at 10 s 1.5 m back and 0.5 m up
+    duration_s: 20.0
+    initial_state: [0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    setpoints:
+      - {t: 0.0, y: 1.0, z: 2.0}
+      - {t: 10.0, y: -0.5, z: 2.5}
+samples: 1000
+seed: 2026
+sampler: sobol
+batch_size: 50
+variants:
+  hinf: {controller_type: hinf}
+  hinf+integral: {controller_type: hinf, integral_action: true}
+  lqr: {controller_type: lqr}
+  nmpc: {controller_type: nmpc, samples: 40}   # 12 CPU seconds a run: the first 40 samples
+uncertain:
+  payload_mass_ratio: {uniform: [0.5, 1.5]}
+  link_length_ratio: {uniform: [0.8, 1.2]}
+  wind_y_n: {uniform: [0.0, 1.0]}
+success:
+  max_steady_error_m: 0.05      # the mean distance over the last second of each setpoint
+  max_final_swing_rad: 0.05
+limits:
+  y_range_m: [-50.0, 50.0]
+  z_range_m: [-50.0, 50.0]
+  max_theta_rad: 1.5708
+  solver_failure_storm: 25
