@@ -14,11 +14,12 @@ samples: 1000
 seed: 2026
 sampler: sobol
 batch_size: 50
+# step references: the paper's law as published (reference_mode: shaped would fly swing-free moves)
 variants:
-  hinf: {controller_type: hinf}
-  hinf+integral: {controller_type: hinf, integral_action: true}
-  lqr: {controller_type: lqr}
-  nmpc: {controller_type: nmpc, samples: 40}   # 12 CPU seconds a run: the first 40 samples
+  hinf: {controller_type: hinf, reference_mode: step}
+  hinf+integral: {controller_type: hinf, integral_action: true, reference_mode: step}
+  lqr: {controller_type: lqr, reference_mode: step}
+  nmpc: {controller_type: nmpc, reference_mode: step, samples: 40}   # 9 CPU seconds a run: the first 40
 uncertain:
   payload_mass_ratio: {uniform: [0.5, 1.5]}
   link_length_ratio: {uniform: [0.8, 1.2]}

@@ -19,6 +19,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>trajectory_msgs</exec_depend>
   <!-- the recorder imports the message package of every recorded topic (contract.RECORDED_TOPICS) -->
   <exec_depend>python3-yaml</exec_depend>
 

@@ -74,9 +74,10 @@ class Controller(Protocol):
     shaping: ErrorShaping
     failures: int
 
-    def compute(self, xhat, x_d, u_d=None) -> tuple[np.ndarray, ControlStatus]:
+    def compute(self, xhat, x_d, u_d=None, preview=None) -> tuple[np.ndarray, ControlStatus]:
         """The input for the estimate xhat (8,), towards the desired state x_d (8,) with the
-        feedforward input u_d (None: the equilibrium input)."""
+        feedforward input u_d (None: the equilibrium input). preview: None, or a function of time
+        offsets (K,) (s) giving the reference ahead, (x_d (K, 8), u_d (K, m)), for laws that look ahead."""
 
     def reset(self) -> None:
         """Forget the past (last input, gain, integral): after a failsafe."""

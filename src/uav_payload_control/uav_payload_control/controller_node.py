@@ -10,19 +10,23 @@ import math
 
 from geometry_msgs.msg import PointStamped, WrenchStamped
 from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
 
 from uav_payload_core.commands import wrench_from_input
-from uav_payload_core.contract import COMMAND, CONTROLLER_NODE, ESTIMATE, SETPOINT
-from uav_payload_core.layout import state_from_joints
+from uav_payload_core.contract import COMMAND, CONTROLLER_NODE, ESTIMATE, REFERENCE, SETPOINT, TRAJECTORY, \
+    TRAJECTORY_JOINTS
+from uav_payload_core.layout import Y, Z, joint_vectors, state_from_joints
 from uav_payload_core.model import equilibrium_input
 from uav_payload_core.parameters import CONTROLLER_PARAMETERS
 from uav_payload_ros.node_support import (
-    ERROR, OK, QOS_DEPTH, WARN, LoopStats, MessageError, ParameterError, StallGuard, SuiteNode, parse_joint_state,
-    run, set_stamp, stamp_ns, steady_clock,
+    ERROR, OK, QOS_DEPTH, WARN, LoopStats, MessageError, ParameterError, StallGuard, SuiteNode, joint_state,
+    parse_joint_state, run, set_stamp, stamp_ns, steady_clock,
 )
 
-from .base import Controller, hover_target
-from .factory import controller_from_parameters, reconfigure, setpoint_in_envelope
+from .base import Controller
+from .factory import controller_from_parameters, move_limits, reconfigure, reference_from_parameters, \
+    setpoint_in_envelope
+from .reference import TrajectoryError
 
 #: How the log names each law.
 LAW_NAMES = {'hinf': 'H-infinity controller', 'lqr': 'LQR controller (fixed hover gain)',
@@ -37,6 +41,7 @@ class ControllerNode(SuiteNode):
         v = self.values
         try:
             self.controller: Controller = controller_from_parameters(v)
+            self.reference = reference_from_parameters(v)
         except ValueError as exc:
             raise ParameterError(f'{CONTROLLER_NODE}: {exc}') from None
         if not setpoint_in_envelope(v, v['initial_setpoint']):
@@ -44,9 +49,13 @@ class ControllerNode(SuiteNode):
         self.setpoint = tuple(v['initial_setpoint'])
         self.inputs = v['inputs']
         self.hover = equilibrium_input(self.controller.params, self.inputs)
+        self.Ts_ns = int(round(v['Ts'] * 1e9))
         self.pub = self.create_publisher(WrenchStamped, COMMAND.name, QOS_DEPTH)
+        self.reference_pub = self.create_publisher(JointState, REFERENCE.name, QOS_DEPTH)
         self.create_subscription(JointState, ESTIMATE.name, self._on_estimate, QOS_DEPTH)
         self.create_subscription(PointStamped, SETPOINT.name, self._on_setpoint, QOS_DEPTH)
+        self.create_subscription(JointTrajectory, TRAJECTORY.name, self._on_trajectory, QOS_DEPTH)
+        self.trajectories_accepted = 0
         self.on_parameters_change(self._apply)
         self.stats = LoopStats(v['Ts'])
         self.last_estimate_stamp_ns = None
@@ -61,13 +70,15 @@ class ControllerNode(SuiteNode):
         self.create_timer(v['Ts'], self._watch_estimates, clock=steady_clock())
         gains = f", rho = {v['rho']}" if self.controller.kind == 'hinf' else ''
         self.get_logger().info(f"{LAW_NAMES[self.controller.kind]}{gains}, {self.inputs} inputs, "
-                               f'setpoint {self.setpoint}')
+                               f"{v['reference_mode']} references of the {v['reference_target']}, setpoint {self.setpoint}")
 
     def _apply(self, new: dict) -> None:
         if not setpoint_in_envelope(new, self.setpoint):
             raise ValueError('the current setpoint would be outside the new envelope')
         previous = self.controller.kind
+        limits = move_limits(new)  # ValueError rejects the change before anything changed
         self.controller = reconfigure(self.controller, new)  # ValueError (e.g. rho < rho*) rejects the change
+        self.reference.configure(limits, new['reference_mode'], new['reference_target'])
         if self.controller.kind != previous:
             self.get_logger().info(f'now {LAW_NAMES[self.controller.kind]}')
 
@@ -77,9 +88,33 @@ class ControllerNode(SuiteNode):
             self.reject(SETPOINT.name, f'setpoint {sp} is not finite or outside the envelope '
                                         f"y {self.values['setpoint_y_range_m']}, z {self.values['setpoint_z_range_m']}")
             return
-        if sp != self.setpoint:
-            self.get_logger().info(f'new setpoint y = {sp[0]:g} m, z = {sp[1]:g} m')
+        if sp == self.setpoint:
+            return
+        self.get_logger().info(f'new setpoint y = {sp[0]:g} m, z = {sp[1]:g} m')
         self.setpoint = sp
+        if self.reference.started:
+            self.reference.set_setpoint(sp, self._next_step_ns())
+
+    def _next_step_ns(self) -> int:
+        """The step the reference changes at: the one after the last estimate."""
+        return self.last_estimate_stamp_ns + self.Ts_ns
+
+    def _on_trajectory(self, msg: JointTrajectory) -> None:
+        try:
+            times, points, velocities, accelerations = _parse_trajectory(msg)
+            if not self.reference.started:
+                raise TrajectoryError('no state estimate yet')
+            start = self._next_step_ns()
+            if stamp_ns(msg) > start + self.Ts_ns:
+                raise TrajectoryError('a start in the future is not supported: send it when it should start')
+            envelope = (self.values['setpoint_y_range_m'], self.values['setpoint_z_range_m'])
+            self.reference.set_trajectory(times, points, start, envelope=envelope, velocities=velocities,
+                                          accelerations=accelerations)
+        except (MessageError, TrajectoryError) as exc:
+            self.reject(TRAJECTORY.name, f'trajectory refused: {exc}')
+            return
+        self.trajectories_accepted += 1
+        self.get_logger().info(f'following a trajectory of {len(times)} points over {times[-1]:g} s')
 
     def _on_estimate(self, msg: JointState) -> None:
         try:
@@ -96,8 +131,17 @@ class ControllerNode(SuiteNode):
             return
         self.last_estimate_stamp_ns = t_ns
         self.last_estimate_time_ns = self.get_clock().now().nanoseconds
+        xhat = state_from_joints(position, velocity)
+        if not self.reference.started or self.failsafe_active:
+            # from where the vehicle is (at the start, and after a failsafe) to the setpoint
+            self.reference.start((xhat[Y], xhat[Z]), t_ns)
+            self.reference.set_setpoint(self.setpoint, t_ns)
         self.failsafe_active = False
-        u, status = self.controller.compute(state_from_joints(position, velocity), hover_target(self.setpoint))
+        x_d, u_d = self.reference.sample(t_ns)
+        u, status = self.controller.compute(xhat, x_d, u_d,
+                                            preview=lambda offsets: self.reference.preview(t_ns, offsets))
+        ref_position, ref_velocity = joint_vectors(x_d)
+        self.reference_pub.publish(joint_state(t_ns, ref_position, ref_velocity))
         self.last_status = status
         self.saturated_steps += status.saturated
         self.steps += 1
@@ -145,6 +189,9 @@ class ControllerNode(SuiteNode):
             'saturated_steps': self.saturated_steps, 'steps': self.steps,
             'failsafe_commands': self.failsafe_commands,
             'setpoint_y_m': self.setpoint[0], 'setpoint_z_m': self.setpoint[1],
+            'reference_mode': self.values['reference_mode'], 'trajectories_accepted': self.trajectories_accepted,
+            'reference_moving': (self.reference.moving(self.last_estimate_stamp_ns)
+                                 if self.reference.started and self.last_estimate_stamp_ns is not None else False),
         }
         shaping = self.controller.shaping
         if shaping.integral_weights is not None:
@@ -156,6 +203,29 @@ class ControllerNode(SuiteNode):
         if not st.riccati_ok:
             return WARN, f'Riccati solve failed, last good gain in use: {st.error}', values
         return OK, 'controlling', values
+
+
+def _parse_trajectory(msg: JointTrajectory):
+    """(times (n,), points (n, 2), velocities or None, accelerations or None) in (y, z) order; MessageError
+    if the joints are not y and z or a point's lengths do not fit."""
+    names = list(msg.joint_names)
+    if sorted(names) != sorted(TRAJECTORY_JOINTS) or len(names) != len(TRAJECTORY_JOINTS):
+        raise MessageError(f'joint names {names} are not {list(TRAJECTORY_JOINTS)}')
+    if not msg.points:
+        raise MessageError('no points')
+    order = [names.index(n) for n in TRAJECTORY_JOINTS]
+    times, points, velocities, accelerations = [], [], [], []
+    for k, point in enumerate(msg.points):
+        if len(point.positions) != 2:
+            raise MessageError(f'point {k} has {len(point.positions)} positions for 2 joints')
+        times.append(point.time_from_start.sec + 1e-9 * point.time_from_start.nanosec)
+        points.append([point.positions[i] for i in order])
+        for given, store in ((point.velocities, velocities), (point.accelerations, accelerations)):
+            if len(given) not in (0, 2):
+                raise MessageError(f'point {k}: velocities and accelerations need 2 values or none')
+            store.append([given[i] for i in order] if len(given) else None)
+    full = [None if any(v is None for v in store) else store for store in (velocities, accelerations)]
+    return times, points, full[0], full[1]
 
 
 def main(args=None) -> int:

@@ -7,10 +7,13 @@ from typing import Any
 
 import numpy as np
 
+from uav_payload_core.config import physical_params
+
 from .base import Controller
 from .hinf import HinfController
 from .lqr import LqrController
 from .nmpc import NmpcController
+from .reference import MoveLimits, ReferenceGenerator
 
 #: controller_type -> the law.
 CONTROLLER_TYPES: dict[str, type] = {
@@ -39,3 +42,15 @@ def setpoint_in_envelope(values: dict[str, Any], setpoint_yz) -> bool:
     (y_lo, y_hi), (z_lo, z_hi) = values['setpoint_y_range_m'], values['setpoint_z_range_m']
     y, z = float(setpoint_yz[0]), float(setpoint_yz[1])
     return bool(np.isfinite(y) and np.isfinite(z) and y_lo <= y <= y_hi and z_lo <= z <= z_hi)
+
+
+def move_limits(values: dict[str, Any]) -> MoveLimits:
+    """The reference's limits of validated controller values."""
+    return MoveLimits(values['reference_max_speed_m_s'], values['reference_max_acceleration_m_s2'],
+                      values['reference_smoothing_rad_s'])
+
+
+def reference_from_parameters(values: dict[str, Any]) -> ReferenceGenerator:
+    """The reference generator of validated shared + controller values (the controller's model)."""
+    return ReferenceGenerator(physical_params(values), values['inputs'], values['Ts'], move_limits(values),
+                              mode=values['reference_mode'], target=values['reference_target'])

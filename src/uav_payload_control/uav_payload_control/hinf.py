@@ -109,7 +109,7 @@ class HinfController:
         self.gain = self.hover_gain.copy()
         self.shaping.reset()
 
-    def compute(self, xhat, x_d, u_d=None) -> tuple[np.ndarray, ControlStatus]:
+    def compute(self, xhat, x_d, u_d=None, preview=None) -> tuple[np.ndarray, ControlStatus]:
         """The input u for estimate xhat (8,) towards x_d (8,) with feedforward u_d, and this step's status."""
         xv, xd, ud = step_arguments(xhat, x_d, u_d, self.u_ref)
         t0 = time.perf_counter()

@@ -77,7 +77,7 @@ class LqrController:
         """Forget the integral."""
         self.shaping.reset()
 
-    def compute(self, xhat, x_d, u_d=None) -> tuple[np.ndarray, ControlStatus]:
+    def compute(self, xhat, x_d, u_d=None, preview=None) -> tuple[np.ndarray, ControlStatus]:
         """u = u_d - K e for estimate xhat (8,) towards x_d (8,), shaped."""
         xv, xd, ud = step_arguments(xhat, x_d, u_d, self.u_ref)
         t0 = time.perf_counter()

@@ -98,24 +98,25 @@ class NmpcController:
         X = ca.SX.sym('X', n, N + 1)
         U = ca.SX.sym('U', m, N)
         x0 = ca.SX.sym('x0', n)
-        xd = ca.SX.sym('xd', n)
-        ud = ca.SX.sym('ud', m)
+        xd = ca.SX.sym('xd', n, N + 1)  # the reference along the horizon
+        ud = ca.SX.sym('ud', m, N)
         Q = ca.SX.sym('Q', n, n)
         r = ca.SX.sym('r')
         P_f = ca.SX.sym('P_f', n, n)
         cost = 0
         g = [X[:, 0] - x0]
         for k in range(N):
-            e = X[:, k] - xd
-            du = U[:, k] - ud
+            e = X[:, k] - xd[:, k]
+            du = U[:, k] - ud[:, k]
             cost += h * (ca.mtimes([e.T, Q, e]) + r * ca.dot(du, du))
             g.append(step(X[:, k], U[:, k]) - X[:, k + 1])
             if self.inputs != PHYSICAL:
                 g.append(U[0, k] ** 2 + (U[1, k] + self.params.hover_force_n) ** 2)
-        eN = X[:, N] - xd
+        eN = X[:, N] - xd[:, N]
         cost += ca.mtimes([eN.T, P_f, eN])
         variables = ca.vertcat(ca.reshape(X, -1, 1), ca.reshape(U, -1, 1))
-        params = ca.vertcat(x0, xd, ud, ca.reshape(Q, -1, 1), r, ca.reshape(P_f, -1, 1))
+        params = ca.vertcat(x0, ca.reshape(xd, -1, 1), ca.reshape(ud, -1, 1), ca.reshape(Q, -1, 1), r,
+                            ca.reshape(P_f, -1, 1))
         nlp = {'x': variables, 'f': cost, 'g': ca.vertcat(*g), 'p': params}
         options = {'ipopt.print_level': 0, 'print_time': False, 'ipopt.sb': 'yes',
                    'ipopt.max_iter': self.max_iterations, 'ipopt.tol': 1e-6, 'ipopt.warm_start_init_point': 'yes'}
@@ -143,19 +144,25 @@ class NmpcController:
         """Forget the warm start."""
         self._warm = None
 
-    def compute(self, xhat, x_d, u_d=None) -> tuple[np.ndarray, ControlStatus]:
-        """Solve the NMPC problem from xhat (8,) towards x_d (8,) with feedforward u_d; the first input."""
+    def compute(self, xhat, x_d, u_d=None, preview=None) -> tuple[np.ndarray, ControlStatus]:
+        """Solve the NMPC problem from xhat (8,) towards x_d (8,) with feedforward u_d, or along the
+        reference ahead when preview gives it; the first input."""
         xv, xd, ud = step_arguments(xhat, x_d, u_d, self.u_ref)
-        xd = xd.copy()
+        m, N = n_inputs(self.inputs), self.horizon_steps
+        if preview is not None:
+            xs, us = preview(np.arange(N + 1) * self.step_s)
+            xs, us = np.array(xs, dtype=float), np.array(us[:N], dtype=float)
+        else:
+            xs, us = np.tile(xd, (N + 1, 1)), np.tile(ud, (N, 1))
         c = self.shaping.position_error_clamp_m
         if c is not None:  # the same reference clamp as the H-infinity law
-            xd[Y] = xv[Y] + min(c, max(-c, xd[Y] - xv[Y]))
-            xd[Z] = xv[Z] + min(c, max(-c, xd[Z] - xv[Z]))
-        m, N = n_inputs(self.inputs), self.horizon_steps
+            for axis in (Y, Z):
+                xs[:, axis] = xv[axis] + np.clip(xs[:, axis] - xv[axis], -c, c)
         guess = np.concatenate([np.tile(xv, N + 1), np.tile(ud, N)]) if self._warm is None else self._warm
         t0 = time.perf_counter()
         error = ''
-        p = np.concatenate([xv, xd, ud, self.Q.ravel(order='F'), [self.r], self._P_f.ravel(order='F')])
+        p = np.concatenate([xv, xs.T.ravel(order='F'), us.T.ravel(order='F'), self.Q.ravel(order='F'), [self.r],
+                            self._P_f.ravel(order='F')])
         try:
             sol = self._solver(x0=guess, p=p, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg)
             stats = self._solver.stats()
@@ -176,5 +183,5 @@ class NmpcController:
         else:
             self.failures += 1
             self._warm = None
-            u, saturated = self.shaping.saturate(ud - self.hover_gain @ (xv - xd))
+            u, saturated = self.shaping.saturate(ud - self.hover_gain @ (xv - xs[0]))
         return u.copy(), ControlStatus(ok, not ok, self.failures, solve_time, saturated, error)

@@ -173,8 +173,8 @@ _DECODERS = {
     WRENCH_STAMPED: cdr.read_wrench_stamped,
     POINT_STAMPED: cdr.read_point_stamped,
 }
-#: Topic key ('state', 'command', ...) -> the contract's topic.
-_WANTED = {t.key: t for t in SUITE_TOPICS}
+#: Topic key ('state', 'command', ..., 'reference') -> the contract's topic, for those read into arrays.
+_WANTED = {t.key: t for t in SUITE_TOPICS if t.msgtype in _DECODERS}
 
 
 def _decode(msgtype: str, data: bytes):
@@ -205,7 +205,7 @@ def _topic_key(topic: str, msgtype: str) -> str | None:
 
 
 def read_suite_topics(path: str | Path) -> dict[str, object]:
-    """{'state', 'measurement', 'state_estimate', 'command', 'setpoint'} -> series, for those present,
+    """{'state', 'measurement', 'state_estimate', 'command', 'setpoint', 'reference'} -> series, for those present,
     plus 'truncated' -> bool, 'diagnostics' -> records, 'parameter_changes' -> values set on running
     nodes (/parameter_events, changed_parameters only) and 'malformed' -> {topic key: messages skipped
     for bad CDR, wrong joint names or lengths}. Topics are found by name suffix and type, so any

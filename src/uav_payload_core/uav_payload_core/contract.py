@@ -32,17 +32,25 @@ JOINT_STATE = 'sensor_msgs/msg/JointState'
 WRENCH_STAMPED = 'geometry_msgs/msg/WrenchStamped'
 POINT_STAMPED = 'geometry_msgs/msg/PointStamped'
 
+JOINT_TRAJECTORY = 'trajectory_msgs/msg/JointTrajectory'
+
 STATE = Topic('uav_payload/state', JOINT_STATE)
 MEASUREMENT = Topic('uav_payload/measurement', JOINT_STATE)
 ESTIMATE = Topic('uav_payload/state_estimate', JOINT_STATE)
 COMMAND = Topic('uav_payload/command', WRENCH_STAMPED)
 SETPOINT = Topic('uav_payload/setpoint', POINT_STAMPED)
+#: The reference state x_d(t) the controller tracks at each step (the state's layout), from the controller.
+REFERENCE = Topic('uav_payload/reference', JOINT_STATE)
+#: Trajectories for the controller to follow: joint names y, z; positions at time_from_start (you).
+TRAJECTORY = Topic('uav_payload/trajectory', JOINT_TRAJECTORY)
 DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
 CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock')
 PARAMETER_EVENTS = Topic('/parameter_events', 'rcl_interfaces/msg/ParameterEvent')
 
-#: The suite's own data topics, in the order of interfaces.md.
-SUITE_TOPICS: tuple[Topic, ...] = (STATE, MEASUREMENT, ESTIMATE, COMMAND, SETPOINT)
+#: The suite's own data topics: those of interfaces.md, then the reference and the trajectories.
+SUITE_TOPICS: tuple[Topic, ...] = (STATE, MEASUREMENT, ESTIMATE, COMMAND, SETPOINT, REFERENCE, TRAJECTORY)
+#: The joint names of a trajectory.
+TRAJECTORY_JOINTS: tuple[str, ...] = ('y', 'z')
 #: What the recorder writes: the suite's topics, every node's health, parameter changes and the clock.
 RECORDED_TOPICS: tuple[Topic, ...] = SUITE_TOPICS + (DIAGNOSTICS, CLOCK, PARAMETER_EVENTS)
 

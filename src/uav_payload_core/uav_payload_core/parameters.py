@@ -230,6 +230,21 @@ CONTROLLER_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('estimate_timeout_s', 0.05, 's',
               'with no estimate for this long the controller commands a safe hover and reports ERROR',
               low=0.001, high=60.0),
+    ParamSpec('reference_mode', 'shaped', '',
+              "shaped: a new setpoint becomes a smooth move within the limits, with the flat feedforward "
+              "(swing-free transport); step: the setpoint itself at once (the paper's law)", kind='str',
+              choices=('shaped', 'step')),
+    ParamSpec('reference_target', 'uav', '',
+              'what a setpoint or trajectory places: the uav, or the payload (l below the UAV at rest)', kind='str',
+              choices=('uav', 'payload')),
+    ParamSpec('reference_max_speed_m_s', 1.0, 'm/s', 'speed limit of the payload reference', low=0.0, high=20.0,
+              exclusive_low=True),
+    ParamSpec('reference_max_acceleration_m_s2', 0.55, 'm/s^2',
+              'acceleration limit of the payload reference: the swing follows it, about atan(a/g)', low=0.0,
+              high=20.0, exclusive_low=True),
+    ParamSpec('reference_smoothing_rad_s', 10.0, 'rad/s',
+              'corner frequency of the reference filter: higher is quicker, with more roll feedforward', low=0.1,
+              high=100.0),
 )
 
 #: The recorder.

@@ -13,13 +13,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from uav_payload_control.base import hover_target
 from uav_payload_control.batch import BatchHinf, BatchLqr
-from uav_payload_control.factory import controller_from_parameters
+from uav_payload_control.factory import controller_from_parameters, reference_from_parameters
 from uav_payload_control.hinf import HinfController
 from uav_payload_control.lqr import LqrController
 from uav_payload_core.config import SuiteParameters, physical_params
-from uav_payload_core.layout import N_MEASUREMENTS, N_STATES, PHYSICAL, n_inputs
+from uav_payload_core.layout import N_MEASUREMENTS, N_STATES, PHYSICAL, Y, Z, n_inputs
 from uav_payload_core.scenarios import Scenario
 from uav_payload_estimation.batch import BatchHinfFilter
 from uav_payload_estimation.factory import filter_from_parameters
@@ -77,15 +76,17 @@ def fly_batch(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimit
     active = np.arange(n_runs)  # the runs still flying, as indices into runs
     filt = None
     u_filter = None
-    sp = x_d = None
-    u_ref = controller.u_ref
+    sp = None
+    trajectories = list(scenario.trajectories)
+    references = [reference_from_parameters(first.controller) for _ in runs]
+    reference = np.full((n_steps, n_runs, N_STATES), np.nan)
+    Ts_ns = int(round(Ts * 1e9))
     compute_s = 0.0
     setpoints = np.empty((n_steps, 2))
     for k in range(n_steps):
+        t_ns = k * Ts_ns
         setpoint = scenario.setpoint_at(k * Ts)
-        if setpoint != sp:
-            sp, x_d = setpoint, hover_target(setpoint)
-        setpoints[k] = sp
+        setpoints[k] = setpoint
         state[k, active] = plant.x.T
         y = plant.measure()
         measurement[k, active] = y
@@ -95,7 +96,21 @@ def fly_batch(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimit
             filt.predict(u_filter)
         filt.update(y)
         estimate[k, active] = filt.x
-        u, saturated, seconds = law.compute(filt.x, x_d, u_ref)
+        # each run's reference, as its own controller would make it (from its first estimate on)
+        if k == 0:
+            for i, r in enumerate(active):
+                references[r].start((filt.x[i, Y], filt.x[i, Z]), t_ns)
+        if setpoint != sp:
+            sp = setpoint
+            for r in active:
+                references[r].set_setpoint(setpoint, t_ns)
+        while trajectories and trajectories[0].t_s <= k * Ts + 1e-9:
+            change = trajectories.pop(0)
+            for r in active:
+                references[r].set_trajectory(change.times_s, change.points, t_ns)
+        x_d, u_d = (np.array(v) for v in zip(*(references[r].sample(t_ns) for r in active)))
+        reference[k, active] = x_d
+        u, saturated, seconds = law.compute(filt.x, x_d, u_d)
         compute_s += seconds
         command[k, active] = u
         saturated_steps[active] += saturated
@@ -131,5 +146,6 @@ def fly_batch(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimit
                       command=command[:flown[r], r], wrench=[], setpoint=setpoints[:flown[r]],
                       riccati_failures=int(failures[r]), filter_violations=int(violations[r]),
                       saturated_steps=int(saturated_steps[r]), seconds={'controller': per_run_step * flown[r]},
-                      solve_time_s=np.full(flown[r], per_run_step), failure_reason=reasons[r])
+                      solve_time_s=np.full(flown[r], per_run_step), failure_reason=reasons[r],
+                      reference=reference[:flown[r], r])
             for r, (_, sc) in enumerate(runs)]

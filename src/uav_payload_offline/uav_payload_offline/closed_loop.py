@@ -15,12 +15,11 @@ from pathlib import Path
 import numpy as np
 
 from uav_payload_analysis import metrics
-from uav_payload_control.base import hover_target
-from uav_payload_control.factory import controller_from_parameters
+from uav_payload_control.factory import controller_from_parameters, reference_from_parameters
 from uav_payload_core.bag import SuiteBagWriter
 from uav_payload_core.commands import input_from_wrench, wrench_from_input
 from uav_payload_core.config import SuiteParameters, physical_params
-from uav_payload_core.contract import ESTIMATE, MEASUREMENT, STATE
+from uav_payload_core.contract import ESTIMATE, MEASUREMENT, REFERENCE, STATE
 from uav_payload_core.layout import N_MEASUREMENTS, N_STATES, POSITION_INDEX, THETA, VELOCITY_INDEX, Y, Z, n_inputs
 from uav_payload_core.scenarios import Scenario
 from uav_payload_estimation.loop import EstimatorLoop
@@ -73,6 +72,7 @@ class RunResult:
     seconds: dict[str, float] = field(default_factory=dict)  # wall time per component
     solve_time_s: np.ndarray | None = None  # (N,) the controller's own step time (linearise + solve + gain)
     failure_reason: str = ''  # why the run ended early ('' if it flew the whole scenario; see FailureLimits)
+    reference: np.ndarray | None = None  # (N, 8) the reference state x_d the controller tracked
 
 
 def run_closed_loop(suite: SuiteParameters, scenario: Scenario, limits: FailureLimits | None = None) -> RunResult:
@@ -85,20 +85,22 @@ def run_closed_loop(suite: SuiteParameters, scenario: Scenario, limits: FailureL
     n_steps = int(round(scenario.duration_s / Ts)) + 1
     plant = plant_from_parameters(suite.sim, physical_params(suite.sim), x0=scenario.initial_state)
     controller = controller_from_parameters(suite.controller)
+    reference = reference_from_parameters(suite.controller)
     est_params = physical_params(suite.estimator)
     # offline every measurement follows the command of the step before, as in lockstep
     estimator = EstimatorLoop(suite.estimator, wait_for_command=True)
     arrays = {
         'state': np.empty((n_steps, N_STATES)), 'measurement': np.empty((n_steps, N_MEASUREMENTS)),
         'estimate': np.empty((n_steps, N_STATES)), 'command': np.empty((n_steps, n_inputs(inputs))),
-        'setpoint': np.empty((n_steps, 2)),
+        'setpoint': np.empty((n_steps, 2)), 'reference': np.empty((n_steps, N_STATES)),
     }
     wrenches = []
     solve_times = np.empty(n_steps)
     seconds = dict.fromkeys(('plant', 'filter', 'controller'), 0.0)
     saturated = 0
     clock = time.perf_counter
-    sp = x_d = None
+    sp = None
+    trajectories = list(scenario.trajectories)
     failure_reason, consecutive_failures, flown = '', 0, n_steps
     for k in range(n_steps):
         t = k * Ts
@@ -108,10 +110,18 @@ def run_closed_loop(suite: SuiteParameters, scenario: Scenario, limits: FailureL
         t1 = clock()
         (estimate,) = estimator.on_measurement(y, k * Ts_ns)
         t2 = clock()
+        t_ns = k * Ts_ns
+        if k == 0:
+            reference.start((estimate.x[Y], estimate.x[Z]), t_ns)
         setpoint = scenario.setpoint_at(t)
         if setpoint != sp:
-            sp, x_d = setpoint, hover_target(setpoint)
-        u, status = controller.compute(estimate.x, x_d)
+            sp = setpoint
+            reference.set_setpoint(setpoint, t_ns)
+        while trajectories and trajectories[0].t_s <= t + 1e-9:
+            change = trajectories.pop(0)
+            reference.set_trajectory(change.times_s, change.points, t_ns)
+        x_d, u_d = reference.sample(t_ns)
+        u, status = controller.compute(estimate.x, x_d, u_d, preview=lambda offsets: reference.preview(t_ns, offsets))
         saturated += status.saturated
         solve_times[k] = status.solve_time_s
         wrench = wrench_from_input(u, inputs, controller.params)
@@ -131,6 +141,7 @@ def run_closed_loop(suite: SuiteParameters, scenario: Scenario, limits: FailureL
         arrays['estimate'][k] = estimate.x
         arrays['command'][k] = u
         arrays['setpoint'][k] = sp
+        arrays['reference'][k] = x_d
         wrenches.append(wrench)
         if limits is not None:
             consecutive_failures = 0 if status.riccati_ok else consecutive_failures + 1
@@ -163,6 +174,9 @@ def write_run_bag(result: RunResult, path: str | Path, params_file_text: str | N
             xh = result.estimate[k]
             bag.write_joint_state(ESTIMATE, ns, ns, xh[position], xh[velocity])
             bag.write_command(ns, ns, *result.wrench[k])
+            if result.reference is not None:
+                xd = result.reference[k]
+                bag.write_joint_state(REFERENCE, ns, ns, xd[position], xd[velocity])
     return time.perf_counter() - t0
 
 
