@@ -39,12 +39,14 @@ $(BUILD_STAMP): $(EDITABLE_STAMP) $(PKG_SOURCES)
 test: build
 	source $(WS)/install/setup.bash && $(PY) -m pytest -q tests
 
-# DURATION=60 make demo cuts the demo short; HOLD sets the seconds per setpoint.
+# DURATION=60 make demo cuts the demo short; HOLD sets the seconds per setpoint; DEMO_ARGS=--step flies
+# the paper's step setpoints instead of the shaped references.
 DURATION ?= 0
+DEMO_ARGS ?=
 HOLD ?= 8
 demo: build
 	source $(WS)/install/setup.bash && $(PY) -m uav_payload_bringup.demo --params-file config/uav_payload.yaml \
-	  --hold $(HOLD) --duration $(DURATION)
+	  --hold $(HOLD) --duration $(DURATION) $(DEMO_ARGS)
 
 bench: build
 	source $(WS)/install/setup.bash && $(PY) benchmarks/bench_core.py && $(PY) benchmarks/bench_live.py && $(PY) benchmarks/bench_analysis.py \

@@ -11,6 +11,7 @@
     g: 9.81         # m/s^2
     Ts: 0.01        # s, sampling period of every node
     inputs: physical  # physical: [lift force, roll torque]; virtual: the paper's world-frame force
+    marker_rate_hz: 30.0  # Hz, markers for RViz and Foxglove (uav_payload/markers, /tf); 0: none
 
 /**/sim_node:
   ros__parameters:
@@ -52,6 +53,11 @@
     integral_action: false          # true: integral states on the y, z errors (zero steady error)
     integral_weight_diag: [5.0, 5.0]
     integral_limit_m_s: 2.0
+    reference_mode: shaped          # shaped: swing-free moves with feedforward; step: the setpoint at once (the paper)
+    reference_target: uav           # what a setpoint or trajectory places: uav, or payload
+    reference_max_speed_m_s: 1.0
+    reference_max_acceleration_m_s2: 0.5   # the swing follows it: about atan(a / g) = 0.05 rad
+    reference_smoothing_rad_s: 12.0
     initial_setpoint: [0.0, 1.0]
     setpoint_y_range_m: [-100.0, 100.0]
     setpoint_z_range_m: [-100.0, 100.0]

@@ -14,6 +14,7 @@
   <exec_depend>python3-casadi-pip</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <!-- *-pip keys: PyPI packages (requirements.txt pins them) -->
 

@@ -12,6 +12,8 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <!-- tf2_msgs: /tf where it is installed (it has no PyPI wheel); imported by name, checked at run time -->
 
   <test_depend>python3-pytest</test_depend>
 

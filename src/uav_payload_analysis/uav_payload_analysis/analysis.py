@@ -137,6 +137,20 @@ def analyse_topics(topics: dict, period_s: float = 0.01, suite=None) -> dict:
     else:
         out['not_computed'].append('segments (need state, and setpoint messages or the params file)')
 
+    reference: JointSeries | None = topics.get('reference')
+    out['moves'] = []
+    if state is not None and reference is not None and suite is not None:
+        common, i_s, i_r = np.intersect1d(np.round(state.stamp_s * 1e9).astype(np.int64),
+                                          np.round(reference.stamp_s * 1e9).astype(np.int64), return_indices=True)
+        if len(common):
+            # times from the first state (a live bag's log time is the wall clock)
+            out['moves'] = metrics.move_metrics(state.log_s[i_s] - state.log_s[0], state_matrix(state)[i_s],
+                                                state_matrix(reference)[i_r], suite.sim['l'], suite.controller['l'])
+    elif reference is None:
+        out['not_computed'].append('moves (no reference topic: the bag predates references, or is not the suite\'s)')
+    else:
+        out['not_computed'].append('moves (need state and the parameters file for the link length)')
+
     hover = controller_hover_force_n(suite)
     if cmd is not None and len(cmd.stamp_s) > 1:
         u, names = command_inputs(cmd, hover)
@@ -253,6 +267,16 @@ def format_tables(result: dict) -> str:
             lines.append(f"{sp:>18} {_f(s['settling_time_s']):>9} {_f(s['final_error_m'], 100):>13} "
                          f"{_f(s['peak_theta_rad'], 1, '.3f'):>15} {_f(s.get(force_key)):>13} "
                          f"{_f(s.get('peak_roll_torque_nm'), 1, '.3f'):>15}")
+    moves = result.get('moves', [])
+    if moves:
+        lines.append('')
+        lines.append(f"{'move from s':>12} {'to (y, z) m':>16} {'arrival s':>10} {'peak swing':>11} "
+                     f"{'residual swing':>15} {'RMS UAV cm':>11} {'RMS payload cm':>15}")
+        for mv in moves:
+            to = f"({mv['end_yz_m'][0]:.3g}, {mv['end_yz_m'][1]:.3g})"
+            lines.append(f"{mv['start_s']:12.2f} {to:>16} {_f(mv['arrival_s']):>10} {_f(mv['peak_swing_rad'], 1, '.4f'):>11} "
+                         f"{_f(mv['residual_swing_rad'], 1, '.4f'):>15} {_f(mv['tracking_rms_uav_m'], 100):>11} "
+                         f"{_f(mv['tracking_rms_payload_m'], 100):>15}")
     loop = result.get('loop', {})
     if loop.get('topics'):
         lines.append('')

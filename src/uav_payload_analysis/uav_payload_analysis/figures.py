@@ -60,8 +60,13 @@ def _save(fig, path: Path) -> Path:
 
 
 def state_figures(topics: dict, out: Path, t0: float, window=None, prefix: str = '') -> list[Path]:
-    """(a) x1..x4 and (b) x5..x8 against time: setpoint red, true blue, estimate green."""
+    """(a) x1..x4 and (b) x5..x8 against time: setpoint red, reference (what the controller tracked)
+    orange dashed, true blue, estimate green."""
     state, est = topics.get('state'), topics.get('state_estimate')
+    ref = topics.get('reference')
+    xr = state_matrix(ref) if ref is not None else None
+    tr = ref.log_s if ref is not None else None
+    rmask = None if ref is None else (np.ones(len(tr), bool) if window is None else (tr >= window[0]) & (tr < window[1]))
     if state is None:
         return []
     x = state_matrix(state)
@@ -82,6 +87,8 @@ def state_figures(topics: dict, out: Path, t0: float, window=None, prefix: str =
                 _plot(ax, t[mask] - t0, sp[mask, 0 if name == 'y' else 1], 'r-', lw=1.2, label='setpoint')
             else:
                 ax.axhline(0.0, color='r', lw=1.2, label='setpoint')
+            if xr is not None:
+                _plot(ax, tr[rmask] - t0, xr[rmask, k], '--', color='tab:orange', lw=1.1, label='reference')
             _plot(ax, t[mask] - t0, x[mask, k], 'b-', lw=1.0, label='true')
             if xe is not None:
                 _plot(ax, te[emask] - t0, xe[emask, k], 'g--', lw=0.9, label='estimate')

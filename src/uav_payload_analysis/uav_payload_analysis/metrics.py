@@ -133,3 +133,61 @@ def control_metrics(t: np.ndarray, u: np.ndarray, names: tuple[str, ...], satura
     if saturated is not None:
         out['time_saturated_s'] = float(np.sum(dt[saturated[:-1]]))
     return out
+
+
+#: The reference is moving while its UAV speed is above this (m/s) or its payload angle above this (rad).
+MOVING_SPEED_M_S = 1e-4
+MOVING_THETA_RAD = 1e-4
+#: Rests shorter than this (s) do not end a move (a trajectory's end, where the spline hands over to the
+#: filter, is at rest for an instant).
+MOVE_GAP_S = 0.2
+#: Arrival: within this of where the move ends (m), and the swing within this (rad), from then on.
+ARRIVAL_BAND_M = 0.02
+ARRIVAL_SWING_RAD = 0.02
+
+
+def payload_positions(x: np.ndarray, link_m: float) -> np.ndarray:
+    """(N, 2) payload positions of states (N, 8): l along the link from the UAV."""
+    return np.column_stack([x[:, 0] + link_m * np.sin(x[:, 4]), x[:, 2] - link_m * np.cos(x[:, 4])])
+
+
+def move_metrics(t: np.ndarray, x: np.ndarray, x_ref: np.ndarray, plant_link_m: float, model_link_m: float) -> list[dict]:
+    """Per move of the reference (t (N,) s, true states x (N, 8) and reference states x_ref (N, 8) on the
+    same steps): start_s, duration_s, end_yz_m (where the UAV reference ends), arrival_s (from the move's
+    start until the UAV stays within 2 cm of end_yz_m with |theta| <= 0.02 rad; nan if it never does),
+    peak_swing_rad (max |theta| during the move), residual_swing_rad (max |theta| after it, until the
+    next move), tracking_rms_uav_m and tracking_rms_payload_m (RMS distance to the reference during
+    the move: the UAV's, and the payload's at l along the link)."""
+    moving = (np.hypot(x_ref[:, 1], x_ref[:, 3]) > MOVING_SPEED_M_S) | (np.abs(x_ref[:, 4]) > MOVING_THETA_RAD)
+    # fill short rests between moving steps
+    index = np.flatnonzero(moving)
+    for a, b in zip(index[:-1], index[1:]):
+        if b - a > 1 and t[b] - t[a] < MOVE_GAP_S:
+            moving[a:b] = True
+    edges = np.flatnonzero(np.diff(moving.astype(int)))
+    starts = list(edges[moving[edges + 1]] + 1) if len(edges) else []
+    if moving[0]:
+        starts = [0] + starts
+    out = []
+    uav_err = np.hypot(x[:, 0] - x_ref[:, 0], x[:, 2] - x_ref[:, 2])
+    pay_err = np.linalg.norm(payload_positions(x, plant_link_m) - payload_positions(x_ref, model_link_m), axis=1)
+    for i, s in enumerate(starts):
+        rest = np.flatnonzero(~moving[s:])
+        e = s + (rest[0] if len(rest) else len(t) - s)  # first step at rest
+        nxt = starts[i + 1] if i + 1 < len(starts) else len(t)
+        end = x_ref[min(e, len(t) - 1)]
+        during = slice(s, e)
+        window = slice(s, nxt)
+        inside = (np.hypot(x[window, 0] - end[0], x[window, 2] - end[2]) <= ARRIVAL_BAND_M) & \
+            (np.abs(x[window, 4]) <= ARRIVAL_SWING_RAD)
+        arrived = _first_time_staying_within(t[window], inside)
+        out.append({
+            'start_s': float(t[s]), 'duration_s': float(t[min(e, len(t) - 1)] - t[s]),
+            'end_yz_m': [float(end[0]), float(end[2])],
+            'arrival_s': float(arrived - t[s]) if not math.isnan(arrived) else math.nan,
+            'peak_swing_rad': float(np.abs(x[during, 4]).max()) if e > s else math.nan,
+            'residual_swing_rad': float(np.abs(x[e:nxt, 4]).max()) if nxt > e else math.nan,
+            'tracking_rms_uav_m': float(np.sqrt(np.mean(uav_err[during] ** 2))) if e > s else math.nan,
+            'tracking_rms_payload_m': float(np.sqrt(np.mean(pay_err[during] ** 2))) if e > s else math.nan,
+        })
+    return out

@@ -115,6 +115,16 @@ def add_run_sections(report: Report, result: dict) -> None:
             rows.append([f"({s['setpoint_y_m']:g}, {s['setpoint_z_m']:g})"] +
                         [s.get(key) for _, key in SEGMENT_COLUMNS[1:]])
         report.table([c for c, _ in SEGMENT_COLUMNS], rows)
+    if result.get('moves'):
+        report.heading('Moves of the reference')
+        report.text('A move lasts while the reference moves. arrival: from its start until the UAV stays within '
+                    '2 cm of where it ends with the swing within 0.02 rad; swing during and after it; tracking RMS: '
+                    'distance to the reference during the move (the UAV, and the payload at l along the link).')
+        report.table(['start [s]', 'to (y, z) [m]', 'duration [s]', 'arrival [s]', 'peak swing [rad]',
+                      'residual swing [rad]', 'RMS UAV [m]', 'RMS payload [m]'],
+                     [[m['start_s'], f"({m['end_yz_m'][0]:.3g}, {m['end_yz_m'][1]:.3g})", m['duration_s'],
+                       m['arrival_s'], m['peak_swing_rad'], m['residual_swing_rad'], m['tracking_rms_uav_m'],
+                       m['tracking_rms_payload_m']] for m in result['moves']])
     control = result.get('control')
     if control:
         report.heading('Control')

@@ -13,8 +13,8 @@ import time
 from pathlib import Path
 
 from uav_payload_analysis.cli import main as analyze_main
-from uav_payload_core.config import DEFAULT_PARAMS_FILE, DEFAULT_SCENARIOS_FILE, ConfigError
-from uav_payload_core.contract import COMMAND, SETPOINT, STATE, WORLD_FRAME
+from uav_payload_core.config import DEFAULT_PARAMS_FILE, DEFAULT_SCENARIOS_FILE, ConfigError, load_suite_parameters
+from uav_payload_core.contract import COMMAND, CONTROLLER_NODE, SETPOINT, STATE, WORLD_FRAME
 from uav_payload_core.scenarios import load_scenarios
 
 from .launcher import LaunchError, SideNode, Suite, SuiteConfig
@@ -83,12 +83,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--hold', type=float, default=8.0, help='seconds (of the suite clock) per setpoint')
     parser.add_argument('--duration', type=float, default=0.0, help='cut the demo short after this many seconds')
     parser.add_argument('--lockstep', action='store_true', help='simulated time, lockstep (deterministic)')
+    parser.add_argument('--step', action='store_true',
+                        help="step setpoints (the paper's law) instead of the shaped, swing-free references")
     parser.add_argument('--bag-directory', type=Path, default=Path('bags'))
     parser.add_argument('--out', type=Path, default=Path('out/demo'), help='folder for the analysis')
     parser.add_argument('--namespace', default='')
     args = parser.parse_args(argv)
     try:
         schedule = setpoint_schedule(args.scenarios_file)
+        load_suite_parameters(args.params_file)
     except ConfigError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
@@ -102,10 +105,14 @@ def main(argv: list[str] | None = None) -> int:
         stop = True
 
     signal.signal(signal.SIGINT, on_signal)
-    suite = Suite(SuiteConfig(args.params_file.resolve(), args.namespace, args.lockstep, True, args.bag_directory),
-                  log_dir=args.out / 'logs')
-    print(f"demo: {len(schedule)} setpoints, {args.hold:g} s each ({'lockstep' if args.lockstep else 'real time'})"
-          f'; node logs in {args.out / "logs"}')
+    overrides = {CONTROLLER_NODE: {'reference_mode': 'step'}} if args.step else {}
+    suite = Suite(SuiteConfig(args.params_file.resolve(), args.namespace, args.lockstep, True, args.bag_directory,
+                              overrides=overrides), log_dir=args.out / 'logs')
+    flown = 'step' if args.step else load_suite_parameters(args.params_file).controller['reference_mode']
+    mode = ("step setpoints (the paper's law)" if flown == 'step' else
+            "shaped references: swing-free moves with feedforward (--step: the paper's step setpoints)")
+    print(f"demo: {len(schedule)} setpoints, {args.hold:g} s each ({'lockstep' if args.lockstep else 'real time'}), "
+          f'{mode}; node logs in {args.out / "logs"}')
     try:
         suite.start()
     except LaunchError as exc:

@@ -19,7 +19,8 @@ from pathlib import Path
 from uav_payload_core.bag import BagWriteError, SuiteBagWriter
 from uav_payload_core.contract import COMMAND, ESTIMATE, MEASUREMENT, RECORDED_TOPICS, RECORDER_NODE, STATE, Topic
 from uav_payload_core.parameters import RECORDER_PARAMETERS
-from uav_payload_ros.node_support import OK, WARN, ParameterError, SuiteNode, message_class, run, steady_clock
+from uav_payload_ros.node_support import OK, WARN, ParameterError, SuiteNode, message_available, message_class, run, \
+    steady_clock
 
 #: Deep queues: in lockstep the suite may outrun the recorder for a moment, and a full queue drops.
 RECORDER_QUEUE_DEPTH = 2000
@@ -42,17 +43,21 @@ class RecorderNode(SuiteNode):
                 params_text = Path(v['params_file']).read_text()
             except OSError as exc:
                 raise ParameterError(f"{RECORDER_NODE}: parameter 'params_file': {exc}") from None
+        # what this install can subscribe to (tf2_msgs has no PyPI wheel: /tf where it is installed)
+        self.topics = [t for t in RECORDED_TOPICS if message_available(t)]
+        for missing in sorted(set(RECORDED_TOPICS) - set(self.topics), key=lambda t: t.name):
+            self.get_logger().info(f'{missing.msgtype} is not installed: {missing.name} is not recorded')
         # names as remapped and namespaced for this node, so the bag shows what was on the wire
-        self.resolved = {topic: self.resolve_topic_name(topic.name) for topic in RECORDED_TOPICS}
+        self.resolved = {topic: self.resolve_topic_name(topic.name) for topic in self.topics}
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self.bag = SuiteBagWriter(self.path, topics={self.resolved[t]: t.msgtype for t in RECORDED_TOPICS},
+            self.bag = SuiteBagWriter(self.path, topics={self.resolved[t]: t.msgtype for t in self.topics},
                                       params_file_text=params_text, flush=True)
         except (BagWriteError, OSError) as exc:
             raise ParameterError(f'{RECORDER_NODE}: {exc}') from None
         self.counts: dict[str, int] = {}
         self.subscriptions_by_topic = {}
-        for topic in RECORDED_TOPICS:
+        for topic in self.topics:
             if topic != MEASUREMENT:
                 self._subscribe(topic)
         self.closed = False

@@ -18,9 +18,10 @@ from uav_payload_core.contract import COMMAND, CONTROLLER_NODE, ESTIMATE, REFERE
 from uav_payload_core.layout import Y, Z, joint_vectors, state_from_joints
 from uav_payload_core.model import equilibrium_input
 from uav_payload_core.parameters import CONTROLLER_PARAMETERS
+from uav_payload_core import visual
 from uav_payload_ros.node_support import (
-    ERROR, OK, QOS_DEPTH, WARN, LoopStats, MessageError, ParameterError, StallGuard, SuiteNode, joint_state,
-    parse_joint_state, run, set_stamp, stamp_ns, steady_clock,
+    ERROR, OK, QOS_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError, ParameterError, StallGuard, SuiteNode,
+    joint_state, parse_joint_state, run, set_stamp, stamp_ns, steady_clock,
 )
 
 from .base import Controller
@@ -56,6 +57,8 @@ class ControllerNode(SuiteNode):
         self.create_subscription(PointStamped, SETPOINT.name, self._on_setpoint, QOS_DEPTH)
         self.create_subscription(JointTrajectory, TRAJECTORY.name, self._on_trajectory, QOS_DEPTH)
         self.trajectories_accepted = 0
+        # the setpoint and the reference: drawn here, where they are, on the suite's marker topic
+        self.markers = MarkerPublisher(self, v['marker_rate_hz'])
         self.on_parameters_change(self._apply)
         self.stats = LoopStats(v['Ts'])
         self.last_estimate_stamp_ns = None
@@ -79,6 +82,7 @@ class ControllerNode(SuiteNode):
         limits = move_limits(new)  # ValueError rejects the change before anything changed
         self.controller = reconfigure(self.controller, new)  # ValueError (e.g. rho < rho*) rejects the change
         self.reference.configure(limits, new['reference_mode'], new['reference_target'])
+        self.markers.set_rate(new['marker_rate_hz'])
         if self.controller.kind != previous:
             self.get_logger().info(f'now {LAW_NAMES[self.controller.kind]}')
 
@@ -151,6 +155,9 @@ class ControllerNode(SuiteNode):
         self.last_command = self._command(t_ns, u)
         self.pub.publish(self.last_command)
         self.stats.tick()
+        if self.markers.due():  # the command is out: the drawing does not hold it back
+            self.markers.publish([visual.setpoint(self.setpoint)] + visual.reference(x_d, self.controller.params),
+                                 t_ns)
 
     def _command(self, t_ns: int, u) -> WrenchStamped:
         frame, force_y, force_z, torque_x = wrench_from_input(u, self.inputs, self.controller.params)

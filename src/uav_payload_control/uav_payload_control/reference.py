@@ -54,8 +54,8 @@ class MoveLimits:
     corner frequency (rad/s): higher is a sharper, quicker move with larger roll feedforward."""
 
     max_speed_m_s: float = 1.0
-    max_acceleration_m_s2: float = 0.55
-    smoothing_rad_s: float = 10.0
+    max_acceleration_m_s2: float = 0.5
+    smoothing_rad_s: float = 12.0
 
     def __post_init__(self) -> None:
         for name in ('max_speed_m_s', 'max_acceleration_m_s2', 'smoothing_rad_s'):

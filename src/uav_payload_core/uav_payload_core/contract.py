@@ -47,12 +47,17 @@ DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
 CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock')
 PARAMETER_EVENTS = Topic('/parameter_events', 'rcl_interfaces/msg/ParameterEvent')
 
-#: The suite's own data topics: those of interfaces.md, then the reference and the trajectories.
-SUITE_TOPICS: tuple[Topic, ...] = (STATE, MEASUREMENT, ESTIMATE, COMMAND, SETPOINT, REFERENCE, TRAJECTORY)
+#: What RViz and Foxglove draw: the vehicle (sim), the estimate's ghost (estimator), the setpoint and the
+#: reference (controller), each in its own namespaces, at marker_rate_hz.
+MARKERS = Topic('uav_payload/markers', 'visualization_msgs/msg/MarkerArray')
+#: world -> uav_body -> payload, from the sim where tf2_msgs is installed.
+TF = Topic('/tf', 'tf2_msgs/msg/TFMessage')
+#: The suite's own data topics: those of interfaces.md, then the reference, the trajectories and the markers.
+SUITE_TOPICS: tuple[Topic, ...] = (STATE, MEASUREMENT, ESTIMATE, COMMAND, SETPOINT, REFERENCE, TRAJECTORY, MARKERS)
 #: The joint names of a trajectory.
 TRAJECTORY_JOINTS: tuple[str, ...] = ('y', 'z')
 #: What the recorder writes: the suite's topics, every node's health, parameter changes and the clock.
-RECORDED_TOPICS: tuple[Topic, ...] = SUITE_TOPICS + (DIAGNOSTICS, CLOCK, PARAMETER_EVENTS)
+RECORDED_TOPICS: tuple[Topic, ...] = SUITE_TOPICS + (DIAGNOSTICS, CLOCK, PARAMETER_EVENTS, TF)
 
 #: The world frame (z up, REP 103) and the UAV body frame of a physical command.
 WORLD_FRAME = 'world'

@@ -97,6 +97,11 @@ def _accelerations(x, fy: float, fz: float, tau: float, p: Params, sin=math.sin,
     )
 
 
+def payload_position(x, p: Params, sin=math.sin, cos=math.cos) -> tuple[float, float]:
+    """World position (m) of the payload: l along the link from the UAV, (y + l sin theta, z - l cos theta)."""
+    return x[0] + p.l * sin(x[4]), x[2] - p.l * cos(x[4])
+
+
 def payload_velocity(x, p: Params, sin=math.sin, cos=math.cos) -> tuple[float, float]:
     """World velocity (m/s) of the payload at (y + l sin theta, z - l cos theta)."""
     return x[1] + p.l * x[5] * cos(x[4]), x[3] + p.l * x[5] * sin(x[4])

@@ -126,6 +126,9 @@ SHARED_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('inputs', 'physical', '', 'input convention: physical (lift force, roll torque) or '
               "virtual (the paper's world-frame force)", kind='str', choices=('physical', 'virtual'),
               read_only=True),
+    ParamSpec('marker_rate_hz', 30.0, 'Hz',
+              'rate of the markers on uav_payload/markers (and /tf from the sim), published just after a step '
+              'has gone out; 0: none', low=0.0, high=100.0),
 )
 
 #: The plant simulator.
@@ -239,10 +242,10 @@ CONTROLLER_PARAMETERS: tuple[ParamSpec, ...] = (
               choices=('uav', 'payload')),
     ParamSpec('reference_max_speed_m_s', 1.0, 'm/s', 'speed limit of the payload reference', low=0.0, high=20.0,
               exclusive_low=True),
-    ParamSpec('reference_max_acceleration_m_s2', 0.55, 'm/s^2',
+    ParamSpec('reference_max_acceleration_m_s2', 0.5, 'm/s^2',
               'acceleration limit of the payload reference: the swing follows it, about atan(a/g)', low=0.0,
               high=20.0, exclusive_low=True),
-    ParamSpec('reference_smoothing_rad_s', 10.0, 'rad/s',
+    ParamSpec('reference_smoothing_rad_s', 12.0, 'rad/s',
               'corner frequency of the reference filter: higher is quicker, with more roll feedforward', low=0.1,
               high=100.0),
 )

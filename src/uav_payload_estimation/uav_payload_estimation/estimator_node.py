@@ -15,9 +15,10 @@ from uav_payload_core.config import physical_params
 from uav_payload_core.contract import COMMAND, ESTIMATE, ESTIMATOR_NODE, MEASUREMENT
 from uav_payload_core.layout import N_MEASUREMENTS, joint_vectors
 from uav_payload_core.parameters import ESTIMATOR_PARAMETERS
+from uav_payload_core import visual
 from uav_payload_ros.node_support import (
-    ERROR, OK, QOS_DEPTH, WARN, LoopStats, MessageError, ParameterError, StallGuard, SuiteNode, joint_state,
-    parse_joint_state, run, stamp_ns, steady_clock,
+    ERROR, OK, QOS_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError, ParameterError, StallGuard, SuiteNode,
+    joint_state, parse_joint_state, run, stamp_ns, steady_clock,
 )
 
 from .factory import filter_from_parameters
@@ -42,10 +43,16 @@ class EstimatorNode(SuiteNode):
         self.pub = self.create_publisher(JointState, ESTIMATE.name, QOS_DEPTH)
         self.create_subscription(JointState, MEASUREMENT.name, self._on_measurement, QOS_DEPTH)
         self.create_subscription(WrenchStamped, COMMAND.name, self._on_command, QOS_DEPTH)
-        self.on_parameters_change(self.loop.configure)
+        self.on_parameters_change(self._apply)
+        # the estimate's ghost: drawn here, where the estimate is, on the suite's marker topic
+        self.markers = MarkerPublisher(self, v['marker_rate_hz'])
         self.stall_guard = StallGuard(v['Ts'])
         self.create_timer(v['Ts'], self._watch_measurements, clock=steady_clock())
         self.get_logger().info(f"H-infinity Kalman filter, theta = {v['theta']}, {self.inputs} inputs")
+
+    def _apply(self, new: dict) -> None:
+        self.loop.configure(new)
+        self.markers.set_rate(new['marker_rate_hz'])
 
     def _on_command(self, msg: WrenchStamped) -> None:
         try:
@@ -77,6 +84,9 @@ class EstimatorNode(SuiteNode):
         for estimate in estimates:
             position, velocity = joint_vectors(estimate.x)
             self.pub.publish(joint_state(estimate.stamp_ns, position, velocity))
+        if estimates and self.markers.due():
+            last = estimates[-1]
+            self.markers.publish(visual.vehicle(last.x, self.physical, ns='estimate/', alpha=0.3), last.stamp_ns)
 
     def _watch_measurements(self) -> None:
         estimate = self.loop.tick(self.get_clock().now().nanoseconds, self.stall_guard.on_time())

@@ -1,5 +1,7 @@
 """make compare: each controller in both conventions through the six scenarios and the disturbance
-cases, flown by the offline runner, recorded to bags, analysed; one table.
+cases with step setpoints (the paper's law as published), and through the swing-free transport
+cases with shaped references (a 1 m and a 4 m lateral move from hover, a lemniscate of the
+payload), flown by the offline runner, recorded to bags, analysed; one table.
 
     uav_payload_compare [--out out/compare] [--quick]     (or python -m uav_payload_offline.compare)
 """
@@ -21,7 +23,7 @@ from uav_payload_core.bag import BagWriteError
 from uav_payload_core.config import DEFAULT_PARAMS_FILE, DEFAULT_SCENARIOS_FILE, ConfigError, load_suite_parameters, \
     load_yaml, merge_node_overrides, suite_params_text
 from uav_payload_core.contract import CONTROLLER_NODE, SIM_NODE
-from uav_payload_core.scenarios import load_scenarios
+from uav_payload_core.scenarios import Scenario, SetpointChange, TrajectoryChange, lemniscate, load_scenarios
 
 from .closed_loop import run_closed_loop, write_run_bag
 
@@ -30,6 +32,21 @@ CONTROLLERS = {
     'hinf+integral': {'controller_type': 'hinf', 'integral_action': True},
     'lqr': {'controller_type': 'lqr'},
     'nmpc': {'controller_type': 'nmpc'},
+}
+#: The step references of the paper for the nominal and disturbance columns.
+STEP = {'reference_mode': 'step'}
+_HOVER_1M = (0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+#: name -> (scenario, controller overrides): the swing-free transport cases, shaped references
+SHAPED = {
+    # from a settled hover: the estimator's start-up transient swings the payload for its first 2 s
+    '1 m move': (Scenario(101, 'move_1m', '1 m lateral move from hover at (0, 1)', 10.0, _HOVER_1M,
+                          (SetpointChange(0.0, 0.0, 1.0), SetpointChange(3.0, 1.0, 1.0))), {}),
+    '4 m move': (Scenario(102, 'move_4m', '4 m lateral move from hover at (0, 1)', 14.0, _HOVER_1M,
+                          (SetpointChange(0.0, 0.0, 1.0), SetpointChange(3.0, 4.0, 1.0))), {}),
+    'lemniscate': (Scenario(103, 'lemniscate', 'a lemniscate of the payload, 2 m x 1 m, period 10 s',
+                            26.0, (0.0, 0.0, 1.8, 0.0, 0.0, 0.0, 0.0, 0.0), (SetpointChange(0.0, 0.0, 1.0),),
+                            (TrajectoryChange(2.0, *lemniscate(2.0, 1.0, 10.0, 2, (0.0, 1.0), 3.0)),)),
+                   {'reference_target': 'payload', 'reference_max_acceleration_m_s2': 1.0}),
 }
 #: name -> (scenario, sim overrides): the disturbance cases
 CASES = {
@@ -52,6 +69,29 @@ def fly(params: Path, inputs: str, scenario, bag: Path) -> dict:
                            'p99': float(np.percentile(result.solve_time_s, 99) * 1e3)}
     metrics['failed_solves'] = result.riccati_failures
     return metrics
+
+
+def shaped_metrics(result, scenario: Scenario, suite) -> dict:
+    """A transport case's figures, from the move's start on (the second setpoint, or the trajectory's
+    start): arrival (within 2 cm of the last setpoint and 0.02 rad, from then on), peak swing and peak
+    |tau| (N m) for a move; RMS payload distance to the reference (cm) and peak swing for a trajectory."""
+    from uav_payload_analysis import metrics as m
+
+    t, x = result.t, result.state
+    if scenario.trajectories:
+        change = scenario.trajectories[0]
+        window = (t >= change.t_s) & (t <= change.t_s + change.times_s[-1])
+        error = np.linalg.norm(m.payload_positions(x[window], suite.sim['l'])
+                               - m.payload_positions(result.reference[window], suite.controller['l']), axis=1)
+        return {'RMS payload cm': 100 * float(np.sqrt(np.mean(error ** 2))),
+                'peak swing rad': float(np.abs(x[window, 4]).max())}
+    start = scenario.setpoints[-1]
+    after = t >= start.t_s
+    inside = (np.hypot(x[after, 0] - start.y_m, x[after, 2] - start.z_m) <= m.ARRIVAL_BAND_M) & \
+        (np.abs(x[after, 4]) <= m.ARRIVAL_SWING_RAD)
+    arrived = m._first_time_staying_within(t[after], inside)
+    return {'arrival s': arrived - start.t_s, 'peak swing rad': float(np.abs(x[after, 4]).max()),
+            'peak tau N m': float(np.abs(result.command[after, -1]).max())}
 
 
 def _max(values):
@@ -88,7 +128,7 @@ def _campaign(argv: list[str] | None) -> int:
             if folder.exists():
                 shutil.rmtree(folder)  # this campaign's own bags from an earlier run: fly them again
             folder.mkdir()
-            nominal_params = params_file(base, overrides, {}, folder / 'params.yaml')
+            nominal_params = params_file(base, {**overrides, **STEP}, {}, folder / 'params.yaml')
             runs = [fly(nominal_params, inputs, scenarios[n], folder / f'scenario{n}') for n in nominal]
             segs = [s for r in runs for s in r['segments']]
             row = {
@@ -106,10 +146,18 @@ def _campaign(argv: list[str] | None) -> int:
                 'failed solves': sum(r['failed_solves'] for r in runs),
             }
             for case, (number, sim) in CASES.items():
-                case_params = params_file(base, overrides, sim, folder / f'params_{number}_{len(sim)}.yaml')
+                case_params = params_file(base, {**overrides, **STEP}, sim, folder / f'params_{number}_{len(sim)}.yaml')
                 bag = folder / ('case_' + case.split()[0] + case.split()[1])
                 r = fly(case_params, inputs, scenarios[number], bag)
                 row[f'{case}: steady error cm'] = 100 * _max(s['steady_state_error_m'] for s in r['segments'])
+            for case, (scenario, shaped) in SHAPED.items():
+                case_params = params_file(base, {**overrides, **shaped}, {}, folder / f'params_{scenario.name}.yaml')
+                suite = load_suite_parameters(case_params, inputs)
+                result = run_closed_loop(suite, scenario)
+                write_run_bag(result, folder / f'shaped_{scenario.name}', suite_params_text(case_params, inputs))
+                prefix = f'shaped {case}'
+                for key, value in shaped_metrics(result, scenario, suite).items():
+                    row[f'{prefix}: {key}'] = value
             rows.append(row)
             print(f"{label:24s} " + '  '.join(f'{k} {v:.3g}' for k, v in row.items() if k != 'controller'),
                   flush=True)

@@ -25,9 +25,10 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
-from uav_payload_core.contract import DIAGNOSTICS, Topic
+from uav_payload_core.contract import DIAGNOSTICS, MARKERS, TF, Topic
 from uav_payload_core.layout import JOINT_NAMES, N_MEASUREMENTS
 from uav_payload_core.parameters import SHARED_PARAMETERS, ParameterError, ParamSpec
+from uav_payload_core.visual import MessageTypes, Shape, Transform, marker_array, tf_message
 
 QOS_DEPTH = 10
 SHUTDOWN_REPORT_S = 5.0  # s: a node still cleaning up after this long dumps its threads' stacks
@@ -41,9 +42,61 @@ class MessageError(ValueError):
 
 
 def message_class(topic: Topic) -> type:
-    """The rclpy message class of a contract topic ('sensor_msgs/msg/JointState' -> JointState)."""
-    package, kind, name = topic.msgtype.split('/')
+    """The rclpy message class of a contract topic ('sensor_msgs/msg/JointState' -> JointState);
+    ImportError if its package is not installed (tf2_msgs has no wheel on PyPI)."""
+    return _message_class(topic.msgtype)
+
+
+def _message_class(msgtype: str) -> type:
+    package, kind, name = msgtype.split('/')
     return getattr(importlib.import_module(f'{package}.{kind}'), name)
+
+
+def message_available(topic: Topic) -> bool:
+    """True if the topic's message package is installed."""
+    try:
+        message_class(topic)
+    except ImportError:
+        return False
+    return True
+
+
+ROS_TYPES = MessageTypes(_message_class, bytes)
+
+
+class MarkerPublisher:
+    """A node's markers (and, for the sim, /tf) at marker_rate_hz: published just after the node's
+    step has gone out, when a marker period has passed, so they never hold a step back."""
+
+    def __init__(self, node: Node, rate_hz: float, *, with_tf: bool = False) -> None:
+        self.node = node
+        self.period_s = 1.0 / rate_hz if rate_hz > 0.0 else math.inf
+        self.last = -math.inf
+        self.published = 0
+        self.pub = node.create_publisher(message_class(MARKERS), MARKERS.name, QOS_DEPTH)
+        self.tf_pub = None
+        if with_tf:
+            if message_available(TF):
+                self.tf_pub = node.create_publisher(message_class(TF), TF.name, QOS_DEPTH)
+            else:
+                node.get_logger().info('tf2_msgs is not installed (no wheel on PyPI): no /tf, the markers are drawn')
+
+    def set_rate(self, rate_hz: float) -> None:
+        self.period_s = 1.0 / rate_hz if rate_hz > 0.0 else math.inf
+
+    def due(self) -> bool:
+        """True (once) when a marker period has passed since the last markers."""
+        now = time.monotonic()
+        if now - self.last < self.period_s:
+            return False
+        self.last = now
+        return True
+
+    def publish(self, shapes: list[Shape], stamp_ns: int, frames: list[Transform] | None = None) -> None:
+        self.pub.publish(marker_array(shapes, stamp_ns, ROS_TYPES))
+        if frames and self.tf_pub is not None:
+            self.tf_pub.publish(tf_message(frames, stamp_ns, ROS_TYPES))
+        self.published += 1
 
 
 def steady_clock() -> Clock:

@@ -20,8 +20,11 @@ from uav_payload_core.contract import CLOCK, COMMAND, MEASUREMENT, SIM_NODE, STA
 from uav_payload_core.layout import joint_vectors
 from uav_payload_core.model import equilibrium_input
 from uav_payload_core.parameters import SIM_PARAMETERS
+from uav_payload_core import visual
+from uav_payload_core.model import payload_position
 from uav_payload_ros.node_support import (
-    ERROR, OK, QOS_DEPTH, WARN, LoopStats, ParameterError, SuiteNode, joint_state, run, stamp_ns, steady_clock,
+    ERROR, OK, QOS_DEPTH, WARN, LoopStats, MarkerPublisher, ParameterError, SuiteNode, joint_state, run, stamp_ns,
+    steady_clock,
 )
 
 from .plant import disturbance_from_parameters, plant_from_parameters
@@ -50,6 +53,9 @@ class SimNode(SuiteNode):
         self.create_subscription(WrenchStamped, COMMAND.name, self._on_command, QOS_DEPTH)
         self.on_parameters_change(self._apply)
         self.stats = LoopStats(v['Ts'])
+        self.markers = MarkerPublisher(self, v['marker_rate_hz'], with_tf=True)
+        self.trail = visual.TrailBuffer()
+        self.last_command_wall = None
         self.commands_received = 0
         self.last_command_stamp_ns = -1
         self.lockstep_resends = 0
@@ -69,6 +75,7 @@ class SimNode(SuiteNode):
         self.get_logger().info(f"{self.inputs} plant, {v['time_mode']} at Ts = {v['Ts']} s")
 
     def _apply(self, new: dict) -> None:
+        self.markers.set_rate(new['marker_rate_hz'])
         self.plant.sensor_noise_std = np.asarray(new['sensor_noise_std'], dtype=float)
         self.plant.sensor_bias = np.asarray(new['sensor_bias'], dtype=float)
         self.plant.disturbance = disturbance_from_parameters(new)
@@ -86,6 +93,21 @@ class SimNode(SuiteNode):
         self.state_pub.publish(joint_state(t_ns, position, velocity))
         self.meas_pub.publish(joint_state(t_ns, self.plant.measure()))
         self.stats.tick()
+        if self.markers.due():  # the step is out: the drawing does not hold it back
+            self._draw(t_ns)
+
+    def _draw(self, t_ns: int) -> None:
+        x, params = self.plant.x, self.plant.params
+        self.trail.add(payload_position(x, params))
+        shapes = visual.vehicle(x, params) + [visual.trail(self.trail.points),
+                                              visual.label(x, self.plant.t, self._command_status())]
+        self.markers.publish(shapes, t_ns, visual.transforms(x, params))
+
+    def _command_status(self) -> str:
+        if self.last_command_wall is None:
+            return 'no command yet'
+        silent = time.monotonic() - self.last_command_wall
+        return 'commands ok' if silent < 0.1 else f'no command for {silent:.1f} s'
 
     def _advance(self) -> None:
         try:
@@ -108,6 +130,7 @@ class SimNode(SuiteNode):
             self.reject(COMMAND.name, 'stamp went backwards')
             return
         self.last_command_stamp_ns = t_ns
+        self.last_command_wall = time.monotonic()
         self.u = u
         self.commands_received += 1
         if self.lockstep and self.started and t_ns == self._step_stamp_ns():
@@ -174,7 +197,7 @@ class SimNode(SuiteNode):
             'loop_rate_hz': rate, 'target_rate_hz': 1.0 / self.values['Ts'], 'step': self.plant.k,
             'sim_time_s': self.plant.t, 'deadline_misses': self.stats.deadline_misses,
             'max_period_ms': 1e3 * self.stats.max_period_s, 'commands_received': self.commands_received,
-            'time_mode': self.values['time_mode'],
+            'time_mode': self.values['time_mode'], 'markers_published': self.markers.published,
         }
         if self.lockstep:
             values.update(lockstep_resends=self.lockstep_resends, lockstep_timeouts=self.lockstep_timeouts)

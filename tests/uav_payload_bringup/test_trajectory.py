@@ -1,0 +1,64 @@
+"""Trajectories through the live node suite: one sent by topic is tracked (read back from the bag),
+a bad one is refused, counted in /diagnostics, and the running reference is kept."""
+
+import numpy as np
+from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticArray
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from uav_payload_core.bagread import read_suite_topics
+from uav_payload_core.contract import TRAJECTORY
+from uav_payload_core.scenarios import lemniscate
+
+from .test_suite import publish_setpoint, sim_time_reaches, wait_for_commands
+
+
+def trajectory(times, points, names=('y', 'z')):
+    msg = JointTrajectory()
+    msg.joint_names = list(names)
+    for t, (y, z) in zip(times, points):
+        point = JointTrajectoryPoint()
+        point.positions = [y, z] if names[0] == 'y' else [z, y]
+        point.time_from_start = Duration(sec=int(t), nanosec=int(round((t % 1) * 1e9)))
+        msg.points.append(point)
+    return msg
+
+
+def test_a_trajectory_by_topic_is_tracked_and_a_bad_one_refused(ros_node, start_suite):
+    suite = start_suite(lockstep=True, name='trajectory',
+                        extra={'controller_node': {'reference_target': 'payload',
+                                                   'reference_max_acceleration_m_s2': 1.0}})
+    wait_for_commands(ros_node)
+    publish_setpoint(ros_node, 0.0, 1.0)  # the payload 1 m up: the UAV at 1.8 m
+    assert sim_time_reaches(ros_node, 3.0, 60.0)
+    diagnostics = {}
+    ros_node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: diagnostics.update(
+        {s.name: {kv.key: kv.value for kv in s.values} for s in m.status}), 50)
+    pub = ros_node.create_publisher(JointTrajectory, TRAJECTORY.name, 10)
+    assert ros_node.spin_until(lambda: pub.get_subscription_count() >= 2, 30.0)  # the controller, the recorder
+    # refused: a point 30 m away in 1 s (over the limits); the joint names z, y in any order are fine
+    pub.publish(trajectory([1.0], [(30.0, 1.0)], names=('z', 'y')))
+    times, points = lemniscate(2.0, 1.0, 10.0, 1, (0.0, 1.0), 3.0)  # 0.84 m/s^2 at most
+    ros_node.spin_for(0.5)
+    pub.publish(trajectory(times, points))
+    assert sim_time_reaches(ros_node, 3.5 + times[-1] + 3.0, 120.0)
+
+    def controller():
+        return next((v for k, v in diagnostics.items() if k.endswith('controller_node')), {})
+
+    assert ros_node.spin_until(lambda: controller().get('trajectories_accepted') == '1', 10.0)
+    assert int(controller()['rejected uav_payload/trajectory']) == 1
+    codes = suite.stop()
+    assert all(c == 0 for c in codes.values()), codes
+    topics = read_suite_topics(suite.bag_path)
+    ref, state = topics['reference'], topics['state']
+    common, i_s, i_r = np.intersect1d(np.round(state.stamp_s, 6), np.round(ref.stamp_s, 6), return_indices=True)
+    x, xr = state.states()[i_s], ref.states()[i_r]
+    payload = np.column_stack([x[:, 0] + 0.8 * np.sin(x[:, 4]), x[:, 2] - 0.8 * np.cos(x[:, 4])])
+    payload_ref = np.column_stack([xr[:, 0] + 0.8 * np.sin(xr[:, 4]), xr[:, 2] - 0.8 * np.cos(xr[:, 4])])
+    moving = np.hypot(xr[:, 1], xr[:, 3]) > 1e-3
+    assert moving.sum() * 0.01 > times[-1] - 1.0  # the figure was flown, not refused
+    rms = np.sqrt(np.mean(np.sum((payload[moving] - payload_ref[moving]) ** 2, axis=1)))
+    assert rms < 0.02
+    # the reference passed through the points: y spans the figure's width
+    assert payload_ref[moving, 0].max() > 0.95 and payload_ref[moving, 0].min() < -0.95
