@@ -15,7 +15,7 @@ from uav_payload_bringup.demo import User
 from uav_payload_bringup.launcher import Suite, SuiteConfig
 from uav_payload_core.config import DEFAULT_PARAMS_FILE as PARAMS
 from uav_payload_core.config import load_suite_parameters, physical_params
-from uav_payload_core.contract import COMMAND, ESTIMATOR_NODE
+from uav_payload_core.contract import COMMAND, CONTROLLER_NODE, ESTIMATOR_NODE, MARKERS, SIM_NODE
 
 
 def cpu_seconds(pid: int) -> float:
@@ -44,44 +44,52 @@ def failsafe_reaction_ms(suite: Suite, user: User) -> float | None:
     return None
 
 
-def main() -> int:
-    seconds = float(os.environ.get('BENCH_LIVE_SECONDS', '60'))
-    with tempfile.TemporaryDirectory() as tmp:
-        suite = Suite(SuiteConfig(PARAMS, bag_directory=Path(tmp)),
-                      log_dir=Path(tmp) / 'logs')
-        suite.start()
-        user = User('')
-        try:
-            if not user.wait_ready(60.0, lambda: not suite.dead()):
-                print(f'error: the suite did not come up: {suite.dead()}', file=sys.stderr)
-                return 1
-            cpu0 = {n: cpu_seconds(p.pid) for n, p in suite.processes.items()}
-            t0 = time.monotonic()
-            targets = [(1.0, 2.0), (-1.0, 2.5), (0.0, 1.5)]
-            k = 0
-            while time.monotonic() - t0 < seconds:
-                user.publish(*targets[k % len(targets)])
-                k += 1
-                user.spin_for(min(10.0, seconds - (time.monotonic() - t0)))
-            wall = time.monotonic() - t0
-            cpu = {n: (cpu_seconds(p.pid) - cpu0[n]) / wall for n, p in suite.processes.items()}
-        finally:
-            user.close()
-            suite.stop()
-        result = analyse_bag(suite.bag_path)
-        # the failsafe in a suite of its own, so that its hover tail stays out of the loop figures
-        failsafe_suite = Suite(SuiteConfig(PARAMS, record=False),
-                               log_dir=Path(tmp) / 'logs_failsafe')
-        failsafe_suite.start()
-        user = User('')
-        try:
-            ready = user.wait_ready(60.0, lambda: not failsafe_suite.dead(), setpoint_listeners=1)
-            failsafe_ms = failsafe_reaction_ms(failsafe_suite, user) if ready else None
-        finally:
-            user.close()
-            failsafe_suite.stop()
+def marker_rates(bag: Path) -> dict[str, float]:
+    """Markers per second of each source in a bag (the sim's vehicle, the estimator's ghost, the controller's)."""
+    from rosbags.typesys import Stores, get_typestore
+
+    from uav_payload_core.bagread import iter_messages
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    times: dict[str, list[float]] = {}
+    _, messages = iter_messages(bag)
+    for raw in messages:
+        if raw.topic.endswith(MARKERS.name):
+            namespaces = {m.ns for m in store.deserialize_cdr(raw.data, raw.msgtype).markers}
+            source = 'sim' if 'uav' in namespaces else 'estimator' if 'estimate/uav' in namespaces else 'controller'
+            times.setdefault(source, []).append(raw.log_ns * 1e-9)
+    return {k: (len(v) - 1) / (v[-1] - v[0]) for k, v in times.items() if len(v) > 1}
+
+
+def live_run(tmp: Path, name: str, seconds: float, overrides: dict) -> tuple[dict, dict, float, Path]:
+    """The suite in real time for `seconds`, setpoints changed by topic: (analysis, CPU share per process,
+    wall seconds, bag)."""
+    suite = Suite(SuiteConfig(PARAMS, bag_directory=tmp, bag_name=name, overrides=overrides),
+                  log_dir=tmp / f'logs_{name}')
+    suite.start()
+    user = User('')
+    try:
+        if not user.wait_ready(60.0, lambda: not suite.dead()):
+            raise SystemExit(f'error: the suite did not come up: {suite.dead()}')
+        cpu0 = {n: cpu_seconds(p.pid) for n, p in suite.processes.items()}
+        t0 = time.monotonic()
+        targets = [(1.0, 2.0), (-1.0, 2.5), (0.0, 1.5)]
+        k = 0
+        while time.monotonic() - t0 < seconds:
+            user.publish(*targets[k % len(targets)])
+            k += 1
+            user.spin_for(min(10.0, seconds - (time.monotonic() - t0)))
+        wall = time.monotonic() - t0
+        cpu = {n: (cpu_seconds(p.pid) - cpu0[n]) / wall for n, p in suite.processes.items()}
+    finally:
+        user.close()
+        suite.stop()
+    return analyse_bag(suite.bag_path), cpu, wall, suite.bag_path
+
+
+def print_loop(title: str, result: dict, cpu: dict) -> None:
     loop = result['loop']
-    print(f'== live suite, real time, {wall:.0f} s, 4 processes (sim, estimator, controller, recorder) ==')
+    print(title)
     for name, m in loop['topics'].items():
         print(f"  {name:15s} rate {m['rate_hz']:6.2f} Hz  period p50 {m['period_ms']['p50']:5.2f} ms  "
               f"jitter p99 {m['jitter_ms']['p99']:5.2f} ms  max period {m['period_ms']['max']:6.1f} ms  "
@@ -92,6 +100,30 @@ def main() -> int:
         if 'deadline_misses' in d:
             print(f"  {name}: deadline misses {d['deadline_misses']}, max period {d.get('max_period_ms', 'n/a')} ms")
     print('  CPU per process: ' + ', '.join(f'{n} {100 * c:.1f} %' for n, c in cpu.items()))
+
+
+def main() -> int:
+    seconds = float(os.environ.get('BENCH_LIVE_SECONDS', '60'))
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        on, cpu_on, wall, bag_on = live_run(tmp, 'markers_on', seconds, {})
+        rates = marker_rates(bag_on)
+        off, cpu_off, _, _ = live_run(tmp, 'markers_off', seconds, {name: {'marker_rate_hz': 0.0} for name in
+                                                                       (SIM_NODE, ESTIMATOR_NODE, CONTROLLER_NODE)})
+        # the failsafe in a suite of its own, so that its hover tail stays out of the loop figures
+        failsafe_suite = Suite(SuiteConfig(PARAMS, record=False), log_dir=tmp / 'logs_failsafe')
+        failsafe_suite.start()
+        user = User('')
+        try:
+            ready = user.wait_ready(60.0, lambda: not failsafe_suite.dead(), setpoint_listeners=1)
+            failsafe_ms = failsafe_reaction_ms(failsafe_suite, user) if ready else None
+        finally:
+            user.close()
+            failsafe_suite.stop()
+    print_loop(f'== live suite, real time, {wall:.0f} s, 4 processes (sim, estimator, controller, recorder), '
+               f'markers at 30 Hz ==', on, cpu_on)
+    print('  markers per second: ' + ', '.join(f'{k} {v:.1f}' for k, v in sorted(rates.items())))
+    print_loop('== the same without markers (marker_rate_hz 0) ==', off, cpu_off)
     print(f'  failsafe: first hover command {failsafe_ms:.1f} ms after the estimator was killed '
           f'(estimate_timeout_s 50 ms)' if failsafe_ms is not None else '  failsafe: no hover command within 5 s')
     return 0

@@ -58,7 +58,7 @@ def animate(topics: dict, path: Path, *, link_length_m: float = 0.8, fps: int = 
     target, = ax.plot([], [], 'rx', ms=10, mew=2, label='setpoint')
     clock = ax.text(0.02, 0.95, '', transform=ax.transAxes, va='top')
     ax.legend(loc='upper right', fontsize=8)
-    ax.set_title(f'UAV and payload, {speed:g}x speed')
+    ax.set_title(f'UAV and payload, {speed:.2g}x speed')  # 2.9x, not 2.94537x
 
     def draw(i: int):
         c, s = math.cos(phi[i]), math.sin(phi[i])

@@ -1,6 +1,7 @@
 """uav_payload_analyze: metrics, paper-style figures, an animation and a report of recorded runs.
 
     uav_payload_analyze BAG [BAG ...] --out DIR
+    uav_payload_analyze BAG --view OUT.mcap        # a view bag for Foxglove (with or without --out)
 
 One bag: DIR/metrics.json, DIR/figures/*.png, DIR/animation.gif, DIR/report.md and report.html.
 Several bags (e.g. two input conventions, two payload masses): the same for each in DIR/<label>/,
@@ -98,9 +99,21 @@ def analyse_one(bag: Path, out: Path, args) -> tuple[dict, dict]:
     for path in fig_paths:
         report.image(path, path.stem.replace('_', ' '))
     if anim:
-        report.image(Path(anim['path']), f"animation, {anim['speed']:.3g}x speed, {anim['frames']} frames")
+        report.image(Path(anim['path']), f"animation, {anim['speed']:.2g}x speed, {anim['frames']} frames")
     result['report'] = [str(p) for p in report.write(out)]
     return result, topics
+
+
+def write_view_of(bag: Path, out: Path) -> dict:
+    """The view bag of a bag, drawn with the models of its params file (the defaults without one)."""
+    from uav_payload_core.config import physical_params
+
+    from .view import write_view
+
+    suite, _ = bag_parameters(bag)
+    if suite is None:
+        return write_view(bag, out)
+    return write_view(bag, out, physical_params(suite.sim), physical_params(suite.controller))
 
 
 def _json_default(value):
@@ -115,7 +128,9 @@ def main(argv: list[str] | None = None) -> int:
                                      epilog='\n\n'.join(__doc__.split('\n\n')[1:]),
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('bags', nargs='+', type=Path, help='bag folders (or .mcap files)')
-    parser.add_argument('--out', type=Path, required=True, help='folder for metrics, figures and report')
+    parser.add_argument('--out', type=Path, default=None, help='folder for metrics, figures and report')
+    parser.add_argument('--view', type=Path, default=None,
+                        help='write a view bag (MCAP) for Foxglove: the bag, /tf and the markers at 30 Hz (one bag)')
     parser.add_argument('--labels', default=None, help='comma-separated names of the bags (default: folder names)')
     parser.add_argument('--period', type=float, default=None,
                         help='sampling period Ts in s (default: from the params file in the bag, else 0.01)')
@@ -127,6 +142,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--export', action='store_true', help='write each topic as CSV (and aligned.csv)')
     parser.add_argument('--parquet', action='store_true', help='also write Parquet (needs pyarrow)')
     args = parser.parse_args(argv)
+    if args.out is None and args.view is None:
+        parser.error('give --out (the analysis), --view (a view bag), or both')
+    if args.view is not None:
+        if len(args.bags) != 1:
+            print('error: --view takes one bag', file=sys.stderr)
+            return 2
+        try:
+            view = write_view_of(args.bags[0], args.view)
+        except BagReadError as exc:
+            print(f'error: {exc}', file=sys.stderr)
+            return 2
+        print(f"view: {Path(view['path']).resolve()} ({view['messages']} messages, {view['generated']} of them /tf and "
+              f"markers)" + (f"; left out, unknown types: {', '.join(view['skipped_topics'])}" if view['skipped_topics']
+                             else ''))
+        if args.out is None:
+            return 0
     labels = args.labels.split(',') if args.labels else [b.name or str(b) for b in args.bags]
     if len(labels) != len(args.bags) or len(set(labels)) != len(labels):
         print('error: --labels must name every bag once, uniquely', file=sys.stderr)

@@ -206,7 +206,7 @@ def _topic_key(topic: str, msgtype: str) -> str | None:
 
 def read_suite_topics(path: str | Path) -> dict[str, object]:
     """{'state', 'measurement', 'state_estimate', 'command', 'setpoint', 'reference'} -> series, for those present,
-    plus 'truncated' -> bool, 'diagnostics' -> records, 'parameter_changes' -> values set on running
+    plus 'truncated' -> bool, 'topic_names' -> {key: the topic's name in the bag}, 'diagnostics' -> records, 'parameter_changes' -> values set on running
     nodes (/parameter_events, changed_parameters only) and 'malformed' -> {topic key: messages skipped
     for bad CDR, wrong joint names or lengths}. Topics are found by name suffix and type, so any
     namespace works. Non-finite values are kept (the analysis counts them)."""
@@ -217,6 +217,7 @@ def read_suite_topics(path: str | Path) -> dict[str, object]:
     parameter_changes: list[ParameterChange] = []
     malformed: dict[str, int] = {}
     keys: dict[tuple[str, str], str | None] = {}
+    topic_names: dict[str, str] = {}
     truncated, messages = iter_messages(path)
     for raw in messages:
         if raw.msgtype == DIAGNOSTICS.msgtype:
@@ -228,6 +229,8 @@ def read_suite_topics(path: str | Path) -> dict[str, object]:
         tk = (raw.topic, raw.msgtype)
         if tk not in keys:
             keys[tk] = _topic_key(raw.topic, raw.msgtype)
+            if keys[tk] is not None:
+                topic_names.setdefault(keys[tk], raw.topic)
         key = keys[tk]
         if key is None:
             continue
@@ -261,7 +264,7 @@ def read_suite_topics(path: str | Path) -> dict[str, object]:
             cols[2].append(position)
             cols[3].append(velocity)
     out: dict[str, object] = {'truncated': truncated, 'diagnostics': diagnostics, 'malformed': malformed,
-                              'parameter_changes': parameter_changes}
+                              'parameter_changes': parameter_changes, 'topic_names': topic_names}
     for key, (stamps, logs, positions, velocities) in joints.items():
         # a topic carries velocities (state, estimate) or not (measurement): the majority decides
         width = 4 if 2 * sum(1 for v in velocities if v) > len(velocities) else 0

@@ -71,7 +71,7 @@ class MarkerPublisher:
     def __init__(self, node: Node, rate_hz: float, *, with_tf: bool = False) -> None:
         self.node = node
         self.period_s = 1.0 / rate_hz if rate_hz > 0.0 else math.inf
-        self.last = -math.inf
+        self.next_due = -math.inf
         self.published = 0
         self.pub = node.create_publisher(message_class(MARKERS), MARKERS.name, QOS_DEPTH)
         self.tf_pub = None
@@ -82,14 +82,18 @@ class MarkerPublisher:
                 node.get_logger().info('tf2_msgs is not installed (no wheel on PyPI): no /tf, the markers are drawn')
 
     def set_rate(self, rate_hz: float) -> None:
-        self.period_s = 1.0 / rate_hz if rate_hz > 0.0 else math.inf
+        period = 1.0 / rate_hz if rate_hz > 0.0 else math.inf
+        if period != self.period_s:
+            self.period_s, self.next_due = period, -math.inf
 
     def due(self) -> bool:
-        """True (once) when a marker period has passed since the last markers."""
+        """True (once a period) when the markers are due: on a fixed grid, so that steps every Ts give the
+        rate on average (a period counted from each publication would round up to whole steps)."""
         now = time.monotonic()
-        if now - self.last < self.period_s:
+        if now < self.next_due:
             return False
-        self.last = now
+        self.next_due = max(self.next_due + self.period_s, now - self.period_s) if self.next_due > -math.inf \
+            else now + self.period_s
         return True
 
     def publish(self, shapes: list[Shape], stamp_ns: int, frames: list[Transform] | None = None) -> None:
