@@ -14,6 +14,7 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-pil</exec_depend>
   <exec_depend>python3-pyarrow-pip</exec_depend>
+  <exec_depend>python3-mcap-pip</exec_depend>
   <!-- *-pip keys: PyPI packages (requirements.txt pins them) -->
 
   <test_depend>python3-pytest</test_depend>
