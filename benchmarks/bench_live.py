@@ -10,12 +10,14 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 from uav_payload_analysis.analysis import analyse_bag
 from uav_payload_bringup.demo import User
 from uav_payload_bringup.launcher import Suite, SuiteConfig
 from uav_payload_core.config import DEFAULT_PARAMS_FILE as PARAMS
 from uav_payload_core.config import load_suite_parameters, physical_params
-from uav_payload_core.contract import COMMAND, CONTROLLER_NODE, ESTIMATOR_NODE, MARKERS, SIM_NODE
+from uav_payload_core.contract import COMMAND, CONTROLLER_NODE, ESTIMATOR_NODE, MARKERS, MEASUREMENT, SIM_NODE
 
 
 def cpu_seconds(pid: int) -> float:
@@ -61,16 +63,44 @@ def marker_rates(bag: Path) -> dict[str, float]:
     return {k: (len(v) - 1) / (v[-1] - v[0]) for k, v in times.items() if len(v) > 1}
 
 
-def live_run(tmp: Path, name: str, seconds: float, overrides: dict) -> tuple[dict, dict, float, Path]:
+class Probe:
+    """A subscriber of the measurements and the commands that takes the middleware's receive time of
+    each (message info), so that the latency is the wire's and the nodes', not a recorder's queue."""
+
+    def __init__(self, user: User) -> None:
+        from geometry_msgs.msg import WrenchStamped
+        from sensor_msgs.msg import JointState
+
+        from uav_payload_core import cdr
+
+        self.latency_ms: list[float] = []
+        self.measurement_ms: list[float] = []
+        self.active = False
+
+        def on_command(data, info):
+            if self.active:
+                self.latency_ms.append(1e-6 * (info['received_timestamp'] - cdr.read_wrench_stamped(data)[0]))
+
+        def on_measurement(data, info):
+            if self.active:
+                self.measurement_ms.append(1e-6 * (info['received_timestamp'] - cdr.read_joint_state(data)[0]))
+
+        user.node.create_subscription(WrenchStamped, COMMAND.name, on_command, 100, raw=True)
+        user.node.create_subscription(JointState, MEASUREMENT.name, on_measurement, 100, raw=True)
+
+
+def live_run(tmp: Path, name: str, seconds: float, overrides: dict, *, composed: bool = False):
     """The suite in real time for `seconds`, setpoints changed by topic: (analysis, CPU share per process,
-    wall seconds, bag)."""
-    suite = Suite(SuiteConfig(PARAMS, bag_directory=tmp, bag_name=name, overrides=overrides),
+    wall seconds, bag, probe)."""
+    suite = Suite(SuiteConfig(PARAMS, bag_directory=tmp, bag_name=name, overrides=overrides, composed=composed),
                   log_dir=tmp / f'logs_{name}')
     suite.start()
     user = User('')
+    probe = Probe(user)
     try:
         if not user.wait_ready(60.0, lambda: not suite.dead()):
             raise SystemExit(f'error: the suite did not come up: {suite.dead()}')
+        probe.active = True
         cpu0 = {n: cpu_seconds(p.pid) for n, p in suite.processes.items()}
         t0 = time.monotonic()
         targets = [(1.0, 2.0), (-1.0, 2.5), (0.0, 1.5)]
@@ -84,18 +114,30 @@ def live_run(tmp: Path, name: str, seconds: float, overrides: dict) -> tuple[dic
     finally:
         user.close()
         suite.stop()
-    return analyse_bag(suite.bag_path), cpu, wall, suite.bag_path
+    return analyse_bag(suite.bag_path), cpu, wall, suite.bag_path, probe
 
 
-def print_loop(title: str, result: dict, cpu: dict) -> None:
+def print_loop(title: str, result: dict, cpu: dict, probe: Probe) -> None:
     loop = result['loop']
     print(title)
+    lat = np.array(probe.latency_ms)
+    meas = np.array(probe.measurement_ms)
+    print(f'  measurement-to-command latency at a subscriber (receive time - stamp): p50 {np.percentile(lat, 50):.2f} ms, '
+          f'p99 {np.percentile(lat, 99):.2f} ms, max {lat.max():.1f} ms ({len(lat)} commands); the measurement '
+          f'itself arrives p50 {np.percentile(meas, 50):.2f} ms, p99 {np.percentile(meas, 99):.2f} ms after its step')
+    steps = loop['topics']['command']['count']
+    misses = {name.split(': ')[-1]: int(d['deadline_misses']) for name, d in loop['diagnostics_last'].items()
+              if 'deadline_misses' in d}
+    worst = max(misses.values()) if misses else 0
+    print(f'  deadline misses per node: ' + ', '.join(f'{k} {v}' for k, v in sorted(misses.items()))
+          + f' in {steps} steps (worst {100 * worst / max(steps, 1):.2f} % of steps)')
     for name, m in loop['topics'].items():
         print(f"  {name:15s} rate {m['rate_hz']:6.2f} Hz  period p50 {m['period_ms']['p50']:5.2f} ms  "
               f"jitter p99 {m['jitter_ms']['p99']:5.2f} ms  max period {m['period_ms']['max']:6.1f} ms  "
               f"gaps {m['gaps']}  missed steps {m['missed_steps']}")
     lat = loop['measurement_to_command_latency_ms']
-    print(f"  measurement-to-command latency p50 {lat['p50']:.2f} ms, p99 {lat['p99']:.2f} ms, max {lat['max']:.1f} ms")
+    print(f"  at the recorder (its callback's time - stamp): p50 {lat['p50']:.2f} ms, p99 {lat['p99']:.2f} ms, "
+          f"max {lat['max']:.1f} ms")
     for name, d in sorted(loop['diagnostics_last'].items()):
         if 'deadline_misses' in d:
             print(f"  {name}: deadline misses {d['deadline_misses']}, max period {d.get('max_period_ms', 'n/a')} ms")
@@ -106,10 +148,11 @@ def main() -> int:
     seconds = float(os.environ.get('BENCH_LIVE_SECONDS', '60'))
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        on, cpu_on, wall, bag_on = live_run(tmp, 'markers_on', seconds, {})
+        on, cpu_on, wall, bag_on, probe_on = live_run(tmp, 'markers_on', seconds, {})
         rates = marker_rates(bag_on)
-        off, cpu_off, _, _ = live_run(tmp, 'markers_off', seconds, {name: {'marker_rate_hz': 0.0} for name in
-                                                                       (SIM_NODE, ESTIMATOR_NODE, CONTROLLER_NODE)})
+        off, cpu_off, _, _, probe_off = live_run(tmp, 'markers_off', seconds, {
+            name: {'marker_rate_hz': 0.0} for name in (SIM_NODE, ESTIMATOR_NODE, CONTROLLER_NODE)})
+        composed, cpu_composed, _, _, probe_composed = live_run(tmp, 'composed', seconds, {}, composed=True)
         # the failsafe in a suite of its own, so that its hover tail stays out of the loop figures
         failsafe_suite = Suite(SuiteConfig(PARAMS, record=False), log_dir=tmp / 'logs_failsafe')
         failsafe_suite.start()
@@ -121,9 +164,11 @@ def main() -> int:
             user.close()
             failsafe_suite.stop()
     print_loop(f'== live suite, real time, {wall:.0f} s, 4 processes (sim, estimator, controller, recorder), '
-               f'markers at 30 Hz ==', on, cpu_on)
+               f'markers at 30 Hz ==', on, cpu_on, probe_on)
     print('  markers per second: ' + ', '.join(f'{k} {v:.1f}' for k, v in sorted(rates.items())))
-    print_loop('== the same without markers (marker_rate_hz 0) ==', off, cpu_off)
+    print_loop('== the same without markers (marker_rate_hz 0) ==', off, cpu_off, probe_off)
+    print_loop('== composed: sim, estimator and controller in one process on one executor (recorder apart), '
+               'markers at 30 Hz ==', composed, cpu_composed, probe_composed)
     print(f'  failsafe: first hover command {failsafe_ms:.1f} ms after the estimator was killed '
           f'(estimate_timeout_s 50 ms)' if failsafe_ms is not None else '  failsafe: no hover command within 5 s')
     return 0

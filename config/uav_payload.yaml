@@ -11,6 +11,7 @@
     g: 9.81         # m/s^2
     Ts: 0.01        # s, sampling period of every node
     inputs: physical  # physical: [lift force, roll torque]; virtual: the paper's world-frame force
+    executor: events  # events: rclpy's EventsExecutor (less CPU a callback); single: the SingleThreadedExecutor
     marker_rate_hz: 30.0  # Hz, markers for RViz and Foxglove (uav_payload/markers, /tf); 0: none
 
 /**/sim_node:

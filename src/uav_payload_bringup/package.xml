@@ -9,6 +9,9 @@
 
   <exec_depend>uav_payload_core</exec_depend>
   <exec_depend>uav_payload_ros</exec_depend>
+  <exec_depend>uav_payload_sim</exec_depend>
+  <exec_depend>uav_payload_estimation</exec_depend>
+  <exec_depend>uav_payload_control</exec_depend>
   <exec_depend>uav_payload_analysis</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>ament_index_python</exec_depend>

@@ -25,6 +25,7 @@ setup(
             'recorder_node = uav_payload_bringup.recorder_node:main',
             'launch_suite = uav_payload_bringup.launcher:main',
             'demo = uav_payload_bringup.demo:main',
+            'composed_suite = uav_payload_bringup.composed:main',
         ],
     },
 )

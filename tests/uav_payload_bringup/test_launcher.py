@@ -95,7 +95,7 @@ def test_sigusr1_makes_a_node_dump_its_stacks_and_carry_on(ros_domain, tmp_path)
             time.sleep(1.0)
             assert proc.poll() is None  # still running
             text = log.read_text()
-            assert 'most recent call first' in text and 'in spin' in text
+            assert 'most recent call first' in text and 'in run_nodes' in text
         finally:
             proc.send_signal(signal.SIGINT)
             assert proc.wait(timeout=20) == 0

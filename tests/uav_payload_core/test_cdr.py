@@ -58,3 +58,18 @@ def test_fast_cdr_decoders_agree_with_rosbags(rng):
         7, 'world', (0.0, 1.0, 2.0, 3.0, 0.0, 0.0))
     with pytest.raises(ValueError):
         cdr.read_joint_state(b'\x00\x01\x00\x00' + b'\xff' * 20)
+
+
+def test_the_marker_array_writer_agrees_with_rosbags_byte_for_byte(params):
+    from uav_payload_analysis.view import ROSBAGS_TYPES
+    from uav_payload_core import visual
+
+    x = [0.3, 0.1, 1.2, 0.0, -0.2, 0.4, 0.1, 0.0]
+    for shapes in (visual.vehicle(x, params) + [visual.trail([(0.1 * k, 1.0) for k in range(7)]),
+                                                visual.label(x, 3.25, 'commands ok')],
+                   visual.vehicle(x, params, ns='estimate/', alpha=0.3),
+                   [visual.setpoint((1.0, 2.0))] + visual.reference(x, params), []):
+        for stamp in (0, 1797238319091234567):
+            expected = STORE.serialize_cdr(visual.marker_array(shapes, stamp, ROSBAGS_TYPES),
+                                           'visualization_msgs/msg/MarkerArray')
+            assert cdr.marker_array(shapes, stamp, 'world') == bytes(expected)

@@ -28,6 +28,8 @@ from uav_payload_core.contract import CONTROLLER_NODE, ESTIMATOR_NODE, RECORDER_
 from .overrides import SUITE_NODES, node_overrides
 
 NODES = SUITE_NODES
+#: The executable of the composed suite (sim, estimator and controller in one process).
+COMPOSED_PROCESS = 'composed_suite'
 STOP_TIMEOUT_S = 10.0
 
 
@@ -66,6 +68,7 @@ class SuiteConfig:
     bag_directory: Path = Path('bags')
     bag_name: str = ''
     overrides: dict[str, dict] = field(default_factory=dict)  # node name -> parameters to set
+    composed: bool = False  # the sim, the estimator and the controller in one process (composed_suite)
 
     def node_overrides(self) -> dict[str, dict]:
         """What the launcher sets per node, on top of the params file: the suite's settings
@@ -128,8 +131,13 @@ class Suite:
         for package, executable in NODES:
             if executable == RECORDER_NODE and not self.config.record:
                 continue
+            if self.config.composed and executable != RECORDER_NODE:
+                continue
             commands.append((executable, [str(executable_path(package, executable)),
                                           *self.config.ros_args(executable, overrides_file)]))
+        if self.config.composed:
+            commands.append((COMPOSED_PROCESS, [str(executable_path('uav_payload_bringup', COMPOSED_PROCESS)),
+                                                *self.config.ros_args(COMPOSED_PROCESS, overrides_file)]))
         for executable, cmd in commands:
             out = None
             if self.log_dir is not None:
@@ -147,7 +155,8 @@ class Suite:
         """SIGINT to every node and wait: the sim first (no step without its command), the recorder
         last (the bag gets everything); returns exit codes."""
         self.stopping = True
-        order = [n for n in (SIM_NODE, CONTROLLER_NODE, ESTIMATOR_NODE, RECORDER_NODE) if n in self.processes]
+        order = [n for n in (SIM_NODE, COMPOSED_PROCESS, CONTROLLER_NODE, ESTIMATOR_NODE, RECORDER_NODE)
+                 if n in self.processes]
         codes = {}
         for group in (order[:1], order[1:-1], order[-1:]) if len(order) > 2 else ([n] for n in order):
             for name in group:
@@ -254,12 +263,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--bag-name', default='')
     parser.add_argument('--duration', type=float, default=0.0, help='stop after this many seconds (0: Ctrl-C)')
     parser.add_argument('--log-dir', type=Path, default=None, help="write each node's output to a file here")
+    parser.add_argument('--composed', action='store_true',
+                        help='the sim, the estimator and the controller in one process on one executor')
     args = parser.parse_args(argv)
     if not args.params_file.is_file():
         print(f'error: no parameters file {args.params_file}', file=sys.stderr)
         return 2
     config = SuiteConfig(args.params_file.resolve(), args.namespace, args.lockstep, not args.no_record,
-                         args.bag_directory, args.bag_name)
+                         args.bag_directory, args.bag_name, composed=args.composed)
     suite = Suite(config, args.log_dir)
     interrupted = False
 

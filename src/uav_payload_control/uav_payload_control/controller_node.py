@@ -18,10 +18,10 @@ from uav_payload_core.contract import COMMAND, CONTROLLER_NODE, ESTIMATE, REFERE
 from uav_payload_core.layout import Y, Z, joint_vectors, state_from_joints
 from uav_payload_core.model import equilibrium_input
 from uav_payload_core.parameters import CONTROLLER_PARAMETERS
-from uav_payload_core import visual
+from uav_payload_core import cdr, visual
 from uav_payload_ros.node_support import (
-    ERROR, OK, QOS_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError, ParameterError, StallGuard, SuiteNode,
-    joint_state, parse_joint_state, run, set_stamp, stamp_ns, steady_clock,
+    ERROR, OK, QOS_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError, ParameterError, SuiteNode, Watchdog,
+    read_joint_state, run, stamp_ns,
 )
 
 from .base import Controller
@@ -53,7 +53,8 @@ class ControllerNode(SuiteNode):
         self.Ts_ns = int(round(v['Ts'] * 1e9))
         self.pub = self.create_publisher(WrenchStamped, COMMAND.name, QOS_DEPTH)
         self.reference_pub = self.create_publisher(JointState, REFERENCE.name, QOS_DEPTH)
-        self.create_subscription(JointState, ESTIMATE.name, self._on_estimate, QOS_DEPTH)
+        # raw: decoded by the project's CDR reader, not into a Python message
+        self.create_subscription(JointState, ESTIMATE.name, self._on_estimate, QOS_DEPTH, raw=True)
         self.create_subscription(PointStamped, SETPOINT.name, self._on_setpoint, QOS_DEPTH)
         self.create_subscription(JointTrajectory, TRAJECTORY.name, self._on_trajectory, QOS_DEPTH)
         self.trajectories_accepted = 0
@@ -69,8 +70,8 @@ class ControllerNode(SuiteNode):
         self.failsafe_active = False
         self.saturated_steps = 0
         self.steps = 0
-        self.stall_guard = StallGuard(v['Ts'])
-        self.create_timer(v['Ts'], self._watch_estimates, clock=steady_clock())
+        # asleep while estimates come; after estimate_timeout_s without one, a hover command every Ts
+        self.watchdog = Watchdog(self, v['estimate_timeout_s'], v['Ts'], self._watch_estimates, late_s=3.0 * v['Ts'])
         gains = f", rho = {v['rho']}" if self.controller.kind == 'hinf' else ''
         self.get_logger().info(f"{LAW_NAMES[self.controller.kind]}{gains}, {self.inputs} inputs, "
                                f"{v['reference_mode']} references of the {v['reference_target']}, setpoint {self.setpoint}")
@@ -83,6 +84,8 @@ class ControllerNode(SuiteNode):
         self.controller = reconfigure(self.controller, new)  # ValueError (e.g. rho < rho*) rejects the change
         self.reference.configure(limits, new['reference_mode'], new['reference_target'])
         self.markers.set_rate(new['marker_rate_hz'])
+        if new['estimate_timeout_s'] != self.values['estimate_timeout_s']:
+            self.watchdog.set_timeout(new['estimate_timeout_s'])
         if self.controller.kind != previous:
             self.get_logger().info(f'now {LAW_NAMES[self.controller.kind]}')
 
@@ -120,13 +123,13 @@ class ControllerNode(SuiteNode):
         self.trajectories_accepted += 1
         self.get_logger().info(f'following a trajectory of {len(times)} points over {times[-1]:g} s')
 
-    def _on_estimate(self, msg: JointState) -> None:
+    def _on_estimate(self, data: bytes) -> None:
         try:
-            position, velocity = parse_joint_state(msg, with_velocity=True)
+            t_ns, position, velocity = read_joint_state(data, with_velocity=True)
         except MessageError as exc:
             self.reject(ESTIMATE.name, str(exc))
             return
-        t_ns = stamp_ns(msg)
+        self.watchdog.kick()
         if t_ns == self.last_estimate_stamp_ns and self.last_command is not None:
             self.pub.publish(self.last_command)  # a repeated step (lockstep re-send): same answer
             return
@@ -145,7 +148,7 @@ class ControllerNode(SuiteNode):
         u, status = self.controller.compute(xhat, x_d, u_d,
                                             preview=lambda offsets: self.reference.preview(t_ns, offsets))
         ref_position, ref_velocity = joint_vectors(x_d)
-        self.reference_pub.publish(joint_state(t_ns, ref_position, ref_velocity))
+        self.reference_pub.publish(cdr.joint_state(t_ns, ref_position, ref_velocity))
         self.last_status = status
         self.saturated_steps += status.saturated
         self.steps += 1
@@ -159,16 +162,11 @@ class ControllerNode(SuiteNode):
             self.markers.publish([visual.setpoint(self.setpoint)] + visual.reference(x_d, self.controller.params),
                                  t_ns)
 
-    def _command(self, t_ns: int, u) -> WrenchStamped:
-        frame, force_y, force_z, torque_x = wrench_from_input(u, self.inputs, self.controller.params)
-        msg = WrenchStamped()
-        set_stamp(msg.header, t_ns)
-        msg.header.frame_id = frame
-        msg.wrench.force.y, msg.wrench.force.z, msg.wrench.torque.x = force_y, force_z, torque_x
-        return msg
+    def _command(self, t_ns: int, u) -> bytes:
+        """The serialized WrenchStamped of an input (the project's CDR)."""
+        return cdr.wrench_stamped(t_ns, *wrench_from_input(u, self.inputs, self.controller.params))
 
-    def _watch_estimates(self) -> None:
-        on_time = self.stall_guard.on_time()
+    def _watch_estimates(self, on_time: bool) -> None:
         if self.last_estimate_time_ns is None:
             return  # nothing to hold yet; the plant starts at rest
         now_ns = self.get_clock().now().nanoseconds

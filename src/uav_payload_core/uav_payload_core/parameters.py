@@ -126,6 +126,9 @@ SHARED_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('inputs', 'physical', '', 'input convention: physical (lift force, roll torque) or '
               "virtual (the paper's world-frame force)", kind='str', choices=('physical', 'virtual'),
               read_only=True),
+    ParamSpec('executor', 'events', '',
+              "the node's executor: events, rclpy's EventsExecutor (less CPU a callback), or single, the "
+              'SingleThreadedExecutor', kind='str', choices=('events', 'single'), read_only=True),
     ParamSpec('marker_rate_hz', 30.0, 'Hz',
               'rate of the markers on uav_payload/markers (and /tf from the sim), published just after a step '
               'has gone out; 0: none', low=0.0, high=100.0),

@@ -15,10 +15,10 @@ from uav_payload_core.config import physical_params
 from uav_payload_core.contract import COMMAND, ESTIMATE, ESTIMATOR_NODE, MEASUREMENT
 from uav_payload_core.layout import N_MEASUREMENTS, joint_vectors
 from uav_payload_core.parameters import ESTIMATOR_PARAMETERS
-from uav_payload_core import visual
+from uav_payload_core import cdr, visual
 from uav_payload_ros.node_support import (
-    ERROR, OK, QOS_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError, ParameterError, StallGuard, SuiteNode,
-    joint_state, parse_joint_state, run, stamp_ns, steady_clock,
+    ERROR, OK, QOS_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError, ParameterError, SuiteNode, Watchdog,
+    read_joint_state, read_wrench_stamped, run,
 )
 
 from .factory import filter_from_parameters
@@ -41,36 +41,38 @@ class EstimatorNode(SuiteNode):
         self.loop = EstimatorLoop(v, wait_for_command=bool(self.get_parameter('use_sim_time').value))
         self.stats = LoopStats(v['Ts'])
         self.pub = self.create_publisher(JointState, ESTIMATE.name, QOS_DEPTH)
-        self.create_subscription(JointState, MEASUREMENT.name, self._on_measurement, QOS_DEPTH)
-        self.create_subscription(WrenchStamped, COMMAND.name, self._on_command, QOS_DEPTH)
+        # raw: decoded by the project's CDR reader, not into Python messages
+        self.create_subscription(JointState, MEASUREMENT.name, self._on_measurement, QOS_DEPTH, raw=True)
+        self.create_subscription(WrenchStamped, COMMAND.name, self._on_command, QOS_DEPTH, raw=True)
         self.on_parameters_change(self._apply)
         # the estimate's ghost: drawn here, where the estimate is, on the suite's marker topic
         self.markers = MarkerPublisher(self, v['marker_rate_hz'])
-        self.stall_guard = StallGuard(v['Ts'])
-        self.create_timer(v['Ts'], self._watch_measurements, clock=steady_clock())
+        # asleep while measurements come; after 1.5 Ts without one, predicts through the gap every Ts
+        self.watchdog = Watchdog(self, 1.5 * v['Ts'], v['Ts'], self._watch_measurements, late_s=3.0 * v['Ts'])
         self.get_logger().info(f"H-infinity Kalman filter, theta = {v['theta']}, {self.inputs} inputs")
 
     def _apply(self, new: dict) -> None:
         self.loop.configure(new)
         self.markers.set_rate(new['marker_rate_hz'])
 
-    def _on_command(self, msg: WrenchStamped) -> None:
+    def _on_command(self, data: bytes) -> None:
         try:
-            u = input_from_wrench(msg.header.frame_id, msg.wrench.force.y, msg.wrench.force.z,
-                                  msg.wrench.torque.x, self.inputs, self.physical)
-        except CommandError as exc:
+            t_ns, frame, (_, fy, fz, tx, _, _) = read_wrench_stamped(data)
+            u = input_from_wrench(frame, fy, fz, tx, self.inputs, self.physical)
+        except (CommandError, MessageError) as exc:
             self.reject(COMMAND.name, str(exc))
             return
-        released = self.loop.on_command(u, stamp_ns(msg))
+        released = self.loop.on_command(u, t_ns)
         if released:
             self.stats.tick()  # a measurement that waited for this command is processed now
         self._publish(released)
 
-    def _on_measurement(self, msg: JointState) -> None:
+    def _on_measurement(self, data: bytes) -> None:
+        self.watchdog.kick()
         try:
-            y, _ = parse_joint_state(msg, with_velocity=False)
+            t_ns, y, _ = read_joint_state(data, with_velocity=False)
             restarts = self.loop.restarts
-            estimates = self.loop.on_measurement(y, stamp_ns(msg), self.get_clock().now().nanoseconds)
+            estimates = self.loop.on_measurement(y, t_ns, self.get_clock().now().nanoseconds)
         except (MessageError, StampError) as exc:
             self.reject(MEASUREMENT.name, str(exc))
             return
@@ -83,13 +85,13 @@ class EstimatorNode(SuiteNode):
     def _publish(self, estimates: list[Estimate]) -> None:
         for estimate in estimates:
             position, velocity = joint_vectors(estimate.x)
-            self.pub.publish(joint_state(estimate.stamp_ns, position, velocity))
+            self.pub.publish(cdr.joint_state(estimate.stamp_ns, position, velocity))
         if estimates and self.markers.due():
             last = estimates[-1]
             self.markers.publish(visual.vehicle(last.x, self.physical, ns='estimate/', alpha=0.3), last.stamp_ns)
 
-    def _watch_measurements(self) -> None:
-        estimate = self.loop.tick(self.get_clock().now().nanoseconds, self.stall_guard.on_time())
+    def _watch_measurements(self, on_time: bool) -> None:
+        estimate = self.loop.tick(self.get_clock().now().nanoseconds, on_time)
         if estimate is not None:
             self._publish([estimate])
 

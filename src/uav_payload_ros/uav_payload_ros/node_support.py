@@ -9,6 +9,7 @@ import faulthandler
 import importlib
 import math
 import signal
+import struct
 import sys
 import time
 from collections.abc import Callable, Iterable
@@ -25,10 +26,11 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
-from uav_payload_core.contract import DIAGNOSTICS, MARKERS, TF, Topic
+from uav_payload_core import cdr
+from uav_payload_core.contract import DIAGNOSTICS, MARKERS, TF, WORLD_FRAME, Topic
 from uav_payload_core.layout import JOINT_NAMES, N_MEASUREMENTS
 from uav_payload_core.parameters import SHARED_PARAMETERS, ParameterError, ParamSpec
-from uav_payload_core.visual import MessageTypes, Shape, Transform, marker_array, tf_message
+from uav_payload_core.visual import MessageTypes, Shape, Transform, tf_message
 
 QOS_DEPTH = 10
 SHUTDOWN_REPORT_S = 5.0  # s: a node still cleaning up after this long dumps its threads' stacks
@@ -97,7 +99,8 @@ class MarkerPublisher:
         return True
 
     def publish(self, shapes: list[Shape], stamp_ns: int, frames: list[Transform] | None = None) -> None:
-        self.pub.publish(marker_array(shapes, stamp_ns, ROS_TYPES))
+        # serialized by the project's CDR writer: a twentieth of building the message in rclpy
+        self.pub.publish(cdr.marker_array(shapes, stamp_ns, WORLD_FRAME))
         if frames and self.tf_pub is not None:
             self.tf_pub.publish(tf_message(frames, stamp_ns, ROS_TYPES))
         self.published += 1
@@ -128,25 +131,55 @@ def joint_state(t_ns: int, position: Iterable[float], velocity: Iterable[float] 
     return msg
 
 
+def read_joint_state(data: bytes, *, with_velocity: bool) -> tuple[int, list[float], list[float]]:
+    """(stamp_ns, position, velocity) in JOINT_NAMES order from a serialized JointState (a raw
+    subscription); MessageError if it does not decode or is malformed (as parse_joint_state)."""
+    try:
+        stamp, names, position, velocity = cdr.read_joint_state(data)
+    except (ValueError, struct.error, UnicodeDecodeError, IndexError):
+        raise MessageError('not a decodable JointState') from None
+    return stamp, *_check_joints(names, position, velocity, with_velocity)
+
+
+def read_wrench_stamped(data: bytes) -> tuple[int, str, tuple[float, ...]]:
+    """(stamp_ns, frame_id, (fx, fy, fz, tx, ty, tz)) of a serialized WrenchStamped; MessageError if it
+    does not decode."""
+    try:
+        return cdr.read_wrench_stamped(data)
+    except (ValueError, struct.error, UnicodeDecodeError, IndexError):
+        raise MessageError('not a decodable WrenchStamped') from None
+
+
 def parse_joint_state(msg: JointState, *, with_velocity: bool) -> tuple[list[float], list[float]]:
     """(position, velocity) in JOINT_NAMES order from a JointState; MessageError if malformed.
 
     Names may come in any order; unknown or missing names, wrong lengths, non-finite
     values are errors. with_velocity: velocity must be present (state) or may be empty.
     """
-    names = list(msg.name)
-    if sorted(names) != sorted(JOINT_NAMES) or len(names) != N_MEASUREMENTS:
+    return _check_joints(list(msg.name), msg.position, msg.velocity, with_velocity)
+
+
+def _check_joints(names, position, velocity, with_velocity: bool) -> tuple[list[float], list[float]]:
+    if names != _JOINTS and (sorted(names) != _SORTED_JOINTS or len(names) != N_MEASUREMENTS):
         raise MessageError(f'joint names {names} are not {list(JOINT_NAMES)}')
-    if len(msg.position) != len(names):
-        raise MessageError(f'{len(msg.position)} positions for {len(names)} joints')
-    if with_velocity and len(msg.velocity) != len(names):
-        raise MessageError(f'{len(msg.velocity)} velocities for {len(names)} joints')
-    order = [names.index(n) for n in JOINT_NAMES]
-    position = [float(msg.position[i]) for i in order]
-    velocity = [float(msg.velocity[i]) for i in order] if with_velocity else []
+    if len(position) != len(names):
+        raise MessageError(f'{len(position)} positions for {len(names)} joints')
+    if with_velocity and len(velocity) != len(names):
+        raise MessageError(f'{len(velocity)} velocities for {len(names)} joints')
+    if names == _JOINTS:
+        position = [float(v) for v in position]
+        velocity = [float(v) for v in velocity] if with_velocity else []
+    else:
+        order = [names.index(n) for n in JOINT_NAMES]
+        position = [float(position[i]) for i in order]
+        velocity = [float(velocity[i]) for i in order] if with_velocity else []
     if not all(math.isfinite(v) for v in position + velocity):
         raise MessageError('non-finite value')
     return position, velocity
+
+
+_JOINTS = list(JOINT_NAMES)
+_SORTED_JOINTS = sorted(JOINT_NAMES)
 
 
 class LoopStats:
@@ -179,6 +212,43 @@ class LoopStats:
         rate = self.window_count / span
         self.window_start, self.window_count = now, 0
         return rate
+
+
+class Watchdog:
+    """Calls on_silence(on_time) when kick() has not been called for timeout_s, then every period_s
+    while the silence lasts: a timer that sleeps while messages flow (no wake-up a step). on_time is
+    False when the call came more than late_s after it was due: this process was stalled (the VM here
+    stops for ~100 ms now and then), so the silence says nothing about the publisher."""
+
+    def __init__(self, node: Node, timeout_s: float, period_s: float, on_silence: Callable[[bool], None],
+                 late_s: float) -> None:
+        self.timeout_ns, self.period_ns = int(timeout_s * 1e9), int(period_s * 1e9)
+        self.late_s = late_s
+        self.on_silence = on_silence
+        self.silent = False
+        self.due = time.monotonic() + timeout_s
+        self.timer = node.create_timer(timeout_s, self._fire, clock=steady_clock())
+
+    def kick(self) -> None:
+        """A message came: the silence (if any) is over, and the countdown starts again."""
+        if self.silent:
+            self.silent = False
+            self.timer.timer_period_ns = self.timeout_ns
+        self.timer.reset()
+        self.due = time.monotonic() + self.timeout_ns * 1e-9
+
+    def set_timeout(self, timeout_s: float) -> None:
+        self.timeout_ns = int(timeout_s * 1e9)
+        self.kick()
+
+    def _fire(self) -> None:
+        now = time.monotonic()
+        on_time = now - self.due <= self.late_s
+        if not self.silent:
+            self.silent = True
+            self.timer.timer_period_ns = self.period_ns
+        self.due = now + self.period_ns * 1e-9
+        self.on_silence(on_time)
 
 
 class StallGuard:
@@ -280,24 +350,41 @@ class SuiteNode(Node):
         self.diagnostics_pub.publish(msg)
 
 
-def make_executor():
-    """The executor of every node: the SingleThreadedExecutor. (rclpy's experimental EventsExecutor
-    would cost less CPU at 100 Hz, but in these wheels it spins a core and ignores Ctrl-C.)"""
-    return rclpy.executors.SingleThreadedExecutor()
+def make_executor(kind: str = 'events'):
+    """The executor of the nodes: 'events', rclpy's EventsExecutor (a callback costs about 85 us of CPU
+    against 225 us for the SingleThreadedExecutor here; run() drives it by spin_once, which returns to
+    Python, so Ctrl-C stops it: its spin() does not), or 'single', the SingleThreadedExecutor."""
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    if kind == 'single':
+        return rclpy.executors.SingleThreadedExecutor()
+    msg = f'unknown executor {kind!r}'
+    raise ValueError(msg)
 
 
 def run(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """Init rclpy, build the node, spin until Ctrl-C or shutdown; a bad parameter ends it with one line."""
+    return run_nodes([node_factory], args)
+
+
+def run_nodes(node_factories: list[Callable[[], Node]], args: list[str] | None = None) -> int:
+    """run() for several nodes in one process on one executor (the composed suite)."""
     rclpy.init(args=args if args is not None else sys.argv)
     # A node that hangs shows where in its log: on SIGUSR1 (`kill -USR1`; the launcher sends it to a
     # node that does not stop), and by itself if cleanup after Ctrl-C takes over SHUTDOWN_REPORT_S.
     faulthandler.register(signal.SIGUSR1, all_threads=True)
-    node = None
+    nodes: list[Node] = []
     try:
-        node = node_factory()
-        executor = make_executor()
-        executor.add_node(node)
-        executor.spin()
+        for factory in node_factories:
+            nodes.append(factory())
+        executor = make_executor(getattr(nodes[0], 'values', {}).get('executor', 'events'))
+        for node in nodes:
+            executor.add_node(node)
+        context = nodes[0].context
+        while context.ok():
+            executor.spin_once(timeout_sec=0.2)
     except ParameterError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
@@ -306,11 +393,11 @@ def run(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
     except RuntimeError:
         # Ctrl-C shuts the context down under the executor, which may then fail to take a message
         # ("Unable to convert call argument"): a clean shutdown all the same. Otherwise a real error.
-        if node is None or node.context.ok():
+        if not nodes or nodes[0].context.ok():
             raise
     finally:
         faulthandler.dump_traceback_later(SHUTDOWN_REPORT_S)
-        if node is not None:
+        for node in nodes:
             shutdown_hook = getattr(node, 'shutdown', None)
             if shutdown_hook is not None:
                 shutdown_hook()

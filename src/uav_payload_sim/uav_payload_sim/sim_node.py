@@ -6,6 +6,7 @@ applies the latest command at its next step.
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -22,9 +23,10 @@ from uav_payload_core.model import equilibrium_input
 from uav_payload_core.parameters import SIM_PARAMETERS
 from uav_payload_core import visual
 from uav_payload_core.model import payload_position
+from uav_payload_core import cdr
 from uav_payload_ros.node_support import (
-    ERROR, OK, QOS_DEPTH, WARN, LoopStats, MarkerPublisher, ParameterError, SuiteNode, joint_state, run, stamp_ns,
-    steady_clock,
+    ERROR, OK, QOS_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError, ParameterError, SuiteNode,
+    read_wrench_stamped, run, steady_clock,
 )
 
 from .plant import disturbance_from_parameters, plant_from_parameters
@@ -50,7 +52,8 @@ class SimNode(SuiteNode):
         self.lockstep = v['time_mode'] == 'lockstep'
         self.state_pub = self.create_publisher(JointState, STATE.name, QOS_DEPTH)
         self.meas_pub = self.create_publisher(JointState, MEASUREMENT.name, QOS_DEPTH)
-        self.create_subscription(WrenchStamped, COMMAND.name, self._on_command, QOS_DEPTH)
+        # raw: the command is decoded by the project's CDR reader, not into a Python message
+        self.create_subscription(WrenchStamped, COMMAND.name, self._on_command, QOS_DEPTH, raw=True)
         self.on_parameters_change(self._apply)
         self.stats = LoopStats(v['Ts'])
         self.markers = MarkerPublisher(self, v['marker_rate_hz'], with_tf=True)
@@ -89,9 +92,11 @@ class SimNode(SuiteNode):
             msg = Clock()
             msg.clock.sec, msg.clock.nanosec = divmod(t_ns, 1_000_000_000)
             self.clock_pub.publish(msg)
+        # the measurement first: it starts the loop (estimator, controller); the middleware sends each
+        # message to its readers before publish returns. Serialized by the project's CDR.
+        self.meas_pub.publish(cdr.joint_state(t_ns, self.plant.measure().tolist()))
         position, velocity = joint_vectors(self.plant.x)
-        self.state_pub.publish(joint_state(t_ns, position, velocity))
-        self.meas_pub.publish(joint_state(t_ns, self.plant.measure()))
+        self.state_pub.publish(cdr.joint_state(t_ns, position, velocity))
         self.stats.tick()
         if self.markers.due():  # the step is out: the drawing does not hold it back
             self._draw(t_ns)
@@ -116,16 +121,15 @@ class SimNode(SuiteNode):
             self.get_logger().error(f'{exc}; stopping the simulation', throttle_duration_sec=5.0)
             raise SystemExit(1) from None
 
-    def _on_command(self, msg: WrenchStamped) -> None:
+    def _on_command(self, data: bytes) -> None:
         try:
-            u = input_from_wrench(msg.header.frame_id, msg.wrench.force.y, msg.wrench.force.z,
-                                  msg.wrench.torque.x, self.inputs, self.physical)
-            if not all(np.isfinite([msg.wrench.force.x, msg.wrench.torque.y, msg.wrench.torque.z])):
+            t_ns, frame, (fx, fy, fz, tx, ty, tz) = read_wrench_stamped(data)
+            u = input_from_wrench(frame, fy, fz, tx, self.inputs, self.physical)
+            if not all(math.isfinite(v) for v in (fx, ty, tz)):
                 raise CommandError('non-finite values')
-        except CommandError as exc:
+        except (CommandError, MessageError) as exc:
             self.reject(COMMAND.name, str(exc))
             return
-        t_ns = stamp_ns(msg)
         if t_ns < self.last_command_stamp_ns:
             self.reject(COMMAND.name, 'stamp went backwards')
             return
