@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+import bare_chain
+
 from uav_payload_analysis.analysis import analyse_bag
 from uav_payload_bringup.demo import User
 from uav_payload_bringup.launcher import Suite, SuiteConfig
@@ -63,44 +65,16 @@ def marker_rates(bag: Path) -> dict[str, float]:
     return {k: (len(v) - 1) / (v[-1] - v[0]) for k, v in times.items() if len(v) > 1}
 
 
-class Probe:
-    """A subscriber of the measurements and the commands that takes the middleware's receive time of
-    each (message info), so that the latency is the wire's and the nodes', not a recorder's queue."""
-
-    def __init__(self, user: User) -> None:
-        from geometry_msgs.msg import WrenchStamped
-        from sensor_msgs.msg import JointState
-
-        from uav_payload_core import cdr
-
-        self.latency_ms: list[float] = []
-        self.measurement_ms: list[float] = []
-        self.active = False
-
-        def on_command(data, info):
-            if self.active:
-                self.latency_ms.append(1e-6 * (info['received_timestamp'] - cdr.read_wrench_stamped(data)[0]))
-
-        def on_measurement(data, info):
-            if self.active:
-                self.measurement_ms.append(1e-6 * (info['received_timestamp'] - cdr.read_joint_state(data)[0]))
-
-        user.node.create_subscription(WrenchStamped, COMMAND.name, on_command, 100, raw=True)
-        user.node.create_subscription(JointState, MEASUREMENT.name, on_measurement, 100, raw=True)
-
-
 def live_run(tmp: Path, name: str, seconds: float, overrides: dict, *, composed: bool = False):
     """The suite in real time for `seconds`, setpoints changed by topic: (analysis, CPU share per process,
-    wall seconds, bag, probe)."""
+    wall seconds, bag)."""
     suite = Suite(SuiteConfig(PARAMS, bag_directory=tmp, bag_name=name, overrides=overrides, composed=composed),
                   log_dir=tmp / f'logs_{name}')
     suite.start()
     user = User('')
-    probe = Probe(user)
     try:
         if not user.wait_ready(60.0, lambda: not suite.dead()):
             raise SystemExit(f'error: the suite did not come up: {suite.dead()}')
-        probe.active = True
         cpu0 = {n: cpu_seconds(p.pid) for n, p in suite.processes.items()}
         t0 = time.monotonic()
         targets = [(1.0, 2.0), (-1.0, 2.5), (0.0, 1.5)]
@@ -114,17 +88,16 @@ def live_run(tmp: Path, name: str, seconds: float, overrides: dict, *, composed:
     finally:
         user.close()
         suite.stop()
-    return analyse_bag(suite.bag_path), cpu, wall, suite.bag_path, probe
+    return analyse_bag(suite.bag_path), cpu, wall, suite.bag_path
 
 
-def print_loop(title: str, result: dict, cpu: dict, probe: Probe) -> None:
+def print_loop(title: str, result: dict, cpu: dict) -> None:
     loop = result['loop']
     print(title)
-    lat = np.array(probe.latency_ms)
-    meas = np.array(probe.measurement_ms)
-    print(f'  measurement-to-command latency at a subscriber (receive time - stamp): p50 {np.percentile(lat, 50):.2f} ms, '
-          f'p99 {np.percentile(lat, 99):.2f} ms, max {lat.max():.1f} ms ({len(lat)} commands); the measurement '
-          f'itself arrives p50 {np.percentile(meas, 50):.2f} ms, p99 {np.percentile(meas, 99):.2f} ms after its step')
+    sim = next(d for name, d in loop['diagnostics_last'].items() if name.endswith(SIM_NODE))
+    print(f"  measurement-to-command latency at the plant (the sim's receive time - the step's stamp): "
+          f"p50 {float(sim['command_latency_p50_ms']):.2f} ms, p99 {float(sim['command_latency_p99_ms']):.2f} ms, "
+          f"max {float(sim['command_latency_max_ms']):.1f} ms ({sim['command_latency_count']} commands)")
     steps = loop['topics']['command']['count']
     misses = {name.split(': ')[-1]: int(d['deadline_misses']) for name, d in loop['diagnostics_last'].items()
               if 'deadline_misses' in d}
@@ -148,11 +121,12 @@ def main() -> int:
     seconds = float(os.environ.get('BENCH_LIVE_SECONDS', '60'))
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        on, cpu_on, wall, bag_on, probe_on = live_run(tmp, 'markers_on', seconds, {})
+        chain = bare_chain.measure(min(seconds, 30.0))
+        on, cpu_on, wall, bag_on = live_run(tmp, 'markers_on', seconds, {})
         rates = marker_rates(bag_on)
-        off, cpu_off, _, _, probe_off = live_run(tmp, 'markers_off', seconds, {
+        off, cpu_off, _, _ = live_run(tmp, 'markers_off', seconds, {
             name: {'marker_rate_hz': 0.0} for name in (SIM_NODE, ESTIMATOR_NODE, CONTROLLER_NODE)})
-        composed, cpu_composed, _, _, probe_composed = live_run(tmp, 'composed', seconds, {}, composed=True)
+        composed, cpu_composed, _, _ = live_run(tmp, 'composed', seconds, {}, composed=True)
         # the failsafe in a suite of its own, so that its hover tail stays out of the loop figures
         failsafe_suite = Suite(SuiteConfig(PARAMS, record=False), log_dir=tmp / 'logs_failsafe')
         failsafe_suite.start()
@@ -164,11 +138,13 @@ def main() -> int:
             user.close()
             failsafe_suite.stop()
     print_loop(f'== live suite, real time, {wall:.0f} s, 4 processes (sim, estimator, controller, recorder), '
-               f'markers at 30 Hz ==', on, cpu_on, probe_on)
+               f'markers at 30 Hz ==', on, cpu_on)
     print('  markers per second: ' + ', '.join(f'{k} {v:.1f}' for k, v in sorted(rates.items())))
-    print_loop('== the same without markers (marker_rate_hz 0) ==', off, cpu_off, probe_off)
+    print_loop('== the same without markers (marker_rate_hz 0) ==', off, cpu_off)
     print_loop('== composed: sim, estimator and controller in one process on one executor (recorder apart), '
-               'markers at 30 Hz ==', composed, cpu_composed, probe_composed)
+               'markers at 30 Hz ==', composed, cpu_composed)
+    print(f'== the floor: the same three hops with no work (benchmarks/bare_chain.py, {chain[0]} messages) ==\n'
+          f'  p50 {chain[1]:.2f} ms, p99 {chain[2]:.2f} ms, max {chain[3]:.1f} ms')
     print(f'  failsafe: first hover command {failsafe_ms:.1f} ms after the estimator was killed '
           f'(estimate_timeout_s 50 ms)' if failsafe_ms is not None else '  failsafe: no hover command within 5 s')
     return 0

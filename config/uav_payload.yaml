@@ -28,6 +28,12 @@
     sensor_bias: [0.0, 0.0, 0.0, 0.0]   # m, m, rad, rad
     payload_mass_step_kg: 0.0           # > 0: the payload mass becomes this at payload_mass_step_time_s
     payload_mass_step_time_s: 10.0
+    ground_height_m: 0.0                # m: the payload (the lowest point) touches down here and the plant stops
+    crash_speed_m_s: 1.0                # m/s: faster is a crash (ERROR), slower a landing
+    command_timeout_s: 0.1              # s without a valid command: the vehicle flies its own failsafe
+    command_loss_action: hold           # hold (onboard LQR at the position), land, or cut (motors off)
+    handover_s: 0.5                     # s: blend from the onboard law back to the commands
+    land_speed_m_s: 0.5
 
 /**/estimator_node:
   ros__parameters:

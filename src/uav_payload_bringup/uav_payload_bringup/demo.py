@@ -2,6 +2,7 @@
 publishing on the setpoint topic (as a user would), recorded to a bag, then analysed.
 
     python -m uav_payload_bringup.demo [--hold 8] [--duration 60] [--lockstep]
+    python -m uav_payload_bringup.demo --attach   # drive a suite that runs already (e.g. across hosts)
 """
 
 from __future__ import annotations
@@ -88,6 +89,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--bag-directory', type=Path, default=Path('bags'))
     parser.add_argument('--out', type=Path, default=Path('out/demo'), help='folder for the analysis')
     parser.add_argument('--namespace', default='')
+    parser.add_argument('--attach', action='store_true',
+                        help='drive a suite that is running already (split across hosts, say): publish the '
+                             'setpoints only; the bag and its analysis are on the recorder\'s host')
     args = parser.parse_args(argv)
     try:
         schedule = setpoint_schedule(args.scenarios_file)
@@ -114,7 +118,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"demo: {len(schedule)} setpoints, {args.hold:g} s each ({'lockstep' if args.lockstep else 'real time'}), "
           f'{mode}; node logs in {args.out / "logs"}')
     try:
-        suite.start()
+        if not args.attach:
+            suite.start()
     except LaunchError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
@@ -122,7 +127,9 @@ def main(argv: list[str] | None = None) -> int:
     failed: dict[str, int] = {}
     t0 = time.monotonic()
     try:
-        if not user.wait_ready(READY_TIMEOUT_S, lambda: not suite.dead() and not stop):
+        # attached, the recorder may be anywhere: only the controller must listen to setpoints
+        if not user.wait_ready(READY_TIMEOUT_S, lambda: not suite.dead() and not stop,
+                               setpoint_listeners=1 if args.attach else 2):
             failed = suite.dead() or {'suite': -1}
             print(f'error: the suite did not come up ({failed})', file=sys.stderr)
         for i, (y, z) in enumerate(schedule):
@@ -145,6 +152,8 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         user.close()
         codes = suite.stop()
+    if args.attach:
+        return 1 if failed else 0
     if failed:
         print(f'error: node(s) died: {failed}; exit codes {codes}', file=sys.stderr)
         return 1

@@ -4,6 +4,7 @@ cleanly and the bag is closed, and exits non-zero if a node dies.
 
     ros2 run uav_payload_bringup launch_suite --params-file config/uav_payload.yaml --namespace /drone1
     python -m uav_payload_bringup.launcher --lockstep --duration 30
+    launch_suite --nodes sim_node,recorder_node       # one host's share of a suite split across hosts
 """
 
 from __future__ import annotations
@@ -69,6 +70,19 @@ class SuiteConfig:
     bag_name: str = ''
     overrides: dict[str, dict] = field(default_factory=dict)  # node name -> parameters to set
     composed: bool = False  # the sim, the estimator and the controller in one process (composed_suite)
+    nodes: tuple[str, ...] | None = None  # start only these (a host's share of a split suite); None: all
+    prefix: tuple[str, ...] = ()  # run each node under this command (e.g. ip netns exec NAME)
+
+    def __post_init__(self) -> None:
+        known = {name for _, name in NODES}
+        if self.nodes is not None:
+            unknown = sorted(set(self.nodes) - known)
+            if unknown or not self.nodes:
+                raise LaunchError(f'unknown node(s) {unknown}; the suite has {sorted(known)}' if unknown
+                                  else 'no node to start')
+            if self.composed:
+                raise LaunchError('--composed starts the sim, the estimator and the controller together: '
+                                  'not with --nodes')
 
     def node_overrides(self) -> dict[str, dict]:
         """What the launcher sets per node, on top of the params file: the suite's settings
@@ -131,6 +145,8 @@ class Suite:
         for package, executable in NODES:
             if executable == RECORDER_NODE and not self.config.record:
                 continue
+            if self.config.nodes is not None and executable not in self.config.nodes:
+                continue
             if self.config.composed and executable != RECORDER_NODE:
                 continue
             commands.append((executable, [str(executable_path(package, executable)),
@@ -144,7 +160,7 @@ class Suite:
                 self.log_dir.mkdir(parents=True, exist_ok=True)
                 out = (self.log_dir / f'{executable}.log').open('w')
             # own session: Ctrl-C reaches the launcher only, which stops the nodes in order
-            self.processes[executable] = subprocess.Popen(cmd, env=self.env, stdout=out, stderr=subprocess.STDOUT
+            self.processes[executable] = subprocess.Popen([*self.config.prefix, *cmd], env=self.env, stdout=out, stderr=subprocess.STDOUT
                                                           if out else None, start_new_session=True)
 
     def dead(self) -> dict[str, int]:
@@ -265,12 +281,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--log-dir', type=Path, default=None, help="write each node's output to a file here")
     parser.add_argument('--composed', action='store_true',
                         help='the sim, the estimator and the controller in one process on one executor')
+    parser.add_argument('--nodes', default='',
+                        help='comma-separated: start only these, e.g. estimator_node,controller_node on the vehicle '
+                             'and sim_node,recorder_node on the ground (README: several hosts)')
     args = parser.parse_args(argv)
     if not args.params_file.is_file():
         print(f'error: no parameters file {args.params_file}', file=sys.stderr)
         return 2
-    config = SuiteConfig(args.params_file.resolve(), args.namespace, args.lockstep, not args.no_record,
-                         args.bag_directory, args.bag_name, composed=args.composed)
+    nodes = tuple(n.strip() for n in args.nodes.split(',') if n.strip()) if args.nodes else None
+    try:
+        config = SuiteConfig(args.params_file.resolve(), args.namespace, args.lockstep,
+                             not args.no_record and (nodes is None or RECORDER_NODE in nodes),
+                             args.bag_directory, args.bag_name, composed=args.composed, nodes=nodes)
+    except LaunchError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
     suite = Suite(config, args.log_dir)
     interrupted = False
 

@@ -11,7 +11,7 @@ import numpy as np
 
 from uav_payload_core.checks import as_vector, positive_scalar
 from uav_payload_core.layout import N_STATES, Y, Z
-from uav_payload_core.model import Params, equilibrium_input, jacobians_unchecked
+from uav_payload_core.model import Params
 
 if TYPE_CHECKING:
     from .shaping import ErrorShaping
@@ -92,11 +92,6 @@ def hover_target(setpoint_yz) -> np.ndarray:
     x_d = np.zeros(N_STATES)
     x_d[Y], x_d[Z] = float(setpoint_yz[0]), float(setpoint_yz[1])
     return x_d
-
-
-def hover_jacobians(params: Params, inputs: str) -> tuple[np.ndarray, np.ndarray]:
-    """A (8x8), B (8 x n_inputs) of the model at rest with the equilibrium input."""
-    return jacobians_unchecked([0.0] * N_STATES, equilibrium_input(params, inputs).tolist(), params, inputs)
 
 
 def step_arguments(xhat, x_d, u_d, u_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

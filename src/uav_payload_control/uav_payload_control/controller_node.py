@@ -20,7 +20,7 @@ from uav_payload_core.model import equilibrium_input
 from uav_payload_core.parameters import CONTROLLER_PARAMETERS
 from uav_payload_core import cdr, visual
 from uav_payload_ros.node_support import (
-    ERROR, OK, QOS_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError, ParameterError, SuiteNode, Watchdog,
+    ERROR, LOOP_QOS, OK, QOS_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError, ParameterError, SuiteNode, Watchdog,
     read_joint_state, run, stamp_ns,
 )
 
@@ -54,7 +54,7 @@ class ControllerNode(SuiteNode):
         self.pub = self.create_publisher(WrenchStamped, COMMAND.name, QOS_DEPTH)
         self.reference_pub = self.create_publisher(JointState, REFERENCE.name, QOS_DEPTH)
         # raw: decoded by the project's CDR reader, not into a Python message
-        self.create_subscription(JointState, ESTIMATE.name, self._on_estimate, QOS_DEPTH, raw=True)
+        self.create_subscription(JointState, ESTIMATE.name, self._on_estimate, LOOP_QOS, raw=True)
         self.create_subscription(PointStamped, SETPOINT.name, self._on_setpoint, QOS_DEPTH)
         self.create_subscription(JointTrajectory, TRAJECTORY.name, self._on_trajectory, QOS_DEPTH)
         self.trajectories_accepted = 0

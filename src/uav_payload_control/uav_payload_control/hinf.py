@@ -17,9 +17,9 @@ import numpy as np
 from uav_payload_core.checks import positive_scalar
 from uav_payload_core.config import physical_params
 from uav_payload_core.layout import PHYSICAL
-from uav_payload_core.model import Params, check_inputs, equilibrium_input, jacobians_unchecked
+from uav_payload_core.model import Params, check_inputs, equilibrium_input, hover_jacobians, jacobians_unchecked
 
-from .base import ControlStatus, hover_jacobians, step_arguments
+from .base import ControlStatus, step_arguments
 from .riccati import RiccatiError, check_solution, coupling_matrix, lyapunov_certified, min_attenuation, \
     schur_solve, scipy_solve
 from .shaping import ErrorShaping

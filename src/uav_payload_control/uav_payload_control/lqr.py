@@ -16,9 +16,9 @@ import scipy.linalg
 from uav_payload_core.checks import positive_scalar
 from uav_payload_core.config import physical_params
 from uav_payload_core.layout import PHYSICAL
-from uav_payload_core.model import Params, check_inputs, equilibrium_input
+from uav_payload_core.model import Params, check_inputs, equilibrium_input, hover_jacobians
 
-from .base import ControlStatus, hover_jacobians, step_arguments
+from .base import ControlStatus, step_arguments
 from .riccati import RiccatiError, check_solution
 from .shaping import ErrorShaping
 

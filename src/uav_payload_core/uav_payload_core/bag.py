@@ -10,7 +10,7 @@ from rosbags.rosbag2.storage_mcap import McapWriter
 from rosbags.typesys import Stores, get_typestore
 
 from . import cdr
-from .contract import COMMAND, JOINT_STATE, SETPOINT, SUITE_TOPICS, WORLD_FRAME, Topic
+from .contract import COMMAND, JOINT_STATE, SETPOINT, SUITE_TOPICS, WORLD_FRAME, WRENCH_STAMPED, Topic
 
 #: The parameters file used for a run is copied into its bag directory under this name.
 PARAMS_FILE_NAME = 'params.yaml'
@@ -88,10 +88,13 @@ class SuiteBagWriter:
         self._writer.write(self._suite[topic], int(log_ns), data)
 
     def write_command(self, log_ns: int, stamp_ns: int, frame_id: str, force_y: float, force_z: float,
-                      torque_x: float) -> None:
-        """A WrenchStamped command."""
+                      torque_x: float, topic: Topic = COMMAND) -> None:
+        """A WrenchStamped on COMMAND (or APPLIED_COMMAND)."""
+        if topic.msgtype != WRENCH_STAMPED:
+            msg = f'{topic.name} is not a WrenchStamped topic'
+            raise BagWriteError(msg)
         data = cdr.wrench_stamped(stamp_ns, frame_id, force_y, force_z, torque_x)
-        self._writer.write(self._suite[COMMAND], int(log_ns), data)
+        self._writer.write(self._suite[topic], int(log_ns), data)
 
     def write_setpoint(self, log_ns: int, stamp_ns: int, y: float, z: float) -> None:
         """A PointStamped setpoint in the world frame (point.x unused)."""

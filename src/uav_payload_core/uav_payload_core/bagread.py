@@ -16,7 +16,7 @@ from rosbags.highlevel import AnyReader, AnyReaderError
 
 from . import cdr
 from .bag import TYPESTORE
-from .contract import COMMAND, DIAGNOSTICS, JOINT_STATE, PARAMETER_EVENTS, POINT_STAMPED, SETPOINT, SUITE_TOPICS, \
+from .contract import DIAGNOSTICS, JOINT_STATE, PARAMETER_EVENTS, POINT_STAMPED, SETPOINT, SUITE_TOPICS, \
     WRENCH_STAMPED
 from .layout import JOINT_NAMES, N_STATES, POSITION_INDEX, VELOCITY_INDEX
 
@@ -205,13 +205,14 @@ def _topic_key(topic: str, msgtype: str) -> str | None:
 
 
 def read_suite_topics(path: str | Path) -> dict[str, object]:
-    """{'state', 'measurement', 'state_estimate', 'command', 'setpoint', 'reference'} -> series, for those present,
+    """{'state', 'measurement', 'state_estimate', 'command', 'applied_command', 'setpoint', 'reference'} -> series,
+    for those present,
     plus 'truncated' -> bool, 'topic_names' -> {key: the topic's name in the bag}, 'diagnostics' -> records, 'parameter_changes' -> values set on running
     nodes (/parameter_events, changed_parameters only) and 'malformed' -> {topic key: messages skipped
     for bad CDR, wrong joint names or lengths}. Topics are found by name suffix and type, so any
     namespace works. Non-finite values are kept (the analysis counts them)."""
     joints: dict[str, tuple[list, list, list, list]] = {}
-    commands: tuple[list, list, list, list] = ([], [], [], [])
+    commands: dict[str, tuple[list, list, list, list]] = {}  # command, applied_command
     setpoints: tuple[list, list, list] = ([], [], [])
     diagnostics: list[DiagnosticRecord] = []
     parameter_changes: list[ParameterChange] = []
@@ -238,8 +239,9 @@ def read_suite_topics(path: str | Path) -> dict[str, object]:
         if decoded is None:
             malformed[key] = malformed.get(key, 0) + 1
             continue
-        if key == COMMAND.key:
-            for column, value in zip(commands, (decoded[0], raw.log_ns, decoded[1], decoded[2][1:4])):
+        if raw.msgtype == WRENCH_STAMPED:
+            for column, value in zip(commands.setdefault(key, ([], [], [], [])),
+                                     (decoded[0], raw.log_ns, decoded[1], decoded[2][1:4])):
                 column.append(value)
         elif key == SETPOINT.key:
             for column, value in zip(setpoints, (decoded[0], raw.log_ns, decoded[2][1:3])):
@@ -276,9 +278,8 @@ def read_suite_topics(path: str | Path) -> dict[str, object]:
         out[key] = JointSeries(np.array(stamps)[keep] * 1e-9, np.array(logs)[keep] * 1e-9,
                                np.array(positions)[keep],
                                np.array([velocities[i] for i in keep]).reshape(len(keep), width))
-    if commands[0]:
-        out[COMMAND.key] = CommandSeries(np.array(commands[0]) * 1e-9, np.array(commands[1]) * 1e-9,
-                                       commands[2], np.array(commands[3]))
+    for key, (stamps, logs, frames, values) in commands.items():
+        out[key] = CommandSeries(np.array(stamps) * 1e-9, np.array(logs) * 1e-9, frames, np.array(values))
     if setpoints[0]:
         out[SETPOINT.key] = SetpointSeries(np.array(setpoints[0]) * 1e-9, np.array(setpoints[1]) * 1e-9,
                                          np.array(setpoints[2]))

@@ -38,6 +38,9 @@ STATE = Topic('uav_payload/state', JOINT_STATE)
 MEASUREMENT = Topic('uav_payload/measurement', JOINT_STATE)
 ESTIMATE = Topic('uav_payload/state_estimate', JOINT_STATE)
 COMMAND = Topic('uav_payload/command', WRENCH_STAMPED)
+#: The input the plant applied over each step (the stamp's), from the sim: the command, or its own
+#: failsafe's, or a blend of the two in a handover; the command's frame convention.
+APPLIED_COMMAND = Topic('uav_payload/applied_command', WRENCH_STAMPED)
 SETPOINT = Topic('uav_payload/setpoint', POINT_STAMPED)
 #: The reference state x_d(t) the controller tracks at each step (the state's layout), from the controller.
 REFERENCE = Topic('uav_payload/reference', JOINT_STATE)
@@ -52,8 +55,10 @@ PARAMETER_EVENTS = Topic('/parameter_events', 'rcl_interfaces/msg/ParameterEvent
 MARKERS = Topic('uav_payload/markers', 'visualization_msgs/msg/MarkerArray')
 #: world -> uav_body -> payload, from the sim where tf2_msgs is installed.
 TF = Topic('/tf', 'tf2_msgs/msg/TFMessage')
-#: The suite's own data topics: those of interfaces.md, then the reference, the trajectories and the markers.
-SUITE_TOPICS: tuple[Topic, ...] = (STATE, MEASUREMENT, ESTIMATE, COMMAND, SETPOINT, REFERENCE, TRAJECTORY, MARKERS)
+#: The suite's own data topics: those of interfaces.md, then the applied command, the reference, the trajectories
+#: and the markers.
+SUITE_TOPICS: tuple[Topic, ...] = (STATE, MEASUREMENT, ESTIMATE, COMMAND, APPLIED_COMMAND, SETPOINT, REFERENCE,
+                                   TRAJECTORY, MARKERS)
 #: The joint names of a trajectory.
 TRAJECTORY_JOINTS: tuple[str, ...] = ('y', 'z')
 #: What the recorder writes: the suite's topics, every node's health, parameter changes and the clock.

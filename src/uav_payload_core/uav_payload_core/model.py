@@ -194,6 +194,11 @@ def jacobians_unchecked(x, u, p: Params, inputs: str) -> tuple[np.ndarray, np.nd
     return A.reshape(N_STATES, N_STATES), B.reshape(N_STATES, -1)
 
 
+def hover_jacobians(params: Params, inputs: str = PHYSICAL) -> tuple[np.ndarray, np.ndarray]:
+    """A (8x8), B (8 x n_inputs) of the model at rest with the equilibrium input."""
+    return jacobians_unchecked([0.0] * N_STATES, equilibrium_input(params, inputs).tolist(), params, check_inputs(inputs))
+
+
 def jacobians_batch(x: np.ndarray, u: np.ndarray, p: Params, inputs: str) -> tuple[np.ndarray, np.ndarray]:
     """The Jacobians of many runs at once: x (8, R), u (m, R) -> A (R, 8, 8), B (R, 8, m). Unchecked."""
     a, b = _jacobian_entries(x, u, p, inputs, np.sin, np.cos)

@@ -174,6 +174,26 @@ SIM_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('start_delay_s', 0.0, 's',
               'then waits this long more, for the rest of discovery (the launcher sets 1 s in lockstep)',
               low=0.0, high=60.0, read_only=True),
+    ParamSpec('ground_height_m', 0.0, 'm',
+              "height of the ground: the vehicle's lowest point (the payload) touches down there and the "
+              'plant stops (very low: no ground)', low=-1e6, high=1e4, read_only=True),
+    ParamSpec('crash_speed_m_s', 1.0, 'm/s', 'a touch-down faster than this is a crash, slower a landing',
+              low=0.0, high=100.0, exclusive_low=True, read_only=True),
+    ParamSpec('command_timeout_s', 0.1, 's',
+              "the vehicle's failsafe: with no valid command for this long it flies the loss action",
+              low=0.005, high=60.0),
+    ParamSpec('command_loss_action', 'hold', '',
+              "hold: an onboard LQR from the model holds the position; land: it descends at land_speed_m_s "
+              'to the ground; cut: motors off', kind='str', choices=('hold', 'land', 'cut')),
+    ParamSpec('handover_s', 0.5, 's',
+              'when commands return, the applied input blends from the onboard law to them over this long '
+              '(0: at once)', low=0.0, high=10.0),
+    ParamSpec('land_speed_m_s', 0.5, 'm/s', 'descent speed of the land action', low=0.0, high=10.0,
+              exclusive_low=True),
+    ParamSpec('onboard_lift_force_max_n', 30.0, 'N', "the onboard law's largest lift force", low=0.0, high=1e5,
+              exclusive_low=True),
+    ParamSpec('onboard_roll_torque_max_nm', 2.0, 'N m', "the onboard law's bound on the roll torque", low=0.0,
+              high=1e4, exclusive_low=True),
 )
 
 #: The H-infinity Kalman filter.
@@ -191,9 +211,10 @@ ESTIMATOR_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('initial_velocity_std', 1.0, 'm/s, rad/s',
               'prior standard deviation of the velocities at the first measurement', low=0.0, high=1e3,
               exclusive_low=True),
-    ParamSpec('max_prediction_steps', 50, 'steps',
-              'steps the estimator predicts through missing measurements before it reports an error and '
-              'restarts from the next measurement', kind='int', low=1, high=100000),
+    ParamSpec('max_prediction_steps', 10, 'steps',
+              'steps the estimator predicts through missing measurements before it withholds the estimate '
+              '(the controller then goes to its failsafe) and restarts from the next measurement',
+              kind='int', low=1, high=100000),
 )
 
 #: The controller.

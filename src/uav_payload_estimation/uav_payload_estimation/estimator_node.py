@@ -17,7 +17,7 @@ from uav_payload_core.layout import N_MEASUREMENTS, joint_vectors
 from uav_payload_core.parameters import ESTIMATOR_PARAMETERS
 from uav_payload_core import cdr, visual
 from uav_payload_ros.node_support import (
-    ERROR, OK, QOS_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError, ParameterError, SuiteNode, Watchdog,
+    ERROR, LOOP_QOS, OK, QOS_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError, ParameterError, SuiteNode, Watchdog,
     read_joint_state, read_wrench_stamped, run,
 )
 
@@ -42,8 +42,8 @@ class EstimatorNode(SuiteNode):
         self.stats = LoopStats(v['Ts'])
         self.pub = self.create_publisher(JointState, ESTIMATE.name, QOS_DEPTH)
         # raw: decoded by the project's CDR reader, not into Python messages
-        self.create_subscription(JointState, MEASUREMENT.name, self._on_measurement, QOS_DEPTH, raw=True)
-        self.create_subscription(WrenchStamped, COMMAND.name, self._on_command, QOS_DEPTH, raw=True)
+        self.create_subscription(JointState, MEASUREMENT.name, self._on_measurement, LOOP_QOS, raw=True)
+        self.create_subscription(WrenchStamped, COMMAND.name, self._on_command, LOOP_QOS, raw=True)
         self.on_parameters_change(self._apply)
         # the estimate's ghost: drawn here, where the estimate is, on the suite's marker topic
         self.markers = MarkerPublisher(self, v['marker_rate_hz'])

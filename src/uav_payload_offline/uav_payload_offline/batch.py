@@ -123,6 +123,8 @@ def fly_batch(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimit
             u_filter = np.column_stack([u[:, 0], force_z - estimator_hover, u[:, 2]])
         plant.advance(u_plant)
         why = limits.reasons(plant.x.T, law.consecutive_failures)
+        ground = plant.touchdowns()
+        why = np.where(why == '', ground, why)
         ended = np.flatnonzero(why != '')
         if len(ended):
             gone = active[ended]

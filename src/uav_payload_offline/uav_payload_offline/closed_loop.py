@@ -19,7 +19,7 @@ from uav_payload_control.factory import controller_from_parameters, reference_fr
 from uav_payload_core.bag import SuiteBagWriter
 from uav_payload_core.commands import input_from_wrench, wrench_from_input
 from uav_payload_core.config import SuiteParameters, physical_params
-from uav_payload_core.contract import ESTIMATE, MEASUREMENT, REFERENCE, STATE
+from uav_payload_core.contract import APPLIED_COMMAND, ESTIMATE, MEASUREMENT, REFERENCE, STATE
 from uav_payload_core.layout import N_MEASUREMENTS, N_STATES, POSITION_INDEX, THETA, VELOCITY_INDEX, Y, Z, n_inputs
 from uav_payload_core.scenarios import Scenario
 from uav_payload_estimation.loop import EstimatorLoop
@@ -29,7 +29,8 @@ from uav_payload_sim.plant import plant_from_parameters
 @dataclass(frozen=True)
 class FailureLimits:
     """When a run has failed and ends early: the UAV out of y_range_m or z_range_m (m), the payload
-    beyond max_theta_rad, a non-finite state, or solver_failure_storm failed solves in a row."""
+    beyond max_theta_rad, a non-finite state, or solver_failure_storm failed solves in a row; and
+    any touch-down on the plant's ground (a crash, or a landing the scenario did not ask for)."""
 
     y_range_m: tuple[float, float] = (-100.0, 100.0)
     z_range_m: tuple[float, float] = (-100.0, 100.0)
@@ -146,6 +147,8 @@ def run_closed_loop(suite: SuiteParameters, scenario: Scenario, limits: FailureL
         if limits is not None:
             consecutive_failures = 0 if status.riccati_ok else consecutive_failures + 1
             failure_reason = limits.reasons(np.array(plant.x), [consecutive_failures])[0]
+            if not failure_reason and plant.touchdown is not None:
+                failure_reason = plant.touchdown.describe()
             if failure_reason:
                 flown = k + 1
                 break
@@ -174,6 +177,7 @@ def write_run_bag(result: RunResult, path: str | Path, params_file_text: str | N
             xh = result.estimate[k]
             bag.write_joint_state(ESTIMATE, ns, ns, xh[position], xh[velocity])
             bag.write_command(ns, ns, *result.wrench[k])
+            bag.write_command(ns, ns, *result.wrench[k], topic=APPLIED_COMMAND)  # no link offline: as commanded
             if result.reference is not None:
                 xd = result.reference[k]
                 bag.write_joint_state(REFERENCE, ns, ns, xd[position], xd[velocity])

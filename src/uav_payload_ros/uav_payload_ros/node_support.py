@@ -24,6 +24,7 @@ from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from uav_payload_core import cdr
@@ -33,6 +34,11 @@ from uav_payload_core.parameters import SHARED_PARAMETERS, ParameterError, Param
 from uav_payload_core.visual import MessageTypes, Shape, Transform, tf_message
 
 QOS_DEPTH = 10
+#: The loop's own subscriptions (measurement, estimate, command): best effort. A lost sample is not
+#: worth having later: after a link outage a reliable reader would hold new samples back until the
+#: writer has repaired the gap (its next heartbeat, up to seconds), and then deliver stale ones.
+#: The publishers stay reliable, so the recorder and every default (reliable) subscriber still match.
+LOOP_QOS = QoSProfile(depth=QOS_DEPTH, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
 SHUTDOWN_REPORT_S = 5.0  # s: a node still cleaning up after this long dumps its threads' stacks
 WARN_THROTTLE_S = 1.0
 
@@ -284,7 +290,7 @@ class SuiteNode(Node):
         self._apply_hooks: list[Callable[[dict[str, Any]], None]] = []
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, QOS_DEPTH)
-        self.create_timer(1.0, self._publish_diagnostics, clock=steady_clock())
+        self.create_timer(1.0, self.publish_diagnostics, clock=steady_clock())
 
     def _declare(self, spec: ParamSpec) -> Any:
         descriptor = ParameterDescriptor(description=spec.full_description(), read_only=spec.read_only,
@@ -335,7 +341,8 @@ class SuiteNode(Node):
         """(level, message, key-values) of this node; nodes override it."""
         return OK, 'running', {}
 
-    def _publish_diagnostics(self) -> None:
+    def publish_diagnostics(self) -> None:
+        """Publish this node's status now (the 1 Hz timer does it too; nodes call it on a change of mode)."""
         level, message, values = self.diagnostic_status()
         values = dict(values)
         values['rejected_messages'] = sum(self.rejected.values())

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from uav_payload_core.checks import as_vector
+from uav_payload_core.ground import PAYLOAD, UAV, Ground, Touchdown
 from uav_payload_core.layout import MEASURED_INDEX, N_MEASUREMENTS, N_STATES, n_inputs
 from uav_payload_core.model import BatchParams, Params, check_inputs, rk4_batch, rk4_unchecked
 
@@ -38,7 +39,9 @@ class Disturbance:
 
 
 class Plant:
-    """The true system. rng: the generator for disturbance and sensor noise (seeded by the caller)."""
+    """The true system. rng: the generator for disturbance and sensor noise (seeded by the caller).
+    ground: the plane it touches down on (None: no ground); after a touch-down (self.touchdown) the
+    plant stays at rest where it touched."""
 
     def __init__(
         self,
@@ -53,8 +56,9 @@ class Plant:
         disturbance: Disturbance | None = None,
         sensor_bias=(0.0, 0.0, 0.0, 0.0),
         mass_step: tuple[float, float] | None = None,
+        ground: Ground | None = None,
     ) -> None:
-        """mass_step: (time s, new payload mass kg), or None."""
+        """mass_step: (time s, new payload mass kg), or None. ValueError if x0 is on or below the ground."""
         self.params = params
         self.inputs = check_inputs(inputs)
         self.x = as_vector('x0', x0, N_STATES).tolist()
@@ -65,7 +69,12 @@ class Plant:
         self.disturbance = disturbance if disturbance is not None else Disturbance()
         self.sensor_bias = as_vector('sensor_bias', sensor_bias, len(MEASURED_INDEX))
         self.mass_step = mass_step
+        self.ground = ground
+        self.touchdown: Touchdown | None = None
         self.k = 0
+        if ground is not None and ground.contact(self.x, params, 0.0) is not None:
+            msg = f'the initial state has the vehicle on or below the ground (height {ground.height_m:g} m)'
+            raise ValueError(msg)
 
     @property
     def t(self) -> float:
@@ -85,6 +94,9 @@ class Plant:
     def advance(self, u) -> None:
         """Hold u (2,) physical or (3,) virtual for one sampling period."""
         uv = as_vector('u', u, n_inputs(self.inputs))
+        if self.touchdown is not None:
+            self.k += 1  # on the ground: time goes on, the vehicle stays
+            return
         if self.mass_step is not None and self.t >= self.mass_step[0] - 1e-9:
             self.params = replace(self.params, m=self.mass_step[1])  # the load is picked up
             self.mass_step = None
@@ -94,8 +106,12 @@ class Plant:
         if not all(math.isfinite(v) for v in x):
             msg = f'plant state became non-finite at t = {self.t:.2f} s'
             raise FloatingPointError(msg)
-        self.x = x
         self.k += 1
+        if self.ground is not None:
+            self.touchdown = self.ground.contact(x, self.params, self.t)
+            if self.touchdown is not None:
+                x = self.ground.rest(x, self.params)
+        self.x = x
 
 
 def disturbance_from_parameters(values: dict[str, Any]) -> Disturbance:
@@ -118,7 +134,13 @@ def plant_from_parameters(values: dict[str, Any], physical: Params, x0=None) -> 
         sensor_bias=values['sensor_bias'],
         mass_step=((values['payload_mass_step_time_s'], values['payload_mass_step_kg'])
                    if values['payload_mass_step_kg'] > 0.0 else None),
+        ground=ground_from_parameters(values),
     )
+
+
+def ground_from_parameters(values: dict[str, Any]) -> Ground:
+    """The Ground of validated sim parameter values."""
+    return Ground(values['ground_height_m'], values['crash_speed_m_s'])
 
 
 class BatchPlant:
@@ -132,11 +154,12 @@ class BatchPlant:
 
     def __init__(self, values: list[dict[str, Any]], x0: np.ndarray, n_steps: int) -> None:
         first = values[0]
-        for key in ('inputs', 'Ts', 'integration_substeps', 'g'):
+        for key in ('inputs', 'Ts', 'integration_substeps', 'g', 'ground_height_m', 'crash_speed_m_s'):
             if any(v[key] != first[key] for v in values):
                 msg = f'every run of a batch needs the same {key}'
                 raise ValueError(msg)
         self.inputs, self.Ts, self.substeps = first['inputs'], first['Ts'], first['integration_substeps']
+        self.ground = ground_from_parameters(first)
 
         def column(key, width=None):
             return np.array([v[key] for v in values], dtype=float) if width is None else \
@@ -199,3 +222,12 @@ class BatchPlant:
                            force[:, 0], force[:, 1], self.drag)
         self.k += 1
         return ~np.isfinite(self.x).all(axis=0)
+
+    def touchdowns(self) -> np.ndarray:
+        """Per run (R,): '' while above the ground, else what the touch-down was (Touchdown.describe)."""
+        touched, speed, payload_lower = self.ground.below(self.x, self.params.l)
+        why = np.full(self.x.shape[1], '', dtype=object)
+        for r in np.flatnonzero(touched):
+            body = PAYLOAD if payload_lower[r] else UAV
+            why[r] = Touchdown(self.t, body, float(speed[r]), bool(speed[r] > self.ground.crash_speed_m_s)).describe()
+        return why

@@ -1,5 +1,6 @@
 """The plant simulator node: steps the plant every Ts, publishes state and measurement,
-applies the latest command at its next step.
+applies the latest command at its next step, or its own failsafe's when commands stop (failsafe.py),
+and stops on the ground.
 
     ros2 run uav_payload_sim sim_node --ros-args --params-file config/uav_payload.yaml
 """
@@ -17,18 +18,20 @@ from sensor_msgs.msg import JointState
 
 from uav_payload_core.commands import CommandError, input_from_wrench
 from uav_payload_core.config import physical_params
-from uav_payload_core.contract import CLOCK, COMMAND, MEASUREMENT, SIM_NODE, STATE
+from uav_payload_core.commands import wrench_from_input
+from uav_payload_core.contract import APPLIED_COMMAND, CLOCK, COMMAND, MEASUREMENT, SIM_NODE, STATE
 from uav_payload_core.layout import joint_vectors
-from uav_payload_core.model import equilibrium_input
 from uav_payload_core.parameters import SIM_PARAMETERS
 from uav_payload_core import visual
+from uav_payload_core.latency import LatencyHistogram
 from uav_payload_core.model import payload_position
 from uav_payload_core import cdr
 from uav_payload_ros.node_support import (
-    ERROR, OK, QOS_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError, ParameterError, SuiteNode,
+    ERROR, LOOP_QOS, OK, QOS_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError, ParameterError, SuiteNode,
     read_wrench_stamped, run, steady_clock,
 )
 
+from .failsafe import FailsafeSettings, FlightModes, Mode
 from .plant import disturbance_from_parameters, plant_from_parameters
 
 MAX_CATCH_UP_STEPS = 10
@@ -44,16 +47,23 @@ class SimNode(SuiteNode):
         try:
             self.physical = physical_params(v)
             self.plant = plant_from_parameters(v, self.physical)
+            settings = FailsafeSettings.from_parameters(v)
         except ValueError as exc:
             raise ParameterError(f'{SIM_NODE}: {exc}') from None
         self.inputs = v['inputs']
         self.Ts_ns = int(round(v['Ts'] * 1e9))
-        self.u = equilibrium_input(self.physical, self.inputs)
         self.lockstep = v['time_mode'] == 'lockstep'
+        self.modes = FlightModes(self.physical, self.inputs, settings, self._now_s())
+        self.transitions_reported = 0
+        self.stale_commands = 0
+        # step to command arrival, here where it matters (real time only): the whole run and the last second
+        self.latency = LatencyHistogram()
+        self.latency_window = LatencyHistogram()
         self.state_pub = self.create_publisher(JointState, STATE.name, QOS_DEPTH)
         self.meas_pub = self.create_publisher(JointState, MEASUREMENT.name, QOS_DEPTH)
+        self.applied_pub = self.create_publisher(WrenchStamped, APPLIED_COMMAND.name, QOS_DEPTH)
         # raw: the command is decoded by the project's CDR reader, not into a Python message
-        self.create_subscription(WrenchStamped, COMMAND.name, self._on_command, QOS_DEPTH, raw=True)
+        self.create_subscription(WrenchStamped, COMMAND.name, self._on_command, LOOP_QOS, raw=True)
         self.on_parameters_change(self._apply)
         self.stats = LoopStats(v['Ts'])
         self.markers = MarkerPublisher(self, v['marker_rate_hz'], with_tf=True)
@@ -77,7 +87,14 @@ class SimNode(SuiteNode):
             self.create_timer(v['Ts'], self._realtime_tick, clock=steady_clock())
         self.get_logger().info(f"{self.inputs} plant, {v['time_mode']} at Ts = {v['Ts']} s")
 
+    def _now_s(self) -> float:
+        """The failsafe's clock (s): wall time in real time; in lockstep, simulated time (the plant
+        steps only as commands come)."""
+        return self.plant.t if self.lockstep else time.monotonic()
+
     def _apply(self, new: dict) -> None:
+        settings = FailsafeSettings.from_parameters(new)  # ValueError rejects the change
+        self.modes.configure(settings)
         self.markers.set_rate(new['marker_rate_hz'])
         self.plant.sensor_noise_std = np.asarray(new['sensor_noise_std'], dtype=float)
         self.plant.sensor_bias = np.asarray(new['sensor_bias'], dtype=float)
@@ -109,17 +126,44 @@ class SimNode(SuiteNode):
         self.markers.publish(shapes, t_ns, visual.transforms(x, params))
 
     def _command_status(self) -> str:
+        mode = self.modes.mode
+        if mode.on_ground:
+            return self.plant.touchdown.describe()
         if self.last_command_wall is None:
-            return 'no command yet'
+            return f'{mode.value}: no command yet'
         silent = time.monotonic() - self.last_command_wall
-        return 'commands ok' if silent < 0.1 else f'no command for {silent:.1f} s'
+        state = 'commands ok' if silent < 0.1 else f'no command for {silent:.1f} s'
+        return state if mode == Mode.EXTERNAL else f'FAILSAFE {mode.value}: {state}' if mode.failsafe \
+            else f'{mode.value}: {state}'
 
     def _advance(self) -> None:
+        """One step with the input of the current mode; the applied input is published with the step's stamp."""
+        t_ns = self._step_stamp_ns()
+        u = self.modes.input(self.plant.x, self._now_s())
         try:
-            self.plant.advance(self.u)
+            self.plant.advance(u)
         except FloatingPointError as exc:
             self.get_logger().error(f'{exc}; stopping the simulation', throttle_duration_sec=5.0)
             raise SystemExit(1) from None
+        self.applied_pub.publish(cdr.wrench_stamped(t_ns, *wrench_from_input(u, self.inputs, self.physical)))
+        touchdown = self.plant.touchdown
+        if touchdown is not None and not self.modes.mode.on_ground:
+            self.modes.touchdown(touchdown.crashed, self._now_s(), touchdown.describe())
+        self._report_transitions()
+
+    def _report_transitions(self) -> None:
+        """Log each change of mode and publish the diagnostics at once, so the bag has every one."""
+        new = self.modes.transitions_total - self.transitions_reported
+        if new <= 0:
+            return
+        for t_s, old, mode, why in list(self.modes.transitions)[-new:]:
+            text = f'{old.value} -> {mode.value} at t = {self.plant.t:.2f} s: {why}'
+            if mode == Mode.CRASHED or mode.failsafe:
+                self.get_logger().error(text)
+            else:
+                self.get_logger().info(text)
+        self.transitions_reported = self.modes.transitions_total
+        self.publish_diagnostics()
 
     def _on_command(self, data: bytes) -> None:
         try:
@@ -133,9 +177,19 @@ class SimNode(SuiteNode):
         if t_ns < self.last_command_stamp_ns:
             self.reject(COMMAND.name, 'stamp went backwards')
             return
+        behind_s = 1e-9 * (self._step_stamp_ns() - t_ns)
+        if self.started and behind_s > self.values['command_timeout_s']:
+            # e.g. what a reliable writer re-sends after a link outage: too old to fly
+            self.stale_commands += 1
+            self.reject(COMMAND.name, f'stale command, {behind_s:.2f} s behind the plant')
+            return
         self.last_command_stamp_ns = t_ns
         self.last_command_wall = time.monotonic()
-        self.u = u
+        if not self.lockstep:
+            latency_ms = 1e-6 * (self.get_clock().now().nanoseconds - t_ns)
+            self.latency.add(latency_ms)
+            self.latency_window.add(latency_ms)
+        self.modes.command(u, self._now_s())
         self.commands_received += 1
         if self.lockstep and self.started and t_ns == self._step_stamp_ns():
             self._advance()
@@ -151,6 +205,7 @@ class SimNode(SuiteNode):
             # step 0 goes out once the estimator listens and the controller can answer
             if self._suite_ready():
                 self.started = True
+                self.modes.start(self._now_s())
                 self._lockstep_send()
             return
         if now - self.published_at > self.values['lockstep_timeout_s']:
@@ -180,6 +235,7 @@ class SimNode(SuiteNode):
             if not self._suite_ready():
                 return  # the plant waits at its initial state until estimator and controller are there
             self.started = True
+            self.modes.start(self._now_s())
             self.t0_ns = self.get_clock().now().nanoseconds
             self._publish_step()
             return
@@ -202,7 +258,26 @@ class SimNode(SuiteNode):
             'sim_time_s': self.plant.t, 'deadline_misses': self.stats.deadline_misses,
             'max_period_ms': 1e3 * self.stats.max_period_s, 'commands_received': self.commands_received,
             'time_mode': self.values['time_mode'], 'markers_published': self.markers.published,
+            'mode': self.modes.mode.value, 'failsafe_entries': self.modes.failsafe_entries,
+            'stale_commands': self.stale_commands,
+            'command_timeout_s': self.values['command_timeout_s'], 'loss_action': self.values['command_loss_action'],
         }
+        if not self.lockstep:
+            values.update(command_latency_p50_ms=self.latency.percentile(50),
+                          command_latency_p99_ms=self.latency.percentile(99), command_latency_max_ms=self.latency.max_ms,
+                          command_latency_count=self.latency.count,
+                          command_latency_p99_window_ms=self.latency_window.percentile(99))
+            self.latency_window.reset()
+        touchdown = self.plant.touchdown
+        if touchdown is not None:
+            values.update(touchdown_speed_m_s=touchdown.speed_m_s, touchdown_time_s=touchdown.t_s,
+                          touchdown_body=touchdown.body)
+            return (ERROR if touchdown.crashed else OK), touchdown.describe(), values
+        mode = self.modes.mode
+        if mode.failsafe:
+            return ERROR, f'FAILSAFE {mode.value}: no command for over {self.values["command_timeout_s"]} s', values
+        if mode == Mode.HANDOVER:
+            return WARN, 'commands are back: handing over from the failsafe', values
         if self.lockstep:
             values.update(lockstep_resends=self.lockstep_resends, lockstep_timeouts=self.lockstep_timeouts)
             level = WARN if self.lockstep_timeouts else OK

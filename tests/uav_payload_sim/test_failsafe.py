@@ -1,0 +1,132 @@
+"""The vehicle's own failsafe: timeouts, the onboard hold and land laws flying the real plant,
+the bumpless handover back to the commands, and the ground ending it all."""
+
+import numpy as np
+import pytest
+
+from uav_payload_core.ground import Ground
+from uav_payload_core.layout import N_STATES, PHI, PHYSICAL, THETA, VIRTUAL, Y, Z, ZDOT
+from uav_payload_core.model import equilibrium_input
+from uav_payload_sim.failsafe import FailsafeSettings, FlightModes, HoverHold, Mode
+from uav_payload_sim.plant import Plant
+
+TS = 0.01
+
+
+def plant_at(params, x0, inputs=PHYSICAL, ground=Ground(0.0, 1.0)):
+    return Plant(params, inputs=inputs, x0=x0, Ts=TS, rng=np.random.default_rng(0), substeps=2, ground=ground)
+
+
+def fly(plant, modes, steps, command=None, start_s=0.0):
+    """Step plant and modes together; command(k) -> external input or None (silence). Returns the inputs."""
+    applied = []
+    for k in range(steps):
+        now = start_s + plant.t
+        if command is not None:
+            u = command(k)
+            if u is not None:
+                modes.command(u, now)
+        u = modes.input(plant.x, now)
+        applied.append(u.copy())
+        plant.advance(u)
+        if plant.touchdown is not None and not modes.mode.on_ground:
+            modes.touchdown(plant.touchdown.crashed, plant.t, plant.touchdown.describe())
+    return np.array(applied)
+
+
+@pytest.mark.parametrize('inputs', [PHYSICAL, VIRTUAL])
+def test_the_onboard_law_is_a_stabilising_lqr_of_the_model(params, inputs):
+    law = HoverHold(params, inputs, 30.0, 2.0)
+    assert np.all(law.closed_loop_eigenvalues.real < 0)
+    np.testing.assert_array_equal(law.input(np.zeros(N_STATES), np.zeros(N_STATES)), equilibrium_input(params, inputs))
+
+
+def test_commands_stop_the_vehicle_holds_where_it_was(params):
+    x0 = [0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    plant = plant_at(params, x0)
+    modes = FlightModes(params, PHYSICAL, FailsafeSettings(command_timeout_s=0.1), 0.0)
+    # a command that tips the vehicle (the held torque the issue saw flip it), then nothing
+    tip = np.array([params.hover_force_n, 0.05])
+    fly(plant, modes, 50, lambda k: tip if k < 20 else None)
+    entered = [t for t, _, new, _ in modes.transitions if new == Mode.HOLD]
+    assert entered and entered[0] == pytest.approx(0.19 + 0.1, abs=0.011)  # last command at 0.19 s
+    held = np.array(plant.x)
+    fly(plant, modes, 500)  # 5 s on its own
+    assert modes.mode == Mode.HOLD
+    assert np.hypot(plant.x[Y] - held[Y], plant.x[Z] - held[Z]) < 0.05
+    assert abs(plant.x[PHI]) < 0.01 and abs(plant.x[THETA]) < 0.01
+    # without it the same held torque turns the vehicle over within 1.2 s
+    free = plant_at(params, x0, ground=None)
+    for _ in range(120):
+        free.advance(tip)
+    assert abs(free.x[PHI]) > 1.0
+
+
+def test_handover_back_to_the_commands_is_bumpless(params):
+    def run(handover_s):
+        plant = plant_at(params, [0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+        modes = FlightModes(params, PHYSICAL, FailsafeSettings(command_timeout_s=0.1, handover_s=handover_s), 0.0)
+        # the external controller: a stabilising law of its own, towards another point with a lift bias
+        other = HoverHold(params, PHYSICAL, 30.0, 2.0)
+        target = np.zeros(N_STATES)
+        target[Y], target[Z] = 0.3, 2.2
+
+        def command(k):
+            if 30 <= k < 200:
+                return None
+            return other.input(plant.x, target) + [0.3, 0.0]
+
+        return modes, fly(plant, modes, 400, command)
+
+    modes, applied = run(0.5)
+    changes = [(round(t, 2), old, new) for t, old, new, _ in modes.transitions]
+    assert [c[1:] for c in changes] == [(Mode.EXTERNAL, Mode.HOLD), (Mode.HOLD, Mode.HANDOVER),
+                                        (Mode.HANDOVER, Mode.EXTERNAL)]
+    assert changes[1][0] == pytest.approx(2.0) and changes[2][0] == pytest.approx(2.5)
+    _, switched = run(0.0)
+    jump = np.abs(switched[200] - switched[199])  # what an instant switch does to the inputs
+    assert jump[0] > 0.3
+    steps = np.abs(np.diff(applied[195:260], axis=0)).max(axis=0)
+    assert np.all(steps < 0.1 * jump)
+
+
+def test_silence_during_the_handover_goes_back_to_the_failsafe(params):
+    plant = plant_at(params, [0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    modes = FlightModes(params, PHYSICAL, FailsafeSettings(command_timeout_s=0.1, handover_s=1.0), 0.0)
+    hover = equilibrium_input(params)
+    fly(plant, modes, 200, lambda k: hover if k < 10 or 100 <= k < 120 else None)
+    assert [new for _, _, new, _ in modes.transitions] == [Mode.HOLD, Mode.HANDOVER, Mode.HOLD]
+    assert modes.failsafe_entries == 2
+
+
+def test_land_descends_at_its_speed_and_lands_softly(params):
+    plant = plant_at(params, [0.5, 0.0, 3.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    modes = FlightModes(params, PHYSICAL, FailsafeSettings(command_timeout_s=0.1, loss_action='land',
+                                                           land_speed_m_s=0.5), 0.0)
+    fly(plant, modes, 150)
+    assert modes.mode == Mode.LAND
+    assert plant.x[ZDOT] == pytest.approx(-0.5, abs=0.05)
+    fly(plant, modes, 1000)
+    hit = plant.touchdown
+    assert modes.mode == Mode.LANDED and not hit.crashed
+    assert hit.speed_m_s == pytest.approx(0.5, abs=0.1)
+    assert abs(plant.x[Y] - 0.5) < 0.05  # straight down
+    np.testing.assert_array_equal(modes.input(plant.x, plant.t + 10.0), [0.0, 0.0])  # motors off on the ground
+
+
+def test_cut_falls_and_crashes(params):
+    plant = plant_at(params, [0.0, 0.0, 3.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    modes = FlightModes(params, PHYSICAL, FailsafeSettings(command_timeout_s=0.1, loss_action='cut'), 0.0)
+    applied = fly(plant, modes, 200)
+    assert modes.mode == Mode.CRASHED and plant.touchdown.crashed
+    np.testing.assert_array_equal(applied[20], [0.0, 0.0])
+    assert [new for _, _, new, _ in modes.transitions] == [Mode.CUT, Mode.CRASHED]
+
+
+def test_settings_are_checked():
+    with pytest.raises(ValueError, match='loss_action'):
+        FailsafeSettings(loss_action='pray')
+    with pytest.raises(ValueError, match='command_timeout_s'):
+        FailsafeSettings(command_timeout_s=0.0)
+    with pytest.raises(ValueError, match='handover_s'):
+        FailsafeSettings(handover_s=-1.0)
