@@ -10,7 +10,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 
 import bare_chain
 
@@ -18,7 +17,7 @@ from uav_payload_analysis.analysis import analyse_bag
 from uav_payload_bringup.demo import User
 from uav_payload_bringup.launcher import Suite, SuiteConfig
 from uav_payload_core.config import DEFAULT_PARAMS_FILE as PARAMS
-from uav_payload_core.config import load_suite_parameters, physical_params
+from uav_payload_core.config import load_suite_parameters
 from uav_payload_core.contract import COMMAND, CONTROLLER_NODE, ESTIMATOR_NODE, MARKERS, MEASUREMENT, SIM_NODE
 
 
@@ -28,24 +27,33 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-def failsafe_reaction_ms(suite: Suite, user: User) -> float | None:
-    """SIGKILL the estimator; wall time until the user node sees the controller's hover command (ms)."""
+def failsafe_reaction_ms(suite: Suite, user: User) -> tuple[float | None, float | None]:
+    """SIGKILL the estimator: wall times (ms) from the kill to the controller's last command and to the
+    plant's entry into its own failsafe (the sim's diagnostics, published at each change of mode)."""
+    from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import WrenchStamped
 
-    seen = []
-    user.node.create_subscription(WrenchStamped, COMMAND.name,
-                                  lambda m: seen.append((time.monotonic(), m.wrench.force.z, m.wrench.torque.x)), 10)
-    hover_n = physical_params(load_suite_parameters(PARAMS).controller).hover_force_n
+    commands, failsafe = [], []
+
+    def on_diagnostics(msg):
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if status.name.endswith(SIM_NODE) and values.get('mode') not in (None, 'external', 'handover'):
+                failsafe.append(time.monotonic())
+
+    user.node.create_subscription(WrenchStamped, COMMAND.name, lambda m: commands.append(time.monotonic()), 10)
+    user.node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 10)
     user.spin_for(0.3)
+    failsafe.clear()
     suite.processes[ESTIMATOR_NODE].send_signal(signal.SIGKILL)
     killed = time.monotonic()
     end = killed + 5.0
-    while time.monotonic() < end:
+    while time.monotonic() < end and not failsafe:
         user.spin_for(0.01)
-        hits = [t for t, f, tau in seen if t > killed and abs(f - hover_n) < 1e-9 and tau == 0.0]
-        if hits:
-            return 1e3 * (hits[0] - killed)
-    return None
+    user.spin_for(0.2)
+    last = max((t for t in commands if t > killed), default=None)
+    return (None if last is None else 1e3 * (last - killed),
+            1e3 * (failsafe[0] - killed) if failsafe else None)
 
 
 def marker_rates(bag: Path) -> dict[str, float]:
@@ -133,7 +141,7 @@ def main() -> int:
         user = User('')
         try:
             ready = user.wait_ready(60.0, lambda: not failsafe_suite.dead(), setpoint_listeners=1)
-            failsafe_ms = failsafe_reaction_ms(failsafe_suite, user) if ready else None
+            last_command_ms, failsafe_ms = failsafe_reaction_ms(failsafe_suite, user) if ready else (None, None)
         finally:
             user.close()
             failsafe_suite.stop()
@@ -145,8 +153,14 @@ def main() -> int:
                'markers at 30 Hz ==', composed, cpu_composed)
     print(f'== the floor: the same three hops with no work (benchmarks/bare_chain.py, {chain[0]} messages) ==\n'
           f'  p50 {chain[1]:.2f} ms, p99 {chain[2]:.2f} ms, max {chain[3]:.1f} ms')
-    print(f'  failsafe: first hover command {failsafe_ms:.1f} ms after the estimator was killed '
-          f'(estimate_timeout_s 50 ms)' if failsafe_ms is not None else '  failsafe: no hover command within 5 s')
+    timeouts = load_suite_parameters(PARAMS)
+    print(f"== failsafe: the estimator SIGKILLed (estimate_timeout_s {timeouts.controller['estimate_timeout_s']} s, "
+          f"estimate_loss_action {timeouts.controller['estimate_loss_action']}, "
+          f"command_timeout_s {timeouts.sim['command_timeout_s']} s) ==")
+    print('  controller: last command ' + (f'{last_command_ms:.1f} ms after the kill' if last_command_ms is not None
+                                           else 'before the kill'))
+    print(f'  plant: its own failsafe {failsafe_ms:.1f} ms after the kill' if failsafe_ms is not None
+          else '  plant: no failsafe within 5 s')
     return 0
 
 

@@ -42,6 +42,9 @@
     process_noise_diag: [1.0e-6, 1.0e-3, 1.0e-6, 1.0e-3, 1.0e-6, 1.0e-3, 1.0e-6, 1.0e-3]
     measurement_noise_std: [0.01, 0.01, 0.005, 0.005]
     initial_velocity_std: 1.0
+    max_prediction_steps: 10        # steps predicted through missing measurements, then the estimate is withheld
+    warmup_steps: 20                # real time: a fresh or restarted filter publishes after this many measurements
+    input_source: applied           # applied: what the plant applied (its failsafe's too); command: the commands
 
 /**/controller_node:
   ros__parameters:
@@ -68,3 +71,5 @@
     initial_setpoint: [0.0, 1.0]
     setpoint_y_range_m: [-100.0, 100.0]
     setpoint_z_range_m: [-100.0, 100.0]
+    estimate_timeout_s: 0.05
+    estimate_loss_action: release   # no estimate: stop commanding (the vehicle's failsafe flies it); hover: a blind hover

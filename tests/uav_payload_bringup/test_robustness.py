@@ -17,7 +17,7 @@ from sensor_msgs.msg import JointState
 from uav_payload_bringup.launcher import executable_path
 from uav_payload_analysis.analysis import analyse_bag
 from uav_payload_core.bagread import iter_messages, read_suite_topics
-from uav_payload_core.contract import COMMAND, ESTIMATE, MEASUREMENT, SETPOINT, STATE
+from uav_payload_core.contract import APPLIED_COMMAND, COMMAND, ESTIMATE, MEASUREMENT, SETPOINT, STATE
 
 from ..conftest import PARAMS_FILE
 from .test_suite import publish_setpoint, wait_for_commands
@@ -74,12 +74,13 @@ def test_bad_messages_on_every_topic_are_dropped_and_counted(ros_node, start_sui
         MEASUREMENT.name: ros_node.create_publisher(JointState, MEASUREMENT.name, 10),
         ESTIMATE.name: ros_node.create_publisher(JointState, ESTIMATE.name, 10),
         COMMAND.name: ros_node.create_publisher(WrenchStamped, COMMAND.name, 10),
+        APPLIED_COMMAND.name: ros_node.create_publisher(WrenchStamped, APPLIED_COMMAND.name, 10),
         SETPOINT.name: ros_node.create_publisher(PointStamped, SETPOINT.name, 10),
     }
     # every node that must count the bad messages has to be matched first: a topic with two
     # subscribers reports count > 0 as soon as the first one is discovered
     expected = {MEASUREMENT.name: {'estimator_node'}, ESTIMATE.name: {'controller_node'},
-                COMMAND.name: {'sim_node', 'estimator_node'}, SETPOINT.name: {'controller_node'}}
+                COMMAND.name: {'sim_node'}, APPLIED_COMMAND.name: {'estimator_node'}, SETPOINT.name: {'controller_node'}}
 
     def all_matched():
         for topic, pub in pubs.items():
@@ -95,8 +96,9 @@ def test_bad_messages_on_every_topic_are_dropped_and_counted(ros_node, start_sui
             pubs[MEASUREMENT.name].publish(msg)
             pubs[ESTIMATE.name].publish(msg)
             ros_node.spin_for(0.01)
-        for msg in BAD_COMMANDS:
+        for msg in BAD_COMMANDS:  # the sim reads the command, the estimator the input the sim applied
             pubs[COMMAND.name].publish(msg)
+            pubs[APPLIED_COMMAND.name].publish(msg)
             ros_node.spin_for(0.01)
         for msg in BAD_SETPOINTS:
             pubs[SETPOINT.name].publish(msg)
@@ -118,7 +120,7 @@ def test_bad_messages_on_every_topic_are_dropped_and_counted(ros_node, start_sui
     for c in ours:
         assert 3.0 <= c.wrench.force.z <= 30.0 and abs(c.wrench.torque.x) <= 2.0
     rejected = {name.split(': ')[-1]: int(v.get('rejected_messages', 0)) for name, v in diagnostics.items()}
-    assert rejected['estimator_node'] >= 3 * 7 + 3 * 3  # bad measurements (all but the velocity one) + commands
+    assert rejected['estimator_node'] >= 3 * 7 + 3 * 3  # bad measurements (all but the velocity one) + applied inputs
     assert rejected['controller_node'] >= 3 * 8 + 3 * 3  # every bad estimate and setpoint
     assert rejected['sim_node'] >= 3 * 4
     # the controller still holds the last valid setpoint, and the loop gets there

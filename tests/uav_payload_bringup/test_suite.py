@@ -8,6 +8,7 @@ import time
 
 import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, WrenchStamped
 from sensor_msgs.msg import JointState
 
@@ -15,7 +16,7 @@ from uav_payload_bringup.launcher import NODES, executable_path
 from uav_payload_core.bagread import read_suite_topics
 from uav_payload_core.bag import PARAMS_FILE_NAME
 from uav_payload_core.config import load_suite_parameters
-from uav_payload_core.contract import COMMAND, SETPOINT, STATE
+from uav_payload_core.contract import APPLIED_COMMAND, COMMAND, DIAGNOSTICS, SETPOINT, STATE
 
 
 def wait_for_commands(node, timeout=60.0):
@@ -122,7 +123,8 @@ def test_two_lockstep_runs_with_the_same_seed_give_the_same_states(ros_node, sta
 
 
 def test_killing_the_estimator_brings_a_hover_command_and_holds_it(ros_node, start_suite):
-    suite = start_suite(record=False, name='failsafe')
+    # estimate_loss_action hover: for a plant with no failsafe of its own, a blind hover every Ts
+    suite = start_suite(record=False, name='failsafe', extra={'controller_node': {'estimate_loss_action': 'hover'}})
     wait_for_commands(ros_node)
     publish_setpoint(ros_node, 0.3, 1.2, subscribers=1)
     ros_node.spin_for(1.0)
@@ -140,4 +142,35 @@ def test_killing_the_estimator_brings_a_hover_command_and_holds_it(ros_node, sta
     ros_node.spin_for(0.5)
     late = [m for t, m in commands if t > first_hover + 0.05]
     assert late and all(m.wrench.force.z == pytest.approx(hover) for m in late)  # it keeps holding
+    assert suite.processes['controller_node'].poll() is None and suite.processes['sim_node'].poll() is None
+
+
+def test_killing_the_estimator_hands_the_vehicle_to_its_own_failsafe(ros_node, start_suite):
+    # the default, estimate_loss_action release: the controller stops, the plant's onboard hold flies it
+    suite = start_suite(record=False, name='release')
+    wait_for_commands(ros_node)
+    publish_setpoint(ros_node, 0.3, 1.2, subscribers=1)
+    ros_node.spin_for(6.0)
+    commands, applied, states, modes = [], [], [], []
+    ros_node.create_subscription(WrenchStamped, COMMAND.name, lambda m: commands.append(time.monotonic()), 10)
+    ros_node.create_subscription(WrenchStamped, APPLIED_COMMAND.name,
+                                 lambda m: applied.append((time.monotonic(), m.wrench.force.z, m.wrench.torque.x)), 10)
+    ros_node.create_subscription(JointState, STATE.name, lambda m: states.append((time.monotonic(), m.position[0],
+                                                                                 m.position[1])), 10)
+    ros_node.create_subscription(DiagnosticArray, DIAGNOSTICS.name, lambda m: modes.extend(
+        (time.monotonic(), {kv.key: kv.value for kv in s.values}.get('mode')) for s in m.status
+        if s.name.endswith('sim_node')), 10)
+    ros_node.spin_for(0.3)
+    suite.processes['estimator_node'].send_signal(signal.SIGKILL)
+    killed_at = time.monotonic()
+    assert ros_node.spin_until(lambda: any(t > killed_at and mode == 'hold' for t, mode in modes), 5.0)
+    entered = min(t for t, mode in modes if t > killed_at and mode == 'hold')
+    # the estimator's last estimate, then estimate_timeout_s in the controller and command_timeout_s in the plant
+    assert entered - killed_at < 0.05 + 0.1 + 0.2  # plus a noisy machine
+    ros_node.spin_for(2.0)
+    assert not [t for t in commands if t > entered]  # the controller is silent
+    flown = [(f, tau) for t, f, tau in applied if t > entered]
+    assert len(flown) > 150 and np.std([f for f, _ in flown]) > 0.0  # the onboard law acts every step
+    at_kill = next((y, z) for t, y, z in states if t > killed_at)
+    assert max(math.hypot(y - at_kill[0], z - at_kill[1]) for t, y, z in states if t > killed_at) < 0.05
     assert suite.processes['controller_node'].poll() is None and suite.processes['sim_node'].poll() is None

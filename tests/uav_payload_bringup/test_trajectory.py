@@ -10,7 +10,7 @@ from uav_payload_core.bagread import read_suite_topics
 from uav_payload_core.contract import TRAJECTORY
 from uav_payload_core.scenarios import lemniscate
 
-from .test_suite import publish_setpoint, sim_time_reaches, wait_for_commands
+from .test_suite import current_stamp, publish_setpoint, sim_time_reaches, wait_for_commands
 
 
 def trajectory(times, points, names=('y', 'z')):
@@ -41,7 +41,9 @@ def test_a_trajectory_by_topic_is_tracked_and_a_bad_one_refused(ros_node, start_
     times, points = lemniscate(2.0, 1.0, 10.0, 1, (0.0, 1.0), 3.0)  # 0.84 m/s^2 at most
     ros_node.spin_for(0.5)
     pub.publish(trajectory(times, points))
-    assert sim_time_reaches(ros_node, 3.5 + times[-1] + 3.0, 120.0)
+    # lockstep runs as fast as the loop: wait in sim time from when the figure was sent, not from 3.5 s
+    sent_s = current_stamp(ros_node)
+    assert sim_time_reaches(ros_node, sent_s + times[-1] + 4.0, 120.0)
 
     def controller():
         return next((v for k, v in diagnostics.items() if k.endswith('controller_node')), {})

@@ -16,7 +16,9 @@ TS_NS = 10_000_000
 
 @pytest.fixture
 def values():
-    return dict(load_suite_parameters(PARAMS_FILE).estimator)
+    values = dict(load_suite_parameters(PARAMS_FILE).estimator)
+    values['warmup_steps'] = 0  # the sequencing step for step; the warm-up has its own test
+    return values
 
 
 def measurements(rng, n):
@@ -107,6 +109,27 @@ def test_the_prediction_limit_withholds_the_estimate_and_a_longer_gap_restarts_t
     fresh = filter_from_parameters(values, ys[1])
     fresh.update(ys[1])
     np.testing.assert_array_equal(est.x, fresh.x)
+
+
+def test_a_fresh_or_restarted_filter_warms_up_in_real_time_only(values, rng):
+    values['warmup_steps'] = 5
+    values['max_prediction_steps'] = 3
+    ys = measurements(rng, 30)
+    rt = EstimatorLoop(values, wait_for_command=False)
+    out = [rt.on_measurement(y, k * TS_NS, clock_ns=k * TS_NS) for k, y in enumerate(ys[:10])]
+    assert [len(o) for o in out] == [0] * 5 + [1] * 5  # the 6th measurement's estimate is the first out
+    assert rt.tick(clock_ns=11 * TS_NS) is not None  # warm: it predicts through a gap
+    # a gap beyond the prediction limit restarts the filter, which warms up again
+    later = [rt.on_measurement(y, (100 + k) * TS_NS, clock_ns=(100 + k) * TS_NS) for k, y in enumerate(ys[10:20])]
+    assert rt.restarts == 1 and [len(o) for o in later] == [0] * 5 + [1] * 5
+    # the warm-up only withholds: the first estimate out is what a loop without one gives at that step
+    values_now = dict(values, warmup_steps=0)
+    plain = EstimatorLoop(values_now, wait_for_command=False)
+    plain_out = [plain.on_measurement(y, k * TS_NS, clock_ns=k * TS_NS) for k, y in enumerate(ys[:10])]
+    np.testing.assert_array_equal(out[5][0].x, plain_out[5][0].x)
+    # simulated time: every step is answered at once (the sim waits for each step's command)
+    lockstep = EstimatorLoop(values, wait_for_command=True)
+    assert len(lockstep.on_measurement(ys[0], 0)) == 1
 
 
 def test_a_late_measurement_corrects_the_estimate_and_carries_it_forward(values, rng):

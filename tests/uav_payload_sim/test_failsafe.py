@@ -48,7 +48,7 @@ def test_commands_stop_the_vehicle_holds_where_it_was(params):
     # a command that tips the vehicle (the held torque the issue saw flip it), then nothing
     tip = np.array([params.hover_force_n, 0.05])
     fly(plant, modes, 50, lambda k: tip if k < 20 else None)
-    entered = [t for t, _, new, _ in modes.transitions if new == Mode.HOLD]
+    entered = [t for t, _, new, _ in modes.transitions if new == Mode.HOLD]  # not the start: that is no entry
     assert entered and entered[0] == pytest.approx(0.19 + 0.1, abs=0.011)  # last command at 0.19 s
     held = np.array(plant.x)
     fly(plant, modes, 500)  # 5 s on its own
@@ -80,9 +80,9 @@ def test_handover_back_to_the_commands_is_bumpless(params):
 
     modes, applied = run(0.5)
     changes = [(round(t, 2), old, new) for t, old, new, _ in modes.transitions]
-    assert [c[1:] for c in changes] == [(Mode.EXTERNAL, Mode.HOLD), (Mode.HOLD, Mode.HANDOVER),
-                                        (Mode.HANDOVER, Mode.EXTERNAL)]
-    assert changes[1][0] == pytest.approx(2.0) and changes[2][0] == pytest.approx(2.5)
+    assert [c[1:] for c in changes] == [(Mode.HOLD, Mode.EXTERNAL), (Mode.EXTERNAL, Mode.HOLD),
+                                        (Mode.HOLD, Mode.HANDOVER), (Mode.HANDOVER, Mode.EXTERNAL)]
+    assert changes[2][0] == pytest.approx(2.0) and changes[3][0] == pytest.approx(2.5)
     _, switched = run(0.0)
     jump = np.abs(switched[200] - switched[199])  # what an instant switch does to the inputs
     assert jump[0] > 0.3
@@ -95,7 +95,7 @@ def test_silence_during_the_handover_goes_back_to_the_failsafe(params):
     modes = FlightModes(params, PHYSICAL, FailsafeSettings(command_timeout_s=0.1, handover_s=1.0), 0.0)
     hover = equilibrium_input(params)
     fly(plant, modes, 200, lambda k: hover if k < 10 or 100 <= k < 120 else None)
-    assert [new for _, _, new, _ in modes.transitions] == [Mode.HOLD, Mode.HANDOVER, Mode.HOLD]
+    assert [new for _, _, new, _ in modes.transitions] == [Mode.EXTERNAL, Mode.HOLD, Mode.HANDOVER, Mode.HOLD]
     assert modes.failsafe_entries == 2
 
 
@@ -103,7 +103,8 @@ def test_land_descends_at_its_speed_and_lands_softly(params):
     plant = plant_at(params, [0.5, 0.0, 3.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     modes = FlightModes(params, PHYSICAL, FailsafeSettings(command_timeout_s=0.1, loss_action='land',
                                                            land_speed_m_s=0.5), 0.0)
-    fly(plant, modes, 150)
+    hover = equilibrium_input(params)
+    fly(plant, modes, 150, lambda k: hover if k < 5 else None)
     assert modes.mode == Mode.LAND
     assert plant.x[ZDOT] == pytest.approx(-0.5, abs=0.05)
     fly(plant, modes, 1000)
@@ -117,10 +118,28 @@ def test_land_descends_at_its_speed_and_lands_softly(params):
 def test_cut_falls_and_crashes(params):
     plant = plant_at(params, [0.0, 0.0, 3.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     modes = FlightModes(params, PHYSICAL, FailsafeSettings(command_timeout_s=0.1, loss_action='cut'), 0.0)
-    applied = fly(plant, modes, 200)
+    hover = equilibrium_input(params)
+    applied = fly(plant, modes, 200, lambda k: hover if k < 5 else None)
     assert modes.mode == Mode.CRASHED and plant.touchdown.crashed
     np.testing.assert_array_equal(applied[20], [0.0, 0.0])
-    assert [new for _, _, new, _ in modes.transitions] == [Mode.CUT, Mode.CRASHED]
+    assert [new for _, _, new, _ in modes.transitions] == [Mode.EXTERNAL, Mode.CUT, Mode.CRASHED]
+
+
+def test_before_the_first_command_it_holds_and_the_first_command_takes_over_at_once(params):
+    # wind pushes the vehicle; with no command yet the onboard law holds it where it started (the 0.5 N
+    # alone would carry it 1.7 m in 3 s)
+    from uav_payload_sim.plant import Disturbance
+    plant = Plant(params, inputs=PHYSICAL, x0=[0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0], Ts=TS,
+                  rng=np.random.default_rng(0), disturbance=Disturbance(wind_force_n=(0.5, 0.0)))
+    modes = FlightModes(params, PHYSICAL, FailsafeSettings(command_timeout_s=0.1), 0.0)
+    modes.start(0.0, plant.x)
+    fly(plant, modes, 300)
+    assert modes.awaiting_first_command and modes.mode == Mode.HOLD and modes.failsafe_entries == 0
+    assert abs(plant.x[Y]) < 0.2
+    u = np.array([params.hover_force_n + 1.0, 0.0])
+    applied = fly(plant, modes, 1, lambda k: u, start_s=0.0)
+    np.testing.assert_array_equal(applied[0], u)  # no blend from a plant that only waited
+    assert modes.mode == Mode.EXTERNAL and modes.transitions[-1][3] == 'first command'
 
 
 def test_settings_are_checked():

@@ -16,6 +16,7 @@ from pathlib import Path
 from uav_payload_analysis.cli import main as analyze_main
 from uav_payload_core.config import DEFAULT_PARAMS_FILE, DEFAULT_SCENARIOS_FILE, ConfigError, load_suite_parameters
 from uav_payload_core.contract import COMMAND, CONTROLLER_NODE, SETPOINT, STATE, WORLD_FRAME
+from uav_payload_core.layout import Y, Z
 from uav_payload_core.scenarios import load_scenarios
 
 from .launcher import LaunchError, SideNode, Suite, SuiteConfig
@@ -24,11 +25,15 @@ READY_TIMEOUT_S = 60.0
 
 
 def setpoint_schedule(scenarios_file: Path) -> list[tuple[float, float]]:
-    """Every scenario's setpoints in order, without immediate repeats."""
+    """Every scenario in order: to its initial position, then its setpoints; without immediate repeats.
+    (The live suite flies them one after the other from wherever the last one ended: going to each
+    scenario's start first keeps every move the one its scenario describes, e.g. not a 4 m lateral
+    step from the descent's end at 1 m, 0.2 m above the ground with the payload.)"""
     schedule: list[tuple[float, float]] = []
     for number in sorted(scenarios := load_scenarios(scenarios_file)):
-        for change in scenarios[number].setpoints:
-            target = (change.y_m, change.z_m)
+        scenario = scenarios[number]
+        start = (scenario.initial_state[Y], scenario.initial_state[Z])
+        for target in [start] + [(change.y_m, change.z_m) for change in scenario.setpoints]:
             if not schedule or schedule[-1] != target:
                 schedule.append(target)
     return schedule

@@ -154,14 +154,25 @@ class Suite:
         if self.config.composed:
             commands.append((COMPOSED_PROCESS, [str(executable_path('uav_payload_bringup', COMPOSED_PROCESS)),
                                                 *self.config.ros_args(COMPOSED_PROCESS, overrides_file)]))
-        for executable, cmd in commands:
-            out = None
-            if self.log_dir is not None:
-                self.log_dir.mkdir(parents=True, exist_ok=True)
-                out = (self.log_dir / f'{executable}.log').open('w')
-            # own session: Ctrl-C reaches the launcher only, which stops the nodes in order
-            self.processes[executable] = subprocess.Popen([*self.config.prefix, *cmd], env=self.env, stdout=out, stderr=subprocess.STDOUT
-                                                          if out else None, start_new_session=True)
+        self.commands = dict(commands)
+        for executable, _ in commands:
+            self._spawn(executable, 'w')
+
+    def _spawn(self, executable: str, log_mode: str) -> None:
+        out = None
+        if self.log_dir is not None:
+            self.log_dir.mkdir(parents=True, exist_ok=True)
+            out = (self.log_dir / f'{executable}.log').open(log_mode)
+        # own session: Ctrl-C reaches the launcher only, which stops the nodes in order
+        self.processes[executable] = subprocess.Popen([*self.config.prefix, *self.commands[executable]], env=self.env,
+                                                      stdout=out, stderr=subprocess.STDOUT if out else None,
+                                                      start_new_session=True)
+
+    def restart(self, executable: str) -> None:
+        """Start a node that died (or was killed) again, with the same arguments; its log goes on."""
+        if self.processes[executable].poll() is None:
+            raise LaunchError(f'{executable} is still running')
+        self._spawn(executable, 'a')
 
     def dead(self) -> dict[str, int]:
         """Nodes that exited, with their exit codes."""

@@ -1,5 +1,6 @@
 """The controller node: a command of the configured law (controller_type) for each state estimate,
-towards the latest valid setpoint; a safe hover when the estimates stop.
+towards the latest valid setpoint; when the estimates stop, no more commands (the vehicle's own failsafe
+takes over) or a blind hover (estimate_loss_action).
 
     ros2 run uav_payload_control controller_node --ros-args --params-file config/uav_payload.yaml
 """
@@ -35,7 +36,7 @@ LAW_NAMES = {'hinf': 'H-infinity controller', 'lqr': 'LQR controller (fixed hove
 
 
 class ControllerNode(SuiteNode):
-    """Computes and publishes the command; failsafe hover on stale estimates."""
+    """Computes and publishes the command; on stale estimates its failsafe (estimate_loss_action)."""
 
     def __init__(self) -> None:
         super().__init__(CONTROLLER_NODE, CONTROLLER_PARAMETERS)
@@ -67,10 +68,11 @@ class ControllerNode(SuiteNode):
         self.last_command = None
         self.last_status = None
         self.failsafe_commands = 0
+        self.failsafe_entries = 0
         self.failsafe_active = False
         self.saturated_steps = 0
         self.steps = 0
-        # asleep while estimates come; after estimate_timeout_s without one, a hover command every Ts
+        # asleep while estimates come; after estimate_timeout_s without one, the failsafe every Ts
         self.watchdog = Watchdog(self, v['estimate_timeout_s'], v['Ts'], self._watch_estimates, late_s=3.0 * v['Ts'])
         gains = f", rho = {v['rho']}" if self.controller.kind == 'hinf' else ''
         self.get_logger().info(f"{LAW_NAMES[self.controller.kind]}{gains}, {self.inputs} inputs, "
@@ -175,13 +177,17 @@ class ControllerNode(SuiteNode):
             return
         if now_ns - self.last_estimate_time_ns <= self.values['estimate_timeout_s'] * 1e9:
             return
+        hover = self.values['estimate_loss_action'] == 'hover'
         if not self.failsafe_active:
+            self.failsafe_entries += 1
+            self.controller.reset()
             self.get_logger().error(f"no state estimate for {self.values['estimate_timeout_s']} s: "
-                                    'commanding a safe hover')
+                                    + ('commanding a safe hover' if hover else
+                                       "no more commands: the vehicle's own failsafe takes over"))
         self.failsafe_active = True
-        self.failsafe_commands += 1
-        self.controller.reset()
-        self.pub.publish(self._command(now_ns, self.hover))
+        if hover:
+            self.failsafe_commands += 1
+            self.pub.publish(self._command(now_ns, self.hover))
 
     def diagnostic_status(self):
         st = self.last_status
@@ -192,7 +198,8 @@ class ControllerNode(SuiteNode):
             'riccati_failures': self.controller.failures,
             'last_solve_ms': 1e3 * st.solve_time_s if st else math.nan,
             'saturated_steps': self.saturated_steps, 'steps': self.steps,
-            'failsafe_commands': self.failsafe_commands,
+            'failsafe_commands': self.failsafe_commands, 'failsafe_entries': self.failsafe_entries,
+            'estimate_loss_action': self.values['estimate_loss_action'],
             'setpoint_y_m': self.setpoint[0], 'setpoint_z_m': self.setpoint[1],
             'reference_mode': self.values['reference_mode'], 'trajectories_accepted': self.trajectories_accepted,
             'reference_moving': (self.reference.moving(self.last_estimate_stamp_ns)
@@ -202,7 +209,8 @@ class ControllerNode(SuiteNode):
         if shaping.integral_weights is not None:
             values['integral_y_m_s'], values['integral_z_m_s'] = map(float, shaping.integral)
         if self.failsafe_active:
-            return ERROR, 'no state estimate: failsafe hover', values
+            return ERROR, ('no state estimate: failsafe hover' if self.values['estimate_loss_action'] == 'hover'
+                           else "no state estimate: commands stopped, the vehicle's failsafe flies it"), values
         if st is None:
             return WARN, 'waiting for the first estimate', values
         if not st.riccati_ok:

@@ -215,6 +215,13 @@ ESTIMATOR_PARAMETERS: tuple[ParamSpec, ...] = (
               'steps the estimator predicts through missing measurements before it withholds the estimate '
               '(the controller then goes to its failsafe) and restarts from the next measurement',
               kind='int', low=1, high=100000),
+    ParamSpec('warmup_steps', 20, 'steps',
+              'real time: measurements a fresh or restarted filter takes in before its estimates go out '
+              '(its velocities start from their prior)', kind='int', low=0, high=10000),
+    ParamSpec('input_source', 'applied', '',
+              "the input the filter predicts with: applied, what the plant applied (uav_payload/applied_command: "
+              "the command, or the vehicle's failsafe); command, the controller's commands (a plant that does "
+              'not publish what it applied)', kind='str', choices=('applied', 'command'), read_only=True),
 )
 
 #: The controller.
@@ -255,8 +262,12 @@ CONTROLLER_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('integral_limit_m_s', 2.0, 'm s', 'bound on each integral state (anti-windup)', low=0.0, high=1e4,
               exclusive_low=True),
     ParamSpec('estimate_timeout_s', 0.05, 's',
-              'with no estimate for this long the controller commands a safe hover and reports ERROR',
-              low=0.001, high=60.0),
+              'with no estimate for this long the controller goes to its failsafe (estimate_loss_action) and '
+              'reports ERROR', low=0.001, high=60.0),
+    ParamSpec('estimate_loss_action', 'release', '',
+              "release: stop commanding, so the vehicle's own failsafe (command_timeout_s) flies it with its "
+              'state; hover: command a hover (lift (M+m) g, no torque) every Ts, blind, for a plant with no '
+              'failsafe of its own', kind='str', choices=('release', 'hover')),
     ParamSpec('reference_mode', 'shaped', '',
               "shaped: a new setpoint becomes a smooth move within the limits, with the flat feedforward "
               "(swing-free transport); step: the setpoint itself at once (the paper's law)", kind='str',

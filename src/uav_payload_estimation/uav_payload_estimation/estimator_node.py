@@ -1,5 +1,5 @@
 """The estimator node: the H-infinity Kalman filter (through EstimatorLoop) on each measurement,
-predicting with the latest command; publishes the full state estimate.
+predicting with the input the plant applied (or the latest command); publishes the full state estimate.
 
     ros2 run uav_payload_estimation estimator_node --ros-args --params-file config/uav_payload.yaml
 """
@@ -12,7 +12,7 @@ from sensor_msgs.msg import JointState
 
 from uav_payload_core.commands import CommandError, input_from_wrench
 from uav_payload_core.config import physical_params
-from uav_payload_core.contract import COMMAND, ESTIMATE, ESTIMATOR_NODE, MEASUREMENT
+from uav_payload_core.contract import APPLIED_COMMAND, COMMAND, ESTIMATE, ESTIMATOR_NODE, MEASUREMENT
 from uav_payload_core.layout import N_MEASUREMENTS, joint_vectors
 from uav_payload_core.parameters import ESTIMATOR_PARAMETERS
 from uav_payload_core import cdr, visual
@@ -43,13 +43,16 @@ class EstimatorNode(SuiteNode):
         self.pub = self.create_publisher(JointState, ESTIMATE.name, QOS_DEPTH)
         # raw: decoded by the project's CDR reader, not into Python messages
         self.create_subscription(JointState, MEASUREMENT.name, self._on_measurement, LOOP_QOS, raw=True)
-        self.create_subscription(WrenchStamped, COMMAND.name, self._on_command, LOOP_QOS, raw=True)
+        # the input the plant applied (its failsafe's too, so the filter stays true through one), or the commands
+        self.input_topic = APPLIED_COMMAND if v['input_source'] == 'applied' else COMMAND
+        self.create_subscription(WrenchStamped, self.input_topic.name, self._on_command, LOOP_QOS, raw=True)
         self.on_parameters_change(self._apply)
         # the estimate's ghost: drawn here, where the estimate is, on the suite's marker topic
         self.markers = MarkerPublisher(self, v['marker_rate_hz'])
         # asleep while measurements come; after 1.5 Ts without one, predicts through the gap every Ts
         self.watchdog = Watchdog(self, 1.5 * v['Ts'], v['Ts'], self._watch_measurements, late_s=3.0 * v['Ts'])
-        self.get_logger().info(f"H-infinity Kalman filter, theta = {v['theta']}, {self.inputs} inputs")
+        self.get_logger().info(f"H-infinity Kalman filter, theta = {v['theta']}, {self.inputs} inputs from "
+                               f'{self.input_topic.name}')
 
     def _apply(self, new: dict) -> None:
         self.loop.configure(new)
@@ -60,7 +63,7 @@ class EstimatorNode(SuiteNode):
             t_ns, frame, (_, fy, fz, tx, _, _) = read_wrench_stamped(data)
             u = input_from_wrench(frame, fy, fz, tx, self.inputs, self.physical)
         except (CommandError, MessageError) as exc:
-            self.reject(COMMAND.name, str(exc))
+            self.reject(self.input_topic.name, str(exc))
             return
         released = self.loop.on_command(u, t_ns)
         if released:
@@ -104,8 +107,11 @@ class EstimatorNode(SuiteNode):
             'predicting_without_measurement': loop.predicted_without_measurement, 'filter_restarts': loop.restarts,
             'condition_violations': loop.filter.violations if loop.filter is not None else 0,
         }
+        values['warmup_left'] = loop.warmup_left
         if loop.filter is None:
             return WARN, 'waiting for the first measurement', values
+        if loop.warmup_left:
+            return WARN, f'filter warming up ({loop.warmup_left} measurements to go)', values
         if loop.withheld:
             return ERROR, 'no measurements: prediction limit reached, estimate withheld', values
         if loop.predicted_without_measurement:

@@ -56,6 +56,7 @@ class EstimatorLoop:
         self.predicted_without_measurement = 0
         self.gap_steps = 0
         self.restarts = 0
+        self.warmup_left = 0  # measurements before a (re)started filter's estimates go out
         self._pending: tuple[np.ndarray, int] | None = None
         self._posterior: tuple[np.ndarray, np.ndarray] | None = None
 
@@ -115,6 +116,10 @@ class EstimatorLoop:
         if self.filter is None:
             self.filter = filter_from_parameters(self.values, y)
             self.filter_stamp_ns = None
+            # in real time a fresh filter's first estimates (velocities from their prior) are not flown on:
+            # the controller waits, and the vehicle holds on its own. Simulated time has no gaps to restart
+            # from, and the sim waits for each step's command, so there it publishes at once.
+            self.warmup_left = 0 if self.wait_for_command else self.values['warmup_steps']
         else:
             # redo any prediction tick() made from the last update, now that the gap is known
             self.filter.x, self.filter.P = self._posterior
@@ -126,6 +131,9 @@ class EstimatorLoop:
         if self.filter_stamp_ns is None or t_ns > self.filter_stamp_ns:
             self.filter_stamp_ns = t_ns
             self.predicted_without_measurement = 0
+            if self.warmup_left > 0:
+                self.warmup_left -= 1
+                return []
             return [self._current()]
         # a late measurement: estimates up to filter_stamp_ns are out already and time never goes back,
         # so carry the corrected estimate forward to it and publish from the next step on
@@ -139,13 +147,14 @@ class EstimatorLoop:
         """Called every Ts on the caller's clock: in real time, predict one step through a missing
         measurement (up to max_prediction_steps). on_time False: the caller itself was stalled, so the
         silence says nothing about the measurements."""
-        if self.filter is None or self.wait_for_command or self.last_measurement_clock_ns is None:
+        if self.filter is None or self.wait_for_command or self.last_measurement_clock_ns is None or self.warmup_left:
             return None
         if not on_time:
             self.last_measurement_clock_ns = clock_ns
             return None
         behind_ns = clock_ns - self.last_measurement_clock_ns
-        if behind_ns < 1.5 * self.Ts_ns * (self.predicted_without_measurement + 1) or self.withheld:
+        # the first prediction 1.5 Ts after the last measurement, then one every Ts: estimates keep time
+        if behind_ns < self.Ts_ns * (self.predicted_without_measurement + 1.5) or self.withheld:
             return None
         self.filter.predict_unchecked(self.u, self.filter.Ts)
         self.predicted_without_measurement += 1

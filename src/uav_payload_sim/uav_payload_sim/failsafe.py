@@ -139,9 +139,13 @@ class FlightModes:
         self.settings = settings
         self.law = HoverHold(params, inputs, settings.lift_force_max_n, settings.roll_torque_max_nm)
         self.n_inputs = n_inputs(inputs)
-        self.mode = Mode.EXTERNAL
-        self.external = self.law.u_eq.copy()  # until the first command: the input that holds the plant at rest
-        self.last_command_s = now_s  # the silence counts from the start
+        # until the first command the vehicle holds where it starts; that command takes over at once
+        # (at rest at the target the hold law's input is the equilibrium input: nothing to blend)
+        self.mode = Mode.HOLD
+        self.awaiting_first_command = True
+        self.commands = 0
+        self.external = self.law.u_eq.copy()
+        self.last_command_s = now_s
         self.target = np.zeros(N_STATES)
         self.entered_s = now_s
         self.failsafe_mode = Mode(settings.loss_action)
@@ -151,9 +155,11 @@ class FlightModes:
         self.failsafe_entries = 0
         self.transitions_total = 0
 
-    def start(self, now_s: float) -> None:
-        """The plant starts stepping now: the silence counts from here."""
+    def start(self, now_s: float, x) -> None:
+        """The plant starts stepping now from x (8,): the hold target until the first command."""
         self.last_command_s = now_s
+        self.target = np.zeros(N_STATES)
+        self.target[Y], self.target[Z] = x[Y], x[Z]
 
     def configure(self, settings: FailsafeSettings) -> None:
         """New settings, from the next step on (the hold law's limits too)."""
@@ -165,6 +171,7 @@ class FlightModes:
         """A valid external command (n_inputs,) arrived at now_s."""
         self.external = as_vector('u', u, self.n_inputs).copy()
         self.last_command_s = now_s
+        self.commands += 1
 
     def touchdown(self, crashed: bool, now_s: float, why: str) -> None:
         """The plant touched the ground: the end of the flight."""
@@ -176,6 +183,12 @@ class FlightModes:
         if mode.on_ground:
             return self.law.motors_off()
         silent_s = now_s - self.last_command_s
+        if self.awaiting_first_command:
+            if not self.commands:
+                return self.law.input(x, self.target)
+            self.awaiting_first_command = False
+            self._enter(Mode.EXTERNAL, now_s, 'first command')
+            return self.external
         if mode in (Mode.EXTERNAL, Mode.HANDOVER) and silent_s > s.command_timeout_s:
             self._enter_failsafe(x, now_s, silent_s)
         elif mode.failsafe and silent_s <= s.command_timeout_s:

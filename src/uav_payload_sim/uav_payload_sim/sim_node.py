@@ -205,7 +205,7 @@ class SimNode(SuiteNode):
             # step 0 goes out once the estimator listens and the controller can answer
             if self._suite_ready():
                 self.started = True
-                self.modes.start(self._now_s())
+                self.modes.start(self._now_s(), self.plant.x)
                 self._lockstep_send()
             return
         if now - self.published_at > self.values['lockstep_timeout_s']:
@@ -235,7 +235,7 @@ class SimNode(SuiteNode):
             if not self._suite_ready():
                 return  # the plant waits at its initial state until estimator and controller are there
             self.started = True
-            self.modes.start(self._now_s())
+            self.modes.start(self._now_s(), self.plant.x)
             self.t0_ns = self.get_clock().now().nanoseconds
             self._publish_step()
             return
@@ -274,6 +274,8 @@ class SimNode(SuiteNode):
                           touchdown_body=touchdown.body)
             return (ERROR if touchdown.crashed else OK), touchdown.describe(), values
         mode = self.modes.mode
+        if self.modes.awaiting_first_command:
+            return WARN, 'waiting for the first command (onboard hold)', values
         if mode.failsafe:
             return ERROR, f'FAILSAFE {mode.value}: no command for over {self.values["command_timeout_s"]} s', values
         if mode == Mode.HANDOVER:
