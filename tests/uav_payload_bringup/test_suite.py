@@ -174,3 +174,37 @@ def test_killing_the_estimator_hands_the_vehicle_to_its_own_failsafe(ros_node, s
     at_kill = next((y, z) for t, y, z in states if t > killed_at)
     assert max(math.hypot(y - at_kill[0], z - at_kill[1]) for t, y, z in states if t > killed_at) < 0.05
     assert suite.processes['controller_node'].poll() is None and suite.processes['sim_node'].poll() is None
+
+
+def test_a_stalled_plant_process_is_simulated_through_on_the_vehicles_failsafe(ros_node, start_suite):
+    # SIGSTOP the sim for 0.5 s: on SIGCONT it simulates the plant through the stall; the last command
+    # counts for command_timeout_s of plant time, then the onboard hold flies the rest, and the loop
+    # comes back (the estimator restarts from the next measurement) with a handover
+    suite = start_suite(record=False, name='stall')
+    wait_for_commands(ros_node)
+    publish_setpoint(ros_node, 0.3, 1.2, subscribers=1)
+    ros_node.spin_for(6.0)
+    states, modes, diagnostics = [], [], {}
+
+    def on_diagnostics(msg):
+        for s in msg.status:
+            if s.name.endswith('sim_node'):
+                values = {kv.key: kv.value for kv in s.values}
+                modes.append(values.get('mode'))
+                diagnostics.update(values)
+
+    ros_node.create_subscription(JointState, STATE.name, lambda m: states.append(tuple(m.position[:2])), 10)
+    ros_node.create_subscription(DiagnosticArray, DIAGNOSTICS.name, on_diagnostics, 10)
+    ros_node.spin_for(0.3)
+    before = states[-1]
+    sim = suite.processes['sim_node']
+    sim.send_signal(signal.SIGSTOP)
+    time.sleep(0.5)
+    sim.send_signal(signal.SIGCONT)
+    assert ros_node.spin_until(lambda: 'hold' in modes and modes[-1] == 'external', 10.0), modes
+    ros_node.spin_for(1.0)
+    assert int(diagnostics['skipped_steps']) >= 30 and int(diagnostics['failsafe_entries']) == 1
+    assert modes[-1] == 'external'
+    # through the stall and the handover the vehicle stayed where it was
+    assert max(math.hypot(y - before[0], z - before[1]) for y, z in states) < 0.05
+    assert sim.poll() is None and suite.processes['controller_node'].poll() is None

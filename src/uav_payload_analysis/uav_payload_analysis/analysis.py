@@ -18,7 +18,7 @@ import numpy as np
 from uav_payload_core.bag import PARAMS_FILE_NAME
 from uav_payload_core.bagread import CommandSeries, JointSeries, SetpointSeries, read_suite_topics
 from uav_payload_core.config import ConfigError, load_suite_parameters
-from uav_payload_core.contract import BODY_FRAME
+from uav_payload_core.contract import BODY_FRAME, SIM_NODE
 from uav_payload_core.layout import JOINT_NAMES, STATE_NAMES, STATE_UNITS
 from uav_payload_core.model import Params
 
@@ -193,7 +193,7 @@ def analyse_topics(topics: dict, period_s: float = 0.01, suite=None) -> dict:
         out['not_computed'].append('estimation (needs state and state_estimate)')
 
     loop: dict = {'topics': {}}
-    for key in ('state', 'measurement', 'state_estimate', 'command'):
+    for key in ('state', 'measurement', 'state_estimate', 'command', 'applied_command'):
         series = topics.get(key)
         if series is not None:
             loop['topics'][key] = metrics.rate_metrics(series.log_s, period_s)
@@ -211,10 +211,24 @@ def analyse_topics(topics: dict, period_s: float = 0.01, suite=None) -> dict:
     loop['diagnostics_worst_level'] = worst
     out['loop'] = loop
     t0 = float(state.log_s[0]) if state is not None and len(state.log_s) else None
+    out['flight_modes'] = flight_modes(diag, t0)
     out['parameter_changes'] = [
         {'log_s': c.log_s, 't_s': c.log_s - t0 if t0 is not None else None, 'node': c.node, 'name': c.name,
          'value': c.value} for c in topics.get('parameter_changes') or []]
     return out
+
+
+def flight_modes(diagnostics: list, t0_s: float | None) -> dict:
+    """The plant's modes from the sim's diagnostics (one record at each change): the changes as
+    (t s from the first state, mode) and the time in each mode (s), up to the sim's last record."""
+    records = [(r.log_s, r.values['mode']) for r in diagnostics if r.name.endswith(SIM_NODE) and 'mode' in r.values]
+    changes = [(t, m) for k, (t, m) in enumerate(records) if k == 0 or m != records[k - 1][1]]
+    ends = [t for t, _ in changes[1:]] + ([records[-1][0]] if records else [])
+    time_in: dict[str, float] = {}
+    for (t, mode), t_end in zip(changes, ends):
+        time_in[mode] = time_in.get(mode, 0.0) + t_end - t
+    base = t0_s if t0_s is not None else (records[0][0] if records else 0.0)
+    return {'changes': [{'t_s': t - base, 'mode': m} for t, m in changes], 'time_in_mode_s': time_in}
 
 
 def _consistency(meas: JointSeries, est: JointSeries, state: JointSeries, estimator: dict) -> dict:
@@ -291,8 +305,13 @@ def format_tables(result: dict) -> str:
                      f"max {_f(lat['max'])} ms")
     for name, d in sorted(loop.get('diagnostics_last', {}).items()):
         keys = [k for k in ('deadline_misses', 'rejected_messages', 'riccati_failures', 'failsafe_commands',
-                            'lockstep_timeouts', 'condition_violations') if k in d]
+                            'lockstep_timeouts', 'condition_violations', 'failsafe_entries',
+                            'command_latency_p50_ms', 'command_latency_p99_ms') if k in d]
         lines.append(f'{name}: ' + ', '.join(f'{k} {d[k]}' for k in keys))
+    modes = result.get('flight_modes', {})
+    if len(modes.get('changes', [])) > 1:
+        lines.append('plant modes: ' + ' -> '.join(f"{c['mode']} at {_f(c['t_s'])} s" for c in modes['changes']))
+        lines.append('time in each mode: ' + ', '.join(f'{m} {_f(v)} s' for m, v in modes['time_in_mode_s'].items()))
     if result.get('estimation'):
         rms = result['estimation']['rms_error']
         lines.append('estimation RMS error: ' + ', '.join(

@@ -53,7 +53,7 @@ class SimNode(SuiteNode):
         self.inputs = v['inputs']
         self.Ts_ns = int(round(v['Ts'] * 1e9))
         self.lockstep = v['time_mode'] == 'lockstep'
-        self.modes = FlightModes(self.physical, self.inputs, settings, self._now_s())
+        self.modes = FlightModes(self.physical, self.inputs, settings, 0.0)
         self.transitions_reported = 0
         self.stale_commands = 0
         # step to command arrival, here where it matters (real time only): the whole run and the last second
@@ -88,9 +88,11 @@ class SimNode(SuiteNode):
         self.get_logger().info(f"{self.inputs} plant, {v['time_mode']} at Ts = {v['Ts']} s")
 
     def _now_s(self) -> float:
-        """The failsafe's clock (s): wall time in real time; in lockstep, simulated time (the plant
-        steps only as commands come)."""
-        return self.plant.t if self.lockstep else time.monotonic()
+        """The failsafe's clock (s): the plant's own time, its step stamp (wall clock in real time,
+        simulated time in lockstep). A command counts at its stamp, so the silence is the plant's time
+        since the step a command answered: a stall of this process that the plant is simulated through
+        flies the failsafe after command_timeout_s of plant time, not the last command open-loop."""
+        return 1e-9 * self._step_stamp_ns()
 
     def _apply(self, new: dict) -> None:
         settings = FailsafeSettings.from_parameters(new)  # ValueError rejects the change
@@ -189,7 +191,7 @@ class SimNode(SuiteNode):
             latency_ms = 1e-6 * (self.get_clock().now().nanoseconds - t_ns)
             self.latency.add(latency_ms)
             self.latency_window.add(latency_ms)
-        self.modes.command(u, self._now_s())
+        self.modes.command(u, 1e-9 * t_ns)
         self.commands_received += 1
         if self.lockstep and self.started and t_ns == self._step_stamp_ns():
             self._advance()
@@ -235,8 +237,8 @@ class SimNode(SuiteNode):
             if not self._suite_ready():
                 return  # the plant waits at its initial state until estimator and controller are there
             self.started = True
-            self.modes.start(self._now_s(), self.plant.x)
             self.t0_ns = self.get_clock().now().nanoseconds
+            self.modes.start(self._now_s(), self.plant.x)
             self._publish_step()
             return
         elapsed_ns = self.get_clock().now().nanoseconds - self.t0_ns
