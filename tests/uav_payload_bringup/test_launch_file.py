@@ -12,6 +12,8 @@ import pytest
 from ament_index_python.packages import get_package_share_directory
 
 from uav_payload_bringup.launcher import NODES, SuiteConfig, executable_path
+from uav_payload_bringup.overrides import selected_nodes
+from uav_payload_core.contract import RECORDER_NODE
 
 from ..conftest import PARAMS_FILE, REPO
 
@@ -78,3 +80,21 @@ def test_launch_file_and_config_are_installed():
     share = Path(get_package_share_directory('uav_payload_bringup'))
     assert (share / 'launch' / 'uav_payload.launch.py').exists()
     assert (share / 'config' / 'uav_payload.yaml').read_text() == (REPO / 'config' / 'uav_payload.yaml').read_text()
+
+
+@pytest.mark.parametrize('share', ['estimator_node,controller_node', 'sim_node, recorder_node'])
+def test_launch_file_starts_one_hosts_share_as_the_launcher_does(launch_api, share):
+    nodes, _ = nodes_of(launch_api, params_file=str(PARAMS_FILE), lockstep='false', record='true',
+                        namespace='', bag_directory='bags', nodes=share)
+    chosen = selected_nodes(share)
+    assert set(nodes) == set(chosen)
+    config = SuiteConfig(PARAMS_FILE, '', False, RECORDER_NODE in chosen, Path('bags'), nodes=chosen)
+    expected = config.node_overrides()
+    for name, node in nodes.items():
+        assert node.kwargs['parameters'][1] == expected.get(name, {}), name
+
+
+def test_launch_file_refuses_a_node_the_suite_does_not_have(launch_api):
+    with pytest.raises(ValueError, match=r"unknown node\(s\) \['planner_node'\]"):
+        nodes_of(launch_api, params_file=str(PARAMS_FILE), lockstep='false', record='true', namespace='',
+                 bag_directory='bags', nodes='sim_node,planner_node')

@@ -26,7 +26,7 @@ from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 from uav_payload_core.config import DEFAULT_PARAMS_FILE, merge_node_overrides
 from uav_payload_core.contract import CONTROLLER_NODE, ESTIMATOR_NODE, RECORDER_NODE, SETPOINT, SIM_NODE, STATE
 
-from .overrides import SUITE_NODES, node_overrides
+from .overrides import SUITE_NODES, node_overrides, selected_nodes
 
 NODES = SUITE_NODES
 #: The executable of the composed suite (sim, estimator and controller in one process).
@@ -74,12 +74,12 @@ class SuiteConfig:
     prefix: tuple[str, ...] = ()  # run each node under this command (e.g. ip netns exec NAME)
 
     def __post_init__(self) -> None:
-        known = {name for _, name in NODES}
         if self.nodes is not None:
-            unknown = sorted(set(self.nodes) - known)
-            if unknown or not self.nodes:
-                raise LaunchError(f'unknown node(s) {unknown}; the suite has {sorted(known)}' if unknown
-                                  else 'no node to start')
+            try:
+                if selected_nodes(','.join(self.nodes)) is None:
+                    raise LaunchError('no node to start')
+            except ValueError as exc:
+                raise LaunchError(str(exc)) from None
             if self.composed:
                 raise LaunchError('--composed starts the sim, the estimator and the controller together: '
                                   'not with --nodes')
@@ -299,12 +299,12 @@ def main(argv: list[str] | None = None) -> int:
     if not args.params_file.is_file():
         print(f'error: no parameters file {args.params_file}', file=sys.stderr)
         return 2
-    nodes = tuple(n.strip() for n in args.nodes.split(',') if n.strip()) if args.nodes else None
     try:
+        nodes = selected_nodes(args.nodes)
         config = SuiteConfig(args.params_file.resolve(), args.namespace, args.lockstep,
                              not args.no_record and (nodes is None or RECORDER_NODE in nodes),
                              args.bag_directory, args.bag_name, composed=args.composed, nodes=nodes)
-    except LaunchError as exc:
+    except (LaunchError, ValueError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
     suite = Suite(config, args.log_dir)

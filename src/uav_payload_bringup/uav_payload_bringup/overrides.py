@@ -15,6 +15,22 @@ SUITE_NODES: tuple[tuple[str, str], ...] = (
     ('uav_payload_control', CONTROLLER_NODE),
     ('uav_payload_sim', SIM_NODE),
 )
+
+
+def selected_nodes(text: str) -> tuple[str, ...] | None:
+    """A host's share of a suite split across hosts, 'estimator_node,controller_node' -> the names;
+    '' -> None (all). ValueError naming what is not a node of the suite."""
+    names = tuple(n.strip() for n in text.split(',') if n.strip())
+    if not names:
+        return None
+    known = [name for _, name in SUITE_NODES]
+    unknown = sorted(set(names) - set(known))
+    if unknown:
+        msg = f'unknown node(s) {unknown}; the suite has {known}'
+        raise ValueError(msg)
+    return names
+
+
 #: s: after its subscribers and the controller are there, the sim waits this long for the rest of discovery.
 START_DELAY_S = 0.5
 
