@@ -189,6 +189,17 @@ def test_link_outages_fly_on_the_vehicles_failsafe_and_recover_by_themselves(hos
     np.testing.assert_allclose(state.position[last, :2].mean(axis=0), [0.3, 1.5], atol=0.03)
 
 
+def kill_and_restart(suite: Suite, node: str, log: Path, ready_text: str, timeout_s: float) -> float:
+    """SIGKILL a node of the suite and start it again; the wall time of the kill, once the new one
+    has logged ready_text."""
+    suite.processes[node].send_signal(signal.SIGKILL)
+    killed = time.time()
+    suite.processes[node].wait(timeout=10)
+    suite.restart(node)
+    wait_for_line(log, node, ready_text, timeout_s, after=killed)
+    return killed
+
+
 def test_a_node_killed_and_restarted_on_either_side_is_picked_up_again(hosts, tmp_path):
     vehicle, ground = split_suite(hosts, tmp_path)
     sim_log = tmp_path / f'logs_{GROUND}' / f'{SIM_NODE}.log'
@@ -197,25 +208,17 @@ def test_a_node_killed_and_restarted_on_either_side_is_picked_up_again(hosts, tm
         wait_for_line(sim_log, SIM_NODE, 'first command', 60.0)
         time.sleep(3.0)
         # the vehicle's estimator dies and comes back: it starts again from its first measurement
-        vehicle.processes[ESTIMATOR_NODE].send_signal(signal.SIGKILL)
-        killed = time.time()
-        vehicle.processes[ESTIMATOR_NODE].wait(timeout=10)
-        vehicle.restart(ESTIMATOR_NODE)
-        wait_for_line(estimator_log, ESTIMATOR_NODE, 'H-infinity Kalman filter', 30.0, after=killed)
+        killed = kill_and_restart(vehicle, ESTIMATOR_NODE, estimator_log, 'H-infinity Kalman filter', 30.0)
         time.sleep(6.0)
         # the sim dies and comes back: a new plant at its initial state; the vehicle side picks it up
-        ground.processes[SIM_NODE].send_signal(signal.SIGKILL)
-        sim_killed = time.time()
-        ground.processes[SIM_NODE].wait(timeout=10)
-        ground.restart(SIM_NODE)
-        wait_for_line(sim_log, SIM_NODE, 'first command', 60.0, after=sim_killed)
+        sim_killed = kill_and_restart(ground, SIM_NODE, sim_log, 'first command', 60.0)
         time.sleep(6.0)
         assert not vehicle.dead() and not ground.dead()
     finally:
         stop(vehicle, ground)
     topics = read_suite_topics(ground.bag_path)
     state, estimate = topics['state'], topics['state_estimate']
-    # while the estimator was away the controller held a hover and the vehicle stayed near where it was
+    # while the estimator was away the controller fell silent, the vehicle's hold flew it where it was
     away = (state.log_s > killed) & (state.log_s < killed + 4.0)
     before = state.position[np.searchsorted(state.log_s, killed), :2]
     assert np.linalg.norm(state.position[away, :2] - before, axis=1).max() < 0.1

@@ -145,12 +145,18 @@ def test_killing_the_estimator_brings_a_hover_command_and_holds_it(ros_node, sta
     assert suite.processes['controller_node'].poll() is None and suite.processes['sim_node'].poll() is None
 
 
-def test_killing_the_estimator_hands_the_vehicle_to_its_own_failsafe(ros_node, start_suite):
-    # the default, estimate_loss_action release: the controller stops, the plant's onboard hold flies it
-    suite = start_suite(record=False, name='release')
+def settled_suite(ros_node, start_suite, name):
+    """A suite (not recorded) settled at the setpoint (0.3, 1.2) m."""
+    suite = start_suite(record=False, name=name)
     wait_for_commands(ros_node)
     publish_setpoint(ros_node, 0.3, 1.2, subscribers=1)
     ros_node.spin_for(6.0)
+    return suite
+
+
+def test_killing_the_estimator_hands_the_vehicle_to_its_own_failsafe(ros_node, start_suite):
+    # the default, estimate_loss_action release: the controller stops, the plant's onboard hold flies it
+    suite = settled_suite(ros_node, start_suite, 'release')
     commands, applied, states, modes = [], [], [], []
     ros_node.create_subscription(WrenchStamped, COMMAND.name, lambda m: commands.append(time.monotonic()), 10)
     ros_node.create_subscription(WrenchStamped, APPLIED_COMMAND.name,
@@ -180,10 +186,7 @@ def test_a_stalled_plant_process_is_simulated_through_on_the_vehicles_failsafe(r
     # SIGSTOP the sim for 0.5 s: on SIGCONT it simulates the plant through the stall; the last command
     # counts for command_timeout_s of plant time, then the onboard hold flies the rest, and the loop
     # comes back (the estimator restarts from the next measurement) with a handover
-    suite = start_suite(record=False, name='stall')
-    wait_for_commands(ros_node)
-    publish_setpoint(ros_node, 0.3, 1.2, subscribers=1)
-    ros_node.spin_for(6.0)
+    suite = settled_suite(ros_node, start_suite, 'stall')
     states, modes, diagnostics = [], [], {}
 
     def on_diagnostics(msg):
