@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from uav_payload_core.config import load_suite_parameters, physical_params
+from uav_payload_core.layout import PHIDOT
 from uav_payload_core.model import equilibrium_input
 from uav_payload_estimation.factory import filter_from_parameters
 from uav_payload_estimation.loop import EstimatorLoop, StampError
@@ -95,6 +96,32 @@ def test_missing_measurements_are_predicted_through_and_redone_when_the_next_com
     np.testing.assert_array_equal(est.x, by_hand(values, ys, us, [0, 4])[1])
     assert loop.gap_steps == 3 and loop.predicted_without_measurement == 0
     assert loop.tick(clock_ns=90_000_000, on_time=False) is None  # a stall of our own says nothing
+
+
+def test_predictions_fly_the_controllers_commands_newer_than_the_applied_input(values, rng):
+    # the plant stalls: no measurement, no applied input; the controller answers each predicted estimate
+    ys = measurements(rng, 1)
+    applied, sent = np.array([12.75, 0.1]), [np.array([12.75, -0.05 * k]) for k in range(4)]
+    loop = EstimatorLoop(values, wait_for_command=False)
+    loop.on_measurement(ys[0], 0, clock_ns=0)
+    loop.on_command(applied, 0)
+    loop.on_command_sent(sent[0], 0)  # as old as the applied input: the applied one wins
+    f = filter_from_parameters(values, ys[0])
+    f.update(ys[0])
+    first = loop.tick(clock_ns=20_000_000)
+    f.predict(applied)
+    np.testing.assert_array_equal(first.x, f.x)
+    for k in (1, 2, 3):
+        loop.on_command_sent(sent[k], k * TS_NS)
+        estimate = loop.tick(clock_ns=(k + 1) * 20_000_000)
+        f.predict(sent[k])
+        np.testing.assert_array_equal(estimate.x, f.x)
+    # the held applied input would have predicted another roll rate
+    held = filter_from_parameters(values, ys[0])
+    held.update(ys[0])
+    for _ in range(4):
+        held.predict(applied)
+    assert abs(held.x[PHIDOT] - f.x[PHIDOT]) > 0.1
 
 
 def test_the_prediction_limit_withholds_the_estimate_and_a_longer_gap_restarts_the_filter(values, rng):

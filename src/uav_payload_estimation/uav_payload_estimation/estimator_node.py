@@ -46,6 +46,9 @@ class EstimatorNode(SuiteNode):
         # the input the plant applied (its failsafe's too, so the filter stays true through one), or the commands
         self.input_topic = APPLIED_COMMAND if v['input_source'] == 'applied' else COMMAND
         self.create_subscription(WrenchStamped, self.input_topic.name, self._on_command, LOOP_QOS, raw=True)
+        if self.input_topic is APPLIED_COMMAND:
+            # the commands too: predictions through missing measurements fly them (EstimatorLoop.on_command_sent)
+            self.create_subscription(WrenchStamped, COMMAND.name, self._on_command_sent, LOOP_QOS, raw=True)
         self.on_parameters_change(self._apply)
         # the estimate's ghost: drawn here, where the estimate is, on the suite's marker topic
         self.markers = MarkerPublisher(self, v['marker_rate_hz'])
@@ -58,13 +61,25 @@ class EstimatorNode(SuiteNode):
         self.loop.configure(new)
         self.markers.set_rate(new['marker_rate_hz'])
 
-    def _on_command(self, data: bytes) -> None:
+    def _read_input(self, data: bytes, topic: str) -> tuple[int, np.ndarray] | None:
+        """(stamp ns, input) of a WrenchStamped on topic, or None (rejected and counted)."""
         try:
             t_ns, frame, (_, fy, fz, tx, _, _) = read_wrench_stamped(data)
-            u = input_from_wrench(frame, fy, fz, tx, self.inputs, self.physical)
+            return t_ns, input_from_wrench(frame, fy, fz, tx, self.inputs, self.physical)
         except (CommandError, MessageError) as exc:
-            self.reject(self.input_topic.name, str(exc))
+            self.reject(topic, str(exc))
+            return None
+
+    def _on_command_sent(self, data: bytes) -> None:
+        command = self._read_input(data, COMMAND.name)
+        if command is not None:
+            self.loop.on_command_sent(command[1], command[0])
+
+    def _on_command(self, data: bytes) -> None:
+        applied = self._read_input(data, self.input_topic.name)
+        if applied is None:
             return
+        t_ns, u = applied
         released = self.loop.on_command(u, t_ns)
         if released:
             self.stats.tick()  # a measurement that waited for this command is processed now

@@ -48,6 +48,8 @@ class EstimatorLoop:
         self.n_inputs = n_inputs(values['inputs'])
         self.u = equilibrium_input(physical_params(values), values['inputs']).tolist()
         self.u_stamp_ns = -1
+        self.u_sent: list[float] | None = None  # the controller's latest command, if the caller passes them
+        self.u_sent_stamp_ns = -1
         self.filter: HinfKalmanFilter | None = None
         self.filter_stamp_ns: int | None = None  # the step of the filter's current estimate
         self.last_measurement_stamp_ns: int | None = None
@@ -87,6 +89,15 @@ class EstimatorLoop:
             (y, t_ns), self._pending = self._pending, None
             return self._process(y, t_ns, self.last_measurement_clock_ns)
         return []
+
+    def on_command_sent(self, u, stamp_ns: int) -> None:
+        """The controller's command (n_inputs,) answering the step stamp_ns, where on_command() gets the
+        input the plant applied. A prediction through missing measurements uses it when it is newer than
+        the applied input: the plant, if it is alive, flies it, and the prediction is then the closed loop
+        the controller acts on. Without it, the last applied input is held open-loop while the controller
+        answers the drifting prediction (a 0.5 s stall of the plant ran a roll torque up to its limit)."""
+        self.u_sent = as_vector('u', u, self.n_inputs).tolist()
+        self.u_sent_stamp_ns = int(stamp_ns)
 
     def on_measurement(self, y, stamp_ns: int, clock_ns: int | None = None) -> list[Estimate]:
         """A measurement (4,) of the step stamp_ns, received at clock_ns (the caller's clock, for tick());
@@ -156,7 +167,8 @@ class EstimatorLoop:
         # the first prediction 1.5 Ts after the last measurement, then one every Ts: estimates keep time
         if behind_ns < self.Ts_ns * (self.predicted_without_measurement + 1.5) or self.withheld:
             return None
-        self.filter.predict_unchecked(self.u, self.filter.Ts)
+        u = self.u_sent if self.u_sent is not None and self.u_sent_stamp_ns > self.u_stamp_ns else self.u
+        self.filter.predict_unchecked(u, self.filter.Ts)
         self.predicted_without_measurement += 1
         self.filter_stamp_ns += self.Ts_ns
         return self._current()

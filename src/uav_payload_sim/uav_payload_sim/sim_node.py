@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
@@ -35,6 +36,8 @@ from .failsafe import FailsafeSettings, FlightModes, Mode
 from .plant import disturbance_from_parameters, plant_from_parameters
 
 MAX_CATCH_UP_STEPS = 10
+#: commands kept until their step comes (a stall of 0.64 s at 100 Hz)
+PENDING_COMMANDS_KEPT = 64
 LOCKSTEP_RESEND_S = 0.25
 
 
@@ -56,6 +59,9 @@ class SimNode(SuiteNode):
         self.modes = FlightModes(self.physical, self.inputs, settings, 0.0)
         self.transitions_reported = 0
         self.stale_commands = 0
+        # commands not yet due, (stamp ns, input): after a stall of this process the queue holds
+        # several, and each must fly from its own step, not the newest from the oldest step
+        self.pending_commands: deque[tuple[int, np.ndarray]] = deque(maxlen=PENDING_COMMANDS_KEPT)
         # step to command arrival, here where it matters (real time only): the whole run and the last second
         self.latency = LatencyHistogram()
         self.latency_window = LatencyHistogram()
@@ -141,6 +147,9 @@ class SimNode(SuiteNode):
     def _advance(self) -> None:
         """One step with the input of the current mode; the applied input is published with the step's stamp."""
         t_ns = self._step_stamp_ns()
+        while self.pending_commands and self.pending_commands[0][0] <= t_ns:
+            stamp_ns, command = self.pending_commands.popleft()
+            self.modes.command(command, 1e-9 * stamp_ns)
         u = self.modes.input(self.plant.x, self._now_s())
         try:
             self.plant.advance(u)
@@ -191,7 +200,7 @@ class SimNode(SuiteNode):
             latency_ms = 1e-6 * (self.get_clock().now().nanoseconds - t_ns)
             self.latency.add(latency_ms)
             self.latency_window.add(latency_ms)
-        self.modes.command(u, 1e-9 * t_ns)
+        self.pending_commands.append((t_ns, u))
         self.commands_received += 1
         if self.lockstep and self.started and t_ns == self._step_stamp_ns():
             self._advance()
