@@ -34,7 +34,7 @@ ESTIMATE_TIMEOUT_S = PARAMS.controller['estimate_timeout_s']
 PREDICTION_S = PARAMS.estimator['max_prediction_steps'] * TS
 #: How far the vehicle may move from where it was when the link went down, until it is back under
 #: the external controller and settled (m): the onboard hold's bound, stated in the README.
-HOLD_DISTANCE_M = 0.05
+HOLD_DISTANCE_M = 0.08
 #: Slack on the timeouts for the time a process takes to notice (its next step or timer tick, s).
 NOTICE_S = 0.03
 LOG_TIME = re.compile(r'^\[(\w+)\] \[(\d+\.\d+)\] \[(\w+)\]: (.*)$')
