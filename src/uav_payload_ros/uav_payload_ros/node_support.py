@@ -409,7 +409,13 @@ def run_nodes(node_factories: list[Callable[[], Node]], args: list[str] | None =
             if shutdown_hook is not None:
                 shutdown_hook()
             node.destroy_node()
-        if rclpy.ok():
+        try:
             rclpy.try_shutdown()
+        except RuntimeError:
+            # rclpy's SIGINT handler shuts the context down from C, outside the lock try_shutdown
+            # takes: between its check and its call it may already be down ("rcl_shutdown already
+            # called"), which is the shutdown we wanted
+            if rclpy.ok():
+                raise
         faulthandler.cancel_dump_traceback_later()
     return 0
