@@ -15,7 +15,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .checks import positive_scalar
-from .layout import THETA, THETADOT, Z, ZDOT
+from .layout import THETA, THETADOT, VELOCITY_INDEX, Z, ZDOT
 from .model import Params
 
 UAV = 'uav'
@@ -68,7 +68,7 @@ class Ground:
         lowest = min(x[Z], x[Z] - params.l * math.cos(x[THETA]))
         rested = [float(v) for v in x]
         rested[Z] += self.height_m - lowest
-        for i in (1, 3, 5, 7):
+        for i in VELOCITY_INDEX:
             rested[i] = 0.0
         return rested
 

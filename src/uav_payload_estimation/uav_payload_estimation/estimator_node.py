@@ -121,8 +121,8 @@ class EstimatorNode(SuiteNode):
             'theta': self.values['theta'], 'missed_measurement_steps': loop.gap_steps,
             'predicting_without_measurement': loop.predicted_without_measurement, 'filter_restarts': loop.restarts,
             'condition_violations': loop.filter.violations if loop.filter is not None else 0,
+            'warmup_left': loop.warmup_left,
         }
-        values['warmup_left'] = loop.warmup_left
         if loop.filter is None:
             return WARN, 'waiting for the first measurement', values
         if loop.warmup_left:

@@ -12,7 +12,7 @@ import signal
 import struct
 import sys
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from typing import Any
 
 import rclpy
@@ -25,7 +25,6 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import JointState
 
 from uav_payload_core import cdr
 from uav_payload_core.contract import DIAGNOSTICS, MARKERS, TF, WORLD_FRAME, Topic
@@ -122,24 +121,12 @@ def stamp_ns(msg) -> int:
     return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
-def set_stamp(header, t_ns: int) -> None:
-    """Write t_ns into a header's stamp."""
-    header.stamp.sec, header.stamp.nanosec = divmod(int(t_ns), 1_000_000_000)
-
-
-def joint_state(t_ns: int, position: Iterable[float], velocity: Iterable[float] = ()) -> JointState:
-    """A JointState in the suite's layout (name = y, z, theta, phi)."""
-    msg = JointState()
-    set_stamp(msg.header, t_ns)
-    msg.name = list(JOINT_NAMES)
-    msg.position = [float(v) for v in position]
-    msg.velocity = [float(v) for v in velocity]
-    return msg
-
-
 def read_joint_state(data: bytes, *, with_velocity: bool) -> tuple[int, list[float], list[float]]:
     """(stamp_ns, position, velocity) in JOINT_NAMES order from a serialized JointState (a raw
-    subscription); MessageError if it does not decode or is malformed (as parse_joint_state)."""
+    subscription); MessageError if it does not decode or is malformed.
+
+    Names may come in any order; unknown or missing names, wrong lengths, non-finite values are
+    errors. with_velocity: velocity must be present (state) or may be empty."""
     try:
         stamp, names, position, velocity = cdr.read_joint_state(data)
     except (ValueError, struct.error, UnicodeDecodeError, IndexError):
@@ -154,15 +141,6 @@ def read_wrench_stamped(data: bytes) -> tuple[int, str, tuple[float, ...]]:
         return cdr.read_wrench_stamped(data)
     except (ValueError, struct.error, UnicodeDecodeError, IndexError):
         raise MessageError('not a decodable WrenchStamped') from None
-
-
-def parse_joint_state(msg: JointState, *, with_velocity: bool) -> tuple[list[float], list[float]]:
-    """(position, velocity) in JOINT_NAMES order from a JointState; MessageError if malformed.
-
-    Names may come in any order; unknown or missing names, wrong lengths, non-finite
-    values are errors. with_velocity: velocity must be present (state) or may be empty.
-    """
-    return _check_joints(list(msg.name), msg.position, msg.velocity, with_velocity)
 
 
 def _check_joints(names, position, velocity, with_velocity: bool) -> tuple[list[float], list[float]]:
@@ -255,22 +233,6 @@ class Watchdog:
             self.timer.timer_period_ns = self.period_ns
         self.due = now + self.period_ns * 1e-9
         self.on_silence(on_time)
-
-
-class StallGuard:
-    """Tells whether a periodic watchdog tick came on time. After a stall of this process (the VM
-    here stops for ~100 ms now and then) silence on a topic says nothing about its publisher."""
-
-    def __init__(self, period_s: float, factor: float = 3.0) -> None:
-        self.limit_s = factor * period_s
-        self.last = None
-
-    def on_time(self) -> bool:
-        """Call once per tick; False if this tick came late."""
-        now = time.monotonic()
-        late = self.last is not None and now - self.last > self.limit_s
-        self.last = now
-        return not late
 
 
 class SuiteNode(Node):

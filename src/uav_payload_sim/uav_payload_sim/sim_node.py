@@ -17,16 +17,14 @@ from rosgraph_msgs.msg import Clock
 
 from sensor_msgs.msg import JointState
 
-from uav_payload_core.commands import CommandError, input_from_wrench
+from uav_payload_core import cdr, visual
+from uav_payload_core.commands import CommandError, input_from_wrench, wrench_from_input
 from uav_payload_core.config import physical_params
-from uav_payload_core.commands import wrench_from_input
 from uav_payload_core.contract import APPLIED_COMMAND, CLOCK, COMMAND, MEASUREMENT, SIM_NODE, STATE
-from uav_payload_core.layout import joint_vectors
-from uav_payload_core.parameters import SIM_PARAMETERS
-from uav_payload_core import visual
 from uav_payload_core.latency import LatencyHistogram
+from uav_payload_core.layout import joint_vectors
 from uav_payload_core.model import payload_position
-from uav_payload_core import cdr
+from uav_payload_core.parameters import SIM_PARAMETERS
 from uav_payload_ros.node_support import (
     ERROR, LOOP_QOS, OK, QOS_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError, ParameterError, SuiteNode,
     read_wrench_stamped, run, steady_clock,
@@ -74,7 +72,6 @@ class SimNode(SuiteNode):
         self.stats = LoopStats(v['Ts'])
         self.markers = MarkerPublisher(self, v['marker_rate_hz'], with_tf=True)
         self.trail = visual.TrailBuffer()
-        self.last_command_wall = None
         self.commands_received = 0
         self.last_command_stamp_ns = -1
         self.lockstep_resends = 0
@@ -137,10 +134,10 @@ class SimNode(SuiteNode):
         mode = self.modes.mode
         if mode.on_ground:
             return self.plant.touchdown.describe()
-        if self.last_command_wall is None:
+        if not self.modes.commands:
             return f'{mode.value}: no command yet'
-        silent = time.monotonic() - self.last_command_wall
-        state = 'commands ok' if silent < 0.1 else f'no command for {silent:.1f} s'
+        silent = self._now_s() - self.modes.last_command_s  # the failsafe's own count, in plant time
+        state = 'commands ok' if silent <= self.values['command_timeout_s'] else f'no command for {silent:.1f} s'
         return state if mode == Mode.EXTERNAL else f'FAILSAFE {mode.value}: {state}' if mode.failsafe \
             else f'{mode.value}: {state}'
 
@@ -195,7 +192,6 @@ class SimNode(SuiteNode):
             self.reject(COMMAND.name, f'stale command, {behind_s:.2f} s behind the plant')
             return
         self.last_command_stamp_ns = t_ns
-        self.last_command_wall = time.monotonic()
         if not self.lockstep:
             latency_ms = 1e-6 * (self.get_clock().now().nanoseconds - t_ns)
             self.latency.add(latency_ms)
