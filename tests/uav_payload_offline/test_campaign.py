@@ -170,7 +170,9 @@ def test_a_worker_killed_mid_campaign_and_the_campaign_still_ends_with_every_run
 
 
 def test_ctrl_c_then_the_same_command_gives_the_table_of_an_uninterrupted_run(tmp_path):
-    path = campaign_file(tmp_path, duration=3.0, samples=16, batch=2)
+    # runs of 6 s: with 3 s the 48 runs took under 5 s, and on a loaded machine the campaign could end
+    # before the Ctrl-C sent after its 4th part landed (seen twice)
+    path = campaign_file(tmp_path, duration=6.0, samples=16, batch=2)
     out = tmp_path / 'interrupted'
     proc = cli(path, '--out', out, '--workers', '2', start_new_session=True)
     end = time.monotonic() + 120.0
