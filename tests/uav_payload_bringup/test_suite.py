@@ -185,29 +185,37 @@ def test_killing_the_estimator_hands_the_vehicle_to_its_own_failsafe(ros_node, s
 def test_a_stalled_plant_process_is_simulated_through_on_the_vehicles_failsafe(ros_node, start_suite):
     # SIGSTOP the sim for 0.5 s: on SIGCONT it simulates the plant through the stall; the last command
     # counts for command_timeout_s of plant time, then the onboard hold flies the rest, and the loop
-    # comes back (the estimator restarts from the next measurement) with a handover
+    # comes back (the estimator restarts from the next measurement) with a handover. The counts are
+    # taken across the stall: a hiccup of this shared machine before it (0.35 s seen) is a failsafe of its own
     suite = settled_suite(ros_node, start_suite, 'stall')
-    states, modes, diagnostics = [], [], {}
+    states, reports = [], []
 
     def on_diagnostics(msg):
         for s in msg.status:
             if s.name.endswith('sim_node'):
-                values = {kv.key: kv.value for kv in s.values}
-                modes.append(values.get('mode'))
-                diagnostics.update(values)
+                reports.append({kv.key: kv.value for kv in s.values})
 
     ros_node.create_subscription(JointState, STATE.name, lambda m: states.append(tuple(m.position[:2])), 10)
     ros_node.create_subscription(DiagnosticArray, DIAGNOSTICS.name, on_diagnostics, 10)
-    ros_node.spin_for(0.3)
-    before = states[-1]
+    assert ros_node.spin_until(lambda: reports and reports[-1]['mode'] == 'external', 5.0), reports
+    before_report, before = reports[-1], states[-1]
     sim = suite.processes['sim_node']
     sim.send_signal(signal.SIGSTOP)
     time.sleep(0.5)
     sim.send_signal(signal.SIGCONT)
-    assert ros_node.spin_until(lambda: 'hold' in modes and modes[-1] == 'external', 10.0), modes
-    ros_node.spin_for(1.0)
-    assert int(diagnostics['skipped_steps']) >= 30 and int(diagnostics['failsafe_entries']) == 1
-    assert modes[-1] == 'external'
+    stalled_from = len(reports)
+
+    def handed_back():
+        modes = [r['mode'] for r in reports[stalled_from:]]
+        return 'hold' in modes and modes[-1] == 'external'
+
+    # each change of mode publishes the diagnostics at once: the one that reports 'external' again
+    # closes the episode
+    assert ros_node.spin_until(handed_back, 10.0), reports[stalled_from:]
+    after_report = reports[-1]
+    assert int(after_report['skipped_steps']) - int(before_report['skipped_steps']) >= 30
+    assert int(after_report['failsafe_entries']) - int(before_report['failsafe_entries']) == 1
+    ros_node.spin_for(0.5)
     # through the stall and the handover the vehicle stayed where it was
     assert max(math.hypot(y - before[0], z - before[1]) for y, z in states) < 0.05
     assert sim.poll() is None and suite.processes['controller_node'].poll() is None
