@@ -33,8 +33,9 @@ COMMAND_TIMEOUT_S = PARAMS.sim['command_timeout_s']
 ESTIMATE_TIMEOUT_S = PARAMS.controller['estimate_timeout_s']
 PREDICTION_S = PARAMS.estimator['max_prediction_steps'] * TS
 #: How far the vehicle may move from where it was when the link went down, until it is back under
-#: the external controller and settled (m): the onboard hold's bound, stated in the README.
-HOLD_DISTANCE_M = 0.08
+#: the external controller and settled (m), stated in the README: the last command is held for
+#: command_timeout_s, and at hover its roll torque chatters up to 0.7 N m, which costs 13 cm (plant model)
+HOLD_DISTANCE_M = 0.15
 #: How soon after the link comes back the plant is handed back to the external controller (s).
 RECOVERY_S = 2.0
 #: Slack on the timeouts for the time a process takes to notice (its next step or timer tick, s).

@@ -62,6 +62,24 @@ def test_commands_stop_the_vehicle_holds_where_it_was(params):
     assert abs(free.x[PHI]) > 1.0
 
 
+@pytest.mark.parametrize(('torque_nm', 'largest_m'), [(0.3, 0.05), (0.7, 0.15)])
+def test_the_last_command_held_until_the_timeout_sets_the_excursion(params, torque_nm, largest_m):
+    # the bound the live tests use: at hover the roll torque chatters up to 0.7 N m, and the last one
+    # is flown for command_timeout_s before the hold, which then brings the vehicle back
+    x0 = [0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    plant = plant_at(params, x0)
+    modes = FlightModes(params, PHYSICAL, FailsafeSettings(command_timeout_s=0.1), 0.0)
+    modes.start(0.0, x0)
+    modes.command([params.hover_force_n, torque_nm], 0.0)
+    distances = []
+    for _ in range(300):
+        plant.advance(modes.input(plant.x, plant.t))
+        distances.append(np.hypot(plant.x[Y] - x0[Y], plant.x[Z] - x0[Z]))
+    assert [new for _, _, new, _ in modes.transitions] == [Mode.EXTERNAL, Mode.HOLD]
+    assert largest_m / 3 < max(distances) < largest_m  # the held torque moves it, the hold stops it
+    assert distances[-1] < 0.02  # and 3 s later it is back
+
+
 def test_handover_back_to_the_commands_is_bumpless(params):
     def run(handover_s):
         plant = plant_at(params, [0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0])

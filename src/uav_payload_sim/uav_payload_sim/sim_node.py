@@ -251,6 +251,8 @@ class SimNode(SuiteNode):
         if behind > MAX_CATCH_UP_STEPS:
             # a long stall: the plant moves on through it, but only the last step is published
             self.skipped_steps += behind - 1
+            self.get_logger().warn(f'the plant process stalled for {behind * self.values["Ts"]:.2f} s: simulated '
+                                   f'through, {behind - 1} steps not published', throttle_duration_sec=1.0)
             for _ in range(behind - 1):
                 self._advance()
             behind = 1
