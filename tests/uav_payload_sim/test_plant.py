@@ -18,11 +18,34 @@ def make(params, seed=7, **kwargs):
 def test_same_seed_same_noise_and_its_statistics(params):
     std = np.array([0.01, 0.02, 0.005, 0.001])
     a, b = make(params, sensor_noise_std=std), make(params, sensor_noise_std=std)
-    ya = np.array([a.measure() for _ in range(20000)])
-    yb = np.array([b.measure() for _ in range(20000)])
+    hover = equilibrium_input(params)
+
+    def readings(plant):
+        out = []
+        for _ in range(20000):
+            out.append(plant.measure())
+            plant.advance(hover)
+        return np.array(out)
+
+    ya, yb = readings(a), readings(b)
     np.testing.assert_array_equal(ya, yb)
     np.testing.assert_allclose(ya.std(axis=0), std, rtol=0.03)
     assert np.all(np.abs(ya.mean(axis=0) - [0.0, 2.0, 0.0, 0.0]) < 4 * std / np.sqrt(20000))
+
+
+def test_a_step_is_measured_once_however_often_it_is_asked(params):
+    # a lockstep re-send publishes the same step again: the same reading, and the same noise after it
+    std = np.array([0.01, 0.02, 0.005, 0.001])
+    once, twice = make(params, sensor_noise_std=std), make(params, sensor_noise_std=std)
+    hover = equilibrium_input(params)
+    for k in range(50):
+        first = twice.measure()
+        if k % 7 == 0:
+            np.testing.assert_array_equal(twice.measure(), first)
+        np.testing.assert_array_equal(once.measure(), first)
+        once.advance(hover)
+        twice.advance(hover)
+    assert not np.array_equal(once.measure(), first)  # a new step, a new draw
 
 
 def test_constant_wind_accelerates_the_centre_of_mass(params):

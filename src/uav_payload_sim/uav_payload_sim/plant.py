@@ -72,6 +72,7 @@ class Plant:
         self.ground = ground
         self.touchdown: Touchdown | None = None
         self.k = 0
+        self._reading: tuple[int, np.ndarray] | None = None  # (step, measurement) of the last measure()
         if ground is not None and ground.contact(self.x, params, 0.0) is not None:
             msg = f'the initial state has the vehicle on or below the ground (height {ground.height_m:g} m)'
             raise ValueError(msg)
@@ -87,9 +88,14 @@ class Plant:
         return np.array(self.x)
 
     def measure(self) -> np.ndarray:
-        """Noisy y, z, theta, phi (m, m, rad, rad) of the current state."""
-        clean = np.array([self.x[i] for i in MEASURED_INDEX])
-        return clean + self.sensor_bias + self.sensor_noise_std * self.rng.standard_normal(len(MEASURED_INDEX))
+        """Noisy y, z, theta, phi (m, m, rad, rad) of the current state, sampled once a step: asked
+        again in the same step (a lockstep re-send of the step) it gives the same reading, so the noise
+        of every later step does not depend on how often a step went out."""
+        if self._reading is None or self._reading[0] != self.k:
+            clean = np.array([self.x[i] for i in MEASURED_INDEX])
+            noise = self.sensor_noise_std * self.rng.standard_normal(len(MEASURED_INDEX))
+            self._reading = (self.k, clean + self.sensor_bias + noise)
+        return self._reading[1].copy()
 
     def advance(self, u) -> None:
         """Hold u (2,) physical or (3,) virtual for one sampling period."""
