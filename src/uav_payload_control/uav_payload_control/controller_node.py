@@ -21,8 +21,8 @@ from uav_payload_core.model import equilibrium_input
 from uav_payload_core.parameters import CONTROLLER_PARAMETERS
 from uav_payload_core import cdr, visual
 from uav_payload_ros.node_support import (
-    ERROR, LOOP_QOS, OK, QOS_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError, ParameterError, SuiteNode, Watchdog,
-    read_joint_state, run, stamp_ns,
+    ERROR, LOOP_QOS, OK, QOS_DEPTH, STEP_HISTORY_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError, ParameterError,
+    SuiteNode, Watchdog, read_joint_state, run, stamp_ns,
 )
 
 from .base import Controller
@@ -52,8 +52,8 @@ class ControllerNode(SuiteNode):
         self.inputs = v['inputs']
         self.hover = equilibrium_input(self.controller.params, self.inputs)
         self.Ts_ns = int(round(v['Ts'] * 1e9))
-        self.pub = self.create_publisher(WrenchStamped, COMMAND.name, QOS_DEPTH)
-        self.reference_pub = self.create_publisher(JointState, REFERENCE.name, QOS_DEPTH)
+        self.pub = self.create_publisher(WrenchStamped, COMMAND.name, STEP_HISTORY_DEPTH)
+        self.reference_pub = self.create_publisher(JointState, REFERENCE.name, STEP_HISTORY_DEPTH)
         # raw: decoded by the project's CDR reader, not into a Python message
         self.create_subscription(JointState, ESTIMATE.name, self._on_estimate, LOOP_QOS, raw=True)
         self.create_subscription(PointStamped, SETPOINT.name, self._on_setpoint, QOS_DEPTH)

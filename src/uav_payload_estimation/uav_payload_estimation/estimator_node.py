@@ -17,8 +17,8 @@ from uav_payload_core.layout import N_MEASUREMENTS, joint_vectors
 from uav_payload_core.parameters import ESTIMATOR_PARAMETERS
 from uav_payload_core import cdr, visual
 from uav_payload_ros.node_support import (
-    ERROR, LOOP_QOS, OK, QOS_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError, ParameterError, SuiteNode, Watchdog,
-    read_joint_state, read_wrench_stamped, run,
+    ERROR, LOOP_QOS, OK, STEP_HISTORY_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError, ParameterError, SuiteNode,
+    Watchdog, read_joint_state, read_wrench_stamped, run,
 )
 
 from .factory import filter_from_parameters
@@ -40,7 +40,7 @@ class EstimatorNode(SuiteNode):
         # Under simulated time (lockstep) the sim waits for the command of each step before the next.
         self.loop = EstimatorLoop(v, wait_for_command=bool(self.get_parameter('use_sim_time').value))
         self.stats = LoopStats(v['Ts'])
-        self.pub = self.create_publisher(JointState, ESTIMATE.name, QOS_DEPTH)
+        self.pub = self.create_publisher(JointState, ESTIMATE.name, STEP_HISTORY_DEPTH)
         # raw: decoded by the project's CDR reader, not into Python messages
         self.create_subscription(JointState, MEASUREMENT.name, self._on_measurement, LOOP_QOS, raw=True)
         # the input the plant applied (its failsafe's too, so the filter stays true through one), or the commands

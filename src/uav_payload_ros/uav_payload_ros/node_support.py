@@ -33,6 +33,11 @@ from uav_payload_core.parameters import SHARED_PARAMETERS, ParameterError, Param
 from uav_payload_core.visual import MessageTypes, Shape, Transform, tf_message
 
 QOS_DEPTH = 10
+#: The history of each step's publishers (state, measurement, applied input, estimate, command,
+#: reference, clock), in samples: a reliable reader that falls behind, such as the recorder stalled
+#: by the machine (0.3 s seen here: 150 steps of a lockstep run), is repaired from it instead of
+#: losing those steps. 10 s at 100 Hz; the loop's best-effort readers never ask for repairs.
+STEP_HISTORY_DEPTH = 1000
 #: The loop's own subscriptions (measurement, estimate, command): best effort. A lost sample is not
 #: worth having later: after a link outage a reliable reader would hold new samples back until the
 #: writer has repaired the gap (its next heartbeat, up to seconds), and then deliver stale ones.

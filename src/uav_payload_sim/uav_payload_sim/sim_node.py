@@ -26,7 +26,7 @@ from uav_payload_core.layout import joint_vectors
 from uav_payload_core.model import payload_position
 from uav_payload_core.parameters import SIM_PARAMETERS
 from uav_payload_ros.node_support import (
-    ERROR, LOOP_QOS, OK, QOS_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError, ParameterError, SuiteNode,
+    ERROR, LOOP_QOS, OK, STEP_HISTORY_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError, ParameterError, SuiteNode,
     read_wrench_stamped, run, steady_clock,
 )
 
@@ -63,9 +63,9 @@ class SimNode(SuiteNode):
         # step to command arrival, here where it matters (real time only): the whole run and the last second
         self.latency = LatencyHistogram()
         self.latency_window = LatencyHistogram()
-        self.state_pub = self.create_publisher(JointState, STATE.name, QOS_DEPTH)
-        self.meas_pub = self.create_publisher(JointState, MEASUREMENT.name, QOS_DEPTH)
-        self.applied_pub = self.create_publisher(WrenchStamped, APPLIED_COMMAND.name, QOS_DEPTH)
+        self.state_pub = self.create_publisher(JointState, STATE.name, STEP_HISTORY_DEPTH)
+        self.meas_pub = self.create_publisher(JointState, MEASUREMENT.name, STEP_HISTORY_DEPTH)
+        self.applied_pub = self.create_publisher(WrenchStamped, APPLIED_COMMAND.name, STEP_HISTORY_DEPTH)
         # raw: the command is decoded by the project's CDR reader, not into a Python message
         self.create_subscription(WrenchStamped, COMMAND.name, self._on_command, LOOP_QOS, raw=True)
         self.on_parameters_change(self._apply)
@@ -80,7 +80,7 @@ class SimNode(SuiteNode):
         self.started = False
         self.ready_since = None
         if self.lockstep:
-            self.clock_pub = self.create_publisher(Clock, CLOCK.name, QOS_DEPTH)
+            self.clock_pub = self.create_publisher(Clock, CLOCK.name, STEP_HISTORY_DEPTH)
             self.t0_ns = 0
             self.published_at = 0.0
             self.last_send = 0.0
