@@ -25,6 +25,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 from uav_payload_core import cdr
 from uav_payload_core.contract import DIAGNOSTICS, MARKERS, TF, WORLD_FRAME, Topic
@@ -343,9 +344,29 @@ def run(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
     return run_nodes([node_factory], args)
 
 
+class StopRequest:
+    """SIGINT and SIGTERM (Ctrl-C, `ros2 launch`, the launcher) ask the spin loop to stop; the callback
+    running when the signal came finishes first. rclpy's own handler shuts the context down from C at
+    once, under a running callback, whose next publish then fails ("publisher's context is invalid",
+    logged as FATAL by the executor). A second SIGINT interrupts a cleanup that hangs."""
+
+    def __init__(self) -> None:
+        self.signal: int | None = None
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(signum, self._handle)
+
+    def _handle(self, signum: int, _frame) -> None:
+        self.signal = signum
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+    def __bool__(self) -> bool:
+        return self.signal is not None
+
+
 def run_nodes(node_factories: list[Callable[[], Node]], args: list[str] | None = None) -> int:
     """run() for several nodes in one process on one executor (the composed suite)."""
-    rclpy.init(args=args if args is not None else sys.argv)
+    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopRequest()
     # A node that hangs shows where in its log: on SIGUSR1 (`kill -USR1`; the launcher sends it to a
     # node that does not stop), and by itself if cleanup after Ctrl-C takes over SHUTDOWN_REPORT_S.
     faulthandler.register(signal.SIGUSR1, all_threads=True)
@@ -357,18 +378,13 @@ def run_nodes(node_factories: list[Callable[[], Node]], args: list[str] | None =
         for node in nodes:
             executor.add_node(node)
         context = nodes[0].context
-        while context.ok():
+        while context.ok() and not stop:
             executor.spin_once(timeout_sec=0.2)
     except ParameterError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except RuntimeError:
-        # Ctrl-C shuts the context down under the executor, which may then fail to take a message
-        # ("Unable to convert call argument"): a clean shutdown all the same. Otherwise a real error.
-        if not nodes or nodes[0].context.ok():
-            raise
     finally:
         faulthandler.dump_traceback_later(SHUTDOWN_REPORT_S)
         for node in nodes:
@@ -376,13 +392,6 @@ def run_nodes(node_factories: list[Callable[[], Node]], args: list[str] | None =
             if shutdown_hook is not None:
                 shutdown_hook()
             node.destroy_node()
-        try:
-            rclpy.try_shutdown()
-        except RuntimeError:
-            # rclpy's SIGINT handler shuts the context down from C, outside the lock try_shutdown
-            # takes: between its check and its call it may already be down ("rcl_shutdown already
-            # called"), which is the shutdown we wanted
-            if rclpy.ok():
-                raise
+        rclpy.try_shutdown()
         faulthandler.cancel_dump_traceback_later()
     return 0

@@ -215,7 +215,9 @@ class SimNode(SuiteNode):
                 self.modes.start(self._now_s(), self.plant.x)
                 self._lockstep_send()
             return
-        if now - self.published_at > self.values['lockstep_timeout_s']:
+        # step 0 waits for its command however long discovery takes: the plant has not started, and
+        # stepping it without one would make the run depend on how fast the suite found itself
+        if self.modes.commands and now - self.published_at > self.values['lockstep_timeout_s']:
             self.lockstep_timeouts += 1
             self.get_logger().warn(f'no command for step {self.plant.k} within '
                                    f"{self.values['lockstep_timeout_s']} s; stepping with the last one",
@@ -227,6 +229,9 @@ class SimNode(SuiteNode):
             self.lockstep_resends += 1
             self._publish_step()
             self.last_send = now
+            if not self.modes.commands:
+                self.get_logger().info(f'step 0 sent {self.lockstep_resends + 1} times: waiting for the first command',
+                                       throttle_duration_sec=5.0)
 
     def _suite_ready(self) -> bool:
         now = time.monotonic()
