@@ -45,12 +45,12 @@ def spin_until(executor, predicate, timeout):
 
 @pytest.fixture
 def start_suite(tmp_path):
-    """start_suite(lockstep=..., record=..., extra=...) -> a running Suite, stopped after the test."""
+    """start_suite(lockstep=..., record=..., extra=..., nodes=...) -> a running Suite, stopped after the test."""
     suites = []
 
-    def start(lockstep=False, record=True, extra=None, params_file=PARAMS_FILE, name='run'):
+    def start(lockstep=False, record=True, extra=None, params_file=PARAMS_FILE, name='run', nodes=None):
         config = SuiteConfig(params_file, lockstep=lockstep, record=record, bag_directory=tmp_path / 'bags',
-                             bag_name=name, overrides=extra or {})
+                             bag_name=name, overrides=extra or {}, nodes=nodes)
         suite = Suite(config, log_dir=tmp_path / f'logs_{name}')
         suite.start()
         suites.append(suite)

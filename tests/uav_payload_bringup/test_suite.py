@@ -15,8 +15,10 @@ from sensor_msgs.msg import JointState
 from uav_payload_bringup.launcher import NODES, executable_path
 from uav_payload_core.bagread import read_suite_topics
 from uav_payload_core.bag import PARAMS_FILE_NAME
-from uav_payload_core.config import load_suite_parameters
-from uav_payload_core.contract import APPLIED_COMMAND, COMMAND, DIAGNOSTICS, SETPOINT, STATE
+from uav_payload_core.config import load_suite_parameters, physical_params
+from uav_payload_core.contract import APPLIED_COMMAND, BODY_FRAME, COMMAND, DIAGNOSTICS, MEASUREMENT, SETPOINT, STATE
+
+from ..conftest import PARAMS_FILE
 
 
 def wait_for_commands(node, timeout=60.0):
@@ -120,6 +122,32 @@ def test_two_lockstep_runs_with_the_same_seed_give_the_same_states(ros_node, sta
     np.testing.assert_array_equal(a.position[i_a], b.position[i_b])
     np.testing.assert_array_equal(a.velocity[i_a], b.velocity[i_b])
     assert a.position[i_a[-1], 0] > 0.5  # it did move towards the setpoint
+
+
+def test_lockstep_step_0_waits_for_its_first_command_however_long_it_takes(ros_node, start_suite):
+    # the sim alone, this test as estimator and controller: step 0 is re-sent, never stepped without
+    # a command, past lockstep_timeout_s; once commands came, the timeout steps a silent suite on
+    stamps, reports = [], []
+    ros_node.create_subscription(JointState, MEASUREMENT.name,
+                                 lambda m: stamps.append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec), 10)
+    ros_node.create_subscription(DiagnosticArray, DIAGNOSTICS.name, lambda m: reports.extend(
+        {kv.key: kv.value for kv in s.values} for s in m.status if s.name.endswith('sim_node')), 10)
+    commands = ros_node.create_publisher(WrenchStamped, COMMAND.name, 10)
+    suite = start_suite(lockstep=True, record=False, name='first', nodes=('sim_node',),
+                        extra={'sim_node': {'lockstep_timeout_s': 0.3, 'start_delay_s': 0.0}})
+    assert ros_node.spin_until(lambda: stamps, 30.0), 'the sim sent no step'
+    ros_node.spin_for(1.5)  # five lockstep timeouts long
+    assert set(stamps) == {0} and len(stamps) >= 4  # step 0, re-sent every 0.25 s
+    counted = [r for r in reports if 'lockstep_timeouts' in r]  # (once stepping)
+    assert counted and counted[-1]['lockstep_timeouts'] == '0' and int(counted[-1]['lockstep_resends']) >= 3
+    first = WrenchStamped()
+    first.header.frame_id = BODY_FRAME
+    first.wrench.force.z = physical_params(load_suite_parameters(PARAMS_FILE).sim).hover_force_n
+    commands.publish(first)  # stamp 0: the answer to step 0
+    assert ros_node.spin_until(lambda: 10_000_000 in stamps, 5.0), 'the first command did not step the sim'
+    # from now on silence is a dead suite: after lockstep_timeout_s the sim steps with the last command
+    assert ros_node.spin_until(lambda: max(stamps) >= 30_000_000, 5.0)
+    assert suite.processes['sim_node'].poll() is None
 
 
 def test_killing_the_estimator_brings_a_hover_command_and_holds_it(ros_node, start_suite):

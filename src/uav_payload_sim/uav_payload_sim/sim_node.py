@@ -276,7 +276,9 @@ class SimNode(SuiteNode):
             'stale_commands': self.stale_commands,
             'command_timeout_s': self.values['command_timeout_s'], 'loss_action': self.values['command_loss_action'],
         }
-        if not self.lockstep:
+        if self.lockstep:
+            values.update(lockstep_resends=self.lockstep_resends, lockstep_timeouts=self.lockstep_timeouts)
+        else:
             values.update(command_latency_p50_ms=self.latency.percentile(50),
                           command_latency_p99_ms=self.latency.percentile(99), command_latency_max_ms=self.latency.max_ms,
                           command_latency_count=self.latency.count,
@@ -295,7 +297,6 @@ class SimNode(SuiteNode):
         if mode == Mode.HANDOVER:
             return WARN, 'commands are back: handing over from the failsafe', values
         if self.lockstep:
-            values.update(lockstep_resends=self.lockstep_resends, lockstep_timeouts=self.lockstep_timeouts)
             level = WARN if self.lockstep_timeouts else OK
             return level, 'waiting for the suite' if not self.started else 'stepping', values
         values['skipped_steps'] = self.skipped_steps
