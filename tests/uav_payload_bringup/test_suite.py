@@ -248,9 +248,12 @@ def test_a_stalled_plant_process_is_simulated_through_on_the_vehicles_failsafe(r
     after_report = reports[-1]
     assert int(after_report['skipped_steps']) - int(before_report['skipped_steps']) >= 30
     assert int(after_report['failsafe_entries']) - int(before_report['failsafe_entries']) == 1
-    ros_node.spin_for(0.5)
     # through the stall and the handover the vehicle stayed near where it was: the last command flew
-    # command_timeout_s of plant time (its chattering roll torque is what moves it: up to 13 cm), then the hold
-    distances = [math.hypot(y - before[0], z - before[1]) for y, z in states]
-    assert max(distances) < 0.2 and distances[-1] < 0.05
+    # command_timeout_s of plant time (its chattering roll torque is what moves it: up to 13 cm), then the
+    # hold; the controller, back, flies it home on a shaped (swing-free) move, which takes its time
+    def distance(y, z):
+        return math.hypot(y - before[0], z - before[1])
+
+    assert ros_node.spin_until(lambda: distance(*states[-1]) < 0.05, 5.0), distance(*states[-1])
+    assert max(distance(y, z) for y, z in states) < 0.2
     assert sim.poll() is None and suite.processes['controller_node'].poll() is None
