@@ -17,9 +17,16 @@ from uav_payload_core.bagread import read_suite_topics
 from uav_payload_core.bag import PARAMS_FILE_NAME
 from uav_payload_core.config import load_suite_parameters, physical_params
 from uav_payload_core.contract import APPLIED_COMMAND, BODY_FRAME, COMMAND, DIAGNOSTICS, MEASUREMENT, SETPOINT, STATE
+from uav_payload_ros.node_support import stamp_ns
 
 from ..conftest import PARAMS_FILE
 
+
+#: How far a loss of commands may move the vehicle (m). Until the plant's hold starts it flies the last
+#: command for command_timeout_s; at hover the roll torque chatters from step to step (std 0.2-0.33 N m,
+#: peaks 0.7 N m here), and holding the one that happens to be last costs up to 13 cm (plant model,
+#: tests/uav_payload_sim/test_failsafe.py), from where the hold brings it back.
+HELD_COMMAND_EXCURSION_M = 0.2
 
 def wait_for_commands(node, timeout=60.0):
     seen = []
@@ -129,7 +136,7 @@ def test_lockstep_step_0_waits_for_its_first_command_however_long_it_takes(ros_n
     # a command, past lockstep_timeout_s; once commands came, the timeout steps a silent suite on
     stamps, reports = [], []
     ros_node.create_subscription(JointState, MEASUREMENT.name,
-                                 lambda m: stamps.append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec), 10)
+                                 lambda m: stamps.append(stamp_ns(m)), 10)
     ros_node.create_subscription(DiagnosticArray, DIAGNOSTICS.name, lambda m: reports.extend(
         {kv.key: kv.value for kv in s.values} for s in m.status if s.name.endswith('sim_node')), 10)
     commands = ros_node.create_publisher(WrenchStamped, COMMAND.name, 10)
@@ -207,10 +214,7 @@ def test_killing_the_estimator_hands_the_vehicle_to_its_own_failsafe(ros_node, s
     assert len(flown) > 150 and np.std([f for f, _ in flown]) > 0.0  # the onboard law acts every step
     at_kill = next((y, z) for t, y, z in states if t > killed_at)
     after = [math.hypot(y - at_kill[0], z - at_kill[1]) for t, y, z in states if t > killed_at]
-    # until the hold starts the plant flies the last command: at hover the roll torque chatters from
-    # step to step (std 0.2-0.33 N m, peaks 0.7 N m here), and the one that happens to be last is held
-    # for command_timeout_s; 0.5-12 cm of excursion seen, from where the hold brings it back
-    assert max(after) < 0.2
+    assert max(after) < HELD_COMMAND_EXCURSION_M  # 0.5-12 cm seen
     assert after[-1] < 0.05
     assert suite.processes['controller_node'].poll() is None and suite.processes['sim_node'].poll() is None
 
@@ -248,12 +252,12 @@ def test_a_stalled_plant_process_is_simulated_through_on_the_vehicles_failsafe(r
     after_report = reports[-1]
     assert int(after_report['skipped_steps']) - int(before_report['skipped_steps']) >= 30
     assert int(after_report['failsafe_entries']) - int(before_report['failsafe_entries']) == 1
-    # through the stall and the handover the vehicle stayed near where it was: the last command flew
-    # command_timeout_s of plant time (its chattering roll torque is what moves it: up to 13 cm), then the
-    # hold; the controller, back, flies it home on a shaped (swing-free) move, which takes its time
+    # through the stall and the handover the vehicle stayed near where it was (the last command flew
+    # command_timeout_s of plant time, then the hold), and the controller, back, flies it home on a
+    # shaped (swing-free) move, which takes its time
     def distance(y, z):
         return math.hypot(y - before[0], z - before[1])
 
     assert ros_node.spin_until(lambda: distance(*states[-1]) < 0.05, 5.0), distance(*states[-1])
-    assert max(distance(y, z) for y, z in states) < 0.2
+    assert max(distance(y, z) for y, z in states) < HELD_COMMAND_EXCURSION_M
     assert sim.poll() is None and suite.processes['controller_node'].poll() is None

@@ -167,7 +167,8 @@ SIM_PARAMETERS: tuple[ParamSpec, ...] = (
               'command for the last step has arrived (deterministic, as fast as the nodes go)',
               kind='str', choices=('realtime', 'lockstep'), read_only=True),
     ParamSpec('lockstep_timeout_s', 2.0, 's',
-              'lockstep: how long to wait for a command before stepping with the last one (step 0 waits for its first)', low=0.01, high=600.0),
+              'lockstep: how long to wait for a command before stepping with the last one (step 0 waits '
+              'for its first)', low=0.01, high=600.0),
     ParamSpec('start_subscribers', 1, '',
               'the first step waits until this many subscribers (estimator, recorder, ...) take the '
               'measurements and a controller publishes commands', kind='int', low=0, high=100, read_only=True),

@@ -359,9 +359,6 @@ class StopRequest:
         self.signal = signum
         signal.signal(signal.SIGINT, signal.default_int_handler)
 
-    def __bool__(self) -> bool:
-        return self.signal is not None
-
 
 def run_nodes(node_factories: list[Callable[[], Node]], args: list[str] | None = None) -> int:
     """run() for several nodes in one process on one executor (the composed suite)."""
@@ -378,7 +375,7 @@ def run_nodes(node_factories: list[Callable[[], Node]], args: list[str] | None =
         for node in nodes:
             executor.add_node(node)
         context = nodes[0].context
-        while context.ok() and not stop:
+        while context.ok() and stop.signal is None:
             executor.spin_once(timeout_sec=0.2)
     except ParameterError as exc:
         print(f'error: {exc}', file=sys.stderr)
