@@ -14,7 +14,7 @@ from uav_payload_core.config import load_suite_parameters
 from uav_payload_core.scenarios import load_scenarios
 from uav_payload_offline.closed_loop import run_closed_loop, write_run_bag
 
-from ..conftest import PARAMS_FILE
+from ..conftest import PARAMS_FILE, decode_every_channel
 from .synthetic import first_order_step, write_ros2_bag_record_style
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
@@ -42,7 +42,8 @@ def test_a_view_bag_of_an_offline_run_draws_the_flight(tmp_path, capsys):
     for name, schema in schemas.items():
         assert schema.encoding == 'ros2msg'
         text = schema.data.decode()
-        assert text.startswith(STORE.generate_msgdef(name)[0][:40])
+        assert text.startswith(STORE.generate_msgdef(name, ros_version=2)[0][:40])
+        assert not any(line.split()[:1] == ['time'] for line in text.splitlines())
     assert 'MSG: visualization_msgs/Marker' in schemas['visualization_msgs/msg/MarkerArray'].data.decode()
     markers = [m for topic, _, _, m in messages if topic == '/uav_payload/markers']
     tfs = [m for topic, _, _, m in messages if topic == '/tf']
@@ -68,6 +69,10 @@ def test_a_view_bag_of_an_offline_run_draws_the_flight(tmp_path, capsys):
         np.testing.assert_allclose(np.array([t.x, t.y, t.z]) + rotated, [payload.x, payload.y, payload.z], atol=1e-12)
     # the recorded topics are in it too, as recorded
     assert sum(1 for topic, *_ in messages if topic == '/uav_payload/state') == len(states.stamp_s)
+    # every channel of the view and of the offline bag decodes with the strict ROS 2 decoder too
+    decoded = decode_every_channel(view)
+    assert decoded['/uav_payload/markers'] == len(markers) and decoded['/tf'] == len(tfs)
+    assert decode_every_channel(bag)['/uav_payload/state'] == len(states.stamp_s)
 
 
 def test_a_bag_of_another_recorder_without_markers_gets_them(tmp_path):
@@ -78,6 +83,7 @@ def test_a_bag_of_another_recorder_without_markers_gets_them(tmp_path):
     _, messages = read_view(view)
     topics = {topic for topic, *_ in messages}
     assert {'/drone1/uav_payload/markers', '/tf', '/drone1/uav_payload/state'} <= topics
+    assert set(decode_every_channel(view)) == topics
 
 
 def test_view_needs_one_bag_and_a_bad_path_is_one_line(tmp_path, capsys):

@@ -9,7 +9,7 @@ import time
 
 from uav_payload_core.bagread import read_suite_topics
 
-from ..conftest import PARAMS_FILE
+from ..conftest import PARAMS_FILE, decode_every_channel
 
 
 def start_launcher(tmp_path, *args):
@@ -59,6 +59,9 @@ def test_ctrl_c_stops_every_node_and_closes_the_bag(ros_domain, tmp_path):
         assert by_topic['/uav_payload/command'] == len(topics['command'].stamp_s)
         assert {'/uav_payload/state', '/diagnostics', '/clock'} <= set(by_topic)
         assert any(m.name == 'rosbag2' for m in reader.iter_metadata())
+    # every channel, /diagnostics and /parameter_events included, decodes with the strict ROS 2 decoder
+    decoded = decode_every_channel(tmp_path / 'run')
+    assert all(decoded.get(topic) == n for topic, n in by_topic.items() if n), (decoded, by_topic)
 
 
 def test_a_dying_node_makes_the_launcher_fail(ros_domain, tmp_path):

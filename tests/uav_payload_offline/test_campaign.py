@@ -18,6 +18,7 @@ from uav_payload_core.bagread import read_suite_topics
 from uav_payload_offline.campaign import TIMING_COLUMNS, Task, build_tasks, fly_task, main, read_table
 from uav_payload_offline.campaign_report import wilson_interval
 from uav_payload_offline.campaign_spec import CampaignError, load_campaign
+from ..conftest import decode_every_channel
 
 VENV_BIN = Path(sys.executable).parent
 
@@ -236,6 +237,8 @@ def test_the_report_has_rates_percentiles_maps_and_worst_runs_that_analyse_as_ba
     i = table['run_id'].index(run)
     assert main(['refly', str(out), run, '--bag', str(tmp_path / 'again')]) == 0
     again = read_suite_topics(tmp_path / 'again')
+    assert decode_every_channel(tmp_path / 'again')['/uav_payload/state'] == len(again['state'].stamp_s)
+    assert decode_every_channel(bags[0])['/uav_payload/state'] == len(topics['state'].stamp_s)
     np.testing.assert_allclose(np.abs(again['state'].position[:, 2]).max(), table['peak_swing_rad'][i], rtol=1e-9)
 
 

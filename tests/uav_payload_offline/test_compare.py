@@ -23,6 +23,10 @@ def test_quick_campaign_writes_a_table(tmp_path, capsys):
     # each bag keeps the convention it was flown in
     kept = load_suite_parameters(tmp_path / 'hinf_virtual' / 'scenario1' / PARAMS_FILE_NAME)
     assert kept.sim['inputs'] == kept.controller['inputs'] == 'virtual'
+    # the compare bags decode with the strict ROS 2 decoder and with rosbags
+    from ..conftest import decode_every_channel
+
+    assert decode_every_channel(tmp_path / 'hinf_virtual' / 'scenario1')['/uav_payload/state'] > 100
 
 
 def test_a_second_campaign_into_the_same_folder_flies_again_and_bad_input_is_one_line(tmp_path, capsys):

@@ -93,7 +93,9 @@ def write_view(bag: Path, out: Path, plant: Params | None = None, model: Params 
             if topic not in channels:
                 if msgtype not in schemas:
                     try:
-                        definition, _ = TYPESTORE.generate_msgdef(msgtype)
+                        # ros_version=2: rosbags' default spells the ROS 1 `time`, which the ros2msg
+                        # encoding does not have (strict ROS 2 decoders refuse the channel).
+                        definition, _ = TYPESTORE.generate_msgdef(msgtype, ros_version=2)
                     except KeyError:
                         skipped.add(topic)  # a type the typestore does not know: left out
                         channels[topic] = -1
