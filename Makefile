@@ -8,7 +8,7 @@ EDITABLE_STAMP := $(VENV)/.editable
 WS := ros2_ws
 BUILD_STAMP := $(WS)/install/.built
 PACKAGES := uav_payload_core uav_payload_ros uav_payload_sim uav_payload_estimation uav_payload_control uav_payload_analysis uav_payload_offline uav_payload_bringup
-PKG_SOURCES := $(shell find src -name setup.py -o -name package.xml -o -name setup.cfg -o -name '*.launch.py' 2>/dev/null) $(wildcard config/*.yaml config/*.json)
+PKG_SOURCES := $(shell find src -name setup.py -o -name package.xml -o -name setup.cfg -o -name '*.launch.py' 2>/dev/null) $(wildcard config/*.yaml config/*.json config/*.xml)
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export PYTHONDONTWRITEBYTECODE := 1
 

@@ -64,9 +64,12 @@ def role(name: str, seconds: float) -> int:
 
 def measure(seconds: float = 20.0) -> tuple[int, float, float, float]:
     """(messages, p50 ms, p99 ms, max ms) of the three-hop chain, each role in its own process."""
+    from uav_payload_bringup.middleware import suite_environment
+
     here = os.path.abspath(__file__)
+    env = {**os.environ, **suite_environment(os.environ)}  # the suite's transport, as the launcher sets it
     procs = [subprocess.Popen([sys.executable, here, '--role', name, str(seconds + 3.0 - k)],
-                              stdout=subprocess.PIPE, text=True)
+                              stdout=subprocess.PIPE, text=True, env=env)
              for k, name in enumerate(('probe', 'relay2', 'relay1', 'source'))]
     out = procs[0].communicate(timeout=seconds + 60)[0]
     for p in procs[1:]:

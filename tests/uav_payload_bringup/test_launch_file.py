@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 from ament_index_python.packages import get_package_share_directory
 
-from uav_payload_bringup.launcher import NODES, SuiteConfig, executable_path
+from uav_payload_bringup.launcher import NODES, Suite, SuiteConfig, executable_path
+from uav_payload_bringup.middleware import LOCALHOST_PROFILE, PROFILES_VARIABLE
 from uav_payload_bringup.overrides import selected_nodes
 from uav_payload_core.contract import RECORDER_NODE
 
@@ -74,12 +75,17 @@ def test_launch_file_starts_what_the_project_launcher_starts(launch_api, lockste
         assert params_file == str(PARAMS_FILE) and node.kwargs['namespace'] == '/drone1'
         assert overrides == expected.get(name, {}), name
         assert executable_path(node.kwargs['package'], name).exists()
+        # the launcher's middleware settings: UDP, no shared memory
+        launcher_env = Suite(config).env
+        assert node.kwargs['additional_env'] == {k: launcher_env[k] for k in node.kwargs['additional_env']}
+        assert node.kwargs['additional_env'][PROFILES_VARIABLE] == str(LOCALHOST_PROFILE)
 
 
 def test_launch_file_and_config_are_installed():
     share = Path(get_package_share_directory('uav_payload_bringup'))
     assert (share / 'launch' / 'uav_payload.launch.py').exists()
     assert (share / 'config' / 'uav_payload.yaml').read_text() == (REPO / 'config' / 'uav_payload.yaml').read_text()
+    assert (share / 'config' / 'fastdds_localhost.xml').read_text() == LOCALHOST_PROFILE.read_text()
 
 
 @pytest.mark.parametrize('share', ['estimator_node,controller_node', 'sim_node, recorder_node'])

@@ -16,6 +16,7 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from uav_payload_bringup.middleware import suite_environment
 from uav_payload_bringup.overrides import SUITE_NODES, node_overrides, selected_nodes
 from uav_payload_core.contract import RECORDER_NODE
 
@@ -34,8 +35,10 @@ def _nodes(context):
     overrides = node_overrides(lockstep=_flag(context, 'lockstep'), record=record,
                                bag_directory=LaunchConfiguration('bag_directory').perform(context),
                                params_file=params_file)
+    # the middleware settings of the project's launcher (UDP, no shared memory: middleware.py)
+    environment = suite_environment(os.environ)
     return [Node(package=package, executable=executable, name=executable, namespace=namespace, output='screen',
-                 parameters=[params_file, overrides.get(executable, {})])
+                 parameters=[params_file, overrides.get(executable, {})], additional_env=environment)
             for package, executable in SUITE_NODES
             if (record or executable != RECORDER_NODE) and (chosen is None or executable in chosen)]
 

@@ -26,6 +26,7 @@ from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 from uav_payload_core.config import DEFAULT_PARAMS_FILE, merge_node_overrides
 from uav_payload_core.contract import CONTROLLER_NODE, ESTIMATOR_NODE, RECORDER_NODE, SETPOINT, SIM_NODE, STATE
 
+from .middleware import PROFILES_VARIABLE, RANGE_VARIABLE, suite_environment
 from .overrides import SUITE_NODES, node_overrides, selected_nodes
 
 NODES = SUITE_NODES
@@ -119,7 +120,7 @@ class Suite:
         self.processes: dict[str, subprocess.Popen] = {}
         self.stopping = False
         env = dict(os.environ)
-        env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        env.update(suite_environment(os.environ))
         env.setdefault('PYTHONUNBUFFERED', '1')
         self.env = env
 
@@ -304,10 +305,13 @@ def main(argv: list[str] | None = None) -> int:
         config = SuiteConfig(args.params_file.resolve(), args.namespace, args.lockstep,
                              not args.no_record and (nodes is None or RECORDER_NODE in nodes),
                              args.bag_directory, args.bag_name, composed=args.composed, nodes=nodes)
+        suite = Suite(config, args.log_dir)
     except (LaunchError, ValueError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
-    suite = Suite(config, args.log_dir)
+    profile = suite.env.get(PROFILES_VARIABLE)
+    print(f"middleware: discovery {suite.env[RANGE_VARIABLE]}, "
+          + (f'Fast DDS profile {profile}' if profile else 'the middleware defaults'), flush=True)
     interrupted = False
 
     def on_signal(signum, frame):
