@@ -118,8 +118,9 @@ def test_a_trajectory_starts_from_the_running_reference_and_ends_at_rest(params)
     before = g.payload_derivatives(start).copy()
     g.set_trajectory(times, points, start)
     np.testing.assert_allclose(g.payload_derivatives(start)[:4], before[:4], atol=1e-9)
+    # the fit is a low-pass of the points, not an interpolation: within 0.2 mm of them here
     for t, (y, z) in zip(times[::25], points[::25]):
-        np.testing.assert_allclose(g.payload_derivatives(start + int(round(t * 1e9)))[0], (y, z), atol=1e-9)
+        np.testing.assert_allclose(g.payload_derivatives(start + int(round(t * 1e9)))[0], (y, z), atol=2e-4)
     end = g.payload_derivatives(10**12)
     np.testing.assert_allclose(end[0], points[-1], atol=1e-12)
     np.testing.assert_array_equal(end[1:], np.zeros((ORDER, 2)))
@@ -148,9 +149,9 @@ def test_a_bad_trajectory_is_refused_with_its_reason_and_the_running_reference_k
 def test_given_velocities_that_agree_are_accepted(params):
     g = generator(params)
     g.set_trajectory([4.0, 8.0], [[1.0, 1.0], [0.0, 1.0]], 0)
-    spline_v = g.payload_derivatives(400 * TS_NS)[1]
+    fitted_v = [g.payload_derivatives(400 * TS_NS)[1], g.payload_derivatives(800 * TS_NS)[1]]
     g2 = generator(params)
-    g2.set_trajectory([4.0, 8.0], [[1.0, 1.0], [0.0, 1.0]], 0, velocities=[spline_v, [0.0, 0.0]])
+    g2.set_trajectory([4.0, 8.0], [[1.0, 1.0], [0.0, 1.0]], 0, velocities=fitted_v)
 
 
 def test_bad_limits_modes_and_targets_are_refused(params):

@@ -61,7 +61,8 @@ def test_the_payload_flies_a_lemniscate_within_2_cm(tmp_path, law):
     assert lemniscate['duration_s'] > 20.0
     assert lemniscate['tracking_rms_payload_m'] <= 0.02
     assert lemniscate['peak_swing_rad'] <= 0.1
-    # and it is the commanded figure: the payload reference passes through the points
+    # and it is the commanded figure: the payload reference passes through the points (the fit is a
+    # low-pass of them at 12 rad/s, within 5 um of these)
     topics = read_suite_topics(bag)
     ref = topics['reference']
     change = scenario.trajectories[0]
@@ -69,7 +70,7 @@ def test_the_payload_flies_a_lemniscate_within_2_cm(tmp_path, law):
     k = np.searchsorted(ref.stamp_s, t - 1e-9)
     payload = np.column_stack([ref.position[k, 0] + 0.8 * np.sin(ref.position[k, 2]),
                                ref.position[k, 1] - 0.8 * np.cos(ref.position[k, 2])])
-    np.testing.assert_allclose(payload, np.array(change.points[::20]), atol=1e-6)
+    np.testing.assert_allclose(payload, np.array(change.points[::20]), atol=1e-5)
 
 
 def test_the_step_reference_of_the_paper_swings_five_times_more(tmp_path):

@@ -94,6 +94,12 @@ def _finite_rows(series):
     return kept, int(np.count_nonzero(~keep))
 
 
+def _stamps_on_log_time(stamps_s: np.ndarray, state) -> np.ndarray:
+    """The log time of the state step each stamp names (the first step at or after it)."""
+    k = np.searchsorted(state.stamp_s, np.asarray(stamps_s) - 1e-6)
+    return state.log_s[np.minimum(k, len(state.log_s) - 1)]
+
+
 def analyse_topics(topics: dict, period_s: float = 0.01, suite=None) -> dict:
     """The analysis of read_suite_topics() output; suite: the run's SuiteParameters if known (for the
     time saturated, the virtual inputs and the filter's consistency)."""
@@ -114,6 +120,12 @@ def analyse_topics(topics: dict, period_s: float = 0.01, suite=None) -> dict:
 
     out['segments'] = []
     sp_t, sp_yz = (sp.log_s, sp.yz) if sp is not None else (np.empty(0), np.empty((0, 2)))
+    accepted: SetpointSeries | None = topics.get('accepted_setpoint')
+    if accepted is not None and state is not None:
+        # what the controller acted on, from the step it took effect at (its stamp), whoever sent it
+        # and whether or not the recorder heard the sender
+        sp_t, sp_yz = _stamps_on_log_time(accepted.stamp_s, state), accepted.yz
+        out['segments_from'] = 'accepted_setpoint'
     if state is not None and suite is not None and (len(sp_t) == 0 or sp_t[0] > state.log_s[0]):
         # the controller flies to its initial_setpoint until the first message: a segment too
         sp_t = np.concatenate([[state.log_s[0]], sp_t])

@@ -17,10 +17,11 @@ import time
 from pathlib import Path
 
 from uav_payload_core.bag import BagWriteError, SuiteBagWriter
-from uav_payload_core.contract import COMMAND, ESTIMATE, MEASUREMENT, RECORDED_TOPICS, RECORDER_NODE, STATE, Topic
+from uav_payload_core.contract import COMMAND, ESTIMATE, LATCHED_TOPICS, MEASUREMENT, RECORDED_TOPICS, RECORDER_NODE, \
+    STATE, Topic
 from uav_payload_core.parameters import RECORDER_PARAMETERS
-from uav_payload_ros.node_support import OK, WARN, ParameterError, SuiteNode, message_available, message_class, run, \
-    steady_clock
+from uav_payload_ros.node_support import LATCHED_QOS, OK, WARN, ParameterError, SuiteNode, message_available, \
+    message_class, run, steady_clock
 
 #: Deep queues: in lockstep the suite may outrun the recorder for a moment, and a full queue drops.
 RECORDER_QUEUE_DEPTH = 2000
@@ -66,8 +67,9 @@ class RecorderNode(SuiteNode):
         self.get_logger().info(f'recording to {self.path}')
 
     def _subscribe(self, topic: Topic) -> None:
+        qos = LATCHED_QOS if topic in LATCHED_TOPICS else RECORDER_QUEUE_DEPTH
         self.subscriptions_by_topic[self.resolved[topic]] = self.create_subscription(
-            message_class(topic), topic.name, self._writer_for(self.resolved[topic]), RECORDER_QUEUE_DEPTH, raw=True)
+            message_class(topic), topic.name, self._writer_for(self.resolved[topic]), qos, raw=True)
 
     def _wait_for_publishers(self) -> None:
         heard = all(self.subscriptions_by_topic[self.resolved[t]].get_publisher_count() > 0 for t in READY_PUBLISHERS)

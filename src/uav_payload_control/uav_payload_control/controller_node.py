@@ -8,27 +8,29 @@ takes over) or a blind hover (estimate_loss_action).
 from __future__ import annotations
 
 import math
+from concurrent.futures import Future, ThreadPoolExecutor
 
+from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import PointStamped, WrenchStamped
 from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from uav_payload_core.commands import wrench_from_input
-from uav_payload_core.contract import COMMAND, CONTROLLER_NODE, ESTIMATE, REFERENCE, SETPOINT, TRAJECTORY, \
-    TRAJECTORY_JOINTS
+from uav_payload_core.contract import ACCEPTED_SETPOINT, ACCEPTED_TRAJECTORY, COMMAND, CONTROLLER_NODE, ESTIMATE, \
+    REFERENCE, SETPOINT, TRAJECTORY, TRAJECTORY_JOINTS, WORLD_FRAME
 from uav_payload_core.layout import Y, Z, joint_vectors, state_from_joints
 from uav_payload_core.model import equilibrium_input
 from uav_payload_core.parameters import CONTROLLER_PARAMETERS
 from uav_payload_core import cdr, visual
 from uav_payload_ros.node_support import (
-    ERROR, LOOP_QOS, OK, QOS_DEPTH, STEP_HISTORY_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError, ParameterError,
-    SuiteNode, Watchdog, read_joint_state, run, stamp_ns,
+    ERROR, LATCHED_QOS, LOOP_QOS, OK, QOS_DEPTH, STEP_HISTORY_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError,
+    ParameterError, SuiteNode, Watchdog, read_joint_state, run, set_stamp_ns, stamp_ns,
 )
 
 from .base import Controller
 from .factory import controller_from_parameters, move_limits, reconfigure, reference_from_parameters, \
     setpoint_in_envelope
-from .reference import TrajectoryError
+from .reference import TrajectoryError, TrajectoryPlan
 
 #: How the log names each law.
 LAW_NAMES = {'hinf': 'H-infinity controller', 'lqr': 'LQR controller (fixed hover gain)',
@@ -58,7 +60,16 @@ class ControllerNode(SuiteNode):
         self.create_subscription(JointState, ESTIMATE.name, self._on_estimate, LOOP_QOS, raw=True)
         self.create_subscription(PointStamped, SETPOINT.name, self._on_setpoint, QOS_DEPTH)
         self.create_subscription(JointTrajectory, TRAJECTORY.name, self._on_trajectory, QOS_DEPTH)
+        # what it acts on, for the recorder and anyone joining late (contract.ACCEPTED_SETPOINT)
+        self.accepted_setpoint_pub = self.create_publisher(PointStamped, ACCEPTED_SETPOINT.name, LATCHED_QOS)
+        self.accepted_trajectory_pub = self.create_publisher(JointTrajectory, ACCEPTED_TRAJECTORY.name, LATCHED_QOS)
         self.trajectories_accepted = 0
+        # a trajectory is fitted off the loop's thread (10-40 ms), the running reference kept meanwhile;
+        # under simulated time in line, so that a lockstep run does not depend on the thread's timing
+        self.fitter = ThreadPoolExecutor(max_workers=1, thread_name_prefix='trajectory_fit')
+        self.fit_inline = bool(self.get_parameter('use_sim_time').value)
+        self.pending_fit: tuple[int, Future, JointTrajectory] | None = None
+        self.reference_generation = 0  # a setpoint or a newer trajectory makes a pending fit obsolete
         # the setpoint and the reference: drawn here, where they are, on the suite's marker topic
         self.markers = MarkerPublisher(self, v['marker_rate_hz'])
         self.on_parameters_change(self._apply)
@@ -102,7 +113,17 @@ class ControllerNode(SuiteNode):
         self.get_logger().info(f'new setpoint y = {sp[0]:g} m, z = {sp[1]:g} m')
         self.setpoint = sp
         if self.reference.started:
-            self.reference.set_setpoint(sp, self._next_step_ns())
+            self._go_to_setpoint(self._next_step_ns())
+
+    def _go_to_setpoint(self, t_ns: int) -> None:
+        """The reference goes to the setpoint from the step t_ns; said on the accepted topic."""
+        self.reference_generation += 1
+        self.reference.set_setpoint(self.setpoint, t_ns)
+        msg = PointStamped()
+        set_stamp_ns(msg.header, t_ns)
+        msg.header.frame_id = WORLD_FRAME
+        msg.point.y, msg.point.z = (float(v) for v in self.setpoint)
+        self.accepted_setpoint_pub.publish(msg)
 
     def _next_step_ns(self) -> int:
         """The step the reference changes at: the one after the last estimate."""
@@ -117,13 +138,46 @@ class ControllerNode(SuiteNode):
             if stamp_ns(msg) > start + self.Ts_ns:
                 raise TrajectoryError('a start in the future is not supported: send it when it should start')
             envelope = (self.values['setpoint_y_range_m'], self.values['setpoint_z_range_m'])
-            self.reference.set_trajectory(times, points, start, envelope=envelope, velocities=velocities,
-                                          accelerations=accelerations)
+            plan = self.reference.plan_trajectory(times, points, start, envelope=envelope, velocities=velocities,
+                                                  accelerations=accelerations)
         except (MessageError, TrajectoryError) as exc:
             self.reject(TRAJECTORY.name, f'trajectory refused: {exc}')
             return
+        self.reference_generation += 1
+        if self.fit_inline:
+            future: Future = Future()
+            try:
+                future.set_result(plan.compute())
+            except TrajectoryError as exc:
+                future.set_exception(exc)
+        else:
+            future = self.fitter.submit(plan.compute)
+        self.pending_fit = (self.reference_generation, future, msg)
+        self._install_fitted()
+
+    def _install_fitted(self) -> None:
+        """Fly a fitted trajectory once it is ready (from the step it was planned at), unless a setpoint
+        or a newer trajectory came meanwhile; a refused one is reported here."""
+        if self.pending_fit is None or not self.pending_fit[1].done():
+            return
+        generation, future, msg = self.pending_fit
+        self.pending_fit = None
+        if generation != self.reference_generation:
+            return
+        try:
+            plan: TrajectoryPlan = future.result()
+        except TrajectoryError as exc:
+            self.reject(TRAJECTORY.name, f'trajectory refused: {exc}')
+            return
+        self.reference.install(plan)
         self.trajectories_accepted += 1
-        self.get_logger().info(f'following a trajectory of {len(times)} points over {times[-1]:g} s')
+        self.accepted_trajectory_pub.publish(_accepted_trajectory(msg, plan.t0_ns))
+        self.get_logger().info(f'following a trajectory of {len(plan.times)} points over {plan.times[-1]:g} s '
+                               f'(the fit within {1e3 * plan.fit_miss_m:.2g} mm of every point)')
+
+    def shutdown(self) -> None:
+        """Stop the fitting thread (a fit under way is dropped)."""
+        self.fitter.shutdown(wait=False, cancel_futures=True)
 
     def _on_estimate(self, data: bytes) -> None:
         try:
@@ -144,7 +198,9 @@ class ControllerNode(SuiteNode):
         if not self.reference.started or self.failsafe_active:
             # from where the vehicle is (at the start, and after a failsafe) to the setpoint
             self.reference.start((xhat[Y], xhat[Z]), t_ns)
-            self.reference.set_setpoint(self.setpoint, t_ns)
+            self._go_to_setpoint(t_ns)
+        elif self.pending_fit is not None:
+            self._install_fitted()
         self.failsafe_active = False
         x_d, u_d = self.reference.sample(t_ns)
         u, status = self.controller.compute(xhat, x_d, u_d,
@@ -239,6 +295,22 @@ def _parse_trajectory(msg: JointTrajectory):
             store.append([given[i] for i in order] if len(given) else None)
     full = [None if any(v is None for v in store) else store for store in (velocities, accelerations)]
     return times, points, full[0], full[1]
+
+
+def _accepted_trajectory(msg: JointTrajectory, start_ns: int) -> JointTrajectory:
+    """The trajectory as flown: stamped with its start step, joints in (y, z) order, positions only."""
+    times, points, _, _ = _parse_trajectory(msg)
+    out = JointTrajectory()
+    set_stamp_ns(out.header, start_ns)
+    out.header.frame_id = WORLD_FRAME
+    out.joint_names = list(TRAJECTORY_JOINTS)
+    for t, (y, z) in zip(times, points):
+        point = JointTrajectoryPoint()
+        point.positions = [float(y), float(z)]
+        sec, nanosec = divmod(int(round(t * 1e9)), 1_000_000_000)
+        point.time_from_start = Duration(sec=sec, nanosec=nanosec)
+        out.points.append(point)
+    return out
 
 
 def main(args=None) -> int:

@@ -8,16 +8,20 @@ the dynamics admit, by the flat map (uav_payload_core.flatness; docs/flatness.md
   The filter's impulse response is positive with unit area, so |p'| <= v_max and |p''| <= a_max
   hold exactly, and p is continuous to its 6th derivative (q is continuous to its 1st): tau needs
   p^(6). A new setpoint replans q from the filter's state: no jump, whatever the reference was doing.
-- A trajectory (times, points) becomes a degree-7 spline through the current reference and the
-  points (continuous to the 6th derivative), starting with the current reference's derivatives 1..3
-  and ending at rest: refused, with the reason, if it leaves the limits or the envelope.
+- A trajectory (times, points) becomes a degree-7 penalised spline on a fixed knot grid
+  (trajectory_fit.py), continuous to the 6th derivative, starting with the current reference's
+  derivatives 1..3, and coming to rest at the last point (2 s after it, longer for a path that ends
+  moving). Its
+  derivatives are those of the path seen through a low-pass at the filter's corner, whatever the
+  sampling (0.02 s or 2 s); refused, with the reason, if it misses a point by more than
+  FIT_TOLERANCE_M, or if the path needs more than the limits or leaves the envelope.
 - mode 'step': the setpoint itself, at rest, with the equilibrium input: the paper's law.
 - target 'uav': the setpoint places the UAV (the payload goes to l below it; along the way the
   payload follows the UAV's path shifted by l, so the UAV leads it by l sin(theta)); 'payload': the
   payload itself.
 
-Everything is tabulated on the control step grid when it is set (a few ms), so a control step only
-looks the reference up.
+Everything is tabulated on the control step grid when it is set (a few ms; a trajectory of 1,000
+points about 10 ms, on a worker thread in the node), so a control step only looks the reference up.
 """
 
 from __future__ import annotations
@@ -26,13 +30,14 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.interpolate
 import scipy.linalg
 
 from uav_payload_core.checks import positive_scalar
 from uav_payload_core.flatness import ORDER, flat_state_and_input
 from uav_payload_core.layout import N_STATES, Y, Z
 from uav_payload_core.model import Params, check_inputs, equilibrium_input
+
+from .trajectory_fit import CONTINUED, FitError, fit_path, rest_time_s
 
 MODES = ('shaped', 'step')
 TARGETS = ('uav', 'payload')
@@ -42,6 +47,10 @@ SPLINE_DEGREE = 7
 #: and each derivative below it on the filter's own scale w^k (m/s^k): about the rounding of the filter.
 AT_REST = 1e-12
 MAX_TABLE_S = 600.0
+#: the most points a trajectory may have: its fit and table take about 40 ms here (make bench)
+MAX_TRAJECTORY_POINTS = 10_000
+#: m: a trajectory whose points the fit misses by more than this is not a smooth path, and is refused
+FIT_TOLERANCE_M = 0.01
 
 
 class TrajectoryError(ValueError):
@@ -280,14 +289,24 @@ class ReferenceGenerator:
     def set_trajectory(self, times_s, points, t_ns: int, *, envelope=None, velocities=None,
                        accelerations=None) -> None:
         """Follow the points (n, 2) (m; the UAV's or the payload's, per target) at times_s (n,) after
-        t_ns. TrajectoryError (and the running reference kept) if it cannot be flown: times not > 0
-        and increasing, non-finite values, the limits or the envelope ((y_lo, y_hi), (z_lo, z_hi))
-        of the UAV left. velocities, accelerations (n, 2), if given, must agree with the spline
-        through the positions (within 5 % of the limits): they are checked, not fitted."""
+        t_ns: plan_trajectory, then install. TrajectoryError (and the running reference kept) if it
+        cannot be flown."""
+        self.install(self.plan_trajectory(times_s, points, t_ns, envelope=envelope, velocities=velocities,
+                                          accelerations=accelerations).compute())
+
+    def plan_trajectory(self, times_s, points, t_ns: int, *, envelope=None, velocities=None,
+                        accelerations=None) -> TrajectoryPlan:
+        """Check a trajectory and take what its fit needs from the running reference (its derivatives at
+        t_ns, the limits, the target), so that TrajectoryPlan.compute() can run on another thread while
+        this generator goes on. TrajectoryError if the message itself cannot be flown: times not > 0 and
+        increasing, non-finite values, more than MAX_TRAJECTORY_POINTS points or MAX_TABLE_S seconds."""
         times = np.asarray(times_s, dtype=float)
         pts = np.asarray(points, dtype=float)
         if times.ndim != 1 or pts.shape != (len(times), 2) or len(times) == 0:
             raise TrajectoryError(f'needs n times and n (y, z) points, got {times.shape} and {pts.shape}')
+        if len(times) > MAX_TRAJECTORY_POINTS:
+            raise TrajectoryError(f'has {len(times)} points, more than the {MAX_TRAJECTORY_POINTS} the controller '
+                                  'takes: send it in parts, or sample it more coarsely (0.02 s is plenty)')
         if not (np.isfinite(times).all() and np.isfinite(pts).all()):
             raise TrajectoryError('times and points must be finite')
         if times[0] <= 0.0 or np.any(np.diff(times) <= 0.0):
@@ -298,42 +317,70 @@ class ReferenceGenerator:
         current = self.payload_derivatives(t_ns) if self.started else np.zeros((ORDER + 1, 2))
         if not self.started:
             current[0] = goal_pts[0]
-        knots = np.concatenate([[0.0], times])
-        values = np.vstack([current[0], goal_pts])
-        # degree 7: continuous to the 6th derivative (tau needs it) and no more, since higher degrees ring
-        # between the points; from the current reference's derivatives 1..3 to rest
-        k = SPLINE_DEGREE if len(knots) >= 4 else 2 * len(knots) - 1
-        bc = ([(n, current[n]) for n in range(1, (k + 1) // 2)], [(n, np.zeros(2)) for n in range(1, (k + 1) // 2)])
-        try:
-            spline = scipy.interpolate.make_interp_spline(knots, values, k=k, bc_type=bc)
-        except (ValueError, np.linalg.LinAlgError) as exc:
-            raise TrajectoryError(f'no smooth spline through the points: {exc}') from None
-        grid = np.arange(0.0, times[-1] + self.Ts / 2, self.Ts)
-        p = np.stack([spline(grid, nu=n) if n <= k else np.zeros((len(grid), 2)) for n in range(ORDER + 1)])
-        # the spline ends with its derivatives 1..3 at zero, not 4..6: the reference filter takes it from
-        # there to rest at the last point, every derivative continuing
-        p = np.concatenate([p, self._shaped_move(p[:, -1], goal_pts[-1])[:, 1:]], axis=1)
-        speed = np.hypot(p[1, :, 0], p[1, :, 1]).max()
-        accel = np.hypot(p[2, :, 0], p[2, :, 1]).max()
-        lim = self.limits
-        if speed > lim.max_speed_m_s * (1 + 1e-9):
-            raise TrajectoryError(f'needs {speed:.3g} m/s, above the speed limit {lim.max_speed_m_s:g} m/s')
-        if accel > lim.max_acceleration_m_s2 * (1 + 1e-9):
-            raise TrajectoryError(f'needs {accel:.3g} m/s^2, above the acceleration limit '
-                                  f'{lim.max_acceleration_m_s2:g} m/s^2')
-        for name, given, order, limit in (('velocities', velocities, 1, lim.max_speed_m_s),
-                                          ('accelerations', accelerations, 2, lim.max_acceleration_m_s2)):
+        checks = []
+        for name, given, order, limit in (('velocities', velocities, 1, self.limits.max_speed_m_s),
+                                          ('accelerations', accelerations, 2, self.limits.max_acceleration_m_s2)):
             if given is None:
                 continue
             given = np.asarray(given, dtype=float)
             if given.shape != pts.shape or not np.isfinite(given).all():
                 raise TrajectoryError(f'{name} must be finite, one (y, z) a point')
-            worst = float(np.abs(given - spline(times, nu=order)).max())
-            if worst > 0.05 * limit + 1e-6:
-                raise TrajectoryError(f'{name} disagree with the positions by {worst:.3g} (the spline through them)')
+            checks.append((name, given, order, limit))
+        return TrajectoryPlan(self, int(t_ns), times, goal_pts, current.copy(), envelope, tuple(checks))
+
+    def install(self, plan: TrajectoryPlan) -> None:
+        """Fly a computed plan from its start step on (the steps since then flew the old reference,
+        which the plan continues to its 3rd derivative: what the late start changes is rounding)."""
+        self._set_table(plan.t0_ns, plan.p, plan.x, plan.u)
+
+
+class TrajectoryPlan:
+    """A trajectory to fit, with everything taken from the generator when it was planned: compute()
+    reads nothing the generator changes afterwards, so it may run on a worker thread."""
+
+    def __init__(self, generator: ReferenceGenerator, t0_ns: int, times: np.ndarray, goal_pts: np.ndarray,
+                 current: np.ndarray, envelope, checks: tuple) -> None:
+        self.t0_ns, self.times, self.goal_pts, self.current = t0_ns, times, goal_pts, current
+        self.envelope, self.checks = envelope, checks
+        self.limits, self.params, self.inputs, self.Ts = generator.limits, generator.params, generator.inputs, generator.Ts
+        self.p = self.x = self.u = None
+        self.fit_miss_m = math.nan
+
+    def compute(self) -> TrajectoryPlan:
+        """Fit the points, tabulate the reference and check it; returns self. TrajectoryError with the
+        reason if the path needs more than the limits, leaves the envelope or is not smooth enough to
+        pass within FIT_TOLERANCE_M of every point."""
+        lim = self.limits
+        try:
+            fit = fit_path(self.times, self.goal_pts, self.current[:CONTINUED + 1], lim.smoothing_rad_s,
+                           rest_time_s(self.times, self.goal_pts, lim.max_acceleration_m_s2))
+        except FitError as exc:
+            raise TrajectoryError(str(exc)) from None
+        misses = np.hypot(*(fit.derivatives(self.times, 0)[0] - self.goal_pts).T)
+        worst = int(np.argmax(misses))
+        self.fit_miss_m = float(misses[worst])
+        if self.fit_miss_m > FIT_TOLERANCE_M:
+            raise TrajectoryError(f'not a smooth path: the fit misses point {worst} (t = {self.times[worst]:g} s) by '
+                                  f'{self.fit_miss_m:.3g} m, more than {FIT_TOLERANCE_M:g} m')
+        grid = np.arange(0.0, fit.end_s + self.Ts / 2, self.Ts)
+        p = fit.derivatives(np.minimum(grid, fit.end_s), ORDER)
+        p[:, -1] = 0.0  # at rest at the last point: exactly, not within rounding
+        p[0, -1] = self.goal_pts[-1]
+        speed = np.hypot(p[1, :, 0], p[1, :, 1]).max()
+        accel = np.hypot(p[2, :, 0], p[2, :, 1]).max()
+        if speed > lim.max_speed_m_s * (1 + 1e-9):
+            raise TrajectoryError(f'needs {speed:.3g} m/s, above the speed limit {lim.max_speed_m_s:g} m/s')
+        if accel > lim.max_acceleration_m_s2 * (1 + 1e-9):
+            raise TrajectoryError(f'needs {accel:.3g} m/s^2, above the acceleration limit '
+                                  f'{lim.max_acceleration_m_s2:g} m/s^2')
+        for name, given, order, limit in self.checks:
+            worst_gap = float(np.abs(given - fit.derivatives(self.times, order)[order]).max())
+            if worst_gap > 0.05 * limit + 1e-6:
+                raise TrajectoryError(f'{name} disagree with the positions by {worst_gap:.3g} (the fit through them)')
         x, u = flat_state_and_input(p, self.params, self.inputs)
-        if envelope is not None:
-            (y_lo, y_hi), (z_lo, z_hi) = envelope
+        if self.envelope is not None:
+            (y_lo, y_hi), (z_lo, z_hi) = self.envelope
             if x[:, Y].min() < y_lo or x[:, Y].max() > y_hi or x[:, Z].min() < z_lo or x[:, Z].max() > z_hi:
                 raise TrajectoryError('leaves the setpoint envelope')
-        self._set_table(t_ns, p, x, u)
+        self.p, self.x, self.u = p, x, u
+        return self

@@ -10,7 +10,8 @@ from rosbags.rosbag2.storage_mcap import McapWriter
 from rosbags.typesys import Stores, get_typestore
 
 from . import cdr
-from .contract import COMMAND, JOINT_STATE, SETPOINT, SUITE_TOPICS, WORLD_FRAME, WRENCH_STAMPED, Topic
+from .contract import ACCEPTED_SETPOINT, COMMAND, JOINT_STATE, POINT_STAMPED, SETPOINT, SUITE_TOPICS, WORLD_FRAME, \
+    WRENCH_STAMPED, Topic
 
 #: The parameters file used for a run is copied into its bag directory under this name.
 PARAMS_FILE_NAME = 'params.yaml'
@@ -96,10 +97,13 @@ class SuiteBagWriter:
         data = cdr.wrench_stamped(stamp_ns, frame_id, force_y, force_z, torque_x)
         self._writer.write(self._suite[topic], int(log_ns), data)
 
-    def write_setpoint(self, log_ns: int, stamp_ns: int, y: float, z: float) -> None:
-        """A PointStamped setpoint in the world frame (point.x unused)."""
+    def write_setpoint(self, log_ns: int, stamp_ns: int, y: float, z: float, topic: Topic = SETPOINT) -> None:
+        """A PointStamped setpoint in the world frame (point.x unused) on SETPOINT (or ACCEPTED_SETPOINT)."""
+        if topic.msgtype != POINT_STAMPED:
+            msg = f'{topic.name} is not a PointStamped topic'
+            raise BagWriteError(msg)
         data = cdr.point_stamped(stamp_ns, WORLD_FRAME, 0.0, float(y), float(z))
-        self._writer.write(self._suite[SETPOINT], int(log_ns), data)
+        self._writer.write(self._suite[topic], int(log_ns), data)
 
     def write_raw(self, topic: str, log_ns: int, data: bytes) -> None:
         """Already serialised CDR data on one of the bag's topics (absolute name)."""

@@ -16,7 +16,7 @@ from rosbags.highlevel import AnyReader, AnyReaderError
 
 from . import cdr
 from .bag import TYPESTORE
-from .contract import DIAGNOSTICS, JOINT_STATE, PARAMETER_EVENTS, POINT_STAMPED, SETPOINT, SUITE_TOPICS, \
+from .contract import DIAGNOSTICS, JOINT_STATE, PARAMETER_EVENTS, POINT_STAMPED, SUITE_TOPICS, \
     WRENCH_STAMPED
 from .layout import JOINT_NAMES, N_STATES, POSITION_INDEX, VELOCITY_INDEX
 
@@ -205,7 +205,8 @@ def _topic_key(topic: str, msgtype: str) -> str | None:
 
 
 def read_suite_topics(path: str | Path) -> dict[str, object]:
-    """{'state', 'measurement', 'state_estimate', 'command', 'applied_command', 'setpoint', 'reference'} -> series,
+    """{'state', 'measurement', 'state_estimate', 'command', 'applied_command', 'setpoint', 'accepted_setpoint',
+    'reference'} -> series,
     for those present,
     plus 'truncated' -> bool, 'topic_names' -> {key: the topic's name in the bag}, 'diagnostics' -> records, 'parameter_changes' -> values set on running
     nodes (/parameter_events, changed_parameters only) and 'malformed' -> {topic key: messages skipped
@@ -213,7 +214,7 @@ def read_suite_topics(path: str | Path) -> dict[str, object]:
     namespace works. Non-finite values are kept (the analysis counts them)."""
     joints: dict[str, tuple[list, list, list, list]] = {}
     commands: dict[str, tuple[list, list, list, list]] = {}  # command, applied_command
-    setpoints: tuple[list, list, list] = ([], [], [])
+    setpoints: dict[str, tuple[list, list, list]] = {}  # setpoint, accepted_setpoint
     diagnostics: list[DiagnosticRecord] = []
     parameter_changes: list[ParameterChange] = []
     malformed: dict[str, int] = {}
@@ -243,8 +244,8 @@ def read_suite_topics(path: str | Path) -> dict[str, object]:
             for column, value in zip(commands.setdefault(key, ([], [], [], [])),
                                      (decoded[0], raw.log_ns, decoded[1], decoded[2][1:4])):
                 column.append(value)
-        elif key == SETPOINT.key:
-            for column, value in zip(setpoints, (decoded[0], raw.log_ns, decoded[2][1:3])):
+        elif raw.msgtype == POINT_STAMPED:
+            for column, value in zip(setpoints.setdefault(key, ([], [], [])), (decoded[0], raw.log_ns, decoded[2][1:3])):
                 column.append(value)
         else:
             stamp, names, position, velocity = decoded
@@ -280,9 +281,8 @@ def read_suite_topics(path: str | Path) -> dict[str, object]:
                                np.array([velocities[i] for i in keep]).reshape(len(keep), width))
     for key, (stamps, logs, frames, values) in commands.items():
         out[key] = CommandSeries(np.array(stamps) * 1e-9, np.array(logs) * 1e-9, frames, np.array(values))
-    if setpoints[0]:
-        out[SETPOINT.key] = SetpointSeries(np.array(setpoints[0]) * 1e-9, np.array(setpoints[1]) * 1e-9,
-                                         np.array(setpoints[2]))
+    for key, (stamps, logs, yz) in setpoints.items():
+        out[key] = SetpointSeries(np.array(stamps) * 1e-9, np.array(logs) * 1e-9, np.array(yz))
     return out
 
 

@@ -46,6 +46,14 @@ SETPOINT = Topic('uav_payload/setpoint', POINT_STAMPED)
 REFERENCE = Topic('uav_payload/reference', JOINT_STATE)
 #: Trajectories for the controller to follow: joint names y, z; positions at time_from_start (you).
 TRAJECTORY = Topic('uav_payload/trajectory', JOINT_TRAJECTORY)
+#: What the controller acts on, from the controller: each setpoint it accepted (its initial one at its
+#: first estimate too), stamped with the step it takes effect at, and each trajectory it flies (y, z
+#: order, the UAV's or the payload's points as sent), stamped with the step it starts at. Reliable and
+#: transient local (LATCHED_TOPICS): a recorder or a tool that joins late still gets the latest ones,
+#: and a setpoint sent by a publisher that left before the recorder heard it is in the bag all the same.
+ACCEPTED_SETPOINT = Topic('uav_payload/accepted_setpoint', POINT_STAMPED)
+ACCEPTED_TRAJECTORY = Topic('uav_payload/accepted_trajectory', JOINT_TRAJECTORY)
+LATCHED_TOPICS: tuple[Topic, ...] = (ACCEPTED_SETPOINT, ACCEPTED_TRAJECTORY)
 DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
 CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock')
 PARAMETER_EVENTS = Topic('/parameter_events', 'rcl_interfaces/msg/ParameterEvent')
@@ -58,7 +66,7 @@ TF = Topic('/tf', 'tf2_msgs/msg/TFMessage')
 #: The suite's own data topics: those of interfaces.md, then the applied command, the reference, the trajectories
 #: and the markers.
 SUITE_TOPICS: tuple[Topic, ...] = (STATE, MEASUREMENT, ESTIMATE, COMMAND, APPLIED_COMMAND, SETPOINT, REFERENCE,
-                                   TRAJECTORY, MARKERS)
+                                   TRAJECTORY, MARKERS, ACCEPTED_SETPOINT, ACCEPTED_TRAJECTORY)
 #: The joint names of a trajectory.
 TRAJECTORY_JOINTS: tuple[str, ...] = ('y', 'z')
 #: What the recorder writes: the suite's topics, every node's health, parameter changes and the clock.

@@ -19,7 +19,7 @@ from uav_payload_control.factory import controller_from_parameters, reference_fr
 from uav_payload_core.bag import SuiteBagWriter
 from uav_payload_core.commands import input_from_wrench, wrench_from_input
 from uav_payload_core.config import SuiteParameters, physical_params
-from uav_payload_core.contract import APPLIED_COMMAND, ESTIMATE, MEASUREMENT, REFERENCE, STATE
+from uav_payload_core.contract import ACCEPTED_SETPOINT, APPLIED_COMMAND, ESTIMATE, MEASUREMENT, REFERENCE, STATE
 from uav_payload_core.layout import N_MEASUREMENTS, N_STATES, POSITION_INDEX, THETA, VELOCITY_INDEX, Y, Z, n_inputs
 from uav_payload_core.scenarios import Scenario
 from uav_payload_estimation.loop import EstimatorLoop
@@ -171,6 +171,7 @@ def write_run_bag(result: RunResult, path: str | Path, params_file_text: str | N
             sp = tuple(result.setpoint[k])
             if sp != last_sp:
                 bag.write_setpoint(ns, ns, *sp)
+                bag.write_setpoint(ns, ns, *sp, topic=ACCEPTED_SETPOINT)  # the controller acts on it at once
                 last_sp = sp
             bag.write_joint_state(STATE, ns, ns, x[position], x[velocity])
             bag.write_joint_state(MEASUREMENT, ns, ns, result.measurement[k])

@@ -24,7 +24,7 @@ from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from uav_payload_core import cdr
@@ -44,6 +44,9 @@ STEP_HISTORY_DEPTH = 1000
 #: writer has repaired the gap (its next heartbeat, up to seconds), and then deliver stale ones.
 #: The publishers stay reliable, so the recorder and every default (reliable) subscriber still match.
 LOOP_QOS = QoSProfile(depth=QOS_DEPTH, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
+#: contract.LATCHED_TOPICS, both ends: a reader that joins late gets the last QOS_DEPTH samples.
+LATCHED_QOS = QoSProfile(depth=QOS_DEPTH, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 SHUTDOWN_REPORT_S = 5.0  # s: a node still cleaning up after this long dumps its threads' stacks
 WARN_THROTTLE_S = 1.0
 
@@ -125,6 +128,11 @@ def steady_clock() -> Clock:
 def stamp_ns(msg) -> int:
     """A message header's stamp in ns."""
     return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def set_stamp_ns(header, t_ns: int) -> None:
+    """Set a std_msgs/Header's stamp to t_ns."""
+    header.stamp.sec, header.stamp.nanosec = divmod(int(t_ns), 1_000_000_000)
 
 
 def read_joint_state(data: bytes, *, with_velocity: bool) -> tuple[int, list[float], list[float]]:
