@@ -29,12 +29,12 @@ scenarios:
       - {t: 12.0, y: -0.5, z: 3.0}
   - number: 4
     name: descent
-    description: descent from 5 m to 3 m, then to 1 m
+    description: descent from 5 m to 3 m, then to 1.5 m (the payload 0.7 m above the ground, clear of it under every law's overshoot)
     duration_s: 24.0
     initial_state: [0.0, 0.0, 5.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     setpoints:
       - {t: 0.0, y: 0.0, z: 3.0}
-      - {t: 12.0, y: 0.0, z: 1.0}
+      - {t: 12.0, y: 0.0, z: 1.5}
   - number: 5
     name: large_lateral_step
     description: a 4 m lateral step that swings the payload hard

@@ -2,13 +2,14 @@
 
 import numpy as np
 import pytest
+import yaml
 from rosbags.highlevel import AnyReader
 
 from uav_payload_analysis.analysis import analyse_bag
 from uav_payload_core.bag import PARAMS_FILE_NAME
 from uav_payload_core.bagread import read_suite_topics
-from uav_payload_core.config import load_suite_parameters
-from uav_payload_core.contract import SUITE_TOPICS
+from uav_payload_core.config import load_suite_parameters, merge_node_overrides
+from uav_payload_core.contract import DIAGNOSTICS, SUITE_TOPICS
 from uav_payload_core.layout import INPUT_CONVENTIONS
 from uav_payload_core.scenarios import load_scenarios
 from uav_payload_offline.cli import main
@@ -62,7 +63,7 @@ def test_bag_holds_the_contract_topics_with_simulated_stamps(bags):
     assert (path / 'metadata.yaml').exists() and (path / PARAMS_FILE_NAME).read_text() == PARAMS_FILE.read_text()
     with AnyReader([path]) as reader:
         types = {c.topic: c.msgtype for c in reader.connections}
-        assert types == {t.resolved(): t.msgtype for t in SUITE_TOPICS}
+        assert types == {t.resolved(): t.msgtype for t in SUITE_TOPICS + (DIAGNOSTICS,)}
         counts = {c.topic: c.msgcount for c in reader.connections}
     n = len(result.t)
     assert counts['/uav_payload/state'] == counts['/uav_payload/command'] == n
@@ -183,3 +184,32 @@ def test_the_runner_summary_and_the_report_give_the_same_settling_times(bags):
     for ours, theirs in zip(summary, report):
         assert ours['settling_band_m'] == theirs['settling_band_m']
         assert ours['settling_time_s'] == pytest.approx(theirs['settling_time_s'], abs=1e-9)
+
+
+def test_a_touch_down_offline_is_reported_in_the_summary_the_bag_and_the_report(tmp_path, capsys):
+    """A descent to 0.5 m with a step setpoint: the payload, 0.8 m below the UAV, hits the ground. The
+    runner says so and exits 1, the bag has the sim's diagnostics and modes as the live sim publishes
+    them, and the analysis reports it."""
+    from uav_payload_analysis.analysis import analyse_bag
+    from uav_payload_offline.cli import main
+
+    scenarios = tmp_path / 'scenarios.yaml'
+    scenarios.write_text(yaml.safe_dump({'scenarios': [{
+        'number': 1, 'name': 'into_the_ground', 'description': 'a step down to 0.5 m', 'duration_s': 6.0,
+        'initial_state': [0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0], 'setpoints': [{'t': 0.0, 'y': 0.0, 'z': 0.5}]}]}))
+    params = tmp_path / 'params.yaml'
+    params.write_text(yaml.safe_dump(merge_node_overrides(yaml.safe_load(PARAMS_FILE.read_text()),
+                                                          {'controller_node': {'reference_mode': 'step'}})))
+    code = main(['--params-file', str(params), '--scenarios-file', str(scenarios), '--scenario', '1',
+                 '--bag', str(tmp_path / 'bag')])
+    out = capsys.readouterr()
+    assert code == 1 and 'crashed in scenario(s) [1]' in out.err
+    assert 'TOUCH-DOWN, crashed: the payload touched the ground at' in out.out
+    result = analyse_bag(tmp_path / 'bag')
+    down = result['touchdown']
+    assert down['crashed'] and down['body'] == 'payload' and down['speed_m_s'] > 1.0 and 0.5 < down['t_s'] < 6.0
+    assert [c['mode'] for c in result['flight_modes']['changes']] == ['external', 'crashed']
+    # the state stays where it touched
+    state = read_suite_topics(tmp_path / 'bag')['state']
+    after = state.stamp_s > down['sim_time_s'] + 0.05
+    assert np.ptp(state.position[after], axis=0).max() == 0.0

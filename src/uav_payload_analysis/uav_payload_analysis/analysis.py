@@ -224,10 +224,24 @@ def analyse_topics(topics: dict, period_s: float = 0.01, suite=None) -> dict:
     out['loop'] = loop
     t0 = float(state.log_s[0]) if state is not None and len(state.log_s) else None
     out['flight_modes'] = flight_modes(diag, t0)
+    out['touchdown'] = touchdown(diag, t0)
     out['parameter_changes'] = [
         {'log_s': c.log_s, 't_s': c.log_s - t0 if t0 is not None else None, 'node': c.node, 'name': c.name,
          'value': c.value} for c in topics.get('parameter_changes') or []]
     return out
+
+
+def touchdown(diagnostics: list, t0_s: float | None) -> dict | None:
+    """The plant's touch-down from the sim's diagnostics: {'crashed', 'body', 'speed_m_s', 't_s' (from the
+    first state; the sim's own time in 'sim_time_s'), 'message'}, or None if it never touched the ground."""
+    for r in diagnostics:
+        if r.name.endswith(SIM_NODE) and 'touchdown_speed_m_s' in r.values:
+            base = t0_s if t0_s is not None else r.log_s
+            return {'crashed': r.values.get('mode') == 'crashed', 'body': r.values.get('touchdown_body', ''),
+                    'speed_m_s': float(r.values['touchdown_speed_m_s']),
+                    'sim_time_s': float(r.values.get('touchdown_time_s', 'nan')), 't_s': r.log_s - base,
+                    'message': r.message}
+    return None
 
 
 def flight_modes(diagnostics: list, t0_s: float | None) -> dict:
@@ -320,6 +334,10 @@ def format_tables(result: dict) -> str:
                             'lockstep_timeouts', 'condition_violations', 'failsafe_entries',
                             'command_latency_p50_ms', 'command_latency_p99_ms') if k in d]
         lines.append(f'{name}: ' + ', '.join(f'{k} {d[k]}' for k in keys))
+    down = result.get('touchdown')
+    if down:
+        lines.append(f"{'CRASHED' if down['crashed'] else 'LANDED'}: the {down['body']} touched the ground at "
+                     f"{_f(down['speed_m_s'])} m/s, {_f(down['t_s'])} s into the run")
     modes = result.get('flight_modes', {})
     if len(modes.get('changes', [])) > 1:
         lines.append('plant modes: ' + ' -> '.join(f"{c['mode']} at {_f(c['t_s'])} s" for c in modes['changes']))

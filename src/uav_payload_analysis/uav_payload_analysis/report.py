@@ -95,6 +95,11 @@ SEGMENT_COLUMNS = [
 def add_run_sections(report: Report, result: dict) -> None:
     """The metric tables of one analysed run."""
     notes = []
+    down = result.get('touchdown')
+    if down:
+        notes.append(f"**{'CRASHED' if down['crashed'] else 'LANDED'}**: the {down['body']} touched the ground at "
+                     f"{down['speed_m_s']:.2f} m/s, {down['t_s']:.2f} s into the run; the plant stopped there, "
+                     'so the metrics after it describe a vehicle on the ground.')
     if result.get('truncated'):
         notes.append('The bag is truncated (its recorder was killed?): what was written is analysed.')
     if result.get('missing_topics'):

@@ -10,13 +10,15 @@ from rosbags.rosbag2.storage_mcap import McapWriter
 from rosbags.typesys import Stores, get_typestore
 
 from . import cdr
-from .contract import ACCEPTED_SETPOINT, COMMAND, JOINT_STATE, POINT_STAMPED, SETPOINT, SUITE_TOPICS, WORLD_FRAME, \
+from .contract import COMMAND, DIAGNOSTICS, JOINT_STATE, POINT_STAMPED, SETPOINT, SUITE_TOPICS, WORLD_FRAME, \
     WRENCH_STAMPED, Topic
 
 #: The parameters file used for a run is copied into its bag directory under this name.
 PARAMS_FILE_NAME = 'params.yaml'
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+#: diagnostic_msgs/DiagnosticStatus levels
+DIAGNOSTIC_OK, DIAGNOSTIC_WARN, DIAGNOSTIC_ERROR = 0, 1, 2
 
 
 class BagWriteError(RuntimeError):
@@ -71,7 +73,7 @@ class SuiteBagWriter:
             msg = f'cannot create bag {self.path}: {exc}'
             raise BagWriteError(msg) from None
         if topics is None:
-            topics = {t.resolved(): t.msgtype for t in SUITE_TOPICS}
+            topics = {t.resolved(): t.msgtype for t in SUITE_TOPICS + (DIAGNOSTICS,)}
         self.connections = {
             topic: self._writer.add_connection(topic, typ, typestore=TYPESTORE) for topic, typ in topics.items()
         }
@@ -104,6 +106,21 @@ class SuiteBagWriter:
             raise BagWriteError(msg)
         data = cdr.point_stamped(stamp_ns, WORLD_FRAME, 0.0, float(y), float(z))
         self._writer.write(self._suite[topic], int(log_ns), data)
+
+    def write_diagnostics(self, log_ns: int, stamp_ns: int, name: str, level: int, message: str,
+                          values: dict) -> None:
+        """One DiagnosticStatus on /diagnostics, as the nodes publish it (values formatted alike)."""
+        types = TYPESTORE.types
+        sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+        header = types['std_msgs/msg/Header'](stamp=types['builtin_interfaces/msg/Time'](sec=sec, nanosec=nanosec),
+                                               frame_id='')
+        pairs = [types['diagnostic_msgs/msg/KeyValue'](key=k, value=f'{v:.6g}' if isinstance(v, float) else str(v))
+                 for k, v in values.items()]
+        status = types['diagnostic_msgs/msg/DiagnosticStatus'](level=level, name=name, message=message,
+                                                               hardware_id='', values=pairs)
+        msg = types['diagnostic_msgs/msg/DiagnosticArray'](header=header, status=[status])
+        data = bytes(TYPESTORE.serialize_cdr(msg, DIAGNOSTICS.msgtype))
+        self._writer.write(self.connections[DIAGNOSTICS.name], int(log_ns), data)
 
     def write_raw(self, topic: str, log_ns: int, data: bytes) -> None:
         """Already serialised CDR data on one of the bag's topics (absolute name)."""

@@ -73,6 +73,11 @@ TRAJECTORY_JOINTS: tuple[str, ...] = ('y', 'z')
 RECORDED_TOPICS: tuple[Topic, ...] = SUITE_TOPICS + (DIAGNOSTICS, CLOCK, PARAMETER_EVENTS, TF)
 
 #: The world frame (z up, REP 103) and the UAV body frame of a physical command.
+def diagnostic_name(node: str) -> str:
+    """The name of a node's DiagnosticStatus on /diagnostics (live, and in offline bags)."""
+    return f'uav_payload: {node}'
+
+
 WORLD_FRAME = 'world'
 BODY_FRAME = 'uav_body'
 

@@ -4,6 +4,8 @@ print the per-setpoint metrics and write each run as a bag.
     uav_payload_offline --scenario 5 --inputs physical --bag bags/scenario5
     uav_payload_offline --params-file my.yaml --scenario all --inputs virtual --bag bags/offline
     ros2 run uav_payload_offline offline --scenario 3
+
+Exit code 0; 1 if a run crashed (touched the ground faster than crash_speed_m_s); 2 on bad input.
 """
 
 from __future__ import annotations
@@ -31,6 +33,8 @@ def _print_result(result: RunResult) -> None:
               f"{row['peak_theta_rad']:13.3f}")
     print(f'  riccati failures {result.riccati_failures}, filter condition violations '
           f'{result.filter_violations}, saturated steps {result.saturated_steps}')
+    if result.touchdown is not None:
+        print(f'  TOUCH-DOWN, {result.touchdown.describe()}; the plant stopped there')
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -60,9 +64,12 @@ def main(argv: list[str] | None = None) -> int:
                 msg = f"no scenario {args.scenario!r} in {args.scenarios_file}; have {sorted(scenarios)} or 'all'"
                 raise ConfigError(msg) from None
         params_text = suite_params_text(args.params_file, args.inputs)
+        crashed = []
         for scenario in chosen:
             result = run_closed_loop(suite, scenario)
             _print_result(result)
+            if result.touchdown is not None and result.touchdown.crashed:
+                crashed.append(scenario.number)
             if args.bag:
                 bag = Path(args.bag)
                 if args.scenario == 'all':
@@ -73,6 +80,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, BagWriteError, ValueError, OSError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
+    if crashed:
+        print(f'crashed in scenario(s) {crashed}', file=sys.stderr)
+        return 1
     return 0
 
 

@@ -16,10 +16,12 @@ import numpy as np
 
 from uav_payload_analysis import metrics
 from uav_payload_control.factory import controller_from_parameters, reference_from_parameters
-from uav_payload_core.bag import SuiteBagWriter
+from uav_payload_core.bag import DIAGNOSTIC_ERROR, DIAGNOSTIC_OK, SuiteBagWriter
 from uav_payload_core.commands import input_from_wrench, wrench_from_input
 from uav_payload_core.config import SuiteParameters, physical_params
-from uav_payload_core.contract import ACCEPTED_SETPOINT, APPLIED_COMMAND, ESTIMATE, MEASUREMENT, REFERENCE, STATE
+from uav_payload_core.contract import ACCEPTED_SETPOINT, APPLIED_COMMAND, ESTIMATE, MEASUREMENT, REFERENCE, \
+    SIM_NODE, STATE, diagnostic_name
+from uav_payload_core.ground import Touchdown
 from uav_payload_core.layout import N_MEASUREMENTS, N_STATES, POSITION_INDEX, THETA, VELOCITY_INDEX, Y, Z, n_inputs
 from uav_payload_core.scenarios import Scenario
 from uav_payload_estimation.loop import EstimatorLoop
@@ -74,6 +76,16 @@ class RunResult:
     solve_time_s: np.ndarray | None = None  # (N,) the controller's own step time (linearise + solve + gain)
     failure_reason: str = ''  # why the run ended early ('' if it flew the whole scenario; see FailureLimits)
     reference: np.ndarray | None = None  # (N, 8) the reference state x_d the controller tracked
+    touchdown: Touchdown | None = None  # the plant touched the ground (landed or crashed): it stays there
+
+    def plant_modes(self) -> list[tuple[float, str, str]]:
+        """(t s, mode, why) of each change of the plant's mode, as the live sim reports them: offline the
+        plant flies the commands ('external') until it touches the ground ('landed' or 'crashed')."""
+        modes = [(0.0, 'external', 'first command')]
+        if self.touchdown is not None:
+            modes.append((self.touchdown.t_s, 'crashed' if self.touchdown.crashed else 'landed',
+                          self.touchdown.describe()))
+        return modes
 
 
 def run_closed_loop(suite: SuiteParameters, scenario: Scenario, limits: FailureLimits | None = None) -> RunResult:
@@ -156,13 +168,26 @@ def run_closed_loop(suite: SuiteParameters, scenario: Scenario, limits: FailureL
     return RunResult(scenario, inputs, Ts, np.arange(flown) * Ts, wrench=wrenches,
                      riccati_failures=controller.failures, filter_violations=estimator.filter.violations,
                      saturated_steps=saturated, seconds=seconds, solve_time_s=solve_times[:flown],
-                     failure_reason=failure_reason, **arrays)
+                     failure_reason=failure_reason, touchdown=plant.touchdown, **arrays)
+
+
+def _write_sim_status(bag: SuiteBagWriter, ns: int, change: tuple[float, str, str], touchdown) -> None:
+    """The sim's diagnostics at a change of the plant's mode, with the keys the live sim publishes."""
+    _, mode, why = change
+    values = {'mode': mode, 'failsafe_entries': 0, 'time_mode': 'offline'}
+    level = DIAGNOSTIC_OK
+    if mode in ('landed', 'crashed'):
+        values.update(touchdown_speed_m_s=touchdown.speed_m_s, touchdown_time_s=touchdown.t_s,
+                      touchdown_body=touchdown.body)
+        level = DIAGNOSTIC_ERROR if touchdown.crashed else DIAGNOSTIC_OK
+    bag.write_diagnostics(ns, ns, diagnostic_name(SIM_NODE), level, why if mode != 'external' else 'stepping', values)
 
 
 def write_run_bag(result: RunResult, path: str | Path, params_file_text: str | None = None) -> float:
     """Write a run as a bag (log time = stamp = simulated time); returns the seconds it took."""
     t0 = time.perf_counter()
     position, velocity = list(POSITION_INDEX), list(VELOCITY_INDEX)
+    modes = result.plant_modes()
     with SuiteBagWriter(path, params_file_text=params_file_text) as bag:
         last_sp = None
         for k, t in enumerate(result.t):
@@ -173,6 +198,8 @@ def write_run_bag(result: RunResult, path: str | Path, params_file_text: str | N
                 bag.write_setpoint(ns, ns, *sp)
                 bag.write_setpoint(ns, ns, *sp, topic=ACCEPTED_SETPOINT)  # the controller acts on it at once
                 last_sp = sp
+            while modes and modes[0][0] <= t + 1e-9:
+                _write_sim_status(bag, ns, modes.pop(0), result.touchdown)
             bag.write_joint_state(STATE, ns, ns, x[position], x[velocity])
             bag.write_joint_state(MEASUREMENT, ns, ns, result.measurement[k])
             xh = result.estimate[k]

@@ -94,6 +94,10 @@ def shaped_metrics(result, scenario: Scenario, suite) -> dict:
             'peak tau N m': float(np.abs(result.command[after, -1]).max())}
 
 
+def _cell(value) -> str:
+    return value if isinstance(value, str) else f'{value:.3g}'
+
+
 def _max(values):
     values = [v for v in values if v is not None and not math.isnan(v)]
     return max(values) if values else math.nan
@@ -130,6 +134,8 @@ def _campaign(argv: list[str] | None) -> int:
             folder.mkdir()
             nominal_params = params_file(base, {**overrides, **STEP}, {}, folder / 'params.yaml')
             runs = [fly(nominal_params, inputs, scenarios[n], folder / f'scenario{n}') for n in nominal]
+            # a run that touched the ground stopped there: a failure, whatever its errors in cm say
+            downs = [f"scenario {n}: {r['touchdown']['message']}" for n, r in zip(nominal, runs) if r['touchdown']]
             segs = [s for r in runs for s in r['segments']]
             row = {
                 'controller': label,
@@ -145,11 +151,17 @@ def _campaign(argv: list[str] | None) -> int:
                 'compute ms p99': _max(r['solve_ms']['p99'] for r in runs),
                 'failed solves': sum(r['failed_solves'] for r in runs),
             }
+            if downs:
+                for key in ('settling s (max)', 'overshoot % (max)', 'steady error cm (max)'):
+                    row[key] = 'TOUCH-DOWN'
             for case, (number, sim) in CASES.items():
                 case_params = params_file(base, {**overrides, **STEP}, sim, folder / f'params_{number}_{len(sim)}.yaml')
                 bag = folder / ('case_' + case.split()[0] + case.split()[1])
                 r = fly(case_params, inputs, scenarios[number], bag)
-                row[f'{case}: steady error cm'] = 100 * _max(s['steady_state_error_m'] for s in r['segments'])
+                row[f'{case}: steady error cm'] = 'TOUCH-DOWN' if r['touchdown'] else \
+                    100 * _max(s['steady_state_error_m'] for s in r['segments'])
+                if r['touchdown']:
+                    downs.append(f"{case}: {r['touchdown']['message']}")
             for case, (scenario, shaped) in SHAPED.items():
                 case_params = params_file(base, {**overrides, **shaped}, {}, folder / f'params_{scenario.name}.yaml')
                 suite = load_suite_parameters(case_params, inputs)
@@ -157,18 +169,24 @@ def _campaign(argv: list[str] | None) -> int:
                 write_run_bag(result, folder / f'shaped_{scenario.name}', suite_params_text(case_params, inputs))
                 prefix = f'shaped {case}'
                 for key, value in shaped_metrics(result, scenario, suite).items():
-                    row[f'{prefix}: {key}'] = value
+                    row[f'{prefix}: {key}'] = 'TOUCH-DOWN' if result.touchdown else value
+                if result.touchdown:
+                    downs.append(f'shaped {case}: {result.touchdown.describe()}')
+            row['touch-downs'] = '; '.join(downs)
             rows.append(row)
-            print(f"{label:24s} " + '  '.join(f'{k} {v:.3g}' for k, v in row.items() if k != 'controller'),
+            print(f"{label:24s} " + '  '.join(f'{k} {_cell(v)}' for k, v in row.items() if k != 'controller'),
                   flush=True)
     keys = list(rows[0])
     lines = ['| ' + ' | '.join(keys) + ' |', '|' + '---|' * len(keys)]
-    lines += ['| ' + ' | '.join(r['controller'] if k == 'controller' else f'{r[k]:.3g}' for k in keys) + ' |'
-              for r in rows]
+    lines += ['| ' + ' | '.join(_cell(r[k]) for k in keys) + ' |' for r in rows]
     (args.out / 'table.md').write_text('\n'.join(lines) + '\n')
     (args.out / 'table.json').write_text(json.dumps(rows, indent=2))
     print('\n'.join(lines))
     print(f"table: {args.out / 'table.md'}")
+    crashed = [r['controller'] for r in rows if r['touch-downs']]
+    if crashed:
+        print(f'touched the ground: {crashed}', file=sys.stderr)
+        return 1
     return 0
 
 

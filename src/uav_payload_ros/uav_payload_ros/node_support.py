@@ -28,7 +28,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from uav_payload_core import cdr
-from uav_payload_core.contract import DIAGNOSTICS, MARKERS, TF, WORLD_FRAME, Topic
+from uav_payload_core.contract import DIAGNOSTICS, MARKERS, TF, WORLD_FRAME, Topic, diagnostic_name
 from uav_payload_core.layout import JOINT_NAMES, N_MEASUREMENTS
 from uav_payload_core.parameters import SHARED_PARAMETERS, ParameterError, ParamSpec
 from uav_payload_core.visual import MessageTypes, Shape, Transform, tf_message
@@ -324,7 +324,7 @@ class SuiteNode(Node):
         values['rejected_messages'] = sum(self.rejected.values())
         for topic, count in sorted(self.rejected.items()):
             values[f'rejected {topic}'] = count
-        status = DiagnosticStatus(level=level, name=f'uav_payload: {self.get_name()}',
+        status = DiagnosticStatus(level=level, name=diagnostic_name(self.get_name()),
                                   message=message, hardware_id=self.get_fully_qualified_name())
         status.values = [KeyValue(key=k, value=f'{v:.6g}' if isinstance(v, float) else str(v))
                          for k, v in values.items()]
