@@ -12,6 +12,7 @@ from pathlib import Path
 
 
 import bare_chain
+import observers
 
 from uav_payload_analysis.analysis import analyse_bag
 from uav_payload_bringup.demo import User
@@ -135,6 +136,8 @@ def main() -> int:
         off, cpu_off, _, _ = live_run(tmp, 'markers_off', seconds, {
             name: {'marker_rate_hz': 0.0} for name in (SIM_NODE, ESTIMATOR_NODE, CONTROLLER_NODE)})
         composed, cpu_composed, _, _ = live_run(tmp, 'composed', seconds, {}, composed=True)
+        count = int(os.environ.get('BENCH_OBSERVERS', '20'))
+        observed = observers.fly_observed(tmp / 'observed', count)
         # the failsafe in a suite of its own, so that its hover tail stays out of the loop figures
         failsafe_suite = Suite(SuiteConfig(PARAMS, record=False), log_dir=tmp / 'logs_failsafe')
         failsafe_suite.start()
@@ -151,6 +154,15 @@ def main() -> int:
     print_loop('== the same without markers (marker_rate_hz 0) ==', off, cpu_off)
     print_loop('== composed: sim, estimator and controller in one process on one executor (recorder apart), '
                'markers at 30 Hz ==', composed, cpu_composed)
+    joined = observed['observers']
+    print(f"== {len(joined)} observers joined and left one after another while the suite hovered "
+          f"({', '.join(sorted({k for k, *_ in joined}))}; each a process of its own) ==")
+    print(f"  observers that did their job: {sum(ok for *_, ok in joined)} of {len(joined)}")
+    print(f"  sim: longest step period {observed['sim_max_period_ms']:.1f} ms, skipped steps "
+          f"{observed['skipped_steps']}; failsafe entries: plant {observed['plant_failsafe_entries']}, "
+          f"controller {observed['controller_failsafe_entries']}; filter restarts {observed['filter_restarts']}")
+    print(f"  missed steps in the bag: {observed['missed_steps']}")
+    print(f"  latency at the plant: p50 {observed['latency_p50_ms']:.2f} ms, p99 {observed['latency_p99_ms']:.2f} ms")
     print(f'== the floor: the same three hops with no work (benchmarks/bare_chain.py, {chain[0]} messages) ==\n'
           f'  p50 {chain[1]:.2f} ms, p99 {chain[2]:.2f} ms, max {chain[3]:.1f} ms')
     timeouts = load_suite_parameters(PARAMS)

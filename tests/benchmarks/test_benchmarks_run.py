@@ -11,8 +11,9 @@ from ..conftest import REPO
 
 @pytest.mark.parametrize('script, env, expected', [
     ('bench_core.py', {'BENCH_QUICK': '1'}, ['speed-up of the Schur solver', 'x real time', 'controller']),
-    ('bench_live.py', {'BENCH_LIVE_SECONDS': '3'}, ['measurement-to-command latency', 'markers per second',
-                                                    'without markers', 'composed', 'plant: its own failsafe']),
+    ('bench_live.py', {'BENCH_LIVE_SECONDS': '3', 'BENCH_OBSERVERS': '2'},
+     ['measurement-to-command latency', 'markers per second', 'without markers', 'composed', 'plant: its own failsafe',
+      'observers joined and left', 'observers that did their job: 2 of 2']),
     ('bench_analysis.py', {'BENCH_ANALYSIS_SECONDS': '20'}, ['metrics + figures + report', 'with the animation']),
     ('bench_campaign.py', {'BENCH_QUICK': '1'}, ['simulated s per CPU s', '2 workers', 'campaign of']),
 ])

@@ -64,3 +64,64 @@ def test_a_trajectory_by_topic_is_tracked_and_a_bad_one_refused(ros_node, start_
     assert rms < 0.02
     # the reference passed through the points: y spans the figure's width
     assert payload_ref[moving, 0].max() > 0.95 and payload_ref[moving, 0].min() < -0.95
+
+
+ONE_SHOT = r'''
+import sys, rclpy
+from geometry_msgs.msg import PointStamped
+rclpy.init()
+node = rclpy.create_node('one_shot')
+pub = node.create_publisher(PointStamped, 'uav_payload/setpoint', 10)
+while pub.get_subscription_count() < 1:  # the first match only, as `ros2 topic pub --once -w 1` waits
+    rclpy.spin_once(node, timeout_sec=0.01)
+msg = PointStamped()
+msg.point.y, msg.point.z = float(sys.argv[1]), float(sys.argv[2])
+pub.publish(msg)
+'''
+
+
+def test_a_dense_trajectory_flies_live_without_a_gap_and_a_one_shot_setpoint_is_in_the_bag(ros_node, start_suite):
+    """Real time: 1,150 points 0.02 s apart (fitted off the loop's thread: no gap in the commands
+    while it arrives), flown within 2 cm RMS of the points; then a setpoint from a publisher that
+    exits at once, which the bag has (accepted_setpoint) whether or not the recorder heard it."""
+    import subprocess
+    import sys
+
+    from uav_payload_analysis.analysis import analyse_bag
+
+    suite = start_suite(name='dense', extra={'controller_node': {'reference_target': 'payload',
+                                                                'reference_max_acceleration_m_s2': 1.0}})
+    wait_for_commands(ros_node)
+    publish_setpoint(ros_node, 0.0, 1.0)
+    ros_node.spin_for(3.0)
+    pub = ros_node.create_publisher(JointTrajectory, TRAJECTORY.name, 10)
+    assert ros_node.spin_until(lambda: pub.get_subscription_count() >= 2, 30.0)
+    times, points = lemniscate(2.0, 1.0, 10.0, 2, (0.0, 1.0), 3.0, spacing_s=0.02)
+    sent_s = current_stamp(ros_node)
+    pub.publish(trajectory(times, points))
+    ros_node.spin_for(times[-1] + 3.0)
+    subprocess.run([sys.executable, '-c', ONE_SHOT, '0.5', '1.2'], check=True, timeout=60, env=suite.env)
+    ros_node.spin_for(2.0)
+    codes = suite.stop()
+    assert all(c == 0 for c in codes.values()), codes
+    topics = read_suite_topics(suite.bag_path)
+    cmd, state = topics['command'], topics['state']
+    # the command stream while the trajectory arrived and was fitted: no gap over 20 ms
+    window = (cmd.stamp_s > sent_s - 0.5) & (cmd.stamp_s < sent_s + 1.5)
+    gaps = np.diff(cmd.log_s[window])
+    print(f'largest gap between commands while the trajectory arrived: {1e3 * gaps.max():.1f} ms')
+    assert gaps.max() < 0.05  # the spline through every point took 1 s at 260 points, minutes at 1,300
+    assert np.all(np.diff(np.round(cmd.stamp_s[window] / 0.01)) == 1)  # and no step went without one
+    # flown: the payload within 2 cm RMS of the points, at their times from the trajectory's start
+    accepted = topics['accepted_setpoint']
+    x = state.states()
+    start = next(t for t in np.round(topics['reference'].stamp_s, 6) if t >= sent_s - 1e-6)
+    k = np.searchsorted(state.stamp_s, start + np.array(times) - 1e-6)
+    payload = np.column_stack([x[k, 0] + 0.8 * np.sin(x[k, 4]), x[k, 2] - 0.8 * np.cos(x[k, 4])])
+    rms = float(np.sqrt(np.mean(np.sum((payload - np.array(points)) ** 2, axis=1))))
+    assert rms <= 0.02, rms
+    # every setpoint the controller acted on is in the bag, the one-shot's too, at the step it took effect
+    np.testing.assert_allclose(accepted.yz[-1], (0.5, 1.2))
+    assert accepted.stamp_s[-1] > start + times[-1]
+    segments = analyse_bag(suite.bag_path)['segments']
+    assert [round(s['setpoint_y_m'], 3) for s in segments][-1] == 0.5

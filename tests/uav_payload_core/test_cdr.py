@@ -73,3 +73,30 @@ def test_the_marker_array_writer_agrees_with_rosbags_byte_for_byte(params):
             expected = STORE.serialize_cdr(visual.marker_array(shapes, stamp, ROSBAGS_TYPES),
                                            'visualization_msgs/msg/MarkerArray')
             assert cdr.marker_array(shapes, stamp, 'world') == bytes(expected)
+
+
+def test_a_joint_trajectory_reads_as_rclpy_wrote_it():
+    from builtin_interfaces.msg import Duration
+    from rclpy.serialization import serialize_message
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    from uav_payload_core.cdr import read_joint_trajectory
+
+    msg = JointTrajectory()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 12, 345
+    msg.header.frame_id = 'world'
+    msg.joint_names = ['z', 'y']
+    for k in range(5):
+        point = JointTrajectoryPoint()
+        point.positions = [1.0 + k, -0.5 * k]
+        if k % 2:
+            point.velocities = [0.1, 0.2]
+            point.accelerations = [0.3, -0.4]
+        point.effort = [9.0] * (k % 3)
+        point.time_from_start = Duration(sec=k, nanosec=250_000_000)
+        msg.points.append(point)
+    stamp, names, points = read_joint_trajectory(bytes(serialize_message(msg)))
+    assert stamp == 12 * 10**9 + 345 and names == ['z', 'y']
+    assert [p[0] for p in points] == [k * 10**9 + 250_000_000 for k in range(5)]
+    assert [p[1] for p in points] == [(1.0 + k, -0.5 * k) for k in range(5)]
+    assert points[1][2:] == ((0.1, 0.2), (0.3, -0.4)) and points[2][2:] == ((), ())

@@ -80,3 +80,35 @@ def test_the_step_reference_of_the_paper_swings_five_times_more(tmp_path):
     peak_step = np.abs(read_suite_topics(step)['state'].position[:, 2]).max()
     peak_shaped = np.abs(read_suite_topics(shaped)['state'].position[:, 2]).max()
     assert peak_step > 0.25 and peak_step > 4 * peak_shaped
+
+
+def test_the_lemniscate_sampled_from_0_02_s_to_1_s_flies_alike(tmp_path):
+    """The issue's case: the same payload lemniscate sent as 1,150 points 0.02 s apart, or 230, 115 or
+    23 points; each is accepted, the payload flies each within 2 cm RMS of the points, and the peak
+    torque flown stays within 20 % across the four."""
+    import dataclasses
+
+    from uav_payload_core.scenarios import TrajectoryChange, lemniscate
+
+    scenario, overrides = SHAPED['lemniscate']
+    base = load_suite_parameters(PARAMS_FILE)
+    suite = SuiteParameters(base.sim, base.estimator, dict(base.controller, **overrides))
+    peaks, references = {}, {}
+    for spacing in (0.02, 0.1, 0.2, 1.0):
+        times, points = lemniscate(2.0, 1.0, 10.0, 2, (0.0, 1.0), 3.0, spacing_s=spacing)
+        change = TrajectoryChange(2.0, times, points)
+        result = run_closed_loop(suite, dataclasses.replace(scenario, trajectories=(change,)))
+        assert result.touchdown is None and result.riccati_failures == 0
+        k = np.rint((2.0 + np.array(times)) / 0.01).astype(int)
+        x = result.state[k]
+        payload = np.column_stack([x[:, 0] + 0.8 * np.sin(x[:, 4]), x[:, 2] - 0.8 * np.cos(x[:, 4])])
+        rms = float(np.sqrt(np.mean(np.sum((payload - np.array(points)) ** 2, axis=1))))
+        assert rms <= 0.02, (spacing, rms)
+        peaks[spacing] = float(np.abs(result.command[:, 1]).max())
+        references[spacing] = result.reference
+    for spacing, peak in peaks.items():
+        assert peak == pytest.approx(peaks[0.02], rel=0.2), peaks
+    # the references flown agree within 1 mm (1 cm at 1 s: what 1 s samples of this path say of it)
+    for spacing, ref in references.items():
+        gap = np.abs(ref[:, [0, 2]] - references[0.02][:, [0, 2]]).max()
+        assert gap < (1e-3 if spacing <= 0.2 else 1.2e-2), (spacing, gap)

@@ -8,6 +8,7 @@ takes over) or a blind hover (estimate_loss_action).
 from __future__ import annotations
 
 import math
+import sys
 from concurrent.futures import Future, ThreadPoolExecutor
 
 from builtin_interfaces.msg import Duration
@@ -59,7 +60,9 @@ class ControllerNode(SuiteNode):
         # raw: decoded by the project's CDR reader, not into a Python message
         self.create_subscription(JointState, ESTIMATE.name, self._on_estimate, LOOP_QOS, raw=True)
         self.create_subscription(PointStamped, SETPOINT.name, self._on_setpoint, QOS_DEPTH)
-        self.create_subscription(JointTrajectory, TRAJECTORY.name, self._on_trajectory, QOS_DEPTH)
+        # raw: a trajectory of 1,000 points takes rclpy 7 ms to build as Python objects, on the loop's
+        # thread; the project's reader runs on the fitting thread instead
+        self.create_subscription(JointTrajectory, TRAJECTORY.name, self._on_trajectory, QOS_DEPTH, raw=True)
         # what it acts on, for the recorder and anyone joining late (contract.ACCEPTED_SETPOINT)
         self.accepted_setpoint_pub = self.create_publisher(PointStamped, ACCEPTED_SETPOINT.name, LATCHED_QOS)
         self.accepted_trajectory_pub = self.create_publisher(JointTrajectory, ACCEPTED_TRAJECTORY.name, LATCHED_QOS)
@@ -67,8 +70,10 @@ class ControllerNode(SuiteNode):
         # a trajectory is fitted off the loop's thread (10-40 ms), the running reference kept meanwhile;
         # under simulated time in line, so that a lockstep run does not depend on the thread's timing
         self.fitter = ThreadPoolExecutor(max_workers=1, thread_name_prefix='trajectory_fit')
+        # the loop takes the interpreter back from the fitting thread within 1 ms, not the default 5
+        sys.setswitchinterval(0.001)
         self.fit_inline = bool(self.get_parameter('use_sim_time').value)
-        self.pending_fit: tuple[int, Future, JointTrajectory] | None = None
+        self.pending_fit: tuple[int, Future] | None = None
         self.reference_generation = 0  # a setpoint or a newer trajectory makes a pending fit obsolete
         # the setpoint and the reference: drawn here, where they are, on the suite's marker topic
         self.markers = MarkerPublisher(self, v['marker_rate_hz'])
@@ -129,30 +134,34 @@ class ControllerNode(SuiteNode):
         """The step the reference changes at: the one after the last estimate."""
         return self.last_estimate_stamp_ns + self.Ts_ns
 
-    def _on_trajectory(self, msg: JointTrajectory) -> None:
-        try:
-            times, points, velocities, accelerations = _parse_trajectory(msg)
-            if not self.reference.started:
-                raise TrajectoryError('no state estimate yet')
-            start = self._next_step_ns()
-            if stamp_ns(msg) > start + self.Ts_ns:
-                raise TrajectoryError('a start in the future is not supported: send it when it should start')
-            envelope = (self.values['setpoint_y_range_m'], self.values['setpoint_z_range_m'])
-            plan = self.reference.plan_trajectory(times, points, start, envelope=envelope, velocities=velocities,
-                                                  accelerations=accelerations)
-        except (MessageError, TrajectoryError) as exc:
-            self.reject(TRAJECTORY.name, f'trajectory refused: {exc}')
+    def _on_trajectory(self, data: bytes) -> None:
+        if not self.reference.started:
+            self.reject(TRAJECTORY.name, 'trajectory refused: no state estimate yet')
             return
+        # what the fit continues, taken now: the reference at the next step
+        start = self._next_step_ns()
+        current = self.reference.payload_derivatives(start).copy()
+        envelope = (self.values['setpoint_y_range_m'], self.values['setpoint_z_range_m'])
+
+        def fit() -> tuple[TrajectoryPlan, list, list]:
+            t_ns, names, raw_points = cdr.read_joint_trajectory(data)
+            times, points, velocities, accelerations = _parse_trajectory(names, raw_points)
+            if t_ns > start + self.Ts_ns:
+                raise TrajectoryError('a start in the future is not supported: send it when it should start')
+            plan = self.reference.plan_trajectory(times, points, start, current=current, envelope=envelope,
+                                                  velocities=velocities, accelerations=accelerations)
+            return plan.compute(), times, points
+
         self.reference_generation += 1
         if self.fit_inline:
             future: Future = Future()
             try:
-                future.set_result(plan.compute())
-            except TrajectoryError as exc:
+                future.set_result(fit())
+            except (MessageError, TrajectoryError, ValueError) as exc:
                 future.set_exception(exc)
         else:
-            future = self.fitter.submit(plan.compute)
-        self.pending_fit = (self.reference_generation, future, msg)
+            future = self.fitter.submit(fit)
+        self.pending_fit = (self.reference_generation, future)
         self._install_fitted()
 
     def _install_fitted(self) -> None:
@@ -160,18 +169,18 @@ class ControllerNode(SuiteNode):
         or a newer trajectory came meanwhile; a refused one is reported here."""
         if self.pending_fit is None or not self.pending_fit[1].done():
             return
-        generation, future, msg = self.pending_fit
+        generation, future = self.pending_fit
         self.pending_fit = None
         if generation != self.reference_generation:
             return
         try:
-            plan: TrajectoryPlan = future.result()
-        except TrajectoryError as exc:
+            plan, times, points = future.result()
+        except (MessageError, TrajectoryError, ValueError) as exc:  # ValueError: CDR that does not decode
             self.reject(TRAJECTORY.name, f'trajectory refused: {exc}')
             return
         self.reference.install(plan)
         self.trajectories_accepted += 1
-        self.accepted_trajectory_pub.publish(_accepted_trajectory(msg, plan.t0_ns))
+        self.accepted_trajectory_pub.publish(_accepted_trajectory(times, points, plan.t0_ns))
         self.get_logger().info(f'following a trajectory of {len(plan.times)} points over {plan.times[-1]:g} s '
                                f'(the fit within {1e3 * plan.fit_miss_m:.2g} mm of every point)')
 
@@ -274,22 +283,23 @@ class ControllerNode(SuiteNode):
         return OK, 'controlling', values
 
 
-def _parse_trajectory(msg: JointTrajectory):
-    """(times (n,), points (n, 2), velocities or None, accelerations or None) in (y, z) order; MessageError
-    if the joints are not y and z or a point's lengths do not fit."""
-    names = list(msg.joint_names)
+def _parse_trajectory(joint_names: list[str], raw_points: list[tuple]):
+    """(times (n,), points (n, 2), velocities or None, accelerations or None) in (y, z) order from
+    cdr.read_joint_trajectory's names and points; MessageError if the joints are not y and z or a
+    point's lengths do not fit."""
+    names = list(joint_names)
     if sorted(names) != sorted(TRAJECTORY_JOINTS) or len(names) != len(TRAJECTORY_JOINTS):
         raise MessageError(f'joint names {names} are not {list(TRAJECTORY_JOINTS)}')
-    if not msg.points:
+    if not raw_points:
         raise MessageError('no points')
     order = [names.index(n) for n in TRAJECTORY_JOINTS]
     times, points, velocities, accelerations = [], [], [], []
-    for k, point in enumerate(msg.points):
-        if len(point.positions) != 2:
-            raise MessageError(f'point {k} has {len(point.positions)} positions for 2 joints')
-        times.append(point.time_from_start.sec + 1e-9 * point.time_from_start.nanosec)
-        points.append([point.positions[i] for i in order])
-        for given, store in ((point.velocities, velocities), (point.accelerations, accelerations)):
+    for k, (t_ns, positions, given_v, given_a) in enumerate(raw_points):
+        if len(positions) != 2:
+            raise MessageError(f'point {k} has {len(positions)} positions for 2 joints')
+        times.append(1e-9 * t_ns)
+        points.append([positions[i] for i in order])
+        for given, store in ((given_v, velocities), (given_a, accelerations)):
             if len(given) not in (0, 2):
                 raise MessageError(f'point {k}: velocities and accelerations need 2 values or none')
             store.append([given[i] for i in order] if len(given) else None)
@@ -297,9 +307,8 @@ def _parse_trajectory(msg: JointTrajectory):
     return times, points, full[0], full[1]
 
 
-def _accepted_trajectory(msg: JointTrajectory, start_ns: int) -> JointTrajectory:
+def _accepted_trajectory(times, points, start_ns: int) -> JointTrajectory:
     """The trajectory as flown: stamped with its start step, joints in (y, z) order, positions only."""
-    times, points, _, _ = _parse_trajectory(msg)
     out = JointTrajectory()
     set_stamp_ns(out.header, start_ns)
     out.header.frame_id = WORLD_FRAME

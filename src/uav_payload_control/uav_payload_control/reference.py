@@ -294,11 +294,12 @@ class ReferenceGenerator:
         self.install(self.plan_trajectory(times_s, points, t_ns, envelope=envelope, velocities=velocities,
                                           accelerations=accelerations).compute())
 
-    def plan_trajectory(self, times_s, points, t_ns: int, *, envelope=None, velocities=None,
-                        accelerations=None) -> TrajectoryPlan:
+    def plan_trajectory(self, times_s, points, t_ns: int, *, current: np.ndarray | None = None, envelope=None,
+                        velocities=None, accelerations=None) -> TrajectoryPlan:
         """Check a trajectory and take what its fit needs from the running reference (its derivatives at
         t_ns, the limits, the target), so that TrajectoryPlan.compute() can run on another thread while
-        this generator goes on. TrajectoryError if the message itself cannot be flown: times not > 0 and
+        this generator goes on (current: the derivatives at t_ns, taken beforehand by a caller on
+        another thread). TrajectoryError if the message itself cannot be flown: times not > 0 and
         increasing, non-finite values, more than MAX_TRAJECTORY_POINTS points or MAX_TABLE_S seconds."""
         times = np.asarray(times_s, dtype=float)
         pts = np.asarray(points, dtype=float)
@@ -314,9 +315,10 @@ class ReferenceGenerator:
         if times[-1] > MAX_TABLE_S:
             raise TrajectoryError(f'lasts {times[-1]:g} s, more than {MAX_TABLE_S:g} s')
         goal_pts = pts if self.target == 'payload' else pts - np.array([0.0, self.params.l])
-        current = self.payload_derivatives(t_ns) if self.started else np.zeros((ORDER + 1, 2))
-        if not self.started:
-            current[0] = goal_pts[0]
+        if current is None:
+            current = self.payload_derivatives(t_ns) if self.started else np.zeros((ORDER + 1, 2))
+            if not self.started:
+                current[0] = goal_pts[0]
         checks = []
         for name, given, order, limit in (('velocities', velocities, 1, self.limits.max_speed_m_s),
                                           ('accelerations', accelerations, 2, self.limits.max_acceleration_m_s2)):

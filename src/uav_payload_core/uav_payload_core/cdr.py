@@ -258,3 +258,27 @@ def read_wrench_stamped(data: bytes) -> tuple[int, str, tuple[float, ...]]:
 def read_point_stamped(data: bytes) -> tuple[int, str, tuple[float, ...]]:
     """(stamp_ns, frame_id, (x, y, z)) of a geometry_msgs/msg/PointStamped."""
     return _read_stamped_doubles(data, 3, 'PointStamped')
+
+
+def read_joint_trajectory(data: bytes) -> tuple[int, list[str], list[tuple]]:
+    """(stamp_ns, joint_names, points) of a trajectory_msgs/msg/JointTrajectory; each point is
+    (time_from_start ns, positions, velocities, accelerations). Pure Python, so that a large one can
+    be read on a worker thread without holding the interpreter for the whole message."""
+    stamp, names, offset = _names_end(data)
+    (count,) = _U32.unpack_from(data, offset)
+    offset += 4
+    if count > (len(data) - offset) // 24:  # a point is at least 4 empty sequences and a Duration
+        raise ValueError('bad CDR sequence length')
+    points = []
+    for _ in range(count):
+        positions, offset = _read_doubles(data, offset)
+        velocities, offset = _read_doubles(data, offset)
+        accelerations, offset = _read_doubles(data, offset)
+        _, offset = _read_doubles(data, offset)  # effort
+        offset += (-(offset - 4)) % 4
+        if offset + 8 > len(data):
+            raise ValueError('short JointTrajectory')
+        sec, nanosec = _STAMP.unpack_from(data, offset)
+        offset += 8
+        points.append((sec * 1_000_000_000 + nanosec, positions, velocities, accelerations))
+    return stamp, names, points

@@ -1,0 +1,163 @@
+"""Observers that join the domain while the suite flies and leave again, as a user's tools do: each is
+a process of its own with its own participant, doing what `ros2 topic echo`, `ros2 param get/set`,
+`ros2 topic pub --once`, `ros2 node list`, `ros2 topic hz` and a second recorder do (ros2cli is not
+installable here; these are the same rclpy calls). Used by make bench (20 of them) and by a test (a few).
+
+    python benchmarks/observers.py --role echo
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+#: The observers in the order they join: every kind, then again.
+KINDS = ('echo', 'param_get', 'param_set', 'pub', 'node_list', 'hz', 'recorder')
+TIMEOUT_S = 20.0
+
+
+def role(kind: str, namespace: str = '') -> int:
+    """Join, do what the tool does, leave. Prints one line: the kind and what it saw."""
+    import rclpy
+    from rclpy.node import Node
+
+    from uav_payload_core.config import DEFAULT_PARAMS_FILE, load_suite_parameters
+    from uav_payload_core.contract import CONTROLLER_NODE, MEASUREMENT, SETPOINT, STATE
+
+    rclpy.init()
+    node = Node(f'observer_{kind}_{os.getpid()}', namespace=namespace or None)
+    end = time.monotonic() + TIMEOUT_S
+
+    def spin_until(done) -> bool:
+        while time.monotonic() < end and not done():
+            rclpy.spin_once(node, timeout_sec=0.02)
+        return done()
+
+    seen = []
+    try:
+        if kind in ('echo', 'hz'):
+            from sensor_msgs.msg import JointState
+
+            topic = STATE.name if kind == 'echo' else MEASUREMENT.name
+            node.create_subscription(JointState, topic, lambda m: seen.append(time.monotonic()), 10)
+            ok = spin_until(lambda: len(seen) >= (10 if kind == 'echo' else 100))
+            what = f'{len(seen)} messages' + (f', {(len(seen) - 1) / (seen[-1] - seen[0]):.1f} Hz' if kind == 'hz' and ok
+                                              else '')
+        elif kind in ('param_get', 'param_set'):
+            from rclpy.parameter import Parameter
+            from rclpy.parameter_client import AsyncParameterClient
+
+            client = AsyncParameterClient(node, CONTROLLER_NODE)
+            ok = client.wait_for_services(TIMEOUT_S)
+            future = client.get_parameters(['marker_rate_hz'])
+            ok = ok and spin_until(future.done)
+            value = future.result().values[0].double_value if ok else None
+            if kind == 'param_set' and ok:
+                # the value it has: a real set, validated and applied by the node, that changes nothing
+                future = client.set_parameters([Parameter('marker_rate_hz', value=value)])
+                ok = spin_until(future.done) and all(r.successful for r in future.result().results)
+            what = f'marker_rate_hz {value}'
+        elif kind == 'pub':
+            from geometry_msgs.msg import PointStamped
+
+            # `ros2 topic pub --once`: the setpoint the suite flies to already, so the flight does not change
+            setpoint = load_suite_parameters(DEFAULT_PARAMS_FILE).controller['initial_setpoint']
+            pub = node.create_publisher(PointStamped, SETPOINT.name, 10)
+            ok = spin_until(lambda: pub.get_subscription_count() > 0)
+            msg = PointStamped()
+            msg.point.y, msg.point.z = (float(v) for v in setpoint)
+            pub.publish(msg)
+            what = f'setpoint {tuple(setpoint)}'
+        elif kind == 'node_list':
+            ok = spin_until(lambda: f'{CONTROLLER_NODE}' in node.get_node_names())
+            what = ' '.join(sorted(n for n in node.get_node_names() if not n.startswith('observer_')))
+        else:
+            msg = f'unknown observer {kind!r}; have {KINDS}'
+            raise SystemExit(msg)
+        print(f'{kind} {"ok" if ok else "FAILED"} {what}', flush=True)
+        return 0 if ok else 1
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def _recorder(seconds: float) -> int:
+    """A second recorder: the project's recorder node with a bag of its own, for a few seconds."""
+    with tempfile.TemporaryDirectory() as tmp:
+        proc = subprocess.Popen([sys.executable, '-m', 'uav_payload_bringup.recorder_node', '--ros-args',
+                                 '-p', f'bag_directory:={tmp}', '-p', 'bag_name:=second'],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(seconds)
+        proc.send_signal(subprocess.signal.SIGINT)
+        code = proc.wait(timeout=30)
+        ok = code == 0 and (Path(tmp) / 'second' / 'metadata.yaml').exists()
+        print(f'recorder {"ok" if ok else "FAILED"} exit {code}', flush=True)
+        return 0 if ok else 1
+
+
+def join_and_leave(count: int, pause_s: float = 1.0) -> list[tuple[str, float, float, bool]]:
+    """count observers one after another (KINDS in turn), pause_s apart: (kind, start, end, ok) each,
+    times on time.monotonic(). They run with the environment of this process (a user's defaults)."""
+    out = []
+    for k in range(count):
+        kind = KINDS[k % len(KINDS)]
+        start = time.monotonic()
+        command = [sys.executable, os.path.abspath(__file__), '--role', kind]
+        result = subprocess.run(command, capture_output=True, text=True, timeout=TIMEOUT_S + 30)
+        out.append((kind, start, time.monotonic(), result.returncode == 0))
+        time.sleep(pause_s)
+    return out
+
+
+def fly_observed(tmp: Path, count: int, pause_s: float = 1.0) -> dict:
+    """The suite flying at hover in real time (the launcher's settings, recorded) while count observers
+    join and leave: the figures that say whether they disturbed it, from the nodes' own diagnostics
+    and the bag."""
+    from uav_payload_analysis.analysis import analyse_bag
+    from uav_payload_bringup.demo import User
+    from uav_payload_bringup.launcher import Suite, SuiteConfig
+    from uav_payload_core.config import DEFAULT_PARAMS_FILE
+
+    suite = Suite(SuiteConfig(DEFAULT_PARAMS_FILE, bag_directory=tmp, bag_name='observed'), log_dir=tmp / 'logs')
+    suite.start()
+    user = User('')
+    try:
+        if not user.wait_ready(60.0, lambda: not suite.dead()):
+            msg = f'the suite did not come up: {suite.dead()}'
+            raise RuntimeError(msg)
+        user.spin_for(3.0)  # past the estimator's start-up transient
+        observers = join_and_leave(count, pause_s)
+        user.spin_for(1.0)
+    finally:
+        user.close()
+        codes = suite.stop()
+    result = analyse_bag(suite.bag_path)
+    last = result['loop']['diagnostics_last']
+
+    def of(node: str) -> dict:
+        return next((d for name, d in last.items() if name.endswith(node)), {})
+
+    sim, estimator, controller = of('sim_node'), of('estimator_node'), of('controller_node')
+    topics = result['loop']['topics']
+    return {
+        'observers': observers, 'exit_codes': codes,
+        'sim_max_period_ms': float(sim.get('max_period_ms', 'nan')),
+        'skipped_steps': int(sim.get('skipped_steps', -1)),
+        'plant_failsafe_entries': int(sim.get('failsafe_entries', -1)),
+        'controller_failsafe_entries': int(controller.get('failsafe_entries', -1)),
+        'filter_restarts': int(estimator.get('filter_restarts', -1)),
+        'missed_steps': {name: m['missed_steps'] for name, m in topics.items()},
+        'latency_p50_ms': float(sim.get('command_latency_p50_ms', 'nan')),
+        'latency_p99_ms': float(sim.get('command_latency_p99_ms', 'nan')),
+        'modes': [c['mode'] for c in result.get('flight_modes', {}).get('changes', [])],
+    }
+
+
+if __name__ == '__main__':
+    if len(sys.argv) == 3 and sys.argv[1] == '--role':
+        sys.exit(_recorder(2.0) if sys.argv[2] == 'recorder' else role(sys.argv[2]))
+    sys.exit(__doc__)
