@@ -16,6 +16,7 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <!-- *-pip keys: PyPI packages (requirements.txt pins them) -->
 
   <test_depend>python3-pytest</test_depend>
