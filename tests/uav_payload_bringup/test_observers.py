@@ -24,7 +24,8 @@ def test_tools_joining_and_leaving_do_not_disturb_the_flight(ros_domain, tmp_pat
     assert figures['plant_failsafe_entries'] == 0 and figures['controller_failsafe_entries'] == 0, figures
     assert figures['filter_restarts'] == 0 and figures['skipped_steps'] == 0, figures
     assert set(figures['missed_steps'].values()) == {0}, figures['missed_steps']
-    assert figures['modes'] == ['hold', 'external'], figures['modes']
+    # the plant's modes: external from its first command on (its start in hold may precede the bag)
+    assert figures['modes'][-1] == 'external' and figures['modes'].count('external') == 1, figures['modes']
     # a stall was 220-350 ms; what is left is the machine's scheduling (20-40 ms with the observers'
     # interpreters starting on the same 2 cores)
     assert figures['sim_max_period_ms'] < 100.0, figures
