@@ -162,6 +162,8 @@ def main() -> int:
           f"{observed['skipped_steps']}; failsafe entries: plant {observed['plant_failsafe_entries']}, "
           f"controller {observed['controller_failsafe_entries']}; filter restarts {observed['filter_restarts']}")
     print(f"  missed steps in the bag: {observed['missed_steps']}")
+    print(f"  longest gap between steps at the recorder: {observed['step_gap_with_observers_ms']:.1f} ms while an "
+          f"observer was joining or there, {observed['step_gap_without_observers_ms']:.1f} ms in between")
     print(f"  latency at the plant: p50 {observed['latency_p50_ms']:.2f} ms, p99 {observed['latency_p99_ms']:.2f} ms")
     print(f'== the floor: the same three hops with no work (benchmarks/bare_chain.py, {chain[0]} messages) ==\n'
           f'  p50 {chain[1]:.2f} ms, p99 {chain[2]:.2f} ms, max {chain[3]:.1f} ms')

@@ -101,14 +101,15 @@ def _recorder(seconds: float) -> int:
 
 def join_and_leave(count: int, pause_s: float = 1.0) -> list[tuple[str, float, float, bool]]:
     """count observers one after another (KINDS in turn), pause_s apart: (kind, start, end, ok) each,
-    times on time.monotonic(). They run with the environment of this process (a user's defaults)."""
+    wall-clock times (s, the bags' log time). They run with the environment of this process (a user's
+    defaults)."""
     out = []
     for k in range(count):
         kind = KINDS[k % len(KINDS)]
-        start = time.monotonic()
+        start = time.time()
         command = [sys.executable, os.path.abspath(__file__), '--role', kind]
         result = subprocess.run(command, capture_output=True, text=True, timeout=TIMEOUT_S + 30)
-        out.append((kind, start, time.monotonic(), result.returncode == 0))
+        out.append((kind, start, time.time(), result.returncode == 0))
         time.sleep(pause_s)
     return out
 
@@ -117,7 +118,10 @@ def fly_observed(tmp: Path, count: int, pause_s: float = 1.0) -> dict:
     """The suite flying at hover in real time (the launcher's settings, recorded) while count observers
     join and leave: the figures that say whether they disturbed it, from the nodes' own diagnostics
     and the bag."""
+    import numpy as np
+
     from uav_payload_analysis.analysis import analyse_bag
+    from uav_payload_core.bagread import read_suite_topics
     from uav_payload_bringup.demo import User
     from uav_payload_bringup.launcher import Suite, SuiteConfig
     from uav_payload_core.config import DEFAULT_PARAMS_FILE
@@ -132,17 +136,27 @@ def fly_observed(tmp: Path, count: int, pause_s: float = 1.0) -> dict:
         user.spin_for(3.0)  # past the estimator's start-up transient
         observers = join_and_leave(count, pause_s)
         user.spin_for(1.0)
+        observed_until = time.time()  # what the nodes report after this is their shutdown
     finally:
         user.close()
         codes = suite.stop()
     result = analyse_bag(suite.bag_path)
-    last = result['loop']['diagnostics_last']
+    bag = read_suite_topics(suite.bag_path)
+    last = {r.name: r.values for r in bag['diagnostics'] if r.log_s <= observed_until}
 
     def of(node: str) -> dict:
         return next((d for name, d in last.items() if name.endswith(node)), {})
 
     sim, estimator, controller = of('sim_node'), of('estimator_node'), of('controller_node')
     topics = result['loop']['topics']
+    # the steps' arrival at the recorder: the longest gap while an observer was there, and elsewhere
+    # (the machine's own hiccups, which have nothing to do with the observers)
+    log_s = bag['state'].log_s
+    gaps, at = np.diff(log_s), log_s[1:]
+    during = np.zeros(len(gaps), dtype=bool)
+    for _, start, end, _ in observers:
+        during |= (at > start - 0.5) & (at < end + 0.5)
+    settled = at > observers[0][1] - 2.0
     return {
         'observers': observers, 'exit_codes': codes,
         'sim_max_period_ms': float(sim.get('max_period_ms', 'nan')),
@@ -154,6 +168,9 @@ def fly_observed(tmp: Path, count: int, pause_s: float = 1.0) -> dict:
         'latency_p50_ms': float(sim.get('command_latency_p50_ms', 'nan')),
         'latency_p99_ms': float(sim.get('command_latency_p99_ms', 'nan')),
         'modes': [c['mode'] for c in result.get('flight_modes', {}).get('changes', [])],
+        'step_gap_with_observers_ms': 1e3 * float(gaps[during].max()) if during.any() else float('nan'),
+        'step_gap_without_observers_ms': 1e3 * float(gaps[settled & ~during].max())
+        if (settled & ~during).any() else float('nan'),
     }
 
 
