@@ -1,4 +1,4 @@
-"""Benchmark of the numerical core (make bench): controller step and offline loop speed.
+"""Benchmark of the numerical core (make bench): controller step, offline loop speed, trajectory fit.
 
 Prints figures; asserts nothing (timing targets live here, never in unit tests).
 BENCH_QUICK=1 runs a tiny version (a smoke test that the benchmark works, not a measurement).
@@ -7,6 +7,7 @@ BENCH_QUICK=1 runs a tiny version (a smoke test that the benchmark works, not a 
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import tempfile
 import time
@@ -77,6 +78,29 @@ def main() -> None:
             print(f'            {key:10s} {1e6 * value / steps:7.1f} us/step  ({100 * value / wall:4.1f} %)')
         other = wall - sum(totals.values())
         print(f'            {"loop other":10s} {1e6 * other / steps:7.1f} us/step  ({100 * other / wall:4.1f} %)')
+
+    trajectory_fit_cost(quick)
+
+
+def trajectory_fit_cost(quick: bool) -> None:
+    """What a trajectory costs the controller's worker thread against its number of points: the fit,
+    the table (flat map) and the checks (ReferenceGenerator.set_trajectory), best of 5."""
+    from uav_payload_control.reference import MoveLimits, ReferenceGenerator
+    from uav_payload_core.model import Params
+    from uav_payload_core.scenarios import lemniscate
+
+    print('== a trajectory: fit + table + checks against its points (the lemniscate of the issue, 23 s) ==')
+    params = Params(1.0, 0.3, 0.8, 0.02)
+    for spacing in ((0.2,) if quick else (2.0, 1.0, 0.2, 0.1, 0.023, 0.02, 0.01, 0.0023)):
+        times, points = lemniscate(2.0, 1.0, 10.0, 2, (0.0, 1.0), 3.0, spacing_s=spacing)
+        best = math.inf
+        for _ in range(1 if quick else 5):
+            g = ReferenceGenerator(params, 'physical', 0.01, MoveLimits(1.0, 1.0, 12.0), target='payload')
+            g.start((0.0, 1.8), 0)
+            t0 = time.perf_counter()
+            g.set_trajectory(times, points, 0)
+            best = min(best, time.perf_counter() - t0)
+        print(f'  {len(times):6d} points ({spacing:g} s apart): {1e3 * best:6.1f} ms')
 
 
 if __name__ == '__main__':

@@ -10,7 +10,8 @@ from ..conftest import REPO
 
 
 @pytest.mark.parametrize('script, env, expected', [
-    ('bench_core.py', {'BENCH_QUICK': '1'}, ['speed-up of the Schur solver', 'x real time', 'controller']),
+    ('bench_core.py', {'BENCH_QUICK': '1'}, ['speed-up of the Schur solver', 'x real time', 'controller',
+                                             'points (0.2 s apart)']),
     ('bench_live.py', {'BENCH_LIVE_SECONDS': '3', 'BENCH_OBSERVERS': '2'},
      ['measurement-to-command latency', 'markers per second', 'without markers', 'composed', 'plant: its own failsafe',
       'observers joined and left', 'observers that did their job: 2 of 2']),

@@ -47,7 +47,7 @@ SPLINE_DEGREE = 7
 #: and each derivative below it on the filter's own scale w^k (m/s^k): about the rounding of the filter.
 AT_REST = 1e-12
 MAX_TABLE_S = 600.0
-#: the most points a trajectory may have: its fit and table take about 40 ms here (make bench)
+#: the most points a trajectory may have: its fit and table take about 14 ms here (make bench)
 MAX_TRAJECTORY_POINTS = 10_000
 #: m: a trajectory whose points the fit misses by more than this is not a smooth path, and is refused
 FIT_TOLERANCE_M = 0.01
