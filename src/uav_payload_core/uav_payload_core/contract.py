@@ -1,4 +1,4 @@
-"""The interface contract of the suite (shared/design/interfaces.md and the README's topic table),
+"""The interface contract of the suite (docs/interfaces.md and the README's topic table),
 defined once: topic names and message types, frames and node names. The nodes, the recorder, the
 bag writer and reader, the launcher and the benchmarks are all built from these definitions."""
 

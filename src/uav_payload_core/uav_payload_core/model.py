@@ -1,8 +1,8 @@
 """Planar UAV with a payload on a rigid link: dynamics, Jacobians, integration.
 
-Derived from the Euler-Lagrange equations of the seed paper (its eq. 1), not from its
-matrix form, which has the wrong (3,3) inertia entry (see shared/design/model.md).
-Units: SI. State layout: uav_payload_sim.layout. Two input conventions:
+Derived from the Euler-Lagrange equations of Rigatos (2021), its eq. 1, not from its
+matrix form, which has the wrong (3,3) inertia entry (docs/model.md).
+Units: SI. State layout: uav_payload_core.layout. Two input conventions:
 
 - ``physical``: u = [f, tau], lift force f (N) along the body axis, roll torque tau (N m);
   the force on the UAV is (Fy, Fz) = (-f sin phi, f cos phi).
