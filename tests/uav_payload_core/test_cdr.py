@@ -100,3 +100,19 @@ def test_a_joint_trajectory_reads_as_rclpy_wrote_it():
     assert [p[0] for p in points] == [k * 10**9 + 250_000_000 for k in range(5)]
     assert [p[1] for p in points] == [(1.0 + k, -0.5 * k) for k in range(5)]
     assert points[1][2:] == ((0.1, 0.2), (0.3, -0.4)) and points[2][2:] == ((), ())
+
+
+def test_a_truncated_joint_trajectory_is_a_value_error():
+    from builtin_interfaces.msg import Duration
+    from rclpy.serialization import serialize_message
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    from uav_payload_core.cdr import read_joint_trajectory
+
+    msg = JointTrajectory()
+    msg.joint_names = ['y', 'z']
+    msg.points = [JointTrajectoryPoint(positions=[1.0, 2.0], time_from_start=Duration(sec=1))] * 3
+    data = bytes(serialize_message(msg))
+    for cut in (len(data) // 2, 100, 60, 30):
+        with pytest.raises(ValueError):
+            read_joint_trajectory(data[:cut])

@@ -67,7 +67,7 @@ class ControllerNode(SuiteNode):
         self.accepted_setpoint_pub = self.create_publisher(PointStamped, ACCEPTED_SETPOINT.name, LATCHED_QOS)
         self.accepted_trajectory_pub = self.create_publisher(JointTrajectory, ACCEPTED_TRAJECTORY.name, LATCHED_QOS)
         self.trajectories_accepted = 0
-        # a trajectory is fitted off the loop's thread (10-40 ms), the running reference kept meanwhile;
+        # a trajectory is fitted off the loop's thread (8-15 ms here), the running reference kept meanwhile;
         # under simulated time in line, so that a lockstep run does not depend on the thread's timing
         self.fitter = ThreadPoolExecutor(max_workers=1, thread_name_prefix='trajectory_fit')
         # the loop takes the interpreter back from the fitting thread within 1 ms, not the default 5

@@ -263,7 +263,15 @@ def read_point_stamped(data: bytes) -> tuple[int, str, tuple[float, ...]]:
 def read_joint_trajectory(data: bytes) -> tuple[int, list[str], list[tuple]]:
     """(stamp_ns, joint_names, points) of a trajectory_msgs/msg/JointTrajectory; each point is
     (time_from_start ns, positions, velocities, accelerations). Pure Python, so that a large one can
-    be read on a worker thread without holding the interpreter for the whole message."""
+    be read on a worker thread without holding the interpreter for the whole message. ValueError if
+    it does not decode."""
+    try:
+        return _joint_trajectory(data)
+    except struct.error as exc:
+        raise ValueError(f'short JointTrajectory: {exc}') from None
+
+
+def _joint_trajectory(data: bytes) -> tuple[int, list[str], list[tuple]]:
     stamp, names, offset = _names_end(data)
     (count,) = _U32.unpack_from(data, offset)
     offset += 4
