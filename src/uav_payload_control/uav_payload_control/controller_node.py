@@ -178,6 +178,10 @@ class ControllerNode(SuiteNode):
         except (MessageError, TrajectoryError, ValueError) as exc:  # ValueError: CDR that does not decode
             self.reject(TRAJECTORY.name, f'trajectory refused: {exc}')
             return
+        except Exception as exc:  # noqa: BLE001 - a fault in the fit must not stop the loop: refused, logged
+            self.get_logger().error(f'the trajectory fit failed: {type(exc).__name__}: {exc}')
+            self.reject(TRAJECTORY.name, f'trajectory refused: the fit failed ({type(exc).__name__})')
+            return
         self.reference.install(plan)
         self.trajectories_accepted += 1
         self.accepted_trajectory_pub.publish(_accepted_trajectory(times, points, plan.t0_ns))
