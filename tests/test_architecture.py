@@ -109,6 +109,64 @@ def violations(src: Path, layers: dict[str, int]) -> list[str]:
     return found
 
 
+def sibling_imports(path: Path, package: str) -> set[str]:
+    """The modules of its own package a file imports (relative or absolute, anywhere in it, type-only
+    imports too: a cycle of those is still two files that each need the other to be read)."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.level == 1:
+            if node.module:
+                names.add(node.module.split('.')[0])
+            else:
+                names |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and (node.module or '').startswith(package + '.'):
+            names.add(node.module.split('.')[1])
+        elif isinstance(node, ast.Import):
+            names |= {a.name.split('.')[1] for a in node.names if a.name.startswith(package + '.')}
+    return names - {path.stem}
+
+
+def file_cycles(src: Path) -> list[str]:
+    """Every cycle of imports between the files of one package: 'pkg: a.py -> b.py -> a.py'."""
+    found = []
+    for package_dir in sorted(p for p in src.iterdir() if (p / 'package.xml').is_file()):
+        name = manifest(package_dir)[0]
+        modules = {path.stem: path for path in (package_dir / name).glob('*.py')}
+        graph = {m: sibling_imports(path, name) & set(modules) for m, path in modules.items()}
+        seen: set[tuple[str, ...]] = set()
+
+        def walk(module: str, trail: list[str]) -> None:
+            for nxt in sorted(graph[module]):
+                if nxt in trail:
+                    cycle = trail[trail.index(nxt):]
+                    key = tuple(sorted(cycle))
+                    if key not in seen:
+                        seen.add(key)
+                        found.append(f'{name}: ' + ' -> '.join(f'{m}.py' for m in cycle + [nxt]))
+                elif len(trail) < len(graph):
+                    walk(nxt, trail + [nxt])
+
+        for module in sorted(graph):
+            walk(module, [module])
+    return found
+
+
+def test_no_two_files_of_a_package_import_each_other():
+    assert file_cycles(REPO / 'src') == []
+
+
+def test_the_cycle_check_catches_a_cycle_through_a_lazy_and_a_type_only_import(tmp_path):
+    _package(tmp_path, 'uav_payload_offline', [], {
+        'campaign.py': 'def main():\n    from .campaign_report import main\n',
+        'campaign_report.py': 'from .campaign import read_table\n',
+        'base.py': 'from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from .shaping import Shaping\n',
+        'shaping.py': 'from uav_payload_offline.base import Limits\n',
+        'alone.py': 'from . import base\n'})
+    assert sorted(file_cycles(tmp_path)) == ['uav_payload_offline: base.py -> shaping.py -> base.py',
+                                             'uav_payload_offline: campaign.py -> campaign_report.py -> campaign.py']
+
+
 def test_the_project_follows_its_layers_and_declares_its_imports():
     assert violations(REPO / 'src', LAYERS) == []
 

@@ -20,7 +20,7 @@ setup(
         'console_scripts': [
             'uav_payload_offline = uav_payload_offline.cli:main',
             'uav_payload_compare = uav_payload_offline.compare:main',
-            'uav_payload_campaign = uav_payload_offline.campaign:main',
+            'uav_payload_campaign = uav_payload_offline.campaign_cli:main',
         ],
     },
 )

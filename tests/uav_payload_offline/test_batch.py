@@ -6,7 +6,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from uav_payload_control.base import ActuatorLimits
+from uav_payload_control.shaping import ActuatorLimits
 from uav_payload_control.batch import BatchShaping
 from uav_payload_control.riccati import LyapunovOperator, newton_kleinman_batch, schur_solve
 from uav_payload_control.shaping import ErrorShaping

@@ -1,46 +1,18 @@
 """What every controller of the suite is: the protocol the node, the offline runner and the tests
-use, the actuator limits and the status of one step."""
+use, and the status of one step (the actuator limits are the error shaping's: shaping.py)."""
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 
 import numpy as np
 
-from uav_payload_core.checks import as_vector, positive_scalar
+from uav_payload_core.checks import as_vector
 from uav_payload_core.layout import N_STATES, Y, Z
 from uav_payload_core.model import Params
 
 if TYPE_CHECKING:
     from .shaping import ErrorShaping
-
-
-@dataclass(frozen=True)
-class ActuatorLimits:
-    """Actuator limits: lift force range (N) and roll torque bound (N m).
-
-    In the virtual convention the force range bounds the magnitude of the world force.
-    """
-
-    lift_force_min_n: float = 3.0
-    lift_force_max_n: float = 30.0
-    roll_torque_max_nm: float = 2.0
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.lift_force_min_n) and self.lift_force_min_n >= 0.0):
-            msg = f'lift_force_min_n must be finite and >= 0, got {self.lift_force_min_n}'
-            raise ValueError(msg)
-        if not (math.isfinite(self.lift_force_max_n) and self.lift_force_max_n > self.lift_force_min_n):
-            msg = f'lift_force_max_n must be finite and > lift_force_min_n, got {self.lift_force_max_n}'
-            raise ValueError(msg)
-        positive_scalar('roll_torque_max_nm', self.roll_torque_max_nm)
-
-    @classmethod
-    def from_parameters(cls, values: dict[str, Any]) -> ActuatorLimits:
-        """The limits of validated controller parameter values."""
-        return cls(values['lift_force_min_n'], values['lift_force_max_n'], values['roll_torque_max_nm'])
 
 
 class ControlStatus(NamedTuple):

@@ -4,6 +4,7 @@ anti-windup, and the actuator saturation."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -12,7 +13,31 @@ from uav_payload_core.checks import positive_scalar, symmetric_psd
 from uav_payload_core.layout import N_STATES, PHYSICAL, Y, Z, n_inputs
 from uav_payload_core.model import Params, check_inputs
 
-from .base import ActuatorLimits
+
+@dataclass(frozen=True)
+class ActuatorLimits:
+    """Actuator limits: lift force range (N) and roll torque bound (N m).
+
+    In the virtual convention the force range bounds the magnitude of the world force.
+    """
+
+    lift_force_min_n: float = 3.0
+    lift_force_max_n: float = 30.0
+    roll_torque_max_nm: float = 2.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.lift_force_min_n) and self.lift_force_min_n >= 0.0):
+            msg = f'lift_force_min_n must be finite and >= 0, got {self.lift_force_min_n}'
+            raise ValueError(msg)
+        if not (math.isfinite(self.lift_force_max_n) and self.lift_force_max_n > self.lift_force_min_n):
+            msg = f'lift_force_max_n must be finite and > lift_force_min_n, got {self.lift_force_max_n}'
+            raise ValueError(msg)
+        positive_scalar('roll_torque_max_nm', self.roll_torque_max_nm)
+
+    @classmethod
+    def from_parameters(cls, values: dict[str, Any]) -> ActuatorLimits:
+        """The limits of validated controller parameter values."""
+        return cls(values['lift_force_min_n'], values['lift_force_max_n'], values['roll_torque_max_nm'])
 
 
 class ErrorShaping:

@@ -1,10 +1,5 @@
-"""uav_payload_campaign: robustness campaigns, thousands of seeded closed-loop runs on Dask.
-
-    uav_payload_campaign CAMPAIGN.yaml --out DIR [--workers N]            # a LocalCluster here
-    uav_payload_campaign CAMPAIGN.yaml --out DIR --scheduler tcp://HOST:8786
-    uav_payload_campaign CAMPAIGN.yaml --out DIR --scheduler-file scheduler.json
-    uav_payload_campaign report DIR [--factors payload_mass_ratio,wind_y_n] [--worst 3]
-    uav_payload_campaign refly DIR RUN_ID --bag BAG
+"""Robustness campaigns, thousands of seeded closed-loop runs on Dask (the command line:
+campaign_cli.py).
 
 Every sample of the campaign file (campaign_spec) is flown by every variant through every scenario:
 one run of the offline closed loop each, batched (uav_payload_offline.batch) where the law allows.
@@ -350,27 +345,18 @@ def connect(args):
     return Client(cluster), cluster
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Command line entry point."""
-    argv = sys.argv[1:] if argv is None else argv
-    if argv and argv[0] == 'report':
-        from .campaign_report import main as report_main
-
-        return report_main(argv[1:])
-    if argv and argv[0] == 'refly':
-        from .campaign_report import refly_main
-
-        return refly_main(argv[1:])
-    parser = argparse.ArgumentParser(prog='uav_payload_campaign', description=__doc__.split('\n\n')[0],
-                                     epilog='\n\n'.join(__doc__.split('\n\n')[1:]),
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+def add_run_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of `uav_payload_campaign [run] CAMPAIGN.yaml --out DIR`."""
     parser.add_argument('campaign', type=Path, help='the campaign file (YAML)')
     parser.add_argument('--out', type=Path, required=True, help='results folder (resumed if it exists)')
     where = parser.add_mutually_exclusive_group()
     where.add_argument('--scheduler', default=None, help='address of a Dask scheduler, e.g. tcp://host:8786')
     where.add_argument('--scheduler-file', type=Path, default=None, help="a Dask scheduler file ('dask scheduler --scheduler-file')")
     parser.add_argument('--workers', type=int, default=None, help='worker processes of the local cluster (default: one a core)')
-    args = parser.parse_args(argv)
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """Fly a campaign (or resume it); exit code."""
     try:
         campaign = load_campaign(args.campaign)
     except CampaignError as exc:
@@ -400,7 +386,3 @@ def main(argv: list[str] | None = None) -> int:
             cluster.close()
     print(f'{flown} runs flown now; table: {args.out / TABLE}')
     return 0
-
-
-if __name__ == '__main__':
-    sys.exit(main())

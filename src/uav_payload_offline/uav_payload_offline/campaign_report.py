@@ -27,7 +27,7 @@ from uav_payload_core.config import merge_node_overrides
 from uav_payload_core.contract import CONTROLLER_NODE, ESTIMATOR_NODE, SIM_NODE
 from uav_payload_core.scenarios import scenario_document
 
-from .campaign import CAMPAIGN_COPY, read_table
+from .campaign import CAMPAIGN_COPY, read_table, run_metrics
 from .campaign_spec import Campaign, CampaignError, load_campaign
 from .closed_loop import run_closed_loop, write_run_bag
 
@@ -146,7 +146,6 @@ def worst_runs(cols: dict[str, np.ndarray], variant: str, k: int) -> list[str]:
 def refly(campaign: Campaign, run: str, bag: Path) -> dict:
     """Fly one run of the campaign alone (run_id variant/scenario/sample) with the offline runner and
     write it as a bag, with the params file and the scenario that fly it again; returns its metrics."""
-    from .campaign import run_metrics
 
     try:
         variant_name, scenario_number, sample = run.rsplit('/', 2)
@@ -232,14 +231,16 @@ def write_report(results: Path, out: Path, factors: tuple[str, str] | None, wors
     return report.write(out)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """uav_payload_campaign report."""
-    parser = argparse.ArgumentParser(prog='uav_payload_campaign report', description=__doc__.split('\n\n')[0])
+def add_report_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of `uav_payload_campaign report`."""
     parser.add_argument('results', type=Path, help='the results folder of a campaign (--out)')
     parser.add_argument('--out', type=Path, default=None, help='report folder (default: RESULTS/report)')
     parser.add_argument('--factors', default=None, help='two uncertain quantities for the maps, comma-separated')
     parser.add_argument('--worst', type=int, default=3, help='worst runs of each variant to re-fly to bags')
-    args = parser.parse_args(argv)
+
+
+def report_command(args: argparse.Namespace) -> int:
+    """Write the report of a results folder; exit code."""
     factors = tuple(args.factors.split(',')) if args.factors else None
     if factors is not None and len(factors) != 2:
         print('error: --factors takes two names, comma-separated', file=sys.stderr)
@@ -253,14 +254,15 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def refly_main(argv: list[str] | None = None) -> int:
-    """uav_payload_campaign refly."""
-    parser = argparse.ArgumentParser(prog='uav_payload_campaign refly', description='fly one run of a campaign alone '
-                                     'and write it as a bag')
+def add_refly_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of `uav_payload_campaign refly`."""
     parser.add_argument('results', type=Path, help='the results folder of a campaign (--out)')
     parser.add_argument('run', help='the run_id of the table: variant/scenario/sample')
     parser.add_argument('--bag', type=Path, required=True, help='bag folder to write')
-    args = parser.parse_args(argv)
+
+
+def refly_command(args: argparse.Namespace) -> int:
+    """Fly one run of a campaign alone and write it as a bag; exit code."""
     try:
         m = refly(load_campaign(args.results / CAMPAIGN_COPY), args.run, args.bag)
     except (CampaignError, BagWriteError, OSError) as exc:
