@@ -100,8 +100,16 @@ def test_a_dense_trajectory_flies_live_without_a_gap_and_a_one_shot_setpoint_is_
     sent_s = current_stamp(ros_node)
     pub.publish(trajectory(times, points))
     ros_node.spin_for(times[-1] + 3.0)
-    subprocess.run([sys.executable, '-c', ONE_SHOT, '0.5', '1.2'], check=True, timeout=60, env=suite.env)
-    ros_node.spin_for(2.0)
+    # a one-shot publisher exits at once: the controller may not have had it either (then it did not
+    # act on it, and it is rightly not in the bag); send again until the controller reports it
+    acting = {}
+    ros_node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: acting.update(
+        {s.name: {kv.key: kv.value for kv in s.values} for s in m.status if s.name.endswith('controller_node')}), 50)
+    for _ in range(5):
+        subprocess.run([sys.executable, '-c', ONE_SHOT, '0.5', '1.2'], check=True, timeout=60)  # a user's defaults
+        if ros_node.spin_until(lambda: any(v.get('setpoint_y_m') == '0.5' for v in acting.values()), 3.0):
+            break
+    ros_node.spin_for(1.0)
     codes = suite.stop()
     assert all(c == 0 for c in codes.values()), codes
     topics = read_suite_topics(suite.bag_path)

@@ -134,12 +134,8 @@ def analyse_topics(topics: dict, period_s: float = 0.01, suite=None) -> dict:
     if state is not None and len(sp_t):
         t = state.log_s
         start = (state.position[0, 0], state.position[0, 1])
-        for seg in metrics.segments(sp_t, sp_yz, float(t[-1]) + 1e-9, start):
-            mask = (t >= seg.start_s) & (t < seg.end_s)
-            if not mask.any():
-                continue
-            row = metrics.step_metrics(t[mask] - seg.start_s, state.position[mask, 0], state.position[mask, 1],
-                                       state.position[mask, 2], seg)
+        for seg, _, row in metrics.segment_metrics(t, state.position[:, 0], state.position[:, 1],
+                                                   state.position[:, 2], sp_t, sp_yz, period_s, start):
             if cmd is not None:
                 u, names = command_inputs(cmd)
                 cmask = (cmd.log_s >= seg.start_s) & (cmd.log_s < seg.end_s)

@@ -45,6 +45,25 @@ def segments(setpoint_t: np.ndarray, setpoint_yz: np.ndarray, end_s: float, star
     return [s for s in out if s.end_s > s.start_s]
 
 
+#: s: a sample this close to a segment's boundary belongs to the later segment (stamps carry rounding)
+BOUNDARY_S = 1e-9
+
+
+def segment_metrics(t: np.ndarray, y: np.ndarray, z: np.ndarray, theta: np.ndarray, setpoint_t: np.ndarray,
+                    setpoint_yz: np.ndarray, period_s: float, start_yz=None) -> list[tuple[Segment, np.ndarray, dict]]:
+    """The one segment cutter of the offline summary, the campaign's table and the report: (segment,
+    mask of its samples, step_metrics) of each setpoint segment that has samples. t (s) and y, z, theta
+    the samples; the last segment ends half a period after the last sample."""
+    out = []
+    if len(t) == 0:
+        return out
+    for seg in segments(setpoint_t, setpoint_yz, float(t[-1]) + period_s / 2, start_yz):
+        mask = (t >= seg.start_s - BOUNDARY_S) & (t < seg.end_s - BOUNDARY_S)
+        if mask.any():
+            out.append((seg, mask, step_metrics(t[mask] - seg.start_s, y[mask], z[mask], theta[mask], seg)))
+    return out
+
+
 def _first_time_staying_within(t: np.ndarray, inside: np.ndarray) -> float:
     """Time from which `inside` holds to the end (nan if it never settles)."""
     if len(t) == 0 or not inside[-1]:

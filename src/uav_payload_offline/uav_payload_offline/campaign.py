@@ -152,14 +152,7 @@ def run_metrics(result: RunResult, suite: SuiteParameters, max_steady_error_m: f
     to the end, every segment settled, steady error and final swing within the campaign's bounds.
     """
     t, x = result.t, result.state
-    changes = result.scenario.setpoints
-    rows = []
-    if len(t):
-        for seg in metrics.segments(np.array([c.t_s for c in changes]), np.array([(c.y_m, c.z_m) for c in changes]),
-                                    float(t[-1]) + result.Ts / 2, (x[0, Y], x[0, Z])):
-            mask = (t >= seg.start_s - 1e-9) & (t < seg.end_s - 1e-9)
-            if mask.any():
-                rows.append(metrics.step_metrics(t[mask] - seg.start_s, x[mask, Y], x[mask, Z], x[mask, THETA], seg))
+    rows = [row for _, _, row in result.segment_metrics()]
 
     def worst(key):
         values = [r[key] for r in rows]

@@ -78,6 +78,14 @@ class RunResult:
     reference: np.ndarray | None = None  # (N, 8) the reference state x_d the controller tracked
     touchdown: Touchdown | None = None  # the plant touched the ground (landed or crashed): it stays there
 
+    def segment_metrics(self) -> list[tuple[metrics.Segment, np.ndarray, dict]]:
+        """metrics.segment_metrics of the run's true state against its scenario's setpoints."""
+        changes = self.scenario.setpoints
+        x = self.state
+        return metrics.segment_metrics(self.t, x[:, Y], x[:, Z], x[:, THETA], np.array([c.t_s for c in changes]),
+                                       np.array([(c.y_m, c.z_m) for c in changes]), self.Ts,
+                                       (x[0, Y], x[0, Z]) if len(x) else None)
+
     def plant_modes(self) -> list[tuple[float, str, str]]:
         """(t s, mode, why) of each change of the plant's mode, as the live sim reports them: offline the
         plant flies the commands ('external') until it touches the ground ('landed' or 'crashed')."""
@@ -216,14 +224,8 @@ def segment_table(result: RunResult) -> list[dict[str, float]]:
     """metrics.step_metrics of each setpoint segment of the scenario (the report's metrics), from
     the true state, plus final_theta_rad: the peak |theta| over the segment's last second."""
     rows = []
-    changes = result.scenario.setpoints
-    start = (result.state[0, Y], result.state[0, Z])
-    segments = metrics.segments(np.array([c.t_s for c in changes]), np.array([(c.y_m, c.z_m) for c in changes]),
-                                result.scenario.duration_s + result.Ts / 2, start)
-    for seg in segments:
-        mask = (result.t >= seg.start_s - 1e-9) & (result.t < seg.end_s - 1e-9)
+    for _, mask, row in result.segment_metrics():
         t, x = result.t[mask], result.state[mask]
-        row = metrics.step_metrics(t - seg.start_s, x[:, Y], x[:, Z], x[:, THETA], seg)
         row['final_theta_rad'] = float(np.abs(x[t >= t[-1] - 1.0, THETA]).max())
         rows.append(row)
     return rows
