@@ -15,7 +15,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from uav_payload_core.bagread import read_suite_topics
-from uav_payload_offline.campaign import TIMING_COLUMNS, Task, build_tasks, fly_task, read_table
+from uav_payload_offline.campaign import Task, build_tasks, fly_task
+from uav_payload_offline.campaign_table import TIMING_COLUMNS, read_table
 from uav_payload_offline.campaign_cli import main
 from uav_payload_offline.campaign_report import wilson_interval
 from uav_payload_offline.campaign_spec import CampaignError, load_campaign

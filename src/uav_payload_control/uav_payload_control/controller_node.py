@@ -25,7 +25,7 @@ from uav_payload_core.parameters import CONTROLLER_PARAMETERS
 from uav_payload_core import cdr, visual
 from uav_payload_ros.node_support import (
     ERROR, LATCHED_QOS, LOOP_QOS, OK, QOS_DEPTH, STEP_HISTORY_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError,
-    ParameterError, SuiteNode, Watchdog, read_joint_state, run, set_stamp_ns, stamp_ns,
+    ParameterError, SuiteNode, Watchdog, read_joint_state, run, set_stamp_ns,
 )
 
 from .base import Controller

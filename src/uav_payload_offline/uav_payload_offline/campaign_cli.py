@@ -16,10 +16,74 @@ command, resumes. `report` writes the success rates, percentiles, maps and the w
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+from pathlib import Path
 
-from .campaign import add_run_arguments, run_command
+from .campaign import run_campaign
 from .campaign_report import add_refly_arguments, add_report_arguments, refly_command, report_command
+from .campaign_spec import CampaignError, load_campaign
+from .campaign_table import RUNS_DIR, TABLE
+
+
+def connect(args):
+    """(client, cluster or None): an existing Dask cluster by address or scheduler file, or a
+    LocalCluster of one single-threaded worker process per core (or --workers)."""
+    from distributed import Client, LocalCluster
+
+    if args.scheduler:
+        return Client(args.scheduler, timeout='30s'), None
+    if args.scheduler_file:
+        return Client(scheduler_file=str(args.scheduler_file), timeout='30s'), None
+    n = args.workers or os.cpu_count() or 1
+    # one thread a process: the loop is Python and numpy on small matrices, held by the GIL
+    single = {'OMP_NUM_THREADS': '1', 'OPENBLAS_NUM_THREADS': '1', 'MKL_NUM_THREADS': '1'}
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, env=single)
+    return Client(cluster), cluster
+
+
+def add_run_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of `uav_payload_campaign [run] CAMPAIGN.yaml --out DIR`."""
+    parser.add_argument('campaign', type=Path, help='the campaign file (YAML)')
+    parser.add_argument('--out', type=Path, required=True, help='results folder (resumed if it exists)')
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument('--scheduler', default=None, help='address of a Dask scheduler, e.g. tcp://host:8786')
+    where.add_argument('--scheduler-file', type=Path, default=None, help="a Dask scheduler file ('dask scheduler --scheduler-file')")
+    parser.add_argument('--workers', type=int, default=None, help='worker processes of the local cluster (default: one a core)')
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """Fly a campaign (or resume it); exit code."""
+    try:
+        campaign = load_campaign(args.campaign)
+    except CampaignError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    n_runs = sum(v.samples for v in campaign.variants) * len(campaign.scenarios)
+    print(f'campaign {args.campaign}: {campaign.samples} samples ({campaign.sampler}, seed {campaign.seed}), '
+          f'{len(campaign.variants)} variants, {len(campaign.scenarios)} scenario(s): {n_runs} runs -> {args.out}',
+          flush=True)
+    try:
+        client, cluster = connect(args)
+    except (OSError, TimeoutError, ValueError) as exc:
+        print(f'error: cannot reach the Dask cluster: {exc}', file=sys.stderr)
+        return 2
+    try:
+        flown = run_campaign(campaign, args.out, client)
+    except KeyboardInterrupt:
+        print(f'\ninterrupted: the runs written so far are in {args.out / RUNS_DIR}; the same command resumes',
+              file=sys.stderr)
+        return 130
+    except CampaignError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    print(f'{flown} runs flown now; table: {args.out / TABLE}')
+    return 0
+
 
 #: subcommand -> (help, its arguments, its command)
 SUBCOMMANDS = {

@@ -27,7 +27,8 @@ from uav_payload_core.config import merge_node_overrides
 from uav_payload_core.contract import CONTROLLER_NODE, ESTIMATOR_NODE, SIM_NODE
 from uav_payload_core.scenarios import scenario_document
 
-from .campaign import CAMPAIGN_COPY, read_table, run_metrics
+from .campaign import CAMPAIGN_COPY, run_metrics
+from .campaign_table import read_table
 from .campaign_spec import Campaign, CampaignError, load_campaign
 from .closed_loop import run_closed_loop, write_run_bag
 
