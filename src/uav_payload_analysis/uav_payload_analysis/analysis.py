@@ -113,12 +113,33 @@ def analyse_topics(topics: dict, period_s: float = 0.01, suite=None) -> dict:
     for key in ('state', 'measurement', 'state_estimate', 'command', 'setpoint'):
         if key not in topics:
             out['missing_topics'].append(key)
+    missing = out['not_computed']
+    out['segments'] = _segments(topics, period_s, suite, out, missing)
+    out['moves'] = _moves(topics, suite, missing)
+    control = _control(topics.get('command'), suite, missing)
+    if control is not None:
+        out['control'] = control
+    estimation = _estimation(topics, suite, missing)
+    if estimation is not None:
+        out['estimation'] = estimation
+    diag = topics.get('diagnostics') or []
+    out['loop'] = _loop(topics, diag, period_s)
+    state = topics.get('state')
+    t0 = float(state.log_s[0]) if state is not None and len(state.log_s) else None
+    out['flight_modes'] = flight_modes(diag, t0)
+    out['touchdown'] = touchdown(diag, t0)
+    out['parameter_changes'] = [
+        {'log_s': c.log_s, 't_s': c.log_s - t0 if t0 is not None else None, 'node': c.node, 'name': c.name,
+         'value': c.value} for c in topics.get('parameter_changes') or []]
+    return out
+
+
+def _segments(topics: dict, period_s: float, suite, out: dict, missing: list) -> list[dict]:
+    """The setpoint segments (metrics.segment_metrics, plus each input's peak), from what the controller
+    accepted where the bag has it, else from the setpoint messages (and the params file's initial one)."""
     state: JointSeries | None = topics.get('state')
-    est: JointSeries | None = topics.get('state_estimate')
     cmd: CommandSeries | None = topics.get('command')
     sp: SetpointSeries | None = topics.get('setpoint')
-
-    out['segments'] = []
     sp_t, sp_yz = (sp.log_s, sp.yz) if sp is not None else (np.empty(0), np.empty((0, 2)))
     accepted: SetpointSeries | None = topics.get('accepted_setpoint')
     if accepted is not None and state is not None:
@@ -131,85 +152,101 @@ def analyse_topics(topics: dict, period_s: float = 0.01, suite=None) -> dict:
         sp_t = np.concatenate([[state.log_s[0]], sp_t])
         sp_yz = np.vstack([np.asarray(suite.controller['initial_setpoint'], dtype=float), sp_yz])
         out['initial_setpoint_from_params'] = True
-    if state is not None and len(sp_t):
-        t = state.log_s
-        start = (state.position[0, 0], state.position[0, 1])
-        for seg, _, row in metrics.segment_metrics(t, state.position[:, 0], state.position[:, 1],
-                                                   state.position[:, 2], sp_t, sp_yz, period_s, start):
-            if cmd is not None:
-                u, names = command_inputs(cmd)
-                cmask = (cmd.log_s >= seg.start_s) & (cmd.log_s < seg.end_s)
-                for k, name in enumerate(names):
-                    row[f'peak_{name}'] = float(np.abs(u[cmask, k]).max()) if cmask.any() else math.nan
-            out['segments'].append(row)
-    else:
-        out['not_computed'].append('segments (need state, and setpoint messages or the params file)')
+    if state is None or not len(sp_t):
+        missing.append('segments (need state, and setpoint messages or the params file)')
+        return []
+    rows = []
+    start = (state.position[0, 0], state.position[0, 1])
+    for seg, _, row in metrics.segment_metrics(state.log_s, state.position[:, 0], state.position[:, 1],
+                                               state.position[:, 2], sp_t, sp_yz, period_s, start):
+        if cmd is not None:
+            u, names = command_inputs(cmd)
+            cmask = (cmd.log_s >= seg.start_s) & (cmd.log_s < seg.end_s)
+            for k, name in enumerate(names):
+                row[f'peak_{name}'] = float(np.abs(u[cmask, k]).max()) if cmask.any() else math.nan
+        rows.append(row)
+    return rows
 
+
+def _moves(topics: dict, suite, missing: list) -> list[dict]:
+    """metrics.move_metrics of the recorded reference against the state."""
+    state: JointSeries | None = topics.get('state')
     reference: JointSeries | None = topics.get('reference')
-    out['moves'] = []
     if state is not None and reference is not None and suite is not None:
         common, i_s, i_r = np.intersect1d(np.round(state.stamp_s * 1e9).astype(np.int64),
                                           np.round(reference.stamp_s * 1e9).astype(np.int64), return_indices=True)
-        if len(common):
-            # times from the first state (a live bag's log time is the wall clock)
-            out['moves'] = metrics.move_metrics(state.log_s[i_s] - state.log_s[0], state_matrix(state)[i_s],
-                                                state_matrix(reference)[i_r], suite.sim['l'], suite.controller['l'])
-    elif reference is None:
-        out['not_computed'].append('moves (no reference topic: the bag predates references, or is not the suite\'s)')
+        if not len(common):
+            return []
+        # times from the first state (a live bag's log time is the wall clock)
+        return metrics.move_metrics(state.log_s[i_s] - state.log_s[0], state_matrix(state)[i_s],
+                                    state_matrix(reference)[i_r], suite.sim['l'], suite.controller['l'])
+    if reference is None:
+        missing.append('moves (no reference topic: the bag predates references, or is not the suite\'s)')
     else:
-        out['not_computed'].append('moves (need state and the parameters file for the link length)')
+        missing.append('moves (need state and the parameters file for the link length)')
+    return []
 
-    hover = controller_hover_force_n(suite)
-    if cmd is not None and len(cmd.stamp_s) > 1:
-        u, names = command_inputs(cmd, hover)
-        saturated = saturated_mask(cmd, suite.controller) if suite is not None else None
-        out['control'] = metrics.control_metrics(cmd.log_s, u, names, saturated)
-        f = lift_force(cmd)
-        out['control']['lift_force_n'] = out['control'].get('lift_force_n') or {
-            'peak': float(f.max()), 'max': float(f.max()), 'min': float(f.min()),
-            'rms': float(np.sqrt(np.mean(f**2))), 'total_variation': float(np.abs(np.diff(f)).sum())}
-        out['control']['inputs'] = list(names)
-        out['control']['frames'] = sorted(set(cmd.frame_id))
-        if saturated is None:
-            out['not_computed'].append('time saturated (no parameters file with the actuator limits)')
+
+def _control(cmd: CommandSeries | None, suite, missing: list) -> dict | None:
+    """metrics.control_metrics of the commands, with the lift force in either convention."""
+    if cmd is None or len(cmd.stamp_s) <= 1:
+        missing.append('control (needs command)')
+        return None
+    u, names = command_inputs(cmd, controller_hover_force_n(suite))
+    saturated = saturated_mask(cmd, suite.controller) if suite is not None else None
+    control = metrics.control_metrics(cmd.log_s, u, names, saturated)
+    f = lift_force(cmd)
+    control['lift_force_n'] = control.get('lift_force_n') or {
+        'peak': float(f.max()), 'max': float(f.max()), 'min': float(f.min()),
+        'rms': float(np.sqrt(np.mean(f**2))), 'total_variation': float(np.abs(np.diff(f)).sum())}
+    control['inputs'] = list(names)
+    control['frames'] = sorted(set(cmd.frame_id))
+    if saturated is None:
+        missing.append('time saturated (no parameters file with the actuator limits)')
+    return control
+
+
+def _estimation(topics: dict, suite, missing: list) -> dict | None:
+    """The estimate's RMS error against the state, and the filter's consistency (NEES/NIS by replay)."""
+    state: JointSeries | None = topics.get('state')
+    est: JointSeries | None = topics.get('state_estimate')
+    cmd: CommandSeries | None = topics.get('command')
+    if state is None or est is None:
+        missing.append('estimation (needs state and state_estimate)')
+        return None
+    common, i_s, i_e = np.intersect1d(np.round(state.stamp_s * 1e9).astype(np.int64),
+                                      np.round(est.stamp_s * 1e9).astype(np.int64), return_indices=True)
+    if not len(common):
+        missing.append('estimation (no common stamps of state and estimate)')
+        return None
+    err = state_matrix(est)[i_e] - state_matrix(state)[i_s]
+    rms = np.sqrt(np.mean(err**2, axis=0))
+    estimation = {'matched_samples': int(len(common)), 'rms_error': {n: float(v) for n, v in zip(STATE_NAMES, rms)},
+                  'units': dict(zip(STATE_NAMES, STATE_UNITS))}
+    meas = topics.get('measurement')
+    if suite is None or meas is None:
+        missing.append('filter consistency, NEES and NIS (need measurement and the parameters file)')
+        return estimation
+    estimation['consistency'] = _consistency(meas, est, state, suite.estimator)
+    replay = filter_consistency(state, meas, est, cmd, suite.estimator) if cmd is not None else None
+    if replay is not None:
+        estimation['nees_nis'] = replay
     else:
-        out['not_computed'].append('control (needs command)')
+        missing.append('NEES and NIS (need command and enough matching steps)')
+    return estimation
 
-    if state is not None and est is not None:
-        common, i_s, i_e = np.intersect1d(np.round(state.stamp_s * 1e9).astype(np.int64),
-                                          np.round(est.stamp_s * 1e9).astype(np.int64), return_indices=True)
-        if len(common):
-            err = state_matrix(est)[i_e] - state_matrix(state)[i_s]
-            rms = np.sqrt(np.mean(err**2, axis=0))
-            out['estimation'] = {'matched_samples': int(len(common)),
-                                 'rms_error': {n: float(v) for n, v in zip(STATE_NAMES, rms)},
-                                 'units': dict(zip(STATE_NAMES, STATE_UNITS))}
-            meas = topics.get('measurement')
-            if suite is not None and meas is not None:
-                out['estimation']['consistency'] = _consistency(meas, est, state, suite.estimator)
-                replay = filter_consistency(state, meas, est, cmd, suite.estimator) if cmd is not None else None
-                if replay is not None:
-                    out['estimation']['nees_nis'] = replay
-                else:
-                    out['not_computed'].append('NEES and NIS (need command and enough matching steps)')
-            else:
-                out['not_computed'].append('filter consistency, NEES and NIS (need measurement and the '
-                                           'parameters file)')
-        else:
-            out['not_computed'].append('estimation (no common stamps of state and estimate)')
-    else:
-        out['not_computed'].append('estimation (needs state and state_estimate)')
 
+def _loop(topics: dict, diag: list, period_s: float) -> dict:
+    """Rates, gaps and missed steps of the step topics, the latency, and each node's last diagnostics."""
     loop: dict = {'topics': {}}
     for key in ('state', 'measurement', 'state_estimate', 'command', 'applied_command'):
         series = topics.get(key)
         if series is not None:
             loop['topics'][key] = metrics.rate_metrics(series.log_s, period_s)
             loop['topics'][key]['missed_steps'] = metrics.missed_steps(series.stamp_s, period_s)
+    cmd = topics.get('command')
     if cmd is not None:
-        latency = cmd.log_s - cmd.stamp_s
-        loop['measurement_to_command_latency_ms'] = metrics.percentiles(1e3 * latency)
-    diag = topics.get('diagnostics') or []
+        loop['measurement_to_command_latency_ms'] = metrics.percentiles(1e3 * (cmd.log_s - cmd.stamp_s))
     latest: dict[str, dict] = {}
     worst: dict[str, int] = {}
     for rec in diag:
@@ -217,14 +254,7 @@ def analyse_topics(topics: dict, period_s: float = 0.01, suite=None) -> dict:
         worst[rec.name] = max(worst.get(rec.name, 0), rec.level)
     loop['diagnostics_last'] = latest
     loop['diagnostics_worst_level'] = worst
-    out['loop'] = loop
-    t0 = float(state.log_s[0]) if state is not None and len(state.log_s) else None
-    out['flight_modes'] = flight_modes(diag, t0)
-    out['touchdown'] = touchdown(diag, t0)
-    out['parameter_changes'] = [
-        {'log_s': c.log_s, 't_s': c.log_s - t0 if t0 is not None else None, 'node': c.node, 'name': c.name,
-         'value': c.value} for c in topics.get('parameter_changes') or []]
-    return out
+    return loop
 
 
 def touchdown(diagnostics: list, t0_s: float | None) -> dict | None:
