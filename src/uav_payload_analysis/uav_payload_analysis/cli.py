@@ -122,8 +122,7 @@ def _json_default(value):
     return str(value)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Command line entry point."""
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='uav_payload_analyze', description=__doc__.split('\n\n')[0],
                                      epilog='\n\n'.join(__doc__.split('\n\n')[1:]),
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -141,27 +140,50 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--fps', type=int, default=10, help='animation frames per second')
     parser.add_argument('--export', action='store_true', help='write each topic as CSV (and aligned.csv)')
     parser.add_argument('--parquet', action='store_true', help='also write Parquet (needs pyarrow)')
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line entry point."""
+    parser = _parser()
     args = parser.parse_args(argv)
     if args.out is None and args.view is None:
         parser.error('give --out (the analysis), --view (a view bag), or both')
     if args.view is not None:
-        if len(args.bags) != 1:
-            print('error: --view takes one bag', file=sys.stderr)
-            return 2
-        try:
-            view = write_view_of(args.bags[0], args.view)
-        except BagReadError as exc:
-            print(f'error: {exc}', file=sys.stderr)
-            return 2
-        print(f"view: {Path(view['path']).resolve()} ({view['messages']} messages, {view['generated']} of them /tf and "
-              f"markers)" + (f"; left out, unknown types: {', '.join(view['skipped_topics'])}" if view['skipped_topics']
-                             else ''))
-        if args.out is None:
-            return 0
+        code = _view(args)
+        if code or args.out is None:
+            return code
     labels = args.labels.split(',') if args.labels else [b.name or str(b) for b in args.bags]
     if len(labels) != len(args.bags) or len(set(labels)) != len(labels):
         print('error: --labels must name every bag once, uniquely', file=sys.stderr)
         return 2
+    results, runs, failed = _analyse_each(args, labels)
+    if not results:
+        return 2
+    if len(args.bags) > 1:
+        _compare(results, runs, args.out)
+    return 1 if failed else 0
+
+
+def _view(args: argparse.Namespace) -> int:
+    """--view: the view bag of the one bag given."""
+    if len(args.bags) != 1:
+        print('error: --view takes one bag', file=sys.stderr)
+        return 2
+    try:
+        view = write_view_of(args.bags[0], args.view)
+    except BagReadError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    print(f"view: {Path(view['path']).resolve()} ({view['messages']} messages, {view['generated']} of them /tf and "
+          f"markers)" + (f"; left out, unknown types: {', '.join(view['skipped_topics'])}" if view['skipped_topics']
+                         else ''))
+    return 0
+
+
+def _analyse_each(args: argparse.Namespace, labels: list[str]) -> tuple[dict, list, list]:
+    """Analyse every bag into --out (or --out/<label> with several): (results by label, (label, topics)
+    of each, labels that failed)."""
     single = len(args.bags) == 1
     results, runs, failed = {}, [], []
     for bag, label in zip(args.bags, labels):
@@ -183,27 +205,27 @@ def main(argv: list[str] | None = None) -> int:
         for note in result.get('not_computed', []):
             print(f'not computed: {note}')
         print(f"report: {Path(result['report'][1]).resolve()}")
-    if not results:
-        return 2
-    if not single:
-        from . import figures
+    return results, runs, failed
 
-        table = {name: {label: fn(r) for label, r in results.items()} for name, fn in COMPARISON_ROWS}
-        (args.out / 'metrics.json').write_text(json.dumps({'runs': {k: str(args.out / k / 'metrics.json')
-                                                                    for k in results}, 'comparison': table},
-                                                          indent=2, default=_json_default))
-        report = Report('uav-payload comparison: ' + ', '.join(results))
-        report.table(['metric'] + list(results), [[name] + [table[name][k] for k in results] for name in table])
-        for path in figures.comparison_figure(runs, args.out):
-            report.image(path, 'y, z, payload angle and lift force of each run')
-        md, page = report.write(args.out)
-        width = max(len(n) for n in table) + 2
-        print('== comparison')
-        print(' ' * width + ''.join(f'{k:>16}' for k in results))
-        for name, row in table.items():
-            print(f'{name:<{width}}' + ''.join(f'{_cell(row[k]):>16}' for k in results))
-        print(f'report: {page}')
-    return 1 if failed else 0
+
+def _compare(results: dict, runs: list, out: Path) -> None:
+    """The comparison of several bags: metrics.json, a report with a table and the figure, the table printed."""
+    from . import figures
+
+    table = {name: {label: fn(r) for label, r in results.items()} for name, fn in COMPARISON_ROWS}
+    (out / 'metrics.json').write_text(json.dumps({'runs': {k: str(out / k / 'metrics.json') for k in results},
+                                                  'comparison': table}, indent=2, default=_json_default))
+    report = Report('uav-payload comparison: ' + ', '.join(results))
+    report.table(['metric'] + list(results), [[name] + [table[name][k] for k in results] for name in table])
+    for path in figures.comparison_figure(runs, out):
+        report.image(path, 'y, z, payload angle and lift force of each run')
+    md, page = report.write(out)
+    width = max(len(n) for n in table) + 2
+    print('== comparison')
+    print(' ' * width + ''.join(f'{k:>16}' for k in results))
+    for name, row in table.items():
+        print(f'{name:<{width}}' + ''.join(f'{_cell(row[k]):>16}' for k in results))
+    print(f'report: {page}')
 
 
 def _cell(value) -> str:
