@@ -376,6 +376,7 @@ def run_nodes(node_factories: list[Callable[[], Node]], args: list[str] | None =
     # node that does not stop), and by itself if cleanup after Ctrl-C takes over SHUTDOWN_REPORT_S.
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     nodes: list[Node] = []
+    executor = None
     try:
         for factory in node_factories:
             nodes.append(factory())
@@ -396,6 +397,11 @@ def run_nodes(node_factories: list[Callable[[], Node]], args: list[str] | None =
             shutdown_hook = getattr(node, 'shutdown', None)
             if shutdown_hook is not None:
                 shutdown_hook()
+        if executor is not None:
+            # the executor lets go of the nodes' entities before they are destroyed (rclpy's own order);
+            # destroying them under the EventsExecutor hung an estimator's exit once in about 100 stops
+            executor.shutdown(timeout_sec=SHUTDOWN_REPORT_S / 2)
+        for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
         faulthandler.cancel_dump_traceback_later()
