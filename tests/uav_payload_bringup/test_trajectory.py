@@ -6,8 +6,9 @@ from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from uav_payload_core.bagread import read_suite_topics
-from uav_payload_core.contract import TRAJECTORY
+from uav_payload_core.bag import TYPESTORE
+from uav_payload_core.bagread import iter_messages, read_suite_topics
+from uav_payload_core.contract import ACCEPTED_TRAJECTORY, TRAJECTORY
 from uav_payload_core.scenarios import lemniscate
 
 from .test_suite import current_stamp, publish_setpoint, sim_time_reaches, wait_for_commands
@@ -123,7 +124,12 @@ def test_a_dense_trajectory_flies_live_without_a_gap_and_a_one_shot_setpoint_is_
     # flown: the payload within 2 cm RMS of the points, at their times from the trajectory's start
     accepted = topics['accepted_setpoint']
     x = state.states()
-    start = next(t for t in np.round(topics['reference'].stamp_s, 6) if t >= sent_s - 1e-6)
+    # from the step the controller started it at (accepted_trajectory), not from when the test sent it:
+    # a 64 kB message may take a few steps to arrive
+    (accepted_trajectory,) = [TYPESTORE.deserialize_cdr(raw.data, raw.msgtype) for raw in iter_messages(suite.bag_path)[1]
+                              if raw.topic.endswith(ACCEPTED_TRAJECTORY.name)]
+    start = accepted_trajectory.header.stamp.sec + 1e-9 * accepted_trajectory.header.stamp.nanosec
+    assert len(accepted_trajectory.points) == len(times) and start >= sent_s - 1e-6
     k = np.searchsorted(state.stamp_s, start + np.array(times) - 1e-6)
     payload = np.column_stack([x[k, 0] + 0.8 * np.sin(x[k, 4]), x[k, 2] - 0.8 * np.cos(x[k, 4])])
     rms = float(np.sqrt(np.mean(np.sum((payload - np.array(points)) ** 2, axis=1))))
