@@ -11,9 +11,8 @@ the dynamics admit, by the flat map (uav_payload_core.flatness; docs/flatness.md
 - A trajectory (times, points) becomes a degree-7 penalised spline on a fixed knot grid
   (trajectory_fit.py), continuous to the 6th derivative, starting with the current reference's
   derivatives 1..3, and coming to rest at the last point (2 s after it, longer for a path that ends
-  moving). Its
-  derivatives are those of the path seen through a low-pass at the filter's corner, whatever the
-  sampling (0.02 s or 2 s); refused, with the reason, if it misses a point by more than
+  moving). Its derivatives are those of the path seen through a low-pass at the filter's corner,
+  whatever the sampling (0.02 s or 2 s); refused, with the reason, if it misses a point by more than
   FIT_TOLERANCE_M, or if the path needs more than the limits or leaves the envelope.
 - mode 'step': the setpoint itself, at rest, with the equilibrium input: the paper's law.
 - target 'uav': the setpoint places the UAV (the payload goes to l below it; along the way the
@@ -21,7 +20,7 @@ the dynamics admit, by the flat map (uav_payload_core.flatness; docs/flatness.md
   payload itself.
 
 Everything is tabulated on the control step grid when it is set (a few ms; a trajectory of 1,000
-points about 10 ms, on a worker thread in the node), so a control step only looks the reference up.
+points about 9 ms, on a worker thread in the node), so a control step only looks the reference up.
 """
 
 from __future__ import annotations
