@@ -33,6 +33,8 @@ from .factory import controller_from_parameters, move_limits, reconfigure, refer
     setpoint_in_envelope
 from .reference import TrajectoryError, TrajectoryPlan
 
+#: s: the interpreter's switch interval while a trajectory is fitted on the worker thread
+FIT_SWITCH_INTERVAL_S = 0.001
 #: How the log names each law.
 LAW_NAMES = {'hinf': 'H-infinity controller', 'lqr': 'LQR controller (fixed hover gain)',
              'nmpc': 'NMPC controller (CasADi, IPOPT)'}
@@ -70,8 +72,9 @@ class ControllerNode(SuiteNode):
         # a trajectory is fitted off the loop's thread (8-15 ms here), the running reference kept meanwhile;
         # under simulated time in line, so that a lockstep run does not depend on the thread's timing
         self.fitter = ThreadPoolExecutor(max_workers=1, thread_name_prefix='trajectory_fit')
-        # the loop takes the interpreter back from the fitting thread within 1 ms, not the default 5
-        sys.setswitchinterval(0.001)
+        # while a fit runs, the loop takes the interpreter back from the fitting thread within 1 ms, not
+        # the default 5; the rest of the time the loop does not pay for the more frequent switches
+        self.default_switch_interval_s = sys.getswitchinterval()
         self.fit_inline = bool(self.get_parameter('use_sim_time').value)
         self.pending_fit: tuple[int, Future] | None = None
         self.reference_generation = 0  # a setpoint or a newer trajectory makes a pending fit obsolete
@@ -160,6 +163,7 @@ class ControllerNode(SuiteNode):
             except (MessageError, TrajectoryError, ValueError) as exc:
                 future.set_exception(exc)
         else:
+            sys.setswitchinterval(FIT_SWITCH_INTERVAL_S)
             future = self.fitter.submit(fit)
         self.pending_fit = (self.reference_generation, future)
         self._install_fitted()
@@ -171,6 +175,7 @@ class ControllerNode(SuiteNode):
             return
         generation, future = self.pending_fit
         self.pending_fit = None
+        sys.setswitchinterval(self.default_switch_interval_s)
         if generation != self.reference_generation:
             return
         try:
