@@ -9,6 +9,7 @@ installable here; these are the same rclpy calls). Used by make bench (20 of the
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -92,7 +93,7 @@ def _recorder(seconds: float) -> int:
                                  '-p', f'bag_directory:={tmp}', '-p', 'bag_name:=second'],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         time.sleep(seconds)
-        proc.send_signal(subprocess.signal.SIGINT)
+        proc.send_signal(signal.SIGINT)
         code = proc.wait(timeout=30)
         ok = code == 0 and (Path(tmp) / 'second' / 'metadata.yaml').exists()
         print(f'recorder {"ok" if ok else "FAILED"} exit {code}', flush=True)
