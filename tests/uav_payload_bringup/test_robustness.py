@@ -90,9 +90,25 @@ def test_bad_messages_on_every_topic_are_dropped_and_counted(ros_node, start_sui
         return True
 
     assert ros_node.spin_until(all_matched, 20.0)
-    # paced: the subscribers keep the last 10 messages, and the suite's own 100 Hz traffic shares them
-    for _ in range(3):
-        for msg in BAD_JOINT_STATES:
+    # per round, what each node must reject: the estimator every bad measurement and applied input, and
+    # at most the bad commands as well (it also reads the command topic, whose match is not awaited);
+    # the controller every bad estimate and setpoint; the sim every bad command
+    per_round = {'estimator_node': 8 + 4, 'controller_node': 8 + 3, 'sim_node': 4}
+    most_per_round = dict(per_round, estimator_node=8 + 4 + 4)
+
+    def rejected_counts():
+        return {name.split(': ')[-1]: int(v.get('rejected_messages', 0)) for name, v in diagnostics.items()}
+
+    def all_counted():
+        r = rejected_counts()
+        return all(r.get(node, 0) >= 3 * n for node, n in per_round.items())
+
+    # estimates and measurements are best effort, so a sample can be lost on the way (1 in 33 was, once
+    # in 16 runs): a round is sent again until three rounds' worth have arrived, and no node may count
+    # more than it was sent, so none of the suite's own traffic is rejected
+    rounds = 0
+    while rounds < 3 or (rounds < 6 and not ros_node.spin_until(all_counted, 2.5)):
+        for msg in BAD_JOINT_STATES:  # paced: the suite's own 100 Hz traffic shares the readers' queues
             pubs[MEASUREMENT.name].publish(msg)
             pubs[ESTIMATE.name].publish(msg)
             ros_node.spin_for(0.01)
@@ -104,13 +120,7 @@ def test_bad_messages_on_every_topic_are_dropped_and_counted(ros_node, start_sui
             pubs[SETPOINT.name].publish(msg)
             ros_node.spin_for(0.01)
         ros_node.spin_for(0.3)
-    def rejected_counts():
-        return {name.split(': ')[-1]: int(v.get('rejected_messages', 0)) for name, v in diagnostics.items()}
-
-    def all_counted():
-        r = rejected_counts()
-        return r.get('estimator_node', 0) >= 30 and r.get('controller_node', 0) >= 33 and r.get('sim_node', 0) >= 12
-
+        rounds += 1
     ros_node.spin_until(all_counted, 10.0)  # diagnostics come at 1 Hz
     assert not suite.dead(), suite.dead()
     # our own bad commands come back on the topic: judge the controller's only (frame uav_body, finite f)
@@ -119,10 +129,9 @@ def test_bad_messages_on_every_topic_are_dropped_and_counted(ros_node, start_sui
     assert len(ours) > 100
     for c in ours:
         assert 3.0 <= c.wrench.force.z <= 30.0 and abs(c.wrench.torque.x) <= 2.0
-    rejected = {name.split(': ')[-1]: int(v.get('rejected_messages', 0)) for name, v in diagnostics.items()}
-    assert rejected['estimator_node'] >= 3 * 7 + 3 * 3  # bad measurements (all but the velocity one) + applied inputs
-    assert rejected['controller_node'] >= 3 * 8 + 3 * 3  # every bad estimate and setpoint
-    assert rejected['sim_node'] >= 3 * 4
+    rejected = rejected_counts()
+    for node, n in per_round.items():
+        assert 3 * n <= rejected[node] <= rounds * most_per_round[node], (node, rejected[node], rounds)
     # the controller still holds the last valid setpoint, and the loop gets there
     assert diagnostics['uav_payload: controller_node']['setpoint_y_m'] == '0.4'
     latest = {}
