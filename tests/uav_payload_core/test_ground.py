@@ -29,16 +29,21 @@ def test_the_hanging_payload_touches_first_with_its_own_vertical_speed(params):
     assert ground.contact(state(-0.01, zdot=-0.2, theta=math.pi), params, 0.0).body == UAV
 
 
-def test_batch_contact_agrees_with_the_single_one(params):
+def test_many_states_at_once_are_judged_by_their_lowest_point(params):
     rng = np.random.default_rng(3)
     ground = Ground(0.2, 1.0)
     xs = [state(z, zd, th, thd) for z, zd, th, thd in rng.uniform([-0.5, -3, -3.5, -3], [2.0, 3, 3.5, 3], (200, 4))]
-    touched, speed, payload_lower = ground.below(np.array(xs).T, np.full(len(xs), params.l))
-    for k, x in enumerate(xs):
-        hit = ground.contact(x, params, 0.0)
-        assert touched[k] == (hit is not None)
+    hits = ground.touchdowns(np.array(xs).T, np.full(len(xs), params.l), 1.5)
+    assert 20 < sum(h is not None for h in hits) < 180
+    for x, hit in zip(xs, hits):
+        payload_z = x[Z] - params.l * math.cos(x[THETA])
+        assert (hit is not None) == (min(x[Z], payload_z) <= 0.2)
         if hit is not None:
-            assert speed[k] == pytest.approx(hit.speed_m_s) and payload_lower[k] == (hit.body == PAYLOAD)
+            # the lowest body's downward speed, from its height's time derivative
+            rate = x[ZDOT] + params.l * math.sin(x[THETA]) * x[THETADOT] if hit.body == PAYLOAD else x[ZDOT]
+            assert hit.body == (PAYLOAD if payload_z <= x[Z] else UAV) and hit.t_s == 1.5
+            assert hit.speed_m_s == pytest.approx(max(0.0, -rate)) and hit.crashed == (hit.speed_m_s > 1.0)
+        assert ground.contact(x, params, 1.5) == hit
 
 
 def test_a_free_fall_crashes_at_the_speed_energy_says(params):

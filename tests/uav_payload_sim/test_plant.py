@@ -6,7 +6,7 @@ import pytest
 from uav_payload_core.commands import CommandError, input_from_wrench, wrench_from_input
 from uav_payload_core.layout import PHYSICAL, VIRTUAL, YDOT, ZDOT
 from uav_payload_core.model import equilibrium_input
-from uav_payload_sim.plant import Disturbance, Plant
+from uav_payload_sim.plant import Disturbance, Disturbances, Plant
 
 HOVER = [0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 
@@ -60,10 +60,12 @@ def test_constant_wind_accelerates_the_centre_of_mass(params):
 
 def test_gust_and_force_noise(params):
     d = Disturbance(gust_amplitude_n=(1.0, 0.0), gust_period_s=4.0, force_noise_std_n=(0.0, 0.5))
-    rng = np.random.default_rng(1)
-    assert d.force(1.0, rng)[0] == pytest.approx(1.0)
-    dz = np.array([d.force(0.0, rng)[1] for _ in range(5000)])
-    assert dz.std() == pytest.approx(0.5, rel=0.05)
+    assert d.forced and not Disturbance(gust_amplitude_n=(1.0, 0.0)).forced
+    np.testing.assert_allclose(Disturbances([d]).force(1.0, np.zeros((1, 2))), [[1.0, 0.0]], atol=1e-15)
+    # 5000 runs of it: the force noise is the std times each run's unit draws, on z only
+    noise = np.random.default_rng(1).standard_normal((5000, 2))
+    force = Disturbances([d] * 5000).force(0.0, noise)
+    assert np.all(force[:, 0] == 0.0) and force[:, 1].std() == pytest.approx(0.5, rel=0.05)
 
 
 @pytest.mark.parametrize('inputs, u', [(PHYSICAL, [13.0, 0.1]), (VIRTUAL, [0.5, -0.2, 0.1])])

@@ -17,6 +17,7 @@ import numpy as np
 from .checks import positive_scalar
 from .layout import THETA, THETADOT, VELOCITY_INDEX, Z, ZDOT
 from .model import Params
+from .ops import ARRAY, SCALAR, Ops
 
 UAV = 'uav'
 PAYLOAD = 'payload'
@@ -50,34 +51,37 @@ class Ground:
             raise ValueError(msg)
         object.__setattr__(self, 'crash_speed_m_s', positive_scalar('Ground.crash_speed_m_s', self.crash_speed_m_s))
 
+    def lowest(self, z, zdot, theta, thetadot, l, ops: Ops):
+        """(touched, downward speed m/s, the payload is the lowest point) of the UAV at height z (m) with
+        vertical speed zdot and the link at theta, thetadot, length l: floats (ops SCALAR) or (R,) arrays
+        (ops ARRAY)."""
+        payload_z = z - l * ops.cos(theta)
+        payload_lower = payload_z <= z
+        height = ops.where(payload_lower, payload_z, z)
+        rate = ops.where(payload_lower, zdot + l * ops.sin(theta) * thetadot, zdot)
+        return height <= self.height_m, ops.maximum(0.0, -rate), payload_lower
+
+    def _touchdown(self, t_s: float, payload_lower, speed) -> Touchdown:
+        return Touchdown(t_s, PAYLOAD if payload_lower else UAV, float(speed), bool(speed > self.crash_speed_m_s))
+
+    def touchdowns(self, x, l, t_s: float) -> list[Touchdown | None]:
+        """The touch-down of each of R states x (8, R) with link lengths l (R,) (m) at time t_s, or None
+        where the lowest point is above the ground."""
+        x = np.asarray(x, dtype=float)
+        touched, speed, payload_lower = self.lowest(x[Z], x[ZDOT], x[THETA], x[THETADOT], np.asarray(l, dtype=float),
+                                                    ARRAY)
+        return [self._touchdown(t_s, payload_lower[r], speed[r]) if touched[r] else None for r in range(x.shape[1])]
+
     def contact(self, x, params: Params, t_s: float) -> Touchdown | None:
-        """The touch-down of state x (8,) at time t_s, or None while the lowest point is above the ground."""
-        c = math.cos(x[THETA])
-        payload_z = x[Z] - params.l * c
-        if payload_z <= x[Z]:
-            body, height, rate = PAYLOAD, payload_z, x[ZDOT] + params.l * math.sin(x[THETA]) * x[THETADOT]
-        else:
-            body, height, rate = UAV, x[Z], x[ZDOT]
-        if height > self.height_m:
-            return None
-        speed = max(0.0, -rate)
-        return Touchdown(t_s, body, speed, speed > self.crash_speed_m_s)
+        """The touch-down of one state x (8 floats) at time t_s, or None while the lowest point is above
+        the ground: touchdowns for one run, on floats."""
+        touched, speed, payload_lower = self.lowest(x[Z], x[ZDOT], x[THETA], x[THETADOT], params.l, SCALAR)
+        return self._touchdown(t_s, payload_lower, speed) if touched else None
 
-    def rest(self, x, params: Params) -> list[float]:
-        """x (8,) at rest on the ground: velocities zero, lifted so that the lowest point is on it."""
-        lowest = min(x[Z], x[Z] - params.l * math.cos(x[THETA]))
-        rested = [float(v) for v in x]
-        rested[Z] += self.height_m - lowest
-        for i in VELOCITY_INDEX:
-            rested[i] = 0.0
+    def rest(self, x, l: float) -> np.ndarray:
+        """x (8,) at rest on the ground: velocities zero, lifted so that the lowest point (link length
+        l m) is on it."""
+        rested = np.array(x, dtype=float)
+        rested[Z] += self.height_m - min(rested[Z], rested[Z] - l * math.cos(rested[THETA]))
+        rested[list(VELOCITY_INDEX)] = 0.0
         return rested
-
-    def below(self, x: np.ndarray, l: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Batch contact test: x (8, R), link lengths l (R,) -> (touched (R,) bool, downward speed (R,) m/s,
-        the payload is the lowest point (R,) bool)."""
-        c = np.cos(x[THETA])
-        payload_z = x[Z] - l * c
-        payload_lower = payload_z <= x[Z]
-        height = np.where(payload_lower, payload_z, x[Z])
-        rate = np.where(payload_lower, x[ZDOT] + l * np.sin(x[THETA]) * x[THETADOT], x[ZDOT])
-        return height <= self.height_m, np.maximum(0.0, -rate), payload_lower

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from uav_payload_core.checks import as_vector
-from uav_payload_core.ground import PAYLOAD, UAV, Ground, Touchdown
+from uav_payload_core.ground import Ground, Touchdown
 from uav_payload_core.layout import MEASURED_INDEX, N_MEASUREMENTS, N_STATES, n_inputs
 from uav_payload_core.model import BatchParams, Params, check_inputs, rk4_batch, rk4_unchecked
 
@@ -26,22 +26,242 @@ class Disturbance:
     force_noise_std_n: tuple[float, float] = (0.0, 0.0)
     payload_drag_n_s2_m2: float = 0.0
 
-    def force(self, t: float, rng: np.random.Generator) -> tuple[float, float]:
-        """(dy, dz) in N at time t (s)."""
-        phase = math.sin(2.0 * math.pi * t / self.gust_period_s)
-        dy = self.wind_force_n[0] + self.gust_amplitude_n[0] * phase
-        dz = self.wind_force_n[1] + self.gust_amplitude_n[1] * phase
-        if self.force_noise_std_n[0] > 0.0 or self.force_noise_std_n[1] > 0.0:
-            noise = rng.standard_normal(2)
-            dy += self.force_noise_std_n[0] * noise[0]
-            dz += self.force_noise_std_n[1] * noise[1]
-        return dy, dz
+    @property
+    def forced(self) -> bool:
+        """True if the force has a random part (two more normal draws a step)."""
+        return self.force_noise_std_n[0] > 0.0 or self.force_noise_std_n[1] > 0.0
 
 
-class Plant:
-    """The true system. rng: the generator for disturbance and sensor noise (seeded by the caller).
-    ground: the plane it touches down on (None: no ground); after a touch-down (self.touchdown) the
-    plant stays at rest where it touched."""
+def uav_force(t: float, wind, gust, period_s, noise_std, noise, sin) -> tuple:
+    """(dy, dz) (N) on the UAV at time t (s): wind + gust sin(2 pi t / period_s) + noise_std noise, each of
+    wind, gust, noise_std and the unit normal draws noise a (y, z) pair of floats (sin: math.sin) or of (R,)
+    arrays (np.sin), period_s a float or (R,)."""
+    phase = sin(2.0 * math.pi * t / period_s)
+    return tuple(wind[i] + gust[i] * phase + noise_std[i] * noise[i] for i in range(2))
+
+
+def _load_due(t: float, mass_step_time_s, mass_step_kg):
+    """The runs whose payload mass step is due at time t (s): floats or (R,) arrays."""
+    return (mass_step_kg > 0.0) & (t >= mass_step_time_s - 1e-9)
+
+
+class Disturbances:
+    """The Disturbance of each of R runs as columns, and the one definition of their force."""
+
+    def __init__(self, disturbances: list[Disturbance]) -> None:
+        self.each = list(disturbances)
+        self.wind = np.array([d.wind_force_n for d in disturbances], dtype=float).reshape(-1, 2)
+        self.gust = np.array([d.gust_amplitude_n for d in disturbances], dtype=float).reshape(-1, 2)
+        self.period_s = np.array([d.gust_period_s for d in disturbances], dtype=float)
+        self.noise_std = np.array([d.force_noise_std_n for d in disturbances], dtype=float).reshape(-1, 2)
+        self.drag = np.array([d.payload_drag_n_s2_m2 for d in disturbances], dtype=float)
+
+    def force(self, t: float, noise: np.ndarray) -> np.ndarray:
+        """(dy, dz) in N of every run (R, 2) at time t (s), from its unit normal draws noise (R, 2)."""
+        return np.column_stack(uav_force(t, self.wind.T, self.gust.T, self.period_s, self.noise_std.T, noise.T, np.sin))
+
+    def keep(self, index: np.ndarray) -> Disturbances:
+        return Disturbances([self.each[i] for i in index])
+
+
+#: steps of noise drawn at a time, per run
+NOISE_CHUNK_STEPS = 128
+
+
+class _Noise:
+    """Each run's unit normal draws for step k: its sensors' (4), then, if its force is random, the
+    force's (2), in that order from its own generator. Drawn NOISE_CHUNK_STEPS steps at a time, which
+    gives the same numbers as drawing them step by step."""
+
+    def __init__(self, rngs: list[np.random.Generator], forced: np.ndarray, k0: int) -> None:
+        self.rngs = list(rngs)
+        self.forced = np.array(forced, dtype=bool)
+        self._start = k0  # the step of the chunk's first row
+        self._chunk = self._draw()
+
+    def _draw(self) -> np.ndarray:
+        chunk = np.zeros((NOISE_CHUNK_STEPS, len(self.rngs), N_MEASUREMENTS + 2))
+        for r, (rng, forced) in enumerate(zip(self.rngs, self.forced)):
+            width = N_MEASUREMENTS + (2 if forced else 0)
+            chunk[:, r, :width] = rng.standard_normal((NOISE_CHUNK_STEPS, width))
+        return chunk
+
+    def row(self, k: int) -> np.ndarray:
+        """(R, 6): step k's sensor and force draws (steps are asked for in order)."""
+        while k >= self._start + NOISE_CHUNK_STEPS:
+            self._start += NOISE_CHUNK_STEPS
+            self._chunk = self._draw()
+        return self._chunk[k - self._start]
+
+    def keep(self, index: np.ndarray) -> None:
+        self.rngs = [self.rngs[i] for i in index]
+        self.forced, self._chunk = self.forced[index], self._chunk[:, index]
+
+
+class BatchPlant:
+    """The true system, for R runs side by side (a campaign batch) or one (Plant). Each run has its
+    own parameters, initial state, sensors, disturbance and noise generator.
+
+    params: BatchParams (R,); x0 (R, 8); rngs: R generators for the disturbance and sensor noise (seeded
+    by the caller); sensor_noise_std, sensor_bias (R, 4); disturbances: R Disturbance; mass_step_time_s,
+    mass_step_kg (R,): the payload mass becomes mass_step_kg (kg) at that time (s), 0 kg: never;
+    ground: the plane the runs touch down on (None: no ground). A run that touches down stays at rest
+    where it touched (touchdown_of); time goes on.
+    """
+
+    def __init__(self, params: BatchParams, *, inputs: str, x0, Ts: float, rngs: list[np.random.Generator],
+                 substeps: int = 1, sensor_noise_std=None, sensor_bias=None, disturbances=None,
+                 mass_step_time_s=None, mass_step_kg=None, ground: Ground | None = None) -> None:
+        """ValueError if a run's x0 is on or below the ground."""
+        self.inputs = check_inputs(inputs)
+        x0 = np.array(x0, dtype=float)
+        if x0.ndim != 2 or x0.shape[1] != N_STATES or not np.isfinite(x0).all():
+            msg = f'x0 must be finite with shape (runs, {N_STATES}), got shape {x0.shape}'
+            raise ValueError(msg)
+        runs = len(x0)
+        if len(rngs) != runs:
+            msg = f'one generator per run: {len(rngs)} for {runs} runs'
+            raise ValueError(msg)
+
+        def per_run(name, value, width, default=0.0):
+            value = np.full((runs, width), default) if value is None else np.array(value, dtype=float)
+            return value.reshape(runs, width) if width > 1 else value.reshape(runs)
+
+        self._params = params
+        self._x = x0.T.copy()  # (8, R): the model's batch layout
+        self.Ts, self.substeps = Ts, substeps
+        self.sensor_noise_std = per_run('sensor_noise_std', sensor_noise_std, N_MEASUREMENTS)
+        self.sensor_bias = per_run('sensor_bias', sensor_bias, N_MEASUREMENTS)
+        self.mass_step_time_s = per_run('mass_step_time_s', mass_step_time_s, 1)
+        self.mass_step_kg = per_run('mass_step_kg', mass_step_kg, 1)
+        self.ground = ground
+        self.k = 0
+        self._disturbances = Disturbances(disturbances if disturbances is not None else [Disturbance()] * runs)
+        self._noise = _Noise(rngs, [d.forced for d in self._disturbances.each], 0)
+        self._touchdowns: list[Touchdown | None] = [None] * runs
+        if ground is not None and self._contacts().any():
+            msg = f'the initial state has the vehicle on or below the ground (height {ground.height_m:g} m)'
+            raise ValueError(msg)
+
+    @classmethod
+    def from_parameters(cls, values: list[dict[str, Any]], x0) -> BatchPlant:
+        """R runs from each one's validated shared + sim values (the same inputs, Ts, substeps and ground)."""
+        first = values[0]
+        for key in ('inputs', 'Ts', 'integration_substeps', 'g', 'ground_height_m', 'crash_speed_m_s'):
+            if any(v[key] != first[key] for v in values):
+                msg = f'every run of a batch needs the same {key}'
+                raise ValueError(msg)
+        return cls(
+            BatchParams(*(np.array([v[key] for v in values], dtype=float) for key in ('M', 'm', 'l', 'J')), first['g']),
+            inputs=first['inputs'], x0=x0, Ts=first['Ts'], substeps=first['integration_substeps'],
+            rngs=[np.random.default_rng(v['seed']) for v in values],
+            sensor_noise_std=[v['sensor_noise_std'] for v in values], sensor_bias=[v['sensor_bias'] for v in values],
+            disturbances=[disturbance_from_parameters(v) for v in values],
+            mass_step_time_s=[v['payload_mass_step_time_s'] for v in values],
+            mass_step_kg=[v['payload_mass_step_kg'] for v in values], ground=ground_from_parameters(first))
+
+    @property
+    def x(self) -> np.ndarray:
+        """True states (8, R)."""
+        return self._x
+
+    @property
+    def params(self) -> BatchParams:
+        """Each run's physical parameters now (the payload mass changes with a mass step)."""
+        return self._params
+
+    @property
+    def t(self) -> float:
+        """Simulated time of the current states (s)."""
+        return self.k * self.Ts
+
+    @property
+    def disturbances(self) -> list[Disturbance]:
+        return self._disturbances.each
+
+    def set_disturbances(self, disturbances: list[Disturbance]) -> None:
+        """New disturbances from this step on. A run whose force noise is switched on or off draws
+        its noise from its generator's next numbers."""
+        self._disturbances = Disturbances(disturbances)
+        forced = np.array([d.forced for d in disturbances])
+        if (forced != self._noise.forced).any():
+            self._noise = _Noise(self._noise.rngs, forced, self.k)
+
+    def keep(self, index: np.ndarray) -> None:
+        """Go on with these runs only (indices into the current runs)."""
+        for name in ('sensor_noise_std', 'sensor_bias', 'mass_step_time_s', 'mass_step_kg'):
+            setattr(self, name, getattr(self, name)[index])
+        self._params = BatchParams(self._params.M[index], self._params.m[index], self._params.l[index],
+                                  self._params.J[index], self._params.g)
+        self._x = self._x[:, index]
+        self._disturbances = self._disturbances.keep(index)
+        self._noise.keep(index)
+        self._touchdowns = [self._touchdowns[i] for i in index]
+
+    @property
+    def states(self) -> np.ndarray:
+        """True states (R, 8), a copy."""
+        return self._x.T.copy()
+
+    @property
+    def hover_forces_n(self) -> np.ndarray:
+        """Each run's hover force (M + m) g now (R,), N."""
+        return self._params.hover_force_n
+
+    def measure_runs(self) -> np.ndarray:
+        """Noisy y, z, theta, phi (m, m, rad, rad) of every run (R, 4) at the current step. The noise
+        is the step's own: asked again in the same step (a lockstep re-send) it gives the same reading."""
+        clean = self._x[list(MEASURED_INDEX)].T
+        return clean + self.sensor_bias + self.sensor_noise_std * self._noise.row(self.k)[:, :N_MEASUREMENTS]
+
+    def advance_runs(self, u) -> np.ndarray:
+        """Hold u (R, m) for one sampling period; returns the runs whose state became non-finite (R,) bool.
+        Runs on the ground stay where they are."""
+        t = self.t
+        stepped = _load_due(t, self.mass_step_time_s, self.mass_step_kg)
+        if stepped.any():
+            self._params = self._params._replace(m=np.where(stepped, self.mass_step_kg, self._params.m))  # picked up
+            self.mass_step_kg = np.where(stepped, 0.0, self.mass_step_kg)
+        force = self._disturbances.force(t, self._noise.row(self.k)[:, N_MEASUREMENTS:])
+        x = self._integrate(np.asarray(u, dtype=float), force)
+        self.k += 1
+        grounded = np.array([td is not None for td in self._touchdowns])
+        self._x = np.where(grounded, self._x, x)
+        if self.ground is not None:
+            self._settle()
+        return ~np.isfinite(self._x).all(axis=0)
+
+    measure = measure_runs
+    advance = advance_runs
+
+    def _integrate(self, u: np.ndarray, force: np.ndarray) -> np.ndarray:
+        """x (8, R) after Ts with u (R, m) and the UAV force (R, 2) held."""
+        return rk4_batch(self._x, u.T, self._params, self.Ts, self.inputs, self.substeps, force[:, 0], force[:, 1],
+                         self._disturbances.drag)
+
+    def _contacts(self) -> np.ndarray:
+        return np.array([td is not None for td in self.ground.touchdowns(self._x, self._params.l, self.t)])
+
+    def _settle(self) -> None:
+        """Record each new touch-down, and put its run at rest on the ground."""
+        for r, touchdown in enumerate(self.ground.touchdowns(self._x, self._params.l, self.t)):
+            if touchdown is not None and self._touchdowns[r] is None:
+                self._touchdowns[r] = touchdown
+                self._x[:, r] = self.ground.rest(self._x[:, r], float(self._params.l[r]))
+
+    def touchdown_of(self, r: int) -> Touchdown | None:
+        """Run r's touch-down, or None while it is in the air."""
+        return self._touchdowns[r]
+
+    def touchdowns(self) -> np.ndarray:
+        """Per run (R,): '' while above the ground, else what the touch-down was (Touchdown.describe)."""
+        return np.array(['' if td is None else td.describe() for td in self._touchdowns], dtype=object)
+
+
+class Plant(BatchPlant):
+    """One run of BatchPlant, with the single run's interface: x a list (8), measure() (4,), advance(u)
+    with u (2,) physical or (3,) virtual. Its step is rk4_unchecked, the model's equations on floats:
+    the same definition as the batch's rk4_batch specialised to one run."""
 
     def __init__(
         self,
@@ -59,65 +279,88 @@ class Plant:
         ground: Ground | None = None,
     ) -> None:
         """mass_step: (time s, new payload mass kg), or None. ValueError if x0 is on or below the ground."""
-        self.params = params
-        self.inputs = check_inputs(inputs)
-        self.x = as_vector('x0', x0, N_STATES).tolist()
-        self.Ts = Ts
-        self.substeps = substeps
-        self.rng = rng
-        self.sensor_noise_std = as_vector('sensor_noise_std', sensor_noise_std, len(MEASURED_INDEX))
-        self.disturbance = disturbance if disturbance is not None else Disturbance()
-        self.sensor_bias = as_vector('sensor_bias', sensor_bias, len(MEASURED_INDEX))
-        self.mass_step = mass_step
-        self.ground = ground
-        self.touchdown: Touchdown | None = None
-        self.k = 0
-        self._reading: tuple[int, np.ndarray] | None = None  # (step, measurement) of the last measure()
-        if ground is not None and ground.contact(self.x, params, 0.0) is not None:
-            msg = f'the initial state has the vehicle on or below the ground (height {ground.height_m:g} m)'
-            raise ValueError(msg)
+        self._single = params
+        self._load_pending = mass_step is not None
+        super().__init__(
+            BatchParams(*(np.array([getattr(params, key)]) for key in ('M', 'm', 'l', 'J')), params.g),
+            inputs=inputs, x0=[as_vector('x0', x0, N_STATES)], Ts=Ts, rngs=[rng], substeps=substeps,
+            sensor_noise_std=[as_vector('sensor_noise_std', sensor_noise_std, N_MEASUREMENTS)],
+            sensor_bias=[as_vector('sensor_bias', sensor_bias, N_MEASUREMENTS)],
+            disturbances=[disturbance if disturbance is not None else Disturbance()],
+            mass_step_time_s=[mass_step[0] if mass_step else 0.0], mass_step_kg=[mass_step[1] if mass_step else 0.0],
+            ground=ground)
 
     @property
-    def t(self) -> float:
-        """Simulated time of the current state (s)."""
-        return self.k * self.Ts
+    def params(self) -> Params:
+        """The plant's physical parameters now (the payload mass changes with a mass step)."""
+        return self._single
 
     @property
     def state(self) -> np.ndarray:
         """True state (8,)."""
-        return np.array(self.x)
+        return self._x[:, 0].copy()
+
+    @property
+    def x(self) -> list[float]:
+        """True state (8 floats)."""
+        return self._x[:, 0].tolist()
+
+    @x.setter
+    def x(self, value) -> None:
+        self._x = np.array(value, dtype=float).reshape(N_STATES, 1)
+
+    @property
+    def disturbance(self) -> Disturbance:
+        return self.disturbances[0]
+
+    @disturbance.setter
+    def disturbance(self, disturbance: Disturbance) -> None:
+        self.set_disturbances([disturbance])
+
+    @property
+    def touchdown(self) -> Touchdown | None:
+        """The touch-down, or None while in the air."""
+        return self.touchdown_of(0)
 
     def measure(self) -> np.ndarray:
-        """Noisy y, z, theta, phi (m, m, rad, rad) of the current state, sampled once a step: asked
-        again in the same step (a lockstep re-send of the step) it gives the same reading, so the noise
-        of every later step does not depend on how often a step went out."""
-        if self._reading is None or self._reading[0] != self.k:
-            clean = np.array([self.x[i] for i in MEASURED_INDEX])
-            noise = self.sensor_noise_std * self.rng.standard_normal(len(MEASURED_INDEX))
-            self._reading = (self.k, clean + self.sensor_bias + noise)
-        return self._reading[1].copy()
+        """Noisy y, z, theta, phi (m, m, rad, rad) (4,) of the current state, as BatchPlant.measure."""
+        return self.measure_runs()[0]
 
     def advance(self, u) -> None:
-        """Hold u (2,) physical or (3,) virtual for one sampling period."""
+        """Hold u (2,) physical or (3,) virtual for one sampling period; FloatingPointError if the
+        state becomes non-finite."""
         uv = as_vector('u', u, n_inputs(self.inputs))
-        if self.touchdown is not None:
-            self.k += 1  # on the ground: time goes on, the vehicle stays
-            return
-        if self.mass_step is not None and self.t >= self.mass_step[0] - 1e-9:
-            self.params = replace(self.params, m=self.mass_step[1])  # the load is picked up
-            self.mass_step = None
-        dy, dz = self.disturbance.force(self.t, self.rng)
-        x = rk4_unchecked(self.x, uv.tolist(), self.params, self.Ts, self.inputs, self.substeps, dy, dz,
-                          self.disturbance.payload_drag_n_s2_m2)
-        if not all(math.isfinite(v) for v in x):
-            msg = f'plant state became non-finite at t = {self.t:.2f} s'
+        if self.advance_runs(uv[None, :])[0]:
+            msg = f'plant state became non-finite at t = {self.t - self.Ts:.2f} s'
             raise FloatingPointError(msg)
+
+    def advance_runs(self, u) -> np.ndarray:
+        """BatchPlant.advance_runs for the one run, on floats (the sim node's 100 Hz path): the same
+        load pick-up, force (uav_force), equations (rk4_unchecked) and ground (Ground.lowest)."""
+        if self._touchdowns[0] is not None:
+            self.k += 1  # on the ground: time goes on, the vehicle stays
+            return np.zeros(1, dtype=bool)
+        t = self.t
+        if self._load_pending and _load_due(t, float(self.mass_step_time_s[0]), float(self.mass_step_kg[0])):
+            self._params = self._params._replace(m=self.mass_step_kg.copy())  # the load is picked up
+            self._single = replace(self._single, m=float(self.mass_step_kg[0]))
+            self.mass_step_kg = np.zeros(1)
+            self._load_pending = False
+        d = self._disturbances.each[0]
+        noise = self._noise.row(self.k)[0, N_MEASUREMENTS:].tolist() if d.forced else (0.0, 0.0)
+        dy, dz = uav_force(t, d.wind_force_n, d.gust_amplitude_n, d.gust_period_s, d.force_noise_std_n, noise, math.sin)
+        params = self._single
+        x = rk4_unchecked(self._x[:, 0].tolist(), u[0].tolist(), params, self.Ts, self.inputs, self.substeps, dy, dz,
+                          d.payload_drag_n_s2_m2)
         self.k += 1
-        if self.ground is not None:
-            self.touchdown = self.ground.contact(x, self.params, self.t)
-            if self.touchdown is not None:
-                x = self.ground.rest(x, self.params)
-        self.x = x
+        broken = not all(math.isfinite(v) for v in x)
+        if not broken and self.ground is not None:
+            touchdown = self.ground.contact(x, params, self.t)
+            if touchdown is not None:
+                self._touchdowns[0] = touchdown
+                x = self.ground.rest(x, params.l)
+        self._x = np.array(x, dtype=float).reshape(N_STATES, 1)
+        return np.array([broken])
 
 
 def disturbance_from_parameters(values: dict[str, Any]) -> Disturbance:
@@ -149,91 +392,3 @@ def ground_from_parameters(values: dict[str, Any]) -> Ground:
     return Ground(values['ground_height_m'], values['crash_speed_m_s'])
 
 
-class BatchPlant:
-    """Many plants side by side (one per run of a campaign batch), each the same as its own Plant:
-    the same equations (model.rk4_batch), disturbances and sensors, and the same noise from a
-    generator seeded as its Plant's, drawn in the same order.
-
-    values: each run's validated shared + sim values (the same inputs, Ts and substeps); x0 (R, 8);
-    n_steps: the steps that will be flown (the noise of all of them is drawn up front).
-    """
-
-    def __init__(self, values: list[dict[str, Any]], x0: np.ndarray, n_steps: int) -> None:
-        first = values[0]
-        for key in ('inputs', 'Ts', 'integration_substeps', 'g', 'ground_height_m', 'crash_speed_m_s'):
-            if any(v[key] != first[key] for v in values):
-                msg = f'every run of a batch needs the same {key}'
-                raise ValueError(msg)
-        self.inputs, self.Ts, self.substeps = first['inputs'], first['Ts'], first['integration_substeps']
-        self.ground = ground_from_parameters(first)
-
-        def column(key, width=None):
-            return np.array([v[key] for v in values], dtype=float) if width is None else \
-                np.array([v[key] for v in values], dtype=float).reshape(len(values), width)
-
-        self.params = BatchParams(column('M'), column('m'), column('l'), column('J'), first['g'])
-        self.x = np.array(x0, dtype=float).T.copy()  # (8, R): the model's batch layout
-        self.sensor_noise_std = column('sensor_noise_std', 4)
-        self.sensor_bias = column('sensor_bias', 4)
-        self.wind = column('wind_force_n', 2)
-        self.gust = column('gust_amplitude_n', 2)
-        self.gust_period_s = column('gust_period_s')
-        self.force_noise_std = column('force_noise_std_n', 2)
-        self.drag = column('payload_drag_n_s2_m2')
-        self.mass_step_time_s = column('payload_mass_step_time_s')
-        self.mass_step_kg = column('payload_mass_step_kg')
-        self.sensor_noise = np.empty((n_steps, len(values), N_MEASUREMENTS))
-        self.force_noise = np.zeros((n_steps, len(values), 2))
-        for r, v in enumerate(values):
-            rng = np.random.default_rng(v['seed'])
-            # a Plant draws the sensor noise of a step, then (with force noise) the force noise
-            forced = self.force_noise_std[r, 0] > 0.0 or self.force_noise_std[r, 1] > 0.0
-            draws = rng.standard_normal((n_steps, N_MEASUREMENTS + (2 if forced else 0)))
-            self.sensor_noise[:, r] = draws[:, :N_MEASUREMENTS]
-            if forced:
-                self.force_noise[:, r] = draws[:, N_MEASUREMENTS:]
-        self.k = 0
-
-    @property
-    def t(self) -> float:
-        """Simulated time of the current states (s)."""
-        return self.k * self.Ts
-
-    def keep(self, index: np.ndarray) -> None:
-        """Go on with these runs only (indices into the current runs)."""
-        for name in ('sensor_noise_std', 'sensor_bias', 'wind', 'gust', 'gust_period_s', 'force_noise_std', 'drag',
-                     'mass_step_time_s', 'mass_step_kg'):
-            setattr(self, name, getattr(self, name)[index])
-        self.sensor_noise, self.force_noise = self.sensor_noise[:, index], self.force_noise[:, index]
-        self.params = BatchParams(self.params.M[index], self.params.m[index], self.params.l[index],
-                                  self.params.J[index], self.params.g)
-        self.x = self.x[:, index]
-
-    def measure(self) -> np.ndarray:
-        """Noisy y, z, theta, phi of every run (R, 4)."""
-        clean = self.x[list(MEASURED_INDEX)].T
-        return clean + self.sensor_bias + self.sensor_noise_std * self.sensor_noise[self.k]
-
-    def advance(self, u: np.ndarray) -> np.ndarray:
-        """Hold u (R, m) for one sampling period; returns the runs whose state became non-finite (R,) bool."""
-        t = self.t
-        stepped = (self.mass_step_kg > 0.0) & (t >= self.mass_step_time_s - 1e-9)
-        if stepped.any():
-            m = np.where(stepped, self.mass_step_kg, self.params.m)  # the load is picked up
-            self.params = self.params._replace(m=m)
-            self.mass_step_kg = np.where(stepped, 0.0, self.mass_step_kg)
-        phase = np.sin(2.0 * np.pi * t / self.gust_period_s)
-        force = self.wind + self.gust * phase[:, None] + self.force_noise_std * self.force_noise[self.k]
-        self.x = rk4_batch(self.x, np.asarray(u, dtype=float).T, self.params, self.Ts, self.inputs, self.substeps,
-                           force[:, 0], force[:, 1], self.drag)
-        self.k += 1
-        return ~np.isfinite(self.x).all(axis=0)
-
-    def touchdowns(self) -> np.ndarray:
-        """Per run (R,): '' while above the ground, else what the touch-down was (Touchdown.describe)."""
-        touched, speed, payload_lower = self.ground.below(self.x, self.params.l)
-        why = np.full(self.x.shape[1], '', dtype=object)
-        for r in np.flatnonzero(touched):
-            body = PAYLOAD if payload_lower[r] else UAV
-            why[r] = Touchdown(self.t, body, float(speed[r]), bool(speed[r] > self.ground.crash_speed_m_s)).describe()
-        return why
