@@ -23,7 +23,7 @@ import scipy.linalg
 
 from uav_payload_core.checks import as_vector, nonnegative_scalar, positive_scalar, symmetric_psd
 from uav_payload_core.layout import MEASURED_INDEX, N_MEASUREMENTS, N_STATES, PHYSICAL, n_inputs
-from uav_payload_core.model import Params, check_inputs, jacobians_unchecked, rk4_unchecked
+from uav_payload_core.model import Params, check_inputs, jacobians_batch, jacobians_unchecked, rk4_batch, rk4_unchecked
 
 
 class FilterConditionError(ArithmeticError):
@@ -117,28 +117,15 @@ class HinfKalmanFilter:
     def update(self, y) -> FilterStatus:
         """Measurement update with y = [y, z, theta, phi] (m, m, rad, rad); sets x, P (posterior)."""
         yv = as_vector('measurement', y, N_MEASUREMENTS)
-        try:
-            info = _spd_inverse(self.P_prior) + self._Ct_Rinv_C
-        except FilterConditionError:
-            # Cannot happen with Q > 0 unless the numbers are broken: say which matrix.
-            msg = 'prior covariance P- is not positive definite'
-            raise FilterConditionError(msg) from None
-        ok = True
-        try:
-            PD = _spd_inverse(info - self._theta_W)
-        except FilterConditionError:
+        x, P, ok, innovation = _measurement_update(self, self.x_prior, self.P_prior, yv, _spd_inverse)
+        if not ok:
             self.violations += 1
-            ok = False
             if self.strict:
                 msg = (f'H-infinity filter condition violated at theta = {self.theta}: '
                        "P-^-1 - theta W + C' R^-1 C is not positive definite")
-                raise FilterConditionError(msg) from None
-            PD = _spd_inverse(info)
-        K = PD @ self._Ct_Rinv
-        innovation = yv - self.x_prior[_MEASURED]
-        self.x = self.x_prior + K @ innovation
-        self.P = PD
-        return FilterStatus(ok, self.violations, innovation)
+                raise FilterConditionError(msg)
+        self.x, self.P = x, P
+        return FilterStatus(bool(ok), self.violations, innovation)
 
     def predict(self, u, dt: float | None = None) -> None:
         """Time update over dt (default Ts) with input u held: sets x_prior, P_prior from x, P."""
@@ -149,10 +136,8 @@ class HinfKalmanFilter:
         """predict() for a checked input (a float list) and step: the estimator loop's entry."""
         x_list = self.x.tolist()
         A, _ = jacobians_unchecked(x_list, u, self.params, self.inputs)
-        Ad = discretise(A, dt)
         self.x_prior = np.array(rk4_unchecked(x_list, u, self.params, dt, self.inputs, self.substeps, 0.0, 0.0))
-        P = Ad @ self.P @ Ad.T + self.Q
-        self.P_prior = 0.5 * (P + P.T)
+        self.P_prior = _propagate(discretise(A, dt), self.P, self.Q)
         # With no measurement the prior is the best estimate. (Every step assigns new arrays and
         # none is changed in place, so x and x_prior may be the same array.)
         self.x, self.P = self.x_prior, self.P_prior
@@ -169,10 +154,109 @@ _IDENTITY = np.eye(N_STATES)
 _IDENTITY.setflags(write=False)
 
 
-def _spd_inverse(M: np.ndarray) -> np.ndarray:
-    """Inverse of a symmetric positive definite matrix (8x8); FilterConditionError if it is not one."""
+def _spd_inverse(M: np.ndarray) -> tuple[np.ndarray, bool]:
+    """(inverse, positive definite) of a symmetric matrix (8x8); where it is not positive definite the
+    inverse is not to be used."""
     # LAPACK's Cholesky solve directly: numpy.linalg's wrappers cost more than the 8x8 work.
     _, X, info = _dposv(M, _IDENTITY)
-    if info != 0:
-        raise FilterConditionError('matrix is not positive definite')
-    return 0.5 * (X + X.T)
+    return 0.5 * (X + X.T), bool(info == 0)
+
+
+def _spd_inverse_batch(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """_spd_inverse of symmetric matrices (R, n, n): (inverses, positive definite (R,) bool)."""
+    try:
+        np.linalg.cholesky(M)
+        ok = np.ones(len(M), dtype=bool)
+    except np.linalg.LinAlgError:
+        ok = np.array([np.all(np.linalg.eigvalsh(m) > 0.0) for m in M])
+    inverse = np.linalg.inv(np.where(ok[:, None, None], M, np.eye(M.shape[-1])))
+    return 0.5 * (inverse + np.swapaxes(inverse, -1, -2)), ok
+
+
+def _all(ok) -> bool:
+    """ok is a bool (one run) or an (R,) array."""
+    return ok if isinstance(ok, bool) else bool(ok.all())
+
+
+def _measurement_update(f: HinfKalmanFilter, x_prior, P_prior, y, spd_inverse):
+    """The measurement update (the module's D, K, xhat), once for one run (x_prior (8,), P_prior (8, 8),
+    y (4,)) and for R runs ((R, 8), (R, 8, 8), (R, 4)); spd_inverse is _spd_inverse or its batch form.
+    Returns (x, P, condition held (bool or (R,)), innovation). Where the H-infinity condition fails,
+    that run's update is the theta = 0 one."""
+    prior_inverse, ok = spd_inverse(P_prior)
+    if not _all(ok):
+        # Cannot happen with Q > 0 unless the numbers are broken: say which matrix.
+        msg = 'prior covariance P- is not positive definite'
+        raise FilterConditionError(msg)
+    info = prior_inverse + f._Ct_Rinv_C
+    PD, ok = spd_inverse(info - f._theta_W)
+    if not _all(ok):
+        PD = np.where(np.asarray(ok)[..., None, None], PD, spd_inverse(info)[0])
+    innovation = y - x_prior[..., _MEASURED]
+    K = PD @ f._Ct_Rinv
+    x = x_prior + (K @ innovation if innovation.ndim == 1 else (K @ innovation[..., None])[..., 0])
+    return x, PD, ok, innovation
+
+
+def _propagate(Ad: np.ndarray, P: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """P- of the next step, Ad P Ad' + Q (symmetrised): (8, 8), or (R, 8, 8) for R runs."""
+    if P.ndim == 2:  # one run: .T is a view without the general transpose's cost
+        P = Ad @ P @ Ad.T + Q
+        return 0.5 * (P + P.T)
+    P = Ad @ P @ np.swapaxes(Ad, -1, -2) + Q
+    return 0.5 * (P + np.swapaxes(P, -1, -2))
+
+
+class BatchHinfFilter:
+    """R filters like template (its model, Q, R, theta, W, Ts, substeps; strict is not supported), by
+    the same equations, started from the first measurements y0 (R, 4) with template's prior covariance
+    and velocities: for campaign batches, tested against R HinfKalmanFilters.
+
+    The sequencing is EstimatorLoop's: the first measurement starts the filter, every later one follows
+    one prediction with the input of the step before.
+    """
+
+    def __init__(self, template: HinfKalmanFilter, y0: np.ndarray) -> None:
+        if template.strict:
+            msg = 'the batch filter falls back to theta = 0 on a violated condition; strict is not supported'
+            raise ValueError(msg)
+        self.template = template
+        runs = len(y0)
+        self.x_prior = np.tile(template.x_prior, (runs, 1))
+        self.x_prior[:, _MEASURED] = y0
+        self.P_prior = np.tile(template.P_prior, (runs, 1, 1))
+        self.x, self.P = self.x_prior.copy(), self.P_prior.copy()
+        self.violations = np.zeros(runs, dtype=int)
+
+    def keep(self, index: np.ndarray) -> None:
+        """Go on with these runs only."""
+        for name in ('x_prior', 'P_prior', 'x', 'P', 'violations'):
+            setattr(self, name, getattr(self, name)[index])
+
+    @property
+    def Ts(self) -> float:
+        return self.template.Ts
+
+    def predict_unchecked(self, u: np.ndarray, dt: float) -> None:
+        """HinfKalmanFilter.predict_unchecked of every run, its input u (R, m); dt must be Ts."""
+        if dt != self.template.Ts:
+            msg = f'the batch filter predicts over Ts = {self.template.Ts} s only, not {dt}'
+            raise ValueError(msg)
+        self.predict(u)
+
+    def predict(self, u: np.ndarray) -> None:
+        """Time update of every run with its input u (R, m), over Ts."""
+        f = self.template
+        A, _ = jacobians_batch(self.x.T, u.T, f.params, f.inputs)
+        self.x_prior = rk4_batch(self.x.T, u.T, f.params, f.Ts, f.inputs, f.substeps, 0.0, 0.0, 0.0).T
+        self.P_prior = _propagate(discretise(A, f.Ts), self.P, f.Q)
+        self.x, self.P = self.x_prior, self.P_prior
+
+    def update(self, y: np.ndarray) -> FilterStatus:
+        """Measurement update of every run with its y (R, 4); a run whose H-infinity condition fails
+        falls back to theta = 0 for this step and counts a violation, as HinfKalmanFilter does. The
+        status holds (R,) arrays."""
+        self.x, self.P, ok, innovation = _measurement_update(self.template, self.x_prior, self.P_prior, y,
+                                                             _spd_inverse_batch)
+        self.violations += ~ok
+        return FilterStatus(ok, self.violations.copy(), innovation)

@@ -17,7 +17,7 @@ from uav_payload_core.layout import N_MEASUREMENTS, N_STATES, n_inputs
 from uav_payload_core.model import equilibrium_input
 
 from .factory import filter_from_parameters
-from .hinf_filter import FilterStatus, HinfKalmanFilter
+from .hinf_filter import BatchHinfFilter, FilterStatus, HinfKalmanFilter
 
 
 class StampError(ValueError):
@@ -41,16 +41,20 @@ class EstimatorLoop:
     and predict through missing measurements on tick() up to max_prediction_steps.
     """
 
-    def __init__(self, values: dict[str, Any], *, wait_for_command: bool) -> None:
+    def __init__(self, values: dict[str, Any], *, wait_for_command: bool, runs: int | None = None) -> None:
+        """runs: None for one run (inputs (m,), measurements (4,)); R for R runs side by side that share
+        their stamps (the offline batches): inputs (R, m), measurements (R, 4), one BatchHinfFilter."""
         self.values = values
         self.wait_for_command = wait_for_command
+        self.runs = runs
         self.Ts_ns = int(round(values['Ts'] * 1e9))
         self.n_inputs = n_inputs(values['inputs'])
-        self.u = equilibrium_input(physical_params(values), values['inputs']).tolist()
+        u_eq = equilibrium_input(physical_params(values), values['inputs'])
+        self.u = u_eq.tolist() if runs is None else np.tile(u_eq, (runs, 1))
         self.u_stamp_ns = -1
         self.u_sent: list[float] | None = None  # the controller's latest command, if the caller passes them
         self.u_sent_stamp_ns = -1
-        self.filter: HinfKalmanFilter | None = None
+        self.filter: HinfKalmanFilter | BatchHinfFilter | None = None
         self.filter_stamp_ns: int | None = None  # the step of the filter's current estimate
         self.last_measurement_stamp_ns: int | None = None
         self.last_measurement_clock_ns: int | None = None  # when it arrived, on the caller's clock
@@ -83,7 +87,7 @@ class EstimatorLoop:
     def on_command(self, u, stamp_ns: int) -> list[Estimate]:
         """The input (n_inputs,) the plant applies from the step stamp_ns on; returns the estimates
         a waiting measurement releases."""
-        self.u = as_vector('u', u, self.n_inputs).tolist()
+        self.u = self._input(u)
         self.u_stamp_ns = int(stamp_ns)
         if self._pending is not None and self.u_stamp_ns >= self.last_measurement_stamp_ns:
             (y, t_ns), self._pending = self._pending, None
@@ -96,8 +100,27 @@ class EstimatorLoop:
         the applied input: the plant, if it is alive, flies it, and the prediction is then the closed loop
         the controller acts on. Without it, the last applied input is held open-loop while the controller
         answers the drifting prediction (a 0.5 s stall of the plant ran a roll torque up to its limit)."""
-        self.u_sent = as_vector('u', u, self.n_inputs).tolist()
+        self.u_sent = self._input(u)
         self.u_sent_stamp_ns = int(stamp_ns)
+
+    def _input(self, u):
+        if self.runs is None:
+            return as_vector('u', u, self.n_inputs).tolist()
+        u = np.array(u, dtype=float)
+        if u.shape != (self.runs, self.n_inputs) or not np.isfinite(u).all():
+            msg = f'u must be finite with shape ({self.runs}, {self.n_inputs}), got shape {u.shape}'
+            raise ValueError(msg)
+        return u
+
+    def keep(self, index: np.ndarray) -> None:
+        """R runs: go on with these only (indices into the current runs)."""
+        self.runs = len(index)
+        self.u = self.u[index]
+        if self.u_sent is not None:
+            self.u_sent = self.u_sent[index]
+        if self.filter is not None:
+            self.filter.keep(index)
+            self._posterior = (self._posterior[0][index], self._posterior[1][index])
 
     def on_measurement(self, y, stamp_ns: int, clock_ns: int | None = None) -> list[Estimate]:
         """A measurement (4,) of the step stamp_ns, received at clock_ns (the caller's clock, for tick());
@@ -125,7 +148,8 @@ class EstimatorLoop:
         self.last_measurement_stamp_ns = t_ns
         self.last_measurement_clock_ns = clock_ns
         if self.filter is None:
-            self.filter = filter_from_parameters(self.values, y)
+            self.filter = filter_from_parameters(self.values, y) if self.runs is None else \
+                BatchHinfFilter(filter_from_parameters(self.values, np.zeros(N_MEASUREMENTS)), y)
             self.filter_stamp_ns = None
             # in real time a fresh filter's first estimates (velocities from their prior) are not flown on:
             # the controller waits, and the vehicle holds on its own. Simulated time has no gaps to restart
