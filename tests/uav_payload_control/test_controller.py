@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from uav_payload_control.base import hover_target
-from uav_payload_control.shaping import ActuatorLimits
+from uav_payload_core.feedback import ActuatorLimits
 from uav_payload_control.hinf import HinfController
 from uav_payload_control.shaping import ErrorShaping
 from uav_payload_core.layout import PHYSICAL, VIRTUAL, Y, Z

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from uav_payload_control.riccati import RiccatiError, min_attenuation, riccati_residual, solve_hinf_riccati
+from uav_payload_core.feedback import RiccatiError
+from uav_payload_control.riccati import min_attenuation, riccati_residual, solve_hinf_riccati
 from uav_payload_core.layout import PHYSICAL, VIRTUAL
 from uav_payload_core.model import equilibrium_input, jacobians
 

@@ -23,7 +23,7 @@ from uav_payload_core.config import physical_params
 from uav_payload_core.layout import N_STATES, PHYSICAL, Y, Z, n_inputs
 from uav_payload_core.model import Params, check_inputs, equilibrium_input, symbolic_derivative
 
-from .base import ControlStatus, step_arguments
+from .base import ControlStatus, Law, step_arguments
 from .lqr import hover_lqr
 from .shaping import ErrorShaping
 
@@ -140,6 +140,10 @@ class NmpcController:
         self._lbg = [0.0] * n + per_interval_lo * N
         self._ubg = [0.0] * n + per_interval_hi * N
 
+    def describe(self) -> str:
+        """How the log names this law, with its horizon."""
+        return f'NMPC controller (CasADi, IPOPT), {self.horizon_steps} intervals of {self.step_s:g} s'
+
     def reset(self) -> None:
         """Forget the warm start."""
         self._warm = None
@@ -154,10 +158,9 @@ class NmpcController:
             xs, us = np.array(xs, dtype=float), np.array(us[:N], dtype=float)
         else:
             xs, us = np.tile(xd, (N + 1, 1)), np.tile(ud, (N, 1))
-        c = self.shaping.position_error_clamp_m
-        if c is not None:  # the same reference clamp as the H-infinity law
-            for axis in (Y, Z):
-                xs[:, axis] = xv[axis] + np.clip(xs[:, axis] - xv[axis], -c, c)
+        # the reference within the H-infinity law's error clamp of the estimate: its own clamp
+        e, _ = self.shaping.clamp(xv - xs)
+        xs[:, [Y, Z]] = xv[[Y, Z]] - e[:, [Y, Z]]
         guess = np.concatenate([np.tile(xv, N + 1), np.tile(ud, N)]) if self._warm is None else self._warm
         t0 = time.perf_counter()
         error = ''
@@ -185,3 +188,6 @@ class NmpcController:
             self._warm = None
             u, saturated = self.shaping.saturate(ud - self.hover_gain @ (xv - xs[0]))
         return u.copy(), ControlStatus(ok, not ok, self.failures, solve_time, saturated, error)
+
+
+LAW = Law(NmpcController.kind, 'NMPC controller (CasADi, IPOPT)', NmpcController, None, {'nmpc': {'controller_type': 'nmpc'}})

@@ -15,6 +15,7 @@ import scipy.linalg
 import scipy.sparse
 
 from uav_payload_core.checks import as_matrix, positive_scalar, symmetric_psd
+from uav_payload_core.feedback import RiccatiError, check_solution
 
 _dgees = scipy.linalg.lapack.dgees
 _dtrsen = scipy.linalg.lapack.dtrsen
@@ -25,10 +26,6 @@ _LWORK = 16 * 64  # ample for the 16x16 Hamiltonian of the 8-state model; LAPACK
 
 def _stable(real: float, imag: float) -> bool:
     return real < 0.0
-
-
-class RiccatiError(ArithmeticError):
-    """No symmetric positive definite stabilising solution exists (or was found)."""
 
 
 def _coerce(A, B, Q, r, rho, L):
@@ -144,28 +141,6 @@ def scipy_solve(A, B, Q, r, rho, L) -> np.ndarray:
         msg = f'scipy.linalg.solve_continuous_are failed: {exc}'
         raise RiccatiError(msg) from None
     return 0.5 * (P + P.T)
-
-
-def check_solution(P: np.ndarray, A: np.ndarray, B: np.ndarray, r: float, *, hurwitz: bool = True) -> None:
-    """Raise RiccatiError unless P is finite, positive definite and A - (1/r) B B' P is Hurwitz.
-
-    hurwitz=False skips the eigenvalue test where it is implied: the equation gives
-    Acl'P + P Acl = -(Q + rho^-2 P L L' P) with Acl = A - (1/r) B B' P, so P > 0 with
-    L L' > 0 (or Q > 0) makes P a Lyapunov function of Acl.
-    """
-    if not np.isfinite(P).all():
-        msg = 'Riccati solution is not finite'
-        raise RiccatiError(msg)
-    if _dpotrf(P)[1] != 0:
-        msg = 'Riccati solution is not positive definite (rho below the attenuation level rho*?)'
-        raise RiccatiError(msg)
-    if not hurwitz:
-        return
-    closed_loop = A - (B @ (B.T @ P)) / r
-    max_real = float(np.linalg.eigvals(closed_loop).real.max())
-    if not max_real < 0.0:
-        msg = f'closed loop A - BK is not Hurwitz (max real part {max_real:.3g})'
-        raise RiccatiError(msg)
 
 
 def riccati_residual(P, A, B, Q, r, rho, L=None) -> float:

@@ -3,41 +3,15 @@ anti-windup, and the actuator saturation."""
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from uav_payload_core.checks import positive_scalar, symmetric_psd
-from uav_payload_core.layout import N_STATES, PHYSICAL, Y, Z, n_inputs
+from uav_payload_core.feedback import ActuatorLimits, saturate, saturate_runs
+from uav_payload_core.layout import N_STATES, Y, Z, n_inputs
 from uav_payload_core.model import Params, check_inputs
-
-
-@dataclass(frozen=True)
-class ActuatorLimits:
-    """Actuator limits: lift force range (N) and roll torque bound (N m).
-
-    In the virtual convention the force range bounds the magnitude of the world force.
-    """
-
-    lift_force_min_n: float = 3.0
-    lift_force_max_n: float = 30.0
-    roll_torque_max_nm: float = 2.0
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.lift_force_min_n) and self.lift_force_min_n >= 0.0):
-            msg = f'lift_force_min_n must be finite and >= 0, got {self.lift_force_min_n}'
-            raise ValueError(msg)
-        if not (math.isfinite(self.lift_force_max_n) and self.lift_force_max_n > self.lift_force_min_n):
-            msg = f'lift_force_max_n must be finite and > lift_force_min_n, got {self.lift_force_max_n}'
-            raise ValueError(msg)
-        positive_scalar('roll_torque_max_nm', self.roll_torque_max_nm)
-
-    @classmethod
-    def from_parameters(cls, values: dict[str, Any]) -> ActuatorLimits:
-        """The limits of validated controller parameter values."""
-        return cls(values['lift_force_min_n'], values['lift_force_max_n'], values['roll_torque_max_nm'])
+from uav_payload_core.ops import ARRAY, SCALAR, Ops
 
 
 class ErrorShaping:
@@ -95,62 +69,68 @@ class ErrorShaping:
         return np.block([[Q, np.zeros((N_STATES, 2))], [np.zeros((2, N_STATES)), np.diag(self.integral_weights)]])
 
     def augment(self, A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The linearised model with the integral states xi' = (y - y_d, z - z_d) appended (n x n, n x m)."""
+        """The linearised model with the integral states xi' = (y - y_d, z - z_d) appended: A (..., n, n),
+        B (..., n, m) of A (..., 8, 8), B (..., 8, m), for one run or R runs (a leading axis)."""
         if self.integral_weights is None:
             return A, B
-        A_aug = np.zeros((self.n, self.n))
-        A_aug[:N_STATES, :N_STATES] = A
-        A_aug[N_STATES, Y] = A_aug[N_STATES + 1, Z] = 1.0
-        B_aug = np.zeros((self.n, B.shape[1]))
-        B_aug[:N_STATES] = B
+        A_aug = np.zeros(A.shape[:-2] + (self.n, self.n))
+        A_aug[..., :N_STATES, :N_STATES] = A
+        A_aug[..., N_STATES, Y] = A_aug[..., N_STATES + 1, Z] = 1.0
+        B_aug = np.zeros(B.shape[:-2] + (self.n, B.shape[-1]))
+        B_aug[..., :N_STATES, :] = B
         return A_aug, B_aug
 
-    def error(self, xhat: np.ndarray, x_d: np.ndarray) -> tuple[np.ndarray, bool]:
-        """(e (n,), clamped): xhat - x_d with the y, z entries clamped, then the integral states."""
-        e = xhat - x_d
+    def clamp(self, e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(e with its y and z entries within +-position_error_clamp_m, which rows were clamped (...,) bool)
+        of errors e (..., 8) (clamp_columns); e is changed in place."""
+        e[..., Y], e[..., Z], clamped = self.clamp_columns(e[..., Y], e[..., Z], ARRAY)
+        return e, np.asarray(clamped) | np.zeros(e.shape[:-1], dtype=bool)
+
+    def clamp_columns(self, e_y, e_z, ops: Ops):
+        """The clamp, once for one run (floats, SCALAR) and for many ((R,) arrays, ARRAY): (e_y, e_z) within
+        +-position_error_clamp_m, and whether either was beyond it."""
         c = self.position_error_clamp_m
-        clamped = False
-        if c is not None:
-            clamped = abs(e[Y]) > c or abs(e[Z]) > c
-            e[Y] = min(c, max(-c, e[Y]))
-            e[Z] = min(c, max(-c, e[Z]))
-        if self.integral_weights is not None:
-            e = np.concatenate([e, self.integral])
-        return e, clamped
+        if c is None:
+            return e_y, e_z, False
+        clamped = (ops.abs(e_y) > c) | (ops.abs(e_z) > c)
+        return ops.minimum(c, ops.maximum(-c, e_y)), ops.minimum(c, ops.maximum(-c, e_z)), clamped
+
+    def _integral_step(self, integral: np.ndarray, e_yz: np.ndarray) -> np.ndarray:
+        lim = self.integral_limit_m_s
+        return np.clip(integral + self.Ts * e_yz, -lim, lim)
 
     def apply(self, gain: np.ndarray, xhat: np.ndarray, x_d: np.ndarray, u_d: np.ndarray) -> tuple[np.ndarray, bool]:
-        """u = u_d - gain e, saturated, and the integral advanced: (u, saturated)."""
-        e, clamped = self.error(xhat, x_d)
+        """u = u_d - gain e, saturated, and the integral advanced: (u, saturated). apply_runs for one run,
+        on floats where it is element-wise (the controller's 100 Hz path)."""
+        e = xhat - x_d
+        e[Y], e[Z], clamped = self.clamp_columns(e[Y], e[Z], SCALAR)
+        if self.integral_weights is not None:
+            e = np.concatenate([e, self.integral])
         u, saturated = self.saturate(u_d - gain @ e)
         if self.integral_weights is not None and not (saturated or clamped):
-            lim = self.integral_limit_m_s
-            self.integral = np.clip(self.integral + self.Ts * e[[Y, Z]], -lim, lim)
+            self.integral = self._integral_step(self.integral, e[[Y, Z]])
         return u, saturated
 
+    def apply_runs(self, gain: np.ndarray, xhat: np.ndarray, x_d: np.ndarray, u_d: np.ndarray,
+                   integral: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """u = u_d - gain e of R runs: gain (R, m, n) or (m, n) shared, xhat (R, 8), x_d (R, 8), u_d (R, m),
+        integral (R, 2). Returns (u saturated (R, m), saturated (R,) bool, the integral states advanced)."""
+        e, clamped = self.clamp(xhat - x_d)
+        if self.integral_weights is not None:
+            e = np.concatenate([e, integral], axis=1)
+        feedback = (gain @ e[:, :, None])[:, :, 0] if gain.ndim == 3 else e @ gain.T
+        u, saturated = self.saturate_runs(u_d - feedback)
+        if self.integral_weights is not None:
+            integral = np.where((saturated | clamped)[:, None], integral, self._integral_step(integral, e[:, [Y, Z]]))
+        return u, saturated, integral
+
     def saturate(self, u) -> tuple[np.ndarray, bool]:
-        """u clipped to the actuator limits, and whether anything was clipped."""
-        lim = self.limits
-        u = np.array(u, dtype=float)
-        tau = u[self._tau_index]
-        saturated = abs(tau) > lim.roll_torque_max_nm
-        u[self._tau_index] = min(lim.roll_torque_max_nm, max(-lim.roll_torque_max_nm, tau))
-        if self.inputs == PHYSICAL:
-            f = u[0]
-            clipped = min(lim.lift_force_max_n, max(lim.lift_force_min_n, f))
-            saturated |= clipped != f
-            u[0] = clipped
-        else:
-            fy, fz = u[0], u[1] + self.params.hover_force_n
-            norm = math.hypot(fy, fz)
-            clipped = min(lim.lift_force_max_n, max(lim.lift_force_min_n, norm))
-            if clipped != norm:
-                saturated = True
-                if norm > 0.0:
-                    fy, fz = fy * clipped / norm, fz * clipped / norm
-                else:
-                    fy, fz = 0.0, clipped
-                u[0], u[1] = fy, fz - self.params.hover_force_n
-        return u, bool(saturated)
+        """u (m,) clipped to the actuator limits, and whether anything was clipped (feedback.saturate)."""
+        return saturate(u, self.limits, self.inputs, self.params.hover_force_n)
+
+    def saturate_runs(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Every row of u (R, m) clipped to the actuator limits (feedback.saturate_runs)."""
+        return saturate_runs(u, self.limits, self.inputs, self.params.hover_force_n)
 
     def reconfigured(self, values: dict[str, Any], *, integral: bool = True) -> ErrorShaping:
         """This shaping with changed limits, clamp or integral settings (validated): self if nothing
@@ -164,3 +144,20 @@ class ErrorShaping:
         if new.n == self.n:
             new.integral = np.clip(self.integral, -new.integral_limit_m_s, new.integral_limit_m_s)
         return new
+
+
+class BatchShaping:
+    """An ErrorShaping's integral states for R runs; the arithmetic is the shaping's own (apply_runs)."""
+
+    def __init__(self, shaping: ErrorShaping, runs: int) -> None:
+        self.shaping = shaping
+        self.integral = np.tile(shaping.integral, (runs, 1))
+
+    def keep(self, index: np.ndarray) -> None:
+        self.integral = self.integral[index]
+
+    def apply(self, gain: np.ndarray, xhat: np.ndarray, x_d: np.ndarray, u_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """ErrorShaping.apply for every run: gain (R, m, n) or (m, n), xhat (R, 8), x_d and u_d (R, .);
+        returns (u (R, m), saturated (R,))."""
+        u, saturated, self.integral = self.shaping.apply_runs(gain, xhat, x_d, u_d, self.integral)
+        return u, saturated

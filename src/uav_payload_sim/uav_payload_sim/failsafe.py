@@ -21,15 +21,16 @@ from enum import Enum
 from typing import Any
 
 import numpy as np
-import scipy.linalg
 
 from uav_payload_core.checks import as_vector, positive_scalar
+from uav_payload_core.feedback import ActuatorLimits, lqr_gain, saturate_runs
 from uav_payload_core.layout import N_STATES, PHYSICAL, Y, Z, ZDOT, n_inputs
 from uav_payload_core.model import Params, equilibrium_input, hover_jacobians
+from uav_payload_core.parameters import CONTROLLER_PARAMETERS, spec_table
 
-#: Weights of the onboard hold law: position first, then the swing and the roll.
-HOLD_STATE_WEIGHTS = (10.0, 1.0, 10.0, 1.0, 1.0, 1.0, 1.0, 1.0)
-HOLD_INPUT_WEIGHT = 0.1
+#: Weights of the onboard hold law: the controller's defaults (position first, then the swing and the roll).
+HOLD_STATE_WEIGHTS = tuple(spec_table(CONTROLLER_PARAMETERS)['Q_diag'].default)
+HOLD_INPUT_WEIGHT = spec_table(CONTROLLER_PARAMETERS)['r'].default
 TRANSITIONS_KEPT = 100
 
 
@@ -89,20 +90,18 @@ class FailsafeSettings:
 
 
 class HoverHold:
-    """The onboard stabilising law: u = u_eq - K (x - x_target), the LQR gain of the model at hover
-    (A'P + PA - P B R^-1 B'P + Q = 0, K = R^-1 B'P), clipped to the actuator limits."""
+    """The onboard stabilising law: u = u_eq - K (x - x_target), the hover LQR gain (feedback.lqr_gain)
+    with the controller's default weights, saturated to the onboard limits: lift force in [0, max]
+    (virtual: the world force's magnitude), torque within +-max."""
 
     def __init__(self, params: Params, inputs: str, lift_force_max_n: float, roll_torque_max_nm: float) -> None:
         self.params = params
         self.inputs = inputs
         self.u_eq = equilibrium_input(params, inputs)
         A, B = hover_jacobians(params, inputs)
-        R = HOLD_INPUT_WEIGHT * np.eye(B.shape[1])
-        P = scipy.linalg.solve_continuous_are(A, B, np.diag(HOLD_STATE_WEIGHTS), R)
-        self.gain = np.linalg.solve(R, B.T @ P)
+        _, self.gain = lqr_gain(A, B, np.diag(HOLD_STATE_WEIGHTS), HOLD_INPUT_WEIGHT, where='at hover')
         self.closed_loop_eigenvalues = np.linalg.eigvals(A - B @ self.gain)
-        self.lift_force_max_n = lift_force_max_n
-        self.roll_torque_max_nm = roll_torque_max_nm
+        self.limits = ActuatorLimits(0.0, lift_force_max_n, roll_torque_max_nm)
 
     def input(self, x, target) -> np.ndarray:
         """The input (n_inputs,) for state x (8,) towards the target state (8,)."""
@@ -110,19 +109,8 @@ class HoverHold:
         return self.clip(u)
 
     def clip(self, u: np.ndarray) -> np.ndarray:
-        """u within the actuator limits: lift force in [0, max] (virtual: the world force's magnitude),
-        torque within +-max."""
-        u = np.array(u, dtype=float)
-        u[-1] = min(max(u[-1], -self.roll_torque_max_nm), self.roll_torque_max_nm)
-        if self.inputs == PHYSICAL:
-            u[0] = min(max(u[0], 0.0), self.lift_force_max_n)
-        else:
-            fy, fz = u[0], u[1] + self.params.hover_force_n
-            norm = math.hypot(fy, fz)
-            if norm > self.lift_force_max_n:
-                scale = self.lift_force_max_n / norm
-                u[0], u[1] = fy * scale, fz * scale - self.params.hover_force_n
-        return u
+        """u within the onboard limits."""
+        return saturate_runs(np.asarray(u, dtype=float)[None, :], self.limits, self.inputs, self.params.hover_force_n)[0][0]
 
     def motors_off(self) -> np.ndarray:
         """No thrust and no torque, in the plant's convention."""
@@ -164,8 +152,7 @@ class FlightModes:
     def configure(self, settings: FailsafeSettings) -> None:
         """New settings, from the next step on (the hold law's limits too)."""
         self.settings = settings
-        self.law.lift_force_max_n = settings.lift_force_max_n
-        self.law.roll_torque_max_nm = settings.roll_torque_max_nm
+        self.law.limits = ActuatorLimits(0.0, settings.lift_force_max_n, settings.roll_torque_max_nm)
 
     def command(self, u, now_s: float) -> None:
         """A valid external command (n_inputs,) arrived at now_s."""
