@@ -215,6 +215,7 @@ def test_reading_and_analysing_a_bag_imports_no_ros_and_no_controller_unless_it_
     code = (f'import sys, {module}\n'
             "print(sorted({m.split('.')[0] for m in sys.modules} & {'rclpy', 'casadi', 'uav_payload_control'}))")
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, check=True).stdout.strip()
-    # the offline runner flies the controllers (and so imports them and CasADi), never ROS
-    expected = "['casadi', 'uav_payload_control']" if module.startswith('uav_payload_offline') else '[]'
+    # the offline runner flies the controllers (and so imports them), never ROS; CasADi only once NMPC
+    # flies (the laws' registry loads a law when it is asked for)
+    expected = "['uav_payload_control']" if module.startswith('uav_payload_offline') else '[]'
     assert out == expected

@@ -20,5 +20,11 @@ setup(
         'console_scripts': [
             'controller_node = uav_payload_control.controller_node:main',
         ],
+        # the laws (uav_payload_core.parameters.LAWS_GROUP): a new law is its module and one line here
+        'uav_payload.laws': [
+            'hinf = uav_payload_control.hinf:LAW',
+            'lqr = uav_payload_control.lqr:LAW',
+            'nmpc = uav_payload_control.nmpc:LAW',
+        ],
     },
 )

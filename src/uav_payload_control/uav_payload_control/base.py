@@ -1,9 +1,10 @@
 """What every controller of the suite is: the protocol the node, the offline runner and the tests
-use, and the status of one step (the actuator limits are the error shaping's: shaping.py)."""
+use, the status of one step, the form for R runs, and a law's registration (Law)."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Callable, NamedTuple, Protocol
 
 import numpy as np
 
@@ -51,12 +52,38 @@ class Controller(Protocol):
         feedforward input u_d (None: the equilibrium input). preview: None, or a function of time
         offsets (K,) (s) giving the reference ahead, (x_d (K, 8), u_d (K, m)), for laws that look ahead."""
 
+    def describe(self) -> str:
+        """How the log names this law, with its main settings."""
+
     def reset(self) -> None:
         """Forget the past (last input, gain, integral): after a failsafe."""
 
     def configure(self, values: dict[str, Any]) -> None:
         """Apply changed validated parameter values, updating only what they change; ValueError
         (with the old configuration kept) if they do not fit."""
+
+    @classmethod
+    def from_parameters(cls, values: dict[str, Any]) -> Controller:
+        """The law of validated shared + controller parameter values; ValueError if they do not fit."""
+
+
+class RunsLaw(Protocol):
+    """A law for R runs side by side (the offline loop): R controllers of one configuration.
+
+    failures, consecutive_failures: (R,) failed steps in all and in a row.
+    """
+
+    failures: np.ndarray
+    consecutive_failures: np.ndarray
+
+    def compute(self, xhat: np.ndarray, x_d: np.ndarray, u_d: np.ndarray,
+                previews=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(u (R, m), saturated (R,) bool, seconds (R,) of compute per run) for the estimates xhat (R, 8),
+        desired states x_d (R, 8) and feedforward inputs u_d (R, m). previews: None, or previews(i), run
+        i's Controller.compute preview."""
+
+    def keep(self, index: np.ndarray) -> None:
+        """Go on with these runs only (indices into the current runs)."""
 
 
 def hover_target(setpoint_yz) -> np.ndarray:
@@ -72,3 +99,50 @@ def step_arguments(xhat, x_d, u_d, u_ref: np.ndarray) -> tuple[np.ndarray, np.nd
     xd = as_vector('x_d', x_d, N_STATES)
     ud = u_ref if u_d is None else as_vector('u_d', u_d, len(u_ref))
     return xv, xd, ud
+
+
+@dataclass(frozen=True)
+class Law:
+    """A law's registration: the package's entry point in the group LAWS_GROUP names it (setup.py), and
+    the node, the factory, compare, the campaign and the offline loop find it there.
+
+    kind: its controller_type. title: for logs. controller: the Controller class (from_parameters).
+    runs: its form for R runs side by side, runs(controller, R, newton=...) -> RunsLaw, or None: the
+    offline loop flies it run by run (RunByRun). compare: the rows `make compare` flies, name ->
+    controller parameter changes.
+    """
+
+    kind: str
+    title: str
+    controller: type
+    runs: Callable[..., RunsLaw] | None
+    compare: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+
+class RunByRun:
+    """Any Controller as a law for R runs (base.RunsLaw): one controller per run, each stepped on its
+    own. The form of the laws with no batched arithmetic (NMPC), and of every law for a single run,
+    where it is the node's own code path."""
+
+    def __init__(self, controllers: list) -> None:
+        self.controllers = list(controllers)
+        self.failures = np.zeros(len(controllers), dtype=int)
+        self.consecutive_failures = np.zeros(len(controllers), dtype=int)
+
+    def keep(self, index: np.ndarray) -> None:
+        self.controllers = [self.controllers[i] for i in index]
+        self.failures, self.consecutive_failures = self.failures[index], self.consecutive_failures[index]
+
+    def compute(self, xhat: np.ndarray, x_d: np.ndarray, u_d: np.ndarray,
+                previews=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(u (R, m), saturated (R,), seconds (R,): each controller's own solve time)."""
+        runs = len(self.controllers)
+        u = np.empty((runs, len(u_d[0])))
+        saturated = np.zeros(runs, dtype=bool)
+        seconds = np.empty(runs)
+        for r, controller in enumerate(self.controllers):
+            u[r], status = controller.compute(xhat[r], x_d[r], u_d[r], preview=None if previews is None else previews(r))
+            saturated[r], seconds[r] = status.saturated, status.solve_time_s
+            self.consecutive_failures[r] = 0 if status.riccati_ok else self.consecutive_failures[r] + 1
+            self.failures[r] = controller.failures
+        return u, saturated, seconds

@@ -35,9 +35,6 @@ from .reference import TrajectoryError, TrajectoryPlan
 
 #: s: the interpreter's switch interval while a trajectory is fitted on the worker thread
 FIT_SWITCH_INTERVAL_S = 0.001
-#: How the log names each law.
-LAW_NAMES = {'hinf': 'H-infinity controller', 'lqr': 'LQR controller (fixed hover gain)',
-             'nmpc': 'NMPC controller (CasADi, IPOPT)'}
 
 
 class ControllerNode(SuiteNode):
@@ -93,8 +90,7 @@ class ControllerNode(SuiteNode):
         self.steps = 0
         # asleep while estimates come; after estimate_timeout_s without one, the failsafe every Ts
         self.watchdog = Watchdog(self, v['estimate_timeout_s'], v['Ts'], self._watch_estimates, late_s=3.0 * v['Ts'])
-        gains = f", rho = {v['rho']}" if self.controller.kind == 'hinf' else ''
-        self.get_logger().info(f"{LAW_NAMES[self.controller.kind]}{gains}, {self.inputs} inputs, "
+        self.get_logger().info(f"{self.controller.describe()}, {self.inputs} inputs, "
                                f"{v['reference_mode']} references of the {v['reference_target']}, setpoint {self.setpoint}")
 
     def _apply(self, new: dict) -> None:
@@ -108,7 +104,7 @@ class ControllerNode(SuiteNode):
         if new['estimate_timeout_s'] != self.values['estimate_timeout_s']:
             self.watchdog.set_timeout(new['estimate_timeout_s'])
         if self.controller.kind != previous:
-            self.get_logger().info(f'now {LAW_NAMES[self.controller.kind]}')
+            self.get_logger().info(f'now {self.controller.describe()}')
 
     def _on_setpoint(self, msg: PointStamped) -> None:
         sp = (msg.point.y, msg.point.z)

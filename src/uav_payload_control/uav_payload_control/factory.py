@@ -3,29 +3,47 @@ configure them, and run-time reconfiguration."""
 
 from __future__ import annotations
 
+import functools
+from importlib.metadata import entry_points
 from typing import Any
 
 import numpy as np
 
 from uav_payload_core.config import physical_params
+from uav_payload_core.parameters import LAWS_GROUP, registered_laws
 
-from .base import Controller
-from .hinf import HinfController
-from .lqr import LqrController
-from .nmpc import NmpcController
+from .base import Controller, Law, RunByRun, RunsLaw
 from .reference import MoveLimits, ReferenceGenerator
 
-#: controller_type -> the law.
-CONTROLLER_TYPES: dict[str, type] = {
-    HinfController.kind: HinfController,
-    LqrController.kind: LqrController,
-    NmpcController.kind: NmpcController,
-}
+
+@functools.cache
+def law(kind: str) -> Law:
+    """The registered law of this controller_type (its entry point in LAWS_GROUP, loaded on first use:
+    NMPC's CasADi is imported only when NMPC flies); ValueError if none is registered."""
+    for entry in entry_points(group=LAWS_GROUP):
+        if entry.name == kind:
+            found = entry.load()
+            if not isinstance(found, Law) or found.kind != kind:
+                msg = f"entry point {entry.value} of '{kind}' in {LAWS_GROUP} is not the Law of '{kind}'"
+                raise ValueError(msg)
+            return found
+    msg = f"no law '{kind}' is registered (entry points {LAWS_GROUP}: {', '.join(registered_laws())})"
+    raise ValueError(msg)
 
 
 def controller_from_parameters(values: dict[str, Any]) -> Controller:
     """The configured controller from validated shared + controller values; ValueError if they do not fit."""
-    return CONTROLLER_TYPES[values['controller_type']].from_parameters(values)
+    return law(values['controller_type']).controller.from_parameters(values)
+
+
+def law_for_runs(values: dict[str, Any], runs: int, *, newton: bool = True) -> RunsLaw:
+    """The configured law for R runs side by side: its batched form where it has one and R > 1, else one
+    controller per run (RunByRun, which for one run is the node's code path). newton: the batched
+    H-infinity law's warm-started Newton solve (False: the Schur solve every step)."""
+    registered = law(values['controller_type'])
+    if registered.runs is not None and runs > 1:
+        return registered.runs(controller_from_parameters(values), runs, newton=newton)
+    return RunByRun([controller_from_parameters(values) for _ in range(runs)])
 
 
 def reconfigure(controller: Controller, values: dict[str, Any]) -> Controller:

@@ -16,13 +16,15 @@ import numpy as np
 
 from uav_payload_core.checks import positive_scalar
 from uav_payload_core.config import physical_params
+from uav_payload_core.feedback import RiccatiError, check_solution, solution_failures
 from uav_payload_core.layout import PHYSICAL
-from uav_payload_core.model import Params, check_inputs, equilibrium_input, hover_jacobians, jacobians_unchecked
+from uav_payload_core.model import Params, check_inputs, equilibrium_input, hover_jacobians, jacobians_batch, \
+    jacobians_unchecked
 
-from .base import ControlStatus, step_arguments
-from .riccati import RiccatiError, check_solution, coupling_matrix, lyapunov_certified, min_attenuation, \
+from .base import ControlStatus, Law, step_arguments
+from .riccati import LyapunovOperator, coupling_matrix, lyapunov_certified, min_attenuation, newton_kleinman_batch, \
     schur_solve, scipy_solve
-from .shaping import ErrorShaping
+from .shaping import BatchShaping, ErrorShaping
 
 SOLVERS = ('schur', 'scipy')
 
@@ -103,6 +105,10 @@ class HinfController:
         self._LLt = (self.L @ self.L.T) / (self.rho * self.rho)
         self._check_hurwitz = not lyapunov_certified(self.Q, self.L)
 
+    def describe(self) -> str:
+        """How the log names this law, with its attenuation level."""
+        return f'H-infinity controller, rho = {self.rho:g}'
+
     def reset(self) -> None:
         """Forget the last input, gain and integral: the next step linearises at the equilibrium input."""
         self.u_prev = self.u_ref.copy()
@@ -135,3 +141,63 @@ class HinfController:
             return False, str(exc)
         self.gain = (B.T @ P) / self.r
         return True, ''
+
+
+class BatchHinf:
+    """HinfController (Schur solver) for R runs: re-linearised at each run's (xhat, u_prev), each run's
+    Riccati equation solved by Newton's method from its last solution, Schur where Newton fails.
+    newton False: the Schur solve for every run (for comparison)."""
+
+    def __init__(self, controller: HinfController, runs: int, *, newton: bool = True) -> None:
+        if controller.solver != 'schur':
+            msg = "the batch law solves as the 'schur' solver does"
+            raise ValueError(msg)
+        c = controller
+        self.controller = c
+        self.shaping = BatchShaping(c.shaping, runs)
+        self.newton = newton
+        self.operator = LyapunovOperator(c.shaping.n)
+        self.u_prev = np.tile(c.u_ref, (runs, 1))
+        self.gain = np.tile(c.hover_gain, (runs, 1, 1))
+        self.P = np.tile(c.hover_P, (runs, 1, 1))
+        self.failures = np.zeros(runs, dtype=int)
+        self.consecutive_failures = np.zeros(runs, dtype=int)
+        self.newton_iterations = 0
+        self.schur_solves = 0
+
+    def keep(self, index: np.ndarray) -> None:
+        self.shaping.keep(index)
+        for name in ('u_prev', 'gain', 'P', 'failures', 'consecutive_failures'):
+            setattr(self, name, getattr(self, name)[index])
+
+    def compute(self, xhat: np.ndarray, x_d: np.ndarray, u_d: np.ndarray,
+                previews=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(u (R, m), saturated (R,), seconds (R,): this step's time shared out over the runs)."""
+        c = self.controller
+        t0 = time.perf_counter()
+        A, B = c.shaping.augment(*jacobians_batch(xhat.T, self.u_prev.T, c.params, c.inputs))
+        S = (2.0 / c.r) * (B @ np.swapaxes(B, 1, 2)) - c._LLt
+        if self.newton:
+            P, solved, iterations = newton_kleinman_batch(A, S, c.Q, self.P, self.operator)
+            self.newton_iterations += int(iterations.sum())
+        else:
+            P, solved = np.empty_like(self.P), np.zeros(len(A), dtype=bool)
+        for r in np.flatnonzero(~solved):
+            self.schur_solves += 1
+            try:
+                P[r] = schur_solve(A[r], S[r], c.Q)
+                solved[r] = True
+            except RiccatiError:
+                pass
+        solved = solution_failures(P, A, B, c.r, hurwitz=c._check_hurwitz, solved=solved) == ''
+        self.P[solved] = P[solved]
+        self.gain[solved] = np.swapaxes(B[solved], 1, 2) @ P[solved] / c.r
+        self.failures += ~solved
+        self.consecutive_failures = np.where(solved, 0, self.consecutive_failures + 1)
+        u, saturated = self.shaping.apply(self.gain, xhat, x_d, u_d)
+        self.u_prev = u
+        return u, saturated, np.full(len(u), (time.perf_counter() - t0) / len(u))
+
+
+LAW = Law(HinfController.kind, 'H-infinity controller', HinfController, BatchHinf,
+          {'hinf': {'controller_type': 'hinf'}, 'hinf+integral': {'controller_type': 'hinf', 'integral_action': True}})

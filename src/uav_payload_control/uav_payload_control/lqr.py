@@ -11,30 +11,22 @@ import time
 from typing import Any
 
 import numpy as np
-import scipy.linalg
 
-from uav_payload_core.checks import positive_scalar
 from uav_payload_core.config import physical_params
+from uav_payload_core.feedback import lqr_gain
 from uav_payload_core.layout import PHYSICAL
 from uav_payload_core.model import Params, check_inputs, equilibrium_input, hover_jacobians
 
-from .base import ControlStatus, step_arguments
-from .riccati import RiccatiError, check_solution
-from .shaping import ErrorShaping
+from .base import ControlStatus, Law, step_arguments
+from .shaping import BatchShaping, ErrorShaping
 
 
 def hover_lqr(params: Params, inputs: str, Q, r: float, shaping: ErrorShaping) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(Q (n x n) with the integral weights, P, K = (1/r) B'P) of the LQR at hover; ValueError if none."""
     Q = shaping.state_weights(Q)
-    r = positive_scalar('r', r)
     A, B = shaping.augment(*hover_jacobians(params, inputs))
-    try:
-        P = scipy.linalg.solve_continuous_are(A, B, Q, r * np.eye(B.shape[1]))
-        check_solution(P, A, B, r)
-    except (np.linalg.LinAlgError, ValueError, RiccatiError) as exc:
-        msg = f'no stabilising LQR gain at hover: {exc}'
-        raise ValueError(msg) from None
-    return Q, P, (B.T @ P) / r
+    P, K = lqr_gain(A, B, Q, r, where='at hover')
+    return Q, P, K
 
 
 class LqrController:
@@ -73,6 +65,10 @@ class LqrController:
         self.r = float(values['r'])
         self.shaping = shaping
 
+    def describe(self) -> str:
+        """How the log names this law."""
+        return 'LQR controller (fixed hover gain)'
+
     def reset(self) -> None:
         """Forget the integral."""
         self.shaping.reset()
@@ -83,3 +79,28 @@ class LqrController:
         t0 = time.perf_counter()
         u, saturated = self.shaping.apply(self.gain, xv, xd, ud)
         return u.copy(), ControlStatus(True, False, 0, time.perf_counter() - t0, saturated, '')
+
+
+class BatchLqr:
+    """LqrController for R runs: the one hover gain, shaped per run. newton: unused (nothing is solved)."""
+
+    def __init__(self, controller: LqrController, runs: int, *, newton: bool = True) -> None:
+        self.controller = controller
+        self.shaping = BatchShaping(controller.shaping, runs)
+        self.failures = np.zeros(runs, dtype=int)
+        self.consecutive_failures = np.zeros(runs, dtype=int)
+
+    def keep(self, index: np.ndarray) -> None:
+        self.shaping.keep(index)
+        self.failures, self.consecutive_failures = self.failures[index], self.consecutive_failures[index]
+
+    def compute(self, xhat: np.ndarray, x_d: np.ndarray, u_d: np.ndarray,
+                previews=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(u (R, m), saturated (R,), seconds (R,): this step's time shared out over the runs)."""
+        t0 = time.perf_counter()
+        u, saturated = self.shaping.apply(self.controller.gain, xhat, x_d, u_d)
+        return u, saturated, np.full(len(u), (time.perf_counter() - t0) / len(u))
+
+
+LAW = Law(LqrController.kind, 'LQR controller (fixed hover gain)', LqrController, BatchLqr,
+          {'lqr': {'controller_type': 'lqr'}})

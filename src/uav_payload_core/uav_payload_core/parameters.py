@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from importlib.metadata import entry_points
 from typing import Any
 
 from .contract import CONTROLLER_NODE, ESTIMATOR_NODE, RECORDER_NODE, SIM_NODE
@@ -103,6 +104,16 @@ class ParamSpec:
             return [self._number(v) for v in value]
         msg = f'unknown parameter kind {self.kind!r}'
         raise ValueError(msg)
+
+
+#: The entry-point group a package registers its control laws in (uav_payload_control's setup.py).
+LAWS_GROUP = 'uav_payload.laws'
+
+
+def registered_laws() -> tuple[str, ...]:
+    """The names of the registered laws (controller_type's choices), from the installed packages'
+    metadata: nothing is imported."""
+    return tuple(sorted({entry.name for entry in entry_points(group=LAWS_GROUP)}))
 
 
 def spec_table(specs: tuple[ParamSpec, ...]) -> dict[str, ParamSpec]:
@@ -228,9 +239,9 @@ ESTIMATOR_PARAMETERS: tuple[ParamSpec, ...] = (
 #: The controller.
 CONTROLLER_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('controller_type', 'hinf', '',
-              "hinf: the paper's nonlinear H-infinity law, re-linearised every step; lqr: one LQR gain at hover "
-              '(baseline); nmpc: nonlinear MPC with CasADi and IPOPT (baseline)', kind='str',
-              choices=('hinf', 'lqr', 'nmpc')),
+              "the law, by its registered name (entry points uav_payload.laws): hinf, the paper's nonlinear "
+              'H-infinity law, re-linearised every step; lqr, one LQR gain at hover (baseline); nmpc, nonlinear '
+              'MPC with CasADi and IPOPT (baseline)', kind='str', choices=registered_laws()),
     ParamSpec('nmpc_horizon_steps', 20, '', 'NMPC horizon in intervals', kind='int', low=1, high=500),
     ParamSpec('nmpc_step_s', 0.05, 's', 'NMPC interval length', low=0.001, high=1.0),
     ParamSpec('nmpc_max_iterations', 50, '', 'IPOPT iterations per NMPC solve', kind='int', low=1, high=10000),

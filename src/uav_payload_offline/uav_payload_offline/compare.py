@@ -19,20 +19,26 @@ import numpy as np
 import yaml
 
 from uav_payload_analysis.analysis import analyse_bag
+from uav_payload_control.factory import law
 from uav_payload_core.bag import BagWriteError
 from uav_payload_core.config import DEFAULT_PARAMS_FILE, DEFAULT_SCENARIOS_FILE, ConfigError, load_suite_parameters, \
     load_yaml, merge_node_overrides, suite_params_text
 from uav_payload_core.contract import CONTROLLER_NODE, SIM_NODE
+from uav_payload_core.parameters import registered_laws
 from uav_payload_core.scenarios import Scenario, SetpointChange, TrajectoryChange, lemniscate, load_scenarios
 
 from .closed_loop import run_closed_loop, write_run_bag
 
-CONTROLLERS = {
-    'hinf': {'controller_type': 'hinf'},
-    'hinf+integral': {'controller_type': 'hinf', 'integral_action': True},
-    'lqr': {'controller_type': 'lqr'},
-    'nmpc': {'controller_type': 'nmpc'},
-}
+
+
+def compared_laws() -> dict[str, dict]:
+    """The rows of the comparison: every registered law's compare rows (name -> controller overrides)."""
+    rows = {}
+    for kind in registered_laws():
+        rows.update(law(kind).compare)
+    return rows
+
+
 #: The step references of the paper for the nominal and disturbance columns.
 STEP = {'reference_mode': 'step'}
 _HOVER_1M = (0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0)
@@ -122,7 +128,7 @@ def _campaign(argv: list[str] | None) -> int:
     base = load_yaml(args.params_file)
     scenarios = load_scenarios(args.scenarios_file)
     nominal = [1, 2] if args.quick else sorted(scenarios)
-    controllers = {k: v for k, v in CONTROLLERS.items() if not (args.quick and k == 'nmpc')}
+    controllers = {k: v for k, v in compared_laws().items() if not (args.quick and v['controller_type'] == 'nmpc')}
     args.out.mkdir(parents=True, exist_ok=True)
     rows = []
     for name, overrides in controllers.items():
