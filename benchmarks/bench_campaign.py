@@ -16,11 +16,10 @@ from pathlib import Path
 import numpy as np
 
 from uav_payload_core.config import load_suite_parameters
-from uav_payload_offline.batch import fly_batch
 from uav_payload_offline.campaign import build_tasks, fly_task
 from uav_payload_offline.campaign_cli import main as campaign_main
 from uav_payload_offline.campaign_spec import load_campaign
-from uav_payload_offline.closed_loop import FailureLimits, run_closed_loop, write_run_bag
+from uav_payload_offline.closed_loop import FailureLimits, fly_batch, run_closed_loop, write_run_bag
 
 CAMPAIGN = """\
 scenarios:

@@ -2,22 +2,22 @@
 counterpart: plant (noise included), filter, shaping, Newton-Kleinman against the Schur solve."""
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
 
-from uav_payload_control.shaping import ActuatorLimits
-from uav_payload_control.batch import BatchShaping
+from uav_payload_control.shaping import BatchShaping
 from uav_payload_control.riccati import LyapunovOperator, newton_kleinman_batch, schur_solve
 from uav_payload_control.shaping import ErrorShaping
+from uav_payload_core.feedback import ActuatorLimits
 from uav_payload_core.config import SuiteParameters, load_suite_parameters, physical_params
 from uav_payload_core.layout import INPUT_CONVENTIONS, PHYSICAL, n_inputs
 from uav_payload_core.model import Params, equilibrium_input, jacobians_unchecked
 from uav_payload_core.scenarios import load_scenarios
-from uav_payload_estimation.batch import BatchHinfFilter
+from uav_payload_estimation.hinf_filter import BatchHinfFilter
 from uav_payload_estimation.factory import filter_from_parameters
-from uav_payload_offline.batch import fly_batch
-from uav_payload_offline.closed_loop import FailureLimits, run_closed_loop
+from uav_payload_offline.closed_loop import FailureLimits, fly_batch, run_closed_loop
 from uav_payload_sim.plant import BatchPlant, plant_from_parameters
 
 from ..conftest import PARAMS_FILE, Q_DEFAULT
@@ -80,10 +80,10 @@ def test_the_batch_plant_draws_the_same_noise_and_moves_as_each_plant():
                    payload_mass_step_time_s=0.05, m=0.35),
               dict(base.sim, seed=8, wind_force_n=[0.5, -0.2], gust_amplitude_n=[0.3, 0.0], payload_drag_n_s2_m2=0.1)]
     x0 = np.array([[0.0, 0.1, 1.0, 0.0, 0.2, 0.0, 0.0, 0.0], [0.5, 0.0, 2.0, 0.1, -0.1, 0.3, 0.05, 0.0]])
-    batch = BatchPlant(values, x0, 30)
+    batch = BatchPlant.from_parameters(values, x0)
     plants = [plant_from_parameters(v, physical_params(v), x0=x) for v, x in zip(values, x0)]
     u = np.array([[13.0, 0.01], [12.0, -0.02]])
-    for _ in range(30):
+    for _ in range(300):  # past a chunk of noise draws
         np.testing.assert_allclose(batch.measure(), [p.measure() for p in plants], rtol=0, atol=1e-15)
         batch.advance(u)
         for p, ui in zip(plants, u):
@@ -111,24 +111,56 @@ def test_the_batch_filter_estimates_as_each_filter(inputs, rng):
         np.testing.assert_allclose(batch.P, [f.P for f in filters], rtol=1e-10, atol=1e-16)
 
 
+def shaped_by_hand(params, inputs, limits, clamp, gain, x, x_d, u_d, integral, Ts=0.01, integral_limit=2.0):
+    """One run's clamp, feedback, saturation and anti-windup, written out in scalars: (u, saturated, integral)."""
+    e = list(x - x_d)
+    clamped = abs(e[0]) > clamp or abs(e[2]) > clamp
+    e[0], e[2] = min(clamp, max(-clamp, e[0])), min(clamp, max(-clamp, e[2]))
+    if integral is not None:
+        e += list(integral)
+    u = [u_d[i] - sum(gain[i][j] * e[j] for j in range(len(e))) for i in range(len(u_d))]
+    saturated = abs(u[-1]) > limits.roll_torque_max_nm
+    u[-1] = min(limits.roll_torque_max_nm, max(-limits.roll_torque_max_nm, u[-1]))
+    if inputs == PHYSICAL:
+        f = min(limits.lift_force_max_n, max(limits.lift_force_min_n, u[0]))
+        saturated |= f != u[0]
+        u[0] = f
+    else:
+        fy, fz = u[0], u[1] + params.hover_force_n
+        norm = math.hypot(fy, fz)
+        clipped = min(limits.lift_force_max_n, max(limits.lift_force_min_n, norm))
+        if clipped != norm:
+            saturated = True
+            u[0], u[1] = fy * clipped / norm, fz * clipped / norm - params.hover_force_n
+    if integral is not None and not (saturated or clamped):
+        integral = [min(integral_limit, max(-integral_limit, integral[0] + Ts * e[0])),
+                    min(integral_limit, max(-integral_limit, integral[1] + Ts * e[2]))]
+    return u, saturated, integral
+
+
 @pytest.mark.parametrize('inputs', INPUT_CONVENTIONS)
 @pytest.mark.parametrize('integral', [None, [5.0, 5.0]])
-def test_batch_shaping_clamps_integrates_and_saturates_as_the_shaping(params, rng, inputs, integral):
-    one = ErrorShaping(params, inputs, ActuatorLimits(4.0, 20.0, 0.5), position_error_clamp_m=0.7,
-                       integral_weights=integral)
+def test_the_shaping_clamps_integrates_and_saturates_each_run_as_written_out_by_hand(params, rng, inputs, integral):
+    limits = ActuatorLimits(4.0, 20.0, 0.5)
+    one = ErrorShaping(params, inputs, limits, position_error_clamp_m=0.7, integral_weights=integral)
     many = BatchShaping(one, 40)
-    singles = [ErrorShaping(params, inputs, ActuatorLimits(4.0, 20.0, 0.5), position_error_clamp_m=0.7,
-                            integral_weights=integral) for _ in range(40)]
+    by_hand = [None if integral is None else [0.0, 0.0] for _ in range(40)]
+    single = ErrorShaping(params, inputs, limits, position_error_clamp_m=0.7, integral_weights=integral)
     gain = rng.normal(scale=3.0, size=(40, n_inputs(inputs), one.n))
     for _ in range(5):
         x, x_d = rng.normal(scale=0.6, size=(40, 8)), rng.normal(scale=0.6, size=(40, 8))
         u_d = equilibrium_input(params, inputs) + rng.normal(scale=2.0, size=(40, n_inputs(inputs)))
         u, saturated = many.apply(gain, x, x_d, u_d)
-        for r, s in enumerate(singles):
-            ur, sr = s.apply(gain[r], x[r].copy(), x_d[r], u_d[r])
+        for r in range(40):
+            ur, sr, by_hand[r] = shaped_by_hand(params, inputs, limits, 0.7, gain[r], x[r], x_d[r], u_d[r], by_hand[r])
             np.testing.assert_allclose(u[r], ur, rtol=0, atol=1e-12)
             assert saturated[r] == sr
-            np.testing.assert_array_equal(many.integral[r], s.integral)
+            if integral is not None:
+                np.testing.assert_allclose(many.integral[r], by_hand[r], rtol=0, atol=1e-15)
+        # the single run is one row of the same arithmetic
+        u0, s0 = single.apply(gain[0], x[0].copy(), x_d[0], u_d[0])
+        np.testing.assert_array_equal(u0, u[0])
+        assert s0 == saturated[0] and np.array_equal(single.integral, many.integral[0])
     assert saturated.any() and not saturated.all()
 
 

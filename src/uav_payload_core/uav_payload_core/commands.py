@@ -21,17 +21,45 @@ class CommandError(ValueError):
     """A command does not fit the plant: wrong frame or non-finite values."""
 
 
-def wrench_from_input(u, inputs: str, params: Params) -> tuple[str, float, float, float]:
-    """(frame_id, force_y, force_z, torque_x) of a command for input vector u."""
+def wrench_columns(u, inputs: str, hover_force_n, zero=0.0) -> tuple:
+    """(force_y, force_z, torque_x) of an input's m entries u, for a model with hover force hover_force_n
+    (N): floats, or (R,) arrays for R runs (zero: np.zeros(R)). The one definition of the command's fields."""
     if check_inputs(inputs) == PHYSICAL:
-        return COMMAND_FRAME[PHYSICAL], 0.0, float(u[0]), float(u[1])
-    return COMMAND_FRAME[VIRTUAL], float(u[0]), float(u[1]) + params.hover_force_n, float(u[2])
+        return zero, u[0], u[1]
+    return u[0], u[1] + hover_force_n, u[2]
+
+
+def input_columns(force_y, force_z, torque_x, inputs: str, hover_force_n) -> tuple:
+    """The input's m entries, for a model with hover force hover_force_n (N), of a command's fields
+    (floats or (R,) arrays): wrench_columns' inverse."""
+    if check_inputs(inputs) == PHYSICAL:
+        return force_z, torque_x
+    return force_y, force_z - hover_force_n, torque_x
+
+
+def wrench_fields(u: np.ndarray, inputs: str, hover_force_n) -> np.ndarray:
+    """(force_y, force_z, torque_x) (R, 3) of R input vectors u (R, m) (wrench_columns); hover_force_n a
+    float or (R,)."""
+    u = np.asarray(u, dtype=float)
+    return np.column_stack(wrench_columns(list(u.T), inputs, hover_force_n, np.zeros(len(u))))
+
+
+def inputs_of_wrench_fields(fields: np.ndarray, inputs: str, hover_force_n) -> np.ndarray:
+    """The input vectors (R, m) of R commands' fields (R, 3) (input_columns); hover_force_n a float or (R,)."""
+    fields = np.asarray(fields, dtype=float)
+    return np.column_stack(input_columns(*fields.T, inputs, hover_force_n))
+
+
+def wrench_from_input(u, inputs: str, params: Params) -> tuple[str, float, float, float]:
+    """(frame_id, force_y, force_z, torque_x) of a command for input vector u (wrench_columns on floats)."""
+    force_y, force_z, torque_x = wrench_columns([float(v) for v in u], inputs, params.hover_force_n)
+    return COMMAND_FRAME[inputs], force_y, force_z, torque_x
 
 
 def input_from_wrench(
     frame_id: str, force_y: float, force_z: float, torque_x: float, inputs: str, params: Params
 ) -> np.ndarray:
-    """The plant's input vector for a received command; CommandError if it does not fit."""
+    """The plant's input vector for a received command (input_columns); CommandError if it does not fit."""
     check_inputs(inputs)
     if frame_id != COMMAND_FRAME[inputs]:
         msg = (f"command frame '{frame_id}' does not match the {inputs} input convention "
@@ -41,6 +69,4 @@ def input_from_wrench(
     if not all(math.isfinite(v) for v in values):
         msg = f'command has non-finite values {values}'
         raise CommandError(msg)
-    if inputs == PHYSICAL:
-        return np.array([force_z, torque_x])
-    return np.array([force_y, force_z - params.hover_force_n, torque_x])
+    return np.array(input_columns(force_y, force_z, torque_x, inputs, params.hover_force_n))

@@ -3,7 +3,8 @@
 cluster: campaign_cli.py).
 
 Every sample of the campaign file (campaign_spec) is flown by every variant through every scenario:
-one run of the offline closed loop each, batched (uav_payload_offline.batch) where the law allows.
+one run of the offline closed loop each, flown side by side by a task (closed_loop.fly_runs), batched
+where the law has a batched form.
 Tasks of batch_size runs go to the Dask workers; each finished task is written at once as a Parquet
 part in DIR/runs/, and DIR/runs.parquet holds the whole table at the end, one row a run. Ctrl-C, then
 the same command, resumes: the tasks already written are skipped. A run that diverges ends early and
@@ -21,15 +22,15 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from uav_payload_control.factory import law
 from uav_payload_core.config import SuiteParameters, physical_params
 from uav_payload_core.layout import PHYSICAL, THETA
 from uav_payload_core.scenarios import Scenario, scenario_document
 
-from .batch import batchable, fly_batch
 from .campaign_progress import Progress
 from .campaign_spec import Campaign, CampaignError, Variant
 from .campaign_table import METRIC_COLUMNS, RUNS_DIR, table_schema, write_part, write_table
-from .closed_loop import FailureLimits, RunResult, run_closed_loop
+from .closed_loop import FailureLimits, RunResult, fly_runs, run_closed_loop
 
 #: In the results folder: the campaign as given, and a copy that needs nothing outside the folder
 #: (its params file beside it, its scenarios inline) for the report and refly.
@@ -75,7 +76,8 @@ def build_tasks(campaign: Campaign) -> list[Task]:
                 values = dict(zip(names, map(float, draws[sample])))
                 suite, sc = campaign.run(variant, scenario, sample, values)
                 specs.append(RunSpec(run_id(variant, scenario, sample), variant.name, sample, values, suite, sc))
-            batched = batchable(specs[0].suite)
+            # a law flown run by run gets small tasks, so that the workers share its slow runs evenly
+            batched = law(specs[0].suite.controller['controller_type']).runs is not None
             size = campaign.batch_size if batched else max(1, min(campaign.batch_size, 4))
             for start in range(0, len(specs), size):
                 key = f'{_slug(variant.name)}-s{scenario.number}-{start // size:05d}'
@@ -97,11 +99,10 @@ def fly_task(task: Task) -> list[dict]:
     """A worker's job: fly the task's runs and return one row a run. Never raises for a run's sake:
     an exception is recorded in the run's row with its traceback."""
     results: list[RunResult | str] = []
-    if task.batched:
-        try:
-            results = fly_batch([(r.suite, r.scenario) for r in task.runs], task.limits)
-        except Exception:  # noqa: BLE001 - the runs are flown one by one below, each recording its own
-            results = []
+    try:
+        results = fly_runs([(r.suite, r.scenario) for r in task.runs], task.limits)
+    except Exception:  # noqa: BLE001 - the runs are flown one by one below, each recording its own
+        results = []
     if not results:
         for r in task.runs:
             try:

@@ -1,5 +1,5 @@
 """The offline closed loop: plant, H-infinity Kalman filter (through EstimatorLoop) and controller
-without middleware.
+without middleware, for one run or a campaign batch of runs side by side (fly_runs).
 
 The same core classes as the nodes, the same parameters file, the same command conversion
 (input vector -> WrenchStamped fields -> plant input), the same estimator sequencing and the same
@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from uav_payload_analysis import metrics
-from uav_payload_control.factory import controller_from_parameters, reference_from_parameters
+from uav_payload_control.factory import law_for_runs, reference_from_parameters
 from uav_payload_core.bag import DIAGNOSTIC_ERROR, DIAGNOSTIC_OK, SuiteBagWriter
-from uav_payload_core.commands import input_from_wrench, wrench_from_input
+from uav_payload_core.commands import COMMAND_FRAME, input_columns, wrench_columns
 from uav_payload_core.config import SuiteParameters, physical_params
 from uav_payload_core.contract import ACCEPTED_SETPOINT, APPLIED_COMMAND, ESTIMATE, MEASUREMENT, REFERENCE, \
     SIM_NODE, STATE, diagnostic_name
@@ -25,7 +25,7 @@ from uav_payload_core.ground import Touchdown
 from uav_payload_core.layout import N_MEASUREMENTS, N_STATES, POSITION_INDEX, THETA, VELOCITY_INDEX, Y, Z, n_inputs
 from uav_payload_core.scenarios import Scenario
 from uav_payload_estimation.loop import EstimatorLoop
-from uav_payload_sim.plant import plant_from_parameters
+from uav_payload_sim.plant import BatchPlant, plant_from_parameters
 
 
 @dataclass(frozen=True)
@@ -67,7 +67,7 @@ class RunResult:
     measurement: np.ndarray  # (N, 4)
     estimate: np.ndarray  # (N, 8)
     command: np.ndarray  # (N, n_inputs) in the controller's convention
-    wrench: list[tuple[str, float, float, float]]  # (frame, force_y, force_z, torque_x) per step
+    wrench: np.ndarray  # (N, 3) the command's fields force_y, force_z, torque_x (frame: commands.COMMAND_FRAME)
     setpoint: np.ndarray  # (N, 2)
     riccati_failures: int
     filter_violations: int
@@ -97,86 +97,164 @@ class RunResult:
 
 
 def run_closed_loop(suite: SuiteParameters, scenario: Scenario, limits: FailureLimits | None = None) -> RunResult:
-    """Fly one scenario; the plant starts at the scenario's initial state. limits: end the run early
-    (failure_reason set, the arrays up to the last step flown) when it fails; None: fly it all (a
-    non-finite state raises FloatingPointError)."""
-    inputs = suite.sim['inputs']
-    Ts = suite.sim['Ts']
+    """Fly one scenario (fly_runs of one run); the plant starts at the scenario's initial state. limits:
+    end the run early (failure_reason set, the arrays up to the last step flown) when it fails; None:
+    fly it all (a non-finite state raises FloatingPointError)."""
+    return fly_runs([(suite, scenario)], limits)[0]
+
+
+def fly_batch(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits, *,
+              newton: bool = True) -> list[RunResult]:
+    """fly_runs of a campaign batch (the name the campaign and the benchmarks use)."""
+    return fly_runs(runs, limits, newton=newton)
+
+
+class _Runs:
+    """The per-step records of R runs, (steps, R, ...) arrays, cut to each run's own length at the end."""
+
+    def __init__(self, n_steps: int, runs: int, m: int) -> None:
+        shapes = {'state': N_STATES, 'measurement': N_MEASUREMENTS, 'estimate': N_STATES, 'command': m,
+                  'wrench': 3, 'reference': N_STATES}
+        self.arrays = {name: np.full((n_steps, runs, width), np.nan) for name, width in shapes.items()}
+        self.solve_time_s = np.zeros((n_steps, runs))
+        self.setpoint = np.empty((n_steps, 2))
+        self.saturated_steps = np.zeros(runs, dtype=int)
+        # each step's wall time (plant, filter, controller) for all the runs flying, and their number
+        self.step_seconds = np.zeros((n_steps, 3))
+        self.flying = np.ones(n_steps)
+
+    def record(self, k: int, active, **values) -> None:
+        for name, value in values.items():
+            self.arrays[name][k, active] = value
+
+    def seconds(self, steps: int) -> dict[str, float]:
+        """A run's share of the wall time over its first steps."""
+        shares = self.step_seconds[:steps].T @ (1.0 / self.flying[:steps])
+        return dict(zip(('plant', 'filter', 'controller'), map(float, shares)))
+
+
+def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits | None, *,
+             newton: bool = True) -> list[RunResult]:
+    """Fly every (suite, scenario) side by side: the one offline closed loop. Results in the order of runs.
+
+    The suites share the estimator's and the controller's values (one variant) and differ in the sim's;
+    the scenarios share their setpoints and duration and may differ in their initial state. Each step:
+    the plant's measurement goes to the estimator (EstimatorLoop, as the node sequences it in simulated
+    time), each run's reference is sampled as its own controller would make it, the law's input goes
+    through the command's fields (commands.wrench_fields) to the plant's and the filter's models, and a
+    run that fails (limits, or a touch-down) leaves the others flying. One run is the node's own code:
+    the single Plant, filter and controller; several fly the batched forms (BatchPlant, BatchHinfFilter,
+    the law's runs form, whose H-infinity Riccati equations are solved by Newton's method from each run's
+    last solution: newton False, the Schur solve every step).
+    limits None: fly it all (a non-finite state raises FloatingPointError).
+    """
+    first, scenario = runs[0]
+    if any(s.estimator != first.estimator or s.controller != first.controller for s, _ in runs):
+        msg = 'the runs of a batch share the estimator and the controller values (one variant)'
+        raise ValueError(msg)
+    if any(sc.setpoints != scenario.setpoints or sc.duration_s != scenario.duration_s for _, sc in runs):
+        msg = 'the runs of a batch fly the same setpoints for the same time'
+        raise ValueError(msg)
+    inputs, Ts = first.sim['inputs'], first.sim['Ts']
     Ts_ns = int(round(Ts * 1e9))
     n_steps = int(round(scenario.duration_s / Ts)) + 1
-    plant = plant_from_parameters(suite.sim, physical_params(suite.sim), x0=scenario.initial_state)
-    controller = controller_from_parameters(suite.controller)
-    reference = reference_from_parameters(suite.controller)
-    est_params = physical_params(suite.estimator)
-    # offline every measurement follows the command of the step before, as in lockstep
-    estimator = EstimatorLoop(suite.estimator, wait_for_command=True)
-    arrays = {
-        'state': np.empty((n_steps, N_STATES)), 'measurement': np.empty((n_steps, N_MEASUREMENTS)),
-        'estimate': np.empty((n_steps, N_STATES)), 'command': np.empty((n_steps, n_inputs(inputs))),
-        'setpoint': np.empty((n_steps, 2)), 'reference': np.empty((n_steps, N_STATES)),
-    }
-    wrenches = []
-    solve_times = np.empty(n_steps)
-    seconds = dict.fromkeys(('plant', 'filter', 'controller'), 0.0)
-    saturated = 0
+    single = len(runs) == 1
+    plant = plant_from_parameters(first.sim, physical_params(first.sim), x0=scenario.initial_state) if single else \
+        BatchPlant.from_parameters([s.sim for s, _ in runs], np.array([sc.initial_state for _, sc in runs], dtype=float))
+    law = law_for_runs(first.controller, len(runs), newton=newton)
+    estimator = EstimatorLoop(first.estimator, wait_for_command=True, runs=None if single else len(runs))
+    estimator_hover = physical_params(first.estimator).hover_force_n
+    controller_hover = physical_params(first.controller).hover_force_n
+    references = [reference_from_parameters(first.controller) for _ in runs]
+    record = _Runs(n_steps, len(runs), n_inputs(inputs))
+    flown = np.full(len(runs), n_steps)
+    reasons = [''] * len(runs)
+    touchdowns: list[Touchdown | None] = [None] * len(runs)
+    failures, violations = np.zeros(len(runs), dtype=int), np.zeros(len(runs), dtype=int)
+    active = np.arange(len(runs))  # the runs still flying, as indices into runs
+    rows = slice(None)  # active as an index into the records: all of them while none has ended
+    trajectories = list(scenario.trajectories)
     clock = time.perf_counter
     sp = None
-    trajectories = list(scenario.trajectories)
-    failure_reason, consecutive_failures, flown = '', 0, n_steps
     for k in range(n_steps):
-        t = k * Ts
-        t0 = clock()
-        arrays['state'][k] = plant.x
-        y = plant.measure()
-        t1 = clock()
-        (estimate,) = estimator.on_measurement(y, k * Ts_ns)
-        t2 = clock()
         t_ns = k * Ts_ns
-        if k == 0:
-            reference.start((estimate.x[Y], estimate.x[Z]), t_ns)
-        setpoint = scenario.setpoint_at(t)
-        if setpoint != sp:
-            sp = setpoint
-            reference.set_setpoint(setpoint, t_ns)
-        while trajectories and trajectories[0].t_s <= t + 1e-9:
-            change = trajectories.pop(0)
-            reference.set_trajectory(change.times_s, change.points, t_ns)
-        x_d, u_d = reference.sample(t_ns)
-        u, status = controller.compute(estimate.x, x_d, u_d, preview=lambda offsets: reference.preview(t_ns, offsets))
-        saturated += status.saturated
-        solve_times[k] = status.solve_time_s
-        wrench = wrench_from_input(u, inputs, controller.params)
-        estimator.on_command(input_from_wrench(*wrench, inputs, est_params), k * Ts_ns)
+        t0 = clock()
+        x = plant.states
+        y = plant.measure_runs()
+        t1 = clock()
+        (estimate,) = estimator.on_measurement(y[0] if single else y, t_ns)
+        xhat = np.atleast_2d(estimate.x)
+        t2 = clock()
+        _steer(references, active, k, Ts, t_ns, xhat, scenario, trajectories, sp)
+        sp = record.setpoint[k] = scenario.setpoint_at(k * Ts)
+        x_d, u_d = (np.array(v) for v in zip(*(references[r].sample(t_ns) for r in active)))
+        u, saturated, seconds = law.compute(xhat, x_d, u_d, lambda i: _preview(references[active[i]], t_ns))
+        # the command's way to the filter and the plant: its fields, then each one's model of the input
+        fields = wrench_columns(list(u.T), inputs, controller_hover, 0.0 * u[:, 0])
+        u_filter = np.array(input_columns(*fields, inputs, estimator_hover)).T
+        estimator.on_command(u_filter[0] if single else u_filter, t_ns)
         t3 = clock()
-        try:
-            plant.advance(input_from_wrench(*wrench, inputs, plant.params))
-        except FloatingPointError:
-            if limits is None:
-                raise
-            plant.x = [float('nan')] * N_STATES
+        broken = plant.advance_runs(np.array(input_columns(*fields, inputs, plant.hover_forces_n)).T)
         t4 = clock()
-        seconds['plant'] += (t1 - t0) + (t4 - t3)
-        seconds['filter'] += t2 - t1
-        seconds['controller'] += t3 - t2
-        arrays['measurement'][k] = y
-        arrays['estimate'][k] = estimate.x
-        arrays['command'][k] = u
-        arrays['setpoint'][k] = sp
-        arrays['reference'][k] = x_d
-        wrenches.append(wrench)
-        if limits is not None:
-            consecutive_failures = 0 if status.riccati_ok else consecutive_failures + 1
-            failure_reason = limits.reasons(np.array(plant.x), [consecutive_failures])[0]
-            if not failure_reason and plant.touchdown is not None:
-                failure_reason = plant.touchdown.describe()
-            if failure_reason:
-                flown = k + 1
+        if limits is None and broken.any():
+            msg = f'plant state became non-finite at t = {k * Ts:.2f} s'
+            raise FloatingPointError(msg)
+        record.step_seconds[k] = (t1 - t0) + (t4 - t3), t2 - t1, t3 - t2
+        record.flying[k] = len(active)
+        record.solve_time_s[k, rows] = seconds
+        record.saturated_steps[rows] += saturated
+        record.record(k, rows, state=x, measurement=y, estimate=xhat, command=u, wrench=np.array(fields).T,
+                      reference=x_d)
+        if limits is None:
+            continue
+        why = limits.reasons(np.where(broken[:, None], np.nan, plant.states), law.consecutive_failures)
+        ground = plant.touchdowns()
+        why = np.where(why == '', ground, why)
+        ended = np.flatnonzero(why != '')
+        if len(ended):
+            for i in ended:
+                r = active[i]
+                reasons[r], touchdowns[r], flown[r] = why[i], plant.touchdown_of(i), k + 1
+                failures[r], violations[r] = law.failures[i], np.atleast_1d(estimator.filter.violations)[i]
+            keep = np.flatnonzero(why == '')
+            active = rows = active[keep]
+            if len(active) == 0:
                 break
-    arrays = {name: a[:flown] for name, a in arrays.items()}
-    return RunResult(scenario, inputs, Ts, np.arange(flown) * Ts, wrench=wrenches,
-                     riccati_failures=controller.failures, filter_violations=estimator.filter.violations,
-                     saturated_steps=saturated, seconds=seconds, solve_time_s=solve_times[:flown],
-                     failure_reason=failure_reason, touchdown=plant.touchdown, **arrays)
+            for part in (plant, estimator, law):
+                part.keep(keep)
+    if len(active):
+        failures[active], violations[active] = law.failures, estimator.filter.violations
+        for i, r in enumerate(active):
+            touchdowns[r] = plant.touchdown_of(i)
+    t = np.arange(n_steps) * Ts
+    return [RunResult(sc, inputs, Ts, t[:flown[r]], setpoint=record.setpoint[:flown[r]],
+                      riccati_failures=int(failures[r]), filter_violations=int(violations[r]),
+                      saturated_steps=int(record.saturated_steps[r]),
+                      seconds=record.seconds(flown[r]),
+                      solve_time_s=record.solve_time_s[:flown[r], r], failure_reason=reasons[r],
+                      touchdown=touchdowns[r], **{name: a[:flown[r], r] for name, a in record.arrays.items()})
+            for r, (_, sc) in enumerate(runs)]
+
+
+def _steer(references, active, k: int, Ts: float, t_ns: int, xhat: np.ndarray, scenario: Scenario,
+           trajectories: list, last_setpoint) -> None:
+    """Each run's reference, as its own controller makes it: started from its first estimate, then the
+    scenario's setpoint changes and trajectories as they come (trajectories: those still to come)."""
+    if k == 0:
+        for i, r in enumerate(active):
+            references[r].start((xhat[i, Y], xhat[i, Z]), t_ns)
+    setpoint = scenario.setpoint_at(k * Ts)
+    if last_setpoint is None or tuple(setpoint) != tuple(last_setpoint):
+        for r in active:
+            references[r].set_setpoint(setpoint, t_ns)
+    while trajectories and trajectories[0].t_s <= k * Ts + 1e-9:
+        change = trajectories.pop(0)
+        for r in active:
+            references[r].set_trajectory(change.times_s, change.points, t_ns)
+
+
+def _preview(reference, t_ns: int):
+    return lambda offsets: reference.preview(t_ns, offsets)
 
 
 def _write_sim_status(bag: SuiteBagWriter, ns: int, change: tuple[float, str, str], touchdown) -> None:
@@ -196,6 +274,7 @@ def write_run_bag(result: RunResult, path: str | Path, params_file_text: str | N
     t0 = time.perf_counter()
     position, velocity = list(POSITION_INDEX), list(VELOCITY_INDEX)
     modes = result.plant_modes()
+    frame = COMMAND_FRAME[result.inputs]
     with SuiteBagWriter(path, params_file_text=params_file_text) as bag:
         last_sp = None
         for k, t in enumerate(result.t):
@@ -212,8 +291,9 @@ def write_run_bag(result: RunResult, path: str | Path, params_file_text: str | N
             bag.write_joint_state(MEASUREMENT, ns, ns, result.measurement[k])
             xh = result.estimate[k]
             bag.write_joint_state(ESTIMATE, ns, ns, xh[position], xh[velocity])
-            bag.write_command(ns, ns, *result.wrench[k])
-            bag.write_command(ns, ns, *result.wrench[k], topic=APPLIED_COMMAND)  # no link offline: as commanded
+            wrench = (frame, *map(float, result.wrench[k]))
+            bag.write_command(ns, ns, *wrench)
+            bag.write_command(ns, ns, *wrench, topic=APPLIED_COMMAND)  # no link offline: as commanded
             if result.reference is not None:
                 xd = result.reference[k]
                 bag.write_joint_state(REFERENCE, ns, ns, xd[position], xd[velocity])
