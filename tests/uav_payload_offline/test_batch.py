@@ -74,6 +74,28 @@ def test_a_run_that_fails_leaves_the_batch_with_its_reason_and_the_others_fly_on
     assert mixed[0].failure_reason == 'left the flight envelope'
 
 
+def test_a_touch_down_ends_its_run_in_a_batch_as_it_ends_it_alone_and_every_run_has_its_commands():
+    """A descent to 1 m: the run with a 1.3 m link puts its payload on the ground; the other flies on."""
+    base = load_suite_parameters(PARAMS_FILE)
+    scenario = dataclasses.replace(SCENARIOS[1], duration_s=6.0, initial_state=(0.0, 0.0, 3.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+                                   setpoints=(dataclasses.replace(SCENARIOS[1].setpoints[0], z_m=1.0),))
+    runs = [(SuiteParameters(dict(base.sim, l=length), base.estimator, base.controller), scenario) for length in (0.8, 1.3)]
+    batch = fly_batch(runs, FailureLimits())
+    alone = [run_closed_loop(suite, sc, FailureLimits()) for suite, sc in runs]
+    assert batch[0].touchdown is None and batch[0].failure_reason == '' and len(batch[0].t) == 601
+    hit = batch[1].touchdown
+    assert hit is not None and hit.body == 'payload' and batch[1].failure_reason == hit.describe()
+    for b, a in zip(batch, alone):
+        assert len(b.t) == len(a.t) and (b.touchdown is None) == (a.touchdown is None)
+        if a.touchdown is not None:  # the batch's equations in numpy, the single run's in floats
+            assert b.touchdown._replace(speed_m_s=0.0) == a.touchdown._replace(speed_m_s=0.0)
+            assert b.touchdown.speed_m_s == pytest.approx(a.touchdown.speed_m_s, rel=1e-12)
+        np.testing.assert_allclose(b.state, a.state, atol=1e-8)
+        # the command's fields as the bag gets them: lift on force.z, torque on torque.x
+        np.testing.assert_array_equal(b.wrench[:, 1:], b.command)
+        np.testing.assert_array_equal(a.wrench[:, 1:], a.command)
+
+
 def test_the_batch_plant_draws_the_same_noise_and_moves_as_each_plant():
     base = load_suite_parameters(PARAMS_FILE)
     values = [dict(base.sim, seed=7, force_noise_std_n=[0.2, 0.1], payload_mass_step_kg=0.4,

@@ -248,26 +248,37 @@ def read_suite_topics(path: str | Path) -> dict[str, object]:
             for column, value in zip(setpoints.setdefault(key, ([], [], [])), (decoded[0], raw.log_ns, decoded[2][1:3])):
                 column.append(value)
         else:
-            stamp, names, position, velocity = decoded
-            if len(position) != len(JOINT_NAMES) or len(velocity) not in (0, len(JOINT_NAMES)) \
-                    or len(names) != len(JOINT_NAMES):
+            row = _joint_row(*decoded)
+            if row is None:
                 malformed[key] = malformed.get(key, 0) + 1
                 continue
-            if names != list(JOINT_NAMES):
-                try:
-                    order = _joint_order(names)
-                except BagReadError:
-                    malformed[key] = malformed.get(key, 0) + 1
-                    continue
-                position = tuple(position[i] for i in order)
-                velocity = tuple(velocity[i] for i in order) if velocity else ()
-            cols = joints.setdefault(key, ([], [], [], []))
-            cols[0].append(stamp)
-            cols[1].append(raw.log_ns)
-            cols[2].append(position)
-            cols[3].append(velocity)
+            for column, value in zip(joints.setdefault(key, ([], [], [], [])), (row[0], raw.log_ns, row[1], row[2])):
+                column.append(value)
     out: dict[str, object] = {'truncated': truncated, 'diagnostics': diagnostics, 'malformed': malformed,
                               'parameter_changes': parameter_changes, 'topic_names': topic_names}
+    out.update(_series(joints, commands, setpoints, malformed))
+    return out
+
+
+def _joint_row(stamp: int, names: list, position, velocity) -> tuple | None:
+    """(stamp, position, velocity) of a JointState in the project's joint order, or None if its joints
+    or lengths do not fit."""
+    if len(position) != len(JOINT_NAMES) or len(velocity) not in (0, len(JOINT_NAMES)) or len(names) != len(JOINT_NAMES):
+        return None
+    if names != list(JOINT_NAMES):
+        try:
+            order = _joint_order(names)
+        except BagReadError:
+            return None
+        position = tuple(position[i] for i in order)
+        velocity = tuple(velocity[i] for i in order) if velocity else ()
+    return stamp, position, velocity
+
+
+def _series(joints: dict, commands: dict, setpoints: dict, malformed: dict[str, int]) -> dict[str, object]:
+    """The columns read, as series (times in s); JointStates without the topic's usual velocities are
+    counted as malformed."""
+    out: dict[str, object] = {}
     for key, (stamps, logs, positions, velocities) in joints.items():
         # a topic carries velocities (state, estimate) or not (measurement): the majority decides
         width = 4 if 2 * sum(1 for v in velocities if v) > len(velocities) else 0

@@ -122,15 +122,44 @@ class _Runs:
         # each step's wall time (plant, filter, controller) for all the runs flying, and their number
         self.step_seconds = np.zeros((n_steps, 3))
         self.flying = np.ones(n_steps)
+        # how each run ended: steps flown, why it ended early, its touch-down, failed solves, violations
+        self.flown = np.full(runs, n_steps)
+        self.reasons = [''] * runs
+        self.touchdowns: list[Touchdown | None] = [None] * runs
+        self.failures, self.violations = np.zeros(runs, dtype=int), np.zeros(runs, dtype=int)
 
     def record(self, k: int, active, **values) -> None:
         for name, value in values.items():
             self.arrays[name][k, active] = value
 
+    def end(self, r: int, steps: int, reason: str, touchdown: Touchdown | None, failures: int, violations: int) -> None:
+        """Run r ended after steps (reason '': it flew the whole scenario)."""
+        self.flown[r], self.reasons[r], self.touchdowns[r] = steps, reason, touchdown
+        self.failures[r], self.violations[r] = failures, violations
+
     def seconds(self, steps: int) -> dict[str, float]:
         """A run's share of the wall time over its first steps."""
         shares = self.step_seconds[:steps].T @ (1.0 / self.flying[:steps])
         return dict(zip(('plant', 'filter', 'controller'), map(float, shares)))
+
+    def results(self, runs: list[tuple[SuiteParameters, Scenario]], inputs: str, Ts: float) -> list[RunResult]:
+        t = np.arange(len(self.setpoint)) * Ts
+        return [RunResult(sc, inputs, Ts, t[:n], setpoint=self.setpoint[:n], riccati_failures=int(self.failures[r]),
+                          filter_violations=int(self.violations[r]), saturated_steps=int(self.saturated_steps[r]),
+                          seconds=self.seconds(n), solve_time_s=self.solve_time_s[:n, r],
+                          failure_reason=self.reasons[r], touchdown=self.touchdowns[r],
+                          **{name: a[:n, r] for name, a in self.arrays.items()})
+                for r, ((_, sc), n) in enumerate(zip(runs, self.flown))]
+
+
+def _check_batch(runs: list[tuple[SuiteParameters, Scenario]]) -> None:
+    first, scenario = runs[0]
+    if any(s.estimator != first.estimator or s.controller != first.controller for s, _ in runs):
+        msg = 'the runs of a batch share the estimator and the controller values (one variant)'
+        raise ValueError(msg)
+    if any(sc.setpoints != scenario.setpoints or sc.duration_s != scenario.duration_s for _, sc in runs):
+        msg = 'the runs of a batch fly the same setpoints for the same time'
+        raise ValueError(msg)
 
 
 def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits | None, *,
@@ -148,13 +177,8 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
     last solution: newton False, the Schur solve every step).
     limits None: fly it all (a non-finite state raises FloatingPointError).
     """
+    _check_batch(runs)
     first, scenario = runs[0]
-    if any(s.estimator != first.estimator or s.controller != first.controller for s, _ in runs):
-        msg = 'the runs of a batch share the estimator and the controller values (one variant)'
-        raise ValueError(msg)
-    if any(sc.setpoints != scenario.setpoints or sc.duration_s != scenario.duration_s for _, sc in runs):
-        msg = 'the runs of a batch fly the same setpoints for the same time'
-        raise ValueError(msg)
     inputs, Ts = first.sim['inputs'], first.sim['Ts']
     Ts_ns = int(round(Ts * 1e9))
     n_steps = int(round(scenario.duration_s / Ts)) + 1
@@ -167,10 +191,6 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
     controller_hover = physical_params(first.controller).hover_force_n
     references = [reference_from_parameters(first.controller) for _ in runs]
     record = _Runs(n_steps, len(runs), n_inputs(inputs))
-    flown = np.full(len(runs), n_steps)
-    reasons = [''] * len(runs)
-    touchdowns: list[Touchdown | None] = [None] * len(runs)
-    failures, violations = np.zeros(len(runs), dtype=int), np.zeros(len(runs), dtype=int)
     active = np.arange(len(runs))  # the runs still flying, as indices into runs
     rows = slice(None)  # active as an index into the records: all of them while none has ended
     trajectories = list(scenario.trajectories)
@@ -213,27 +233,18 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
         ended = np.flatnonzero(why != '')
         if len(ended):
             for i in ended:
-                r = active[i]
-                reasons[r], touchdowns[r], flown[r] = why[i], plant.touchdown_of(i), k + 1
-                failures[r], violations[r] = law.failures[i], np.atleast_1d(estimator.filter.violations)[i]
+                record.end(active[i], k + 1, why[i], plant.touchdown_of(i), law.failures[i],
+                           np.atleast_1d(estimator.filter.violations)[i])
             keep = np.flatnonzero(why == '')
             active = rows = active[keep]
             if len(active) == 0:
                 break
             for part in (plant, estimator, law):
                 part.keep(keep)
-    if len(active):
-        failures[active], violations[active] = law.failures, estimator.filter.violations
-        for i, r in enumerate(active):
-            touchdowns[r] = plant.touchdown_of(i)
-    t = np.arange(n_steps) * Ts
-    return [RunResult(sc, inputs, Ts, t[:flown[r]], setpoint=record.setpoint[:flown[r]],
-                      riccati_failures=int(failures[r]), filter_violations=int(violations[r]),
-                      saturated_steps=int(record.saturated_steps[r]),
-                      seconds=record.seconds(flown[r]),
-                      solve_time_s=record.solve_time_s[:flown[r], r], failure_reason=reasons[r],
-                      touchdown=touchdowns[r], **{name: a[:flown[r], r] for name, a in record.arrays.items()})
-            for r, (_, sc) in enumerate(runs)]
+    for i, r in enumerate(active):
+        record.end(r, record.flown[r], '', plant.touchdown_of(i), law.failures[i],
+                   np.atleast_1d(estimator.filter.violations)[i])
+    return record.results(runs, inputs, Ts)
 
 
 def _steer(references, active, k: int, Ts: float, t_ns: int, xhat: np.ndarray, scenario: Scenario,
