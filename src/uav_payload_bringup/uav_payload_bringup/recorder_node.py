@@ -25,6 +25,11 @@ from uav_payload_ros.node_support import LATCHED_QOS, OK, WARN, ParameterError, 
 
 #: Deep queues: in lockstep the suite may outrun the recorder for a moment, and a full queue drops.
 RECORDER_QUEUE_DEPTH = 2000
+#: After a stop request: the recorder takes what its readers still queue until DRAIN_IDLE_S pass without
+#: a message, for at most DRAIN_MAX_S (s). In lockstep the suite can run ahead of the recorder, and a
+#: stop that closed the bag at once lost that tail (1.6 s of simulated time, once, on a loaded machine).
+DRAIN_IDLE_S = 0.2
+DRAIN_MAX_S = 5.0
 #: The publishers heard before the measurements are recorded, and how long to wait for them (s).
 READY_PUBLISHERS = (STATE, ESTIMATE, COMMAND)
 READY_TIMEOUT_S = 30.0
@@ -87,6 +92,19 @@ class RecorderNode(SuiteNode):
             self.bag.write_raw(topic, self.get_clock().now().nanoseconds, data)
             self.counts[topic] = self.counts.get(topic, 0) + 1
         return write
+
+    def drain(self, executor) -> None:
+        """Asked to stop: write what the readers still hold, then return (node_support.run_nodes)."""
+        start = last = time.monotonic()
+        before = seen = sum(self.counts.values())
+        while time.monotonic() - last < DRAIN_IDLE_S and time.monotonic() - start < DRAIN_MAX_S:
+            executor.spin_once(timeout_sec=0.05)
+            count = sum(self.counts.values())
+            if count != seen:
+                seen, last = count, time.monotonic()
+        if seen > before:
+            self.log_info(f'stopping: wrote the {seen - before} messages still queued '
+                          f'({time.monotonic() - start:.2f} s)')
 
     def shutdown(self) -> None:
         """Close the bag (MCAP summary, metadata.yaml)."""

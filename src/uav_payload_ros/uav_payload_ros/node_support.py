@@ -386,6 +386,10 @@ def run_nodes(node_factories: list[Callable[[], Node]], args: list[str] | None =
         context = nodes[0].context
         while context.ok() and stop.signal is None:
             executor.spin_once(timeout_sec=0.2)
+        for node in nodes:
+            drain = getattr(node, 'drain', None)
+            if drain is not None and context.ok():
+                drain(executor)  # a second Ctrl-C ends it (KeyboardInterrupt, below)
     except ParameterError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
