@@ -13,9 +13,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
-from uav_payload_core.config import load_suite_parameters
 from uav_payload_offline.campaign import build_tasks, fly_task
 from uav_payload_offline.campaign_cli import main as campaign_main
 from uav_payload_offline.campaign_spec import load_campaign

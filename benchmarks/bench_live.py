@@ -19,7 +19,7 @@ from uav_payload_bringup.demo import User
 from uav_payload_bringup.launcher import Suite, SuiteConfig
 from uav_payload_core.config import DEFAULT_PARAMS_FILE as PARAMS
 from uav_payload_core.config import load_suite_parameters
-from uav_payload_core.contract import COMMAND, CONTROLLER_NODE, ESTIMATOR_NODE, MARKERS, MEASUREMENT, SIM_NODE
+from uav_payload_core.contract import COMMAND, CONTROLLER_NODE, ESTIMATOR_NODE, MARKERS, SIM_NODE
 
 
 def cpu_seconds(pid: int) -> float:
@@ -111,7 +111,7 @@ def print_loop(title: str, result: dict, cpu: dict) -> None:
     misses = {name.split(': ')[-1]: int(d['deadline_misses']) for name, d in loop['diagnostics_last'].items()
               if 'deadline_misses' in d}
     worst = max(misses.values()) if misses else 0
-    print(f'  deadline misses per node: ' + ', '.join(f'{k} {v}' for k, v in sorted(misses.items()))
+    print('  deadline misses per node: ' + ', '.join(f'{k} {v}' for k, v in sorted(misses.items()))
           + f' in {steps} steps (worst {100 * worst / max(steps, 1):.2f} % of steps)')
     for name, m in loop['topics'].items():
         print(f"  {name:15s} rate {m['rate_hz']:6.2f} Hz  period p50 {m['period_ms']['p50']:5.2f} ms  "
@@ -154,17 +154,7 @@ def main() -> int:
     print_loop('== the same without markers (marker_rate_hz 0) ==', off, cpu_off)
     print_loop('== composed: sim, estimator and controller in one process on one executor (recorder apart), '
                'markers at 30 Hz ==', composed, cpu_composed)
-    joined = observed['observers']
-    print(f"== {len(joined)} observers joined and left one after another while the suite hovered "
-          f"({', '.join(sorted({k for k, *_ in joined}))}; each a process of its own) ==")
-    print(f"  observers that did their job: {sum(ok for *_, ok in joined)} of {len(joined)}")
-    print(f"  sim: longest step period {observed['sim_max_period_ms']:.1f} ms, skipped steps "
-          f"{observed['skipped_steps']}; failsafe entries: plant {observed['plant_failsafe_entries']}, "
-          f"controller {observed['controller_failsafe_entries']}; filter restarts {observed['filter_restarts']}")
-    print(f"  missed steps in the bag: {observed['missed_steps']}")
-    print(f"  longest gap between steps at the recorder: {observed['step_gap_with_observers_ms']:.1f} ms while an "
-          f"observer was joining or there, {observed['step_gap_without_observers_ms']:.1f} ms in between")
-    print(f"  latency at the plant: p50 {observed['latency_p50_ms']:.2f} ms, p99 {observed['latency_p99_ms']:.2f} ms")
+    observers.print_observed(observed)
     print(f'== the floor: the same three hops with no work (benchmarks/bare_chain.py, {chain[0]} messages) ==\n'
           f'  p50 {chain[1]:.2f} ms, p99 {chain[2]:.2f} ms, max {chain[3]:.1f} ms')
     timeouts = load_suite_parameters(PARAMS)

@@ -175,7 +175,27 @@ def fly_observed(tmp: Path, count: int, pause_s: float = 1.0) -> dict:
     }
 
 
+def print_observed(observed: dict) -> None:
+    """The figures of fly_observed, as `make bench` prints them."""
+    joined = observed['observers']
+    print(f"== {len(joined)} observers joined and left one after another while the suite hovered "
+          f"({', '.join(sorted({k for k, *_ in joined}))}; each a process of its own) ==")
+    print(f"  observers that did their job: {sum(ok for *_, ok in joined)} of {len(joined)}")
+    print(f"  sim: longest step period {observed['sim_max_period_ms']:.1f} ms, skipped steps "
+          f"{observed['skipped_steps']}; failsafe entries: plant {observed['plant_failsafe_entries']}, "
+          f"controller {observed['controller_failsafe_entries']}; filter restarts {observed['filter_restarts']}")
+    print(f"  missed steps in the bag: {observed['missed_steps']}")
+    print(f"  longest gap between steps at the recorder: {observed['step_gap_with_observers_ms']:.1f} ms while an "
+          f"observer was joining or there, {observed['step_gap_without_observers_ms']:.1f} ms in between")
+    print(f"  latency at the plant: p50 {observed['latency_p50_ms']:.2f} ms, p99 {observed['latency_p99_ms']:.2f} ms")
+
+
 if __name__ == '__main__':
+    # python benchmarks/observers.py [N]: the observer part of `make bench` alone (N observers, default 20)
     if len(sys.argv) == 3 and sys.argv[1] == '--role':
         sys.exit(_recorder(2.0) if sys.argv[2] == 'recorder' else role(sys.argv[2]))
+    if len(sys.argv) <= 2 and all(a.isdigit() for a in sys.argv[1:]):
+        with tempfile.TemporaryDirectory() as tmp:
+            print_observed(fly_observed(Path(tmp) / 'observed', int(sys.argv[1]) if len(sys.argv) == 2 else 20))
+        sys.exit(0)
     sys.exit(__doc__)

@@ -1,6 +1,5 @@
 """Reading the parameters and scenario files: defaults, overrides, and clear errors."""
 
-import numpy as np
 import pytest
 
 from uav_payload_core.parameters import CONTROLLER_PARAMETERS
