@@ -199,15 +199,17 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
     for k in range(n_steps):
         t_ns = k * Ts_ns
         t0 = clock()
-        x = plant.states
+        x = plant.states  # a view: the step replaces the plant's array, it does not change it
         y = plant.measure_runs()
         t1 = clock()
         (estimate,) = estimator.on_measurement(y[0] if single else y, t_ns)
-        xhat = np.atleast_2d(estimate.x)
+        xhat = estimate.x[None, :] if single else estimate.x
         t2 = clock()
-        _steer(references, active, k, Ts, t_ns, xhat, scenario, trajectories, sp)
-        sp = record.setpoint[k] = scenario.setpoint_at(k * Ts)
-        x_d, u_d = (np.array(v) for v in zip(*(references[r].sample(t_ns) for r in active)))
+        setpoint = scenario.setpoint_at(k * Ts)
+        _steer(references, active, k, Ts, t_ns, xhat, setpoint, sp, trajectories)
+        sp = record.setpoint[k] = setpoint
+        samples = [references[r].sample(t_ns) for r in active]
+        x_d, u_d = np.array([s[0] for s in samples]), np.array([s[1] for s in samples])
         u, saturated, seconds = law.compute(xhat, x_d, u_d, lambda i: _preview(references[active[i]], t_ns))
         # the command's way to the filter and the plant: its fields, then each one's model of the input
         fields = wrench_columns(list(u.T), inputs, controller_hover, 0.0 * u[:, 0])
@@ -247,14 +249,13 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
     return record.results(runs, inputs, Ts)
 
 
-def _steer(references, active, k: int, Ts: float, t_ns: int, xhat: np.ndarray, scenario: Scenario,
-           trajectories: list, last_setpoint) -> None:
+def _steer(references, active, k: int, Ts: float, t_ns: int, xhat: np.ndarray, setpoint, last_setpoint,
+           trajectories: list) -> None:
     """Each run's reference, as its own controller makes it: started from its first estimate, then the
     scenario's setpoint changes and trajectories as they come (trajectories: those still to come)."""
     if k == 0:
         for i, r in enumerate(active):
             references[r].start((xhat[i, Y], xhat[i, Z]), t_ns)
-    setpoint = scenario.setpoint_at(k * Ts)
     if last_setpoint is None or tuple(setpoint) != tuple(last_setpoint):
         for r in active:
             references[r].set_setpoint(setpoint, t_ns)

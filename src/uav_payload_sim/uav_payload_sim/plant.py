@@ -200,8 +200,10 @@ class BatchPlant:
 
     @property
     def states(self) -> np.ndarray:
-        """True states (R, 8), a copy."""
-        return self._x.T.copy()
+        """True states (R, 8): a read-only view, which a step does not change (it replaces the array)."""
+        view = self._x.T
+        view.flags.writeable = False
+        return view
 
     @property
     def hover_forces_n(self) -> np.ndarray:
