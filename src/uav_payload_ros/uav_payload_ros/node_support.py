@@ -8,9 +8,11 @@ from __future__ import annotations
 import faulthandler
 import importlib
 import math
+import os
 import signal
 import struct
 import sys
+import threading
 import time
 from collections.abc import Callable
 from typing import Any
@@ -48,6 +50,9 @@ LOOP_QOS = QoSProfile(depth=QOS_DEPTH, history=HistoryPolicy.KEEP_LAST, reliabil
 LATCHED_QOS = QoSProfile(depth=QOS_DEPTH, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 SHUTDOWN_REPORT_S = 5.0  # s: a node still cleaning up after this long dumps its threads' stacks
+#: s: after this long in rclpy's teardown (destroying the nodes), the process exits without it; the
+#: launcher waits 10 s for a node to stop, the executor's shutdown before it up to 2.5 s
+TEARDOWN_LIMIT_S = 4.0
 WARN_THROTTLE_S = 1.0
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
@@ -402,11 +407,27 @@ def run_nodes(node_factories: list[Callable[[], Node]], args: list[str] | None =
             if shutdown_hook is not None:
                 shutdown_hook()
         if executor is not None:
-            # the executor lets go of the nodes' entities before they are destroyed (rclpy's own order);
-            # destroying them under the EventsExecutor hung an estimator's exit once in about 100 stops
+            # the executor lets go of the nodes' entities before they are destroyed (rclpy's own order)
+            for node in nodes:
+                executor.remove_node(node)
             executor.shutdown(timeout_sec=SHUTDOWN_REPORT_S / 2)
+            del executor
+        # Even so, rclpy's Node.destroy_node hung in Handle.destroy_when_not_in_use (its own comment names
+        # "a possible hang", ros2/build_cop#248) for an estimator once in about 500 stops, with everything
+        # of the node's own done: the bag closed, the executor shut down. A teardown that hangs that long
+        # ends the process, with the reason in the log, rather than leave it to be killed.
+        leave = threading.Timer(TEARDOWN_LIMIT_S, _exit_from_hung_teardown, args=(nodes[0].get_name() if nodes else '',))
+        leave.daemon = True
+        leave.start()
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
+        leave.cancel()
         faulthandler.cancel_dump_traceback_later()
     return 0
+
+
+def _exit_from_hung_teardown(name: str) -> None:
+    print(f'[{name}] rclpy did not finish destroying the node within {TEARDOWN_LIMIT_S:g} s (everything of the '
+          "node's own was done): exiting without it", file=sys.stderr, flush=True)
+    os._exit(0)
