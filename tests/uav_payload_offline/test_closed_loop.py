@@ -138,7 +138,8 @@ def test_baselines_reach_every_nominal_setpoint(tmp_path, inputs, kind):
     path = tmp_path / f'{kind}.yaml'
     path.write_text(PARAMS_FILE.read_text().replace('controller_type: hinf', f'controller_type: {kind}'))
     suite = load_suite_parameters(path, inputs)
-    for scenario in SCENARIOS.values():
+    # NMPC flies the lateral move and the descent here (14 s a scenario); `make compare` flies it through all six
+    for scenario in (SCENARIOS.values() if kind == 'lqr' else (SCENARIOS[2], SCENARIOS[4])):
         result = run_closed_loop(suite, scenario)
         assert result.riccati_failures == 0, f'scenario {scenario.number}: {result.riccati_failures} failed solves'
         for i, change in enumerate(scenario.setpoints):
