@@ -118,7 +118,7 @@ class Feedforward:
         pass
 
 
-LAW = Law('feedforward', 'feedforward only', Feedforward, None, {'feedforward': {'controller_type': 'feedforward'}})
+LAW = Law('feedforward', Feedforward, None, {'feedforward': {'controller_type': 'feedforward'}})
 '''
 
 

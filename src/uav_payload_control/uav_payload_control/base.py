@@ -106,14 +106,14 @@ class Law:
     """A law's registration: the package's entry point in the group LAWS_GROUP names it (setup.py), and
     the node, the factory, compare, the campaign and the offline loop find it there.
 
-    kind: its controller_type. title: for logs. controller: the Controller class (from_parameters).
+    kind: its controller_type. controller: the Controller class (from_parameters; how the log names
+    the law is its describe()).
     runs: its form for R runs side by side, runs(controller, R, newton=...) -> RunsLaw, or None: the
     offline loop flies it run by run (RunByRun). compare: the rows `make compare` flies, name ->
     controller parameter changes.
     """
 
     kind: str
-    title: str
     controller: type
     runs: Callable[..., RunsLaw] | None
     compare: dict[str, dict[str, Any]] = field(default_factory=dict)

@@ -199,5 +199,5 @@ class BatchHinf:
         return u, saturated, np.full(len(u), (time.perf_counter() - t0) / len(u))
 
 
-LAW = Law(HinfController.kind, 'H-infinity controller', HinfController, BatchHinf,
+LAW = Law(HinfController.kind, HinfController, BatchHinf,
           {'hinf': {'controller_type': 'hinf'}, 'hinf+integral': {'controller_type': 'hinf', 'integral_action': True}})

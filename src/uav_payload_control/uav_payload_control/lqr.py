@@ -102,5 +102,5 @@ class BatchLqr:
         return u, saturated, np.full(len(u), (time.perf_counter() - t0) / len(u))
 
 
-LAW = Law(LqrController.kind, 'LQR controller (fixed hover gain)', LqrController, BatchLqr,
+LAW = Law(LqrController.kind, LqrController, BatchLqr,
           {'lqr': {'controller_type': 'lqr'}})

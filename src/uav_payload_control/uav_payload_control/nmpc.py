@@ -190,4 +190,4 @@ class NmpcController:
         return u.copy(), ControlStatus(ok, not ok, self.failures, solve_time, saturated, error)
 
 
-LAW = Law(NmpcController.kind, 'NMPC controller (CasADi, IPOPT)', NmpcController, None, {'nmpc': {'controller_type': 'nmpc'}})
+LAW = Law(NmpcController.kind, NmpcController, None, {'nmpc': {'controller_type': 'nmpc'}})

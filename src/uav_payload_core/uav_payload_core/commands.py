@@ -37,19 +37,6 @@ def input_columns(force_y, force_z, torque_x, inputs: str, hover_force_n) -> tup
     return force_y, force_z - hover_force_n, torque_x
 
 
-def wrench_fields(u: np.ndarray, inputs: str, hover_force_n) -> np.ndarray:
-    """(force_y, force_z, torque_x) (R, 3) of R input vectors u (R, m) (wrench_columns); hover_force_n a
-    float or (R,)."""
-    u = np.asarray(u, dtype=float)
-    return np.column_stack(wrench_columns(list(u.T), inputs, hover_force_n, np.zeros(len(u))))
-
-
-def inputs_of_wrench_fields(fields: np.ndarray, inputs: str, hover_force_n) -> np.ndarray:
-    """The input vectors (R, m) of R commands' fields (R, 3) (input_columns); hover_force_n a float or (R,)."""
-    fields = np.asarray(fields, dtype=float)
-    return np.column_stack(input_columns(*fields.T, inputs, hover_force_n))
-
-
 def wrench_from_input(u, inputs: str, params: Params) -> tuple[str, float, float, float]:
     """(frame_id, force_y, force_z, torque_x) of a command for input vector u (wrench_columns on floats)."""
     force_y, force_z, torque_x = wrench_columns([float(v) for v in u], inputs, params.hover_force_n)

@@ -170,7 +170,8 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
     the scenarios share their setpoints and duration and may differ in their initial state. Each step:
     the plant's measurement goes to the estimator (EstimatorLoop, as the node sequences it in simulated
     time), each run's reference is sampled as its own controller would make it, the law's input goes
-    through the command's fields (commands.wrench_fields) to the plant's and the filter's models, and a
+    through the command's fields (commands.wrench_columns, input_columns) to the plant's and the filter's
+    models, and a
     run that fails (limits, or a touch-down) leaves the others flying. One run is the node's own code:
     the single Plant, filter and controller; several fly the batched forms (BatchPlant, BatchHinfFilter,
     the law's runs form, whose H-infinity Riccati equations are solved by Newton's method from each run's
