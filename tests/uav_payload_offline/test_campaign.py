@@ -175,7 +175,7 @@ def test_a_worker_killed_mid_campaign_and_the_campaign_still_ends_with_every_run
 def test_ctrl_c_then_the_same_command_gives_the_table_of_an_uninterrupted_run(tmp_path):
     # runs of 6 s: with 3 s the 48 runs took under 5 s, and on a loaded machine the campaign could end
     # before the Ctrl-C sent after its 4th part landed (seen twice)
-    path = campaign_file(tmp_path, duration=6.0, samples=16, batch=2)
+    path = campaign_file(tmp_path, duration=6.0, samples=48, batch=2)  # 144 runs: long enough to interrupt
     out = tmp_path / 'interrupted'
     proc = cli(path, '--out', out, '--workers', '2', start_new_session=True)
     end = time.monotonic() + 120.0
@@ -186,15 +186,15 @@ def test_ctrl_c_then_the_same_command_gives_the_table_of_an_uninterrupted_run(tm
     assert proc.returncode == 130, err
     assert 'the same command resumes' in err and not (out / 'runs.parquet').exists()
     parts = len(list((out / 'runs').glob('*.parquet')))
-    assert 4 <= parts < 24
+    assert 4 <= parts < 72
     resumed = cli(path, '--out', out, '--workers', '2')
     stdout, err = resumed.communicate(timeout=300)
     assert resumed.returncode == 0, err
-    assert f'{3 * 16 - 2 * parts} runs flown now' in stdout  # only what was missing
+    assert f'{3 * 48 - 2 * parts} runs flown now' in stdout  # only what was missing
     whole = tmp_path / 'whole'
     assert main([str(path), '--out', str(whole), '--workers', '2']) == 0
     assert deterministic(read_table(out)) == deterministic(read_table(whole))
-    assert read_table(out).num_rows == 48
+    assert read_table(out).num_rows == 144
 
 
 def test_a_diverging_run_is_a_failure_with_its_reason_and_an_exception_is_kept_with_its_traceback(tmp_path):
