@@ -8,7 +8,7 @@ from uav_payload_core.feedback import ActuatorLimits
 from uav_payload_control.hinf import HinfController
 from uav_payload_control.shaping import ErrorShaping
 from uav_payload_core.layout import PHYSICAL, VIRTUAL, Y, Z
-from uav_payload_core.model import Params, equilibrium_input, step
+from uav_payload_core.model import Loads, Params, equilibrium_input, step
 
 from ..conftest import Q_DEFAULT
 
@@ -103,7 +103,7 @@ def fly_with_mismatch(params, inputs, integral_weights, steps=2000):
         u, status = ctl.compute(x, hover_target([1.0, 2.0]))
         if inputs == VIRTUAL:
             u = u + [0.0, params.hover_force_n - heavy.hover_force_n, 0.0]
-        x = step(x, u, heavy, 0.01, inputs, disturbance_n=(0.5, 0.0))
+        x = step(x, u, heavy, 0.01, inputs, loads=Loads(uav_y_n=0.5))
     return x, ctl
 
 

@@ -7,7 +7,7 @@ import pytest
 
 from uav_payload_core.layout import PHIDOT, PHYSICAL, THETA, VIRTUAL, Z
 from uav_payload_core.model import (
-    Params, energy, equilibrium_input, jacobians, mass_matrix, payload_velocity, state_derivative, step,
+    Loads, Params, energy, equilibrium_input, jacobians, mass_matrix, payload_velocity, state_derivative, step,
 )
 
 
@@ -66,22 +66,24 @@ def test_energy_is_conserved_without_applied_force(params, inputs):
     assert drift < 1e-7 * max(1.0, abs(e0))
 
 
-def test_payload_drag_enters_as_the_generalised_force_of_the_lagrangian(params, rng):
-    # an independent route: Q = J_p' F_p with p = (y + l sin th, z - l cos th), F_p = -k |v_p| v_p
-    k = 0.2
+def test_the_loads_enter_as_the_generalised_forces_of_the_lagrangian(params, rng):
+    # an independent route: Q = J_p' F_p with p = (y + l sin th, z - l cos th), F_p = (py, pz) - k |v_p| v_p,
+    # and the UAV's force straight on (y, z)
+    k, uav, on_payload = 0.2, np.array([0.3, -0.2]), np.array([0.15, -0.1])
+    loads = Loads(*uav, *on_payload, k)
     for _ in range(50):
         x, u = random_state(rng), random_input(rng, params, PHYSICAL)
-        xdot = state_derivative(x, u, params, PHYSICAL, payload_drag_n_s2_m2=k)
+        xdot = state_derivative(x, u, params, PHYSICAL, loads)
         th, thd, phi = x[4], x[5], x[6]
         p = params
         v_p = np.array([x[1] + p.l * thd * math.cos(th), x[3] + p.l * thd * math.sin(th)])
-        F_p = -k * np.linalg.norm(v_p) * v_p
+        F_p = on_payload - k * np.linalg.norm(v_p) * v_p
         J_p = np.array([[1.0, 0.0, p.l * math.cos(th)], [0.0, 1.0, p.l * math.sin(th)]])
         rhs = np.array([
             -u[0] * math.sin(phi) + p.m * p.l * thd**2 * math.sin(th),
             u[0] * math.cos(phi) - p.total_mass * p.g - p.m * p.l * thd**2 * math.cos(th),
             -p.m * p.g * p.l * math.sin(th),
-        ]) + J_p.T @ F_p
+        ]) + J_p.T @ F_p + np.array([*uav, 0.0])
         qdd = np.linalg.solve(mass_matrix(th, p), rhs)
         np.testing.assert_allclose(xdot[[1, 3, 5]], qdd, rtol=1e-11, atol=1e-11)
 
@@ -99,7 +101,7 @@ def test_payload_drag_dissipates_exactly_its_power(params, inputs):
         return -k * math.hypot(*payload_velocity(x, params)) ** 3
 
     for _ in range(3000):
-        x_next = step(x, u, params, dt, inputs, payload_drag_n_s2_m2=k)
+        x_next = step(x, u, params, dt, inputs, loads=Loads(payload_drag_n_s2_m2=k))
         dissipated += 0.5 * dt * (power(x) + power(x_next))  # trapezoid, O(dt^2)
         x = x_next
     assert dissipated < -1.0  # it does dissipate, noticeably
@@ -109,7 +111,7 @@ def test_payload_drag_dissipates_exactly_its_power(params, inputs):
 @pytest.mark.parametrize('bad', [-0.1, float('nan'), float('inf'), 'strong'])
 def test_a_bad_drag_coefficient_is_named(params, bad):
     with pytest.raises(ValueError, match='payload_drag_n_s2_m2'):
-        state_derivative(np.zeros(8), [12.0, 0.0], params, payload_drag_n_s2_m2=bad)
+        state_derivative(np.zeros(8), [12.0, 0.0], params, loads=Loads(payload_drag_n_s2_m2=bad))
 
 
 @pytest.mark.parametrize('inputs', [PHYSICAL, VIRTUAL])

@@ -271,6 +271,8 @@ def test_campaign_file_errors_are_one_line_naming_the_key(tmp_path, change, mess
 
 @pytest.mark.parametrize('text, message', [
     ('uncertain:\n  payload_mass: {uniform: [0.5, 1.5]}\n', "unknown quantity 'payload_mass'"),
+    ('uncertain:\n  wind_force_n[2]: {uniform: [0.0, 1.0]}\n', "unknown quantity 'wind_force_n\\[2\\]'"),
+    ('uncertain:\n  sensor_noise_std[1]: {uniform: [-1.0, 0.0]}\n', 'sensor_noise_std'),
     ('uncertain:\n  wind_y_n: {uniform: [1.0, 0.0]}\n', 'uncertain.wind_y_n.uniform needs low < high'),
     ('uncertain:\n  payload_mass_ratio: {normal: [0.0, 0.5]}\n', 'gives a bad plant'),
     ('variants:\n  x: {controller_type: pid}\n', 'variants.x'),
@@ -287,6 +289,22 @@ def test_bad_campaign_files_name_what_is_wrong(tmp_path, capsys, text, message):
     assert main([str(path), '--out', str(tmp_path / 'o')]) == 2
     err = capsys.readouterr().err
     assert err.startswith('error:') and len(err.strip().splitlines()) == 1 and 'Traceback' not in err
+
+
+def test_a_sim_parameter_is_a_quantity_by_its_own_name_and_sets_what_the_named_one_sets(tmp_path):
+    # a new disturbance's parameter needs no campaign code: wind_force_n[0] is wind_y_n, drag by its name
+    runs = {}
+    for name in ('wind_y_n', 'wind_force_n[0]'):
+        path = tmp_path / f'{name}.yaml'
+        path.write_text(f'samples: 3\nvariants:\n  hinf: {{controller_type: hinf}}\nuncertain:\n'
+                        f'  {name}: {{uniform: [0.2, 0.6]}}\n  payload_drag_n_s2_m2: {{uniform: [0.0, 0.05]}}\n')
+        campaign = load_campaign(path)
+        values = dict(zip(campaign.uncertain, campaign.draws()[1]))
+        suite, _ = campaign.run(campaign.variants[0], campaign.scenarios[0], 1, values)
+        runs[name] = suite.sim
+        assert 0.2 <= suite.sim['wind_force_n'][0] <= 0.6 and suite.sim['wind_force_n'][1] == 0.0
+        assert 0.0 <= suite.sim['payload_drag_n_s2_m2'] <= 0.05
+    assert runs['wind_y_n'] == runs['wind_force_n[0]']
 
 
 def test_a_results_folder_of_another_campaign_is_refused(tmp_path, capsys):

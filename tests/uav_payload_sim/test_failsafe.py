@@ -146,9 +146,9 @@ def test_cut_falls_and_crashes(params):
 def test_before_the_first_command_it_holds_and_the_first_command_takes_over_at_once(params):
     # wind pushes the vehicle; with no command yet the onboard law holds it where it started (the 0.5 N
     # alone would carry it 1.7 m in 3 s)
-    from uav_payload_sim.plant import Disturbance
+    from uav_payload_sim.disturbances import Disturbance
     plant = Plant(params, inputs=PHYSICAL, x0=[0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0], Ts=TS,
-                  rng=np.random.default_rng(0), disturbance=Disturbance(wind_force_n=(0.5, 0.0)))
+                  rng=np.random.default_rng(0), disturbance=Disturbance.of(wind_force_n=[0.5, 0.0]))
     modes = FlightModes(params, PHYSICAL, FailsafeSettings(command_timeout_s=0.1), 0.0)
     modes.start(0.0, plant.x)
     fly(plant, modes, 300)

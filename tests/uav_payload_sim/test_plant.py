@@ -6,7 +6,9 @@ import pytest
 from uav_payload_core.commands import CommandError, input_from_wrench, wrench_from_input
 from uav_payload_core.layout import PHYSICAL, VIRTUAL, YDOT, ZDOT
 from uav_payload_core.model import equilibrium_input
-from uav_payload_sim.plant import Disturbance, Disturbances, Plant
+from uav_payload_core.model import Loads
+from uav_payload_sim.disturbances import Disturbance, Disturbances, ForceNoise, Gust
+from uav_payload_sim.plant import BatchPlant, Plant
 
 HOVER = [0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 
@@ -50,7 +52,7 @@ def test_a_step_is_measured_once_however_often_it_is_asked(params):
 
 def test_constant_wind_accelerates_the_centre_of_mass(params):
     # with the payload hanging still, a force F on the UAV gives the whole system F / (M + m) at first
-    plant = make(params, disturbance=Disturbance(wind_force_n=(0.65, -1.3)))
+    plant = make(params, disturbance=Disturbance.of(wind_force_n=[0.65, -1.3]))
     plant.advance(equilibrium_input(params))
     total = params.total_mass
     com_vel_y = (params.M * plant.x[YDOT] + params.m * (plant.x[YDOT] + params.l * np.cos(plant.x[4]) * plant.x[5])) / total
@@ -59,13 +61,44 @@ def test_constant_wind_accelerates_the_centre_of_mass(params):
 
 
 def test_gust_and_force_noise(params):
-    d = Disturbance(gust_amplitude_n=(1.0, 0.0), gust_period_s=4.0, force_noise_std_n=(0.0, 0.5))
-    assert d.forced and not Disturbance(gust_amplitude_n=(1.0, 0.0)).forced
-    np.testing.assert_allclose(Disturbances([d]).force(1.0, np.zeros((1, 2))), [[1.0, 0.0]], atol=1e-15)
+    d = Disturbance.of(gust_amplitude_n=[1.0, 0.0], gust_period_s=4.0, force_noise_std_n=[0.0, 0.5])
+    assert d.terms == (Gust(1.0, 0.0, 4.0), ForceNoise(0.0, 0.5)) and d.draws == 2
+    assert Disturbance.of(gust_amplitude_n=[1.0, 0.0]).draws == 0 and Disturbance.of().terms == ()
+    loads = d.loads(1.0, [0.0, 0.0])
+    assert loads == Loads(uav_y_n=pytest.approx(1.0, abs=1e-15), uav_z_n=0.0)  # sin(pi / 2)
     # 5000 runs of it: the force noise is the std times each run's unit draws, on z only
     noise = np.random.default_rng(1).standard_normal((5000, 2))
-    force = Disturbances([d] * 5000).force(0.0, noise)
-    assert np.all(force[:, 0] == 0.0) and force[:, 1].std() == pytest.approx(0.5, rel=0.05)
+    batch = Disturbances([d] * 5000).loads(0.0, noise)
+    assert np.all(batch.uav_y_n == 0.0) and batch.uav_z_n.std() == pytest.approx(0.5, rel=0.05)
+
+
+def test_each_run_of_a_batch_of_mixed_disturbances_is_its_own_single_run(params):
+    # one term per run, all of them, none: the batch's columns give each run's single-run loads bit for bit,
+    # and its plant the single plant's states
+    kinds = [{}, {'wind_force_n': [0.4, -0.1]}, {'gust_amplitude_n': [0.3, 0.2], 'gust_period_s': 2.5},
+             {'force_noise_std_n': [0.2, 0.1]}, {'payload_drag_n_s2_m2': 0.05},
+             {'wind_force_n': [0.1, 0.0], 'force_noise_std_n': [0.0, 0.3], 'payload_drag_n_s2_m2': 0.02}]
+    each = [Disturbance.of(**kind) for kind in kinds]
+    noise = np.random.default_rng(2).standard_normal((len(each), 2))
+    batch = Disturbances(each).loads(0.7, noise)
+    for r, d in enumerate(each):
+        assert Loads(*(float(column[r]) for column in batch)) == d.loads(0.7, noise[r, :d.draws].tolist())
+    x0 = [0.0, 0.3, 2.0, 0.0, 0.2, 0.0, 0.0, 0.0]
+    singles = [Plant(params, inputs=PHYSICAL, x0=x0, Ts=0.01, rng=np.random.default_rng(r), disturbance=d,
+                     sensor_noise_std=[0.01] * 4) for r, d in enumerate(each)]
+    runs = len(each)
+    plant = BatchPlant(singles[0]._params._replace(**{k: np.repeat(v, runs) for k, v in
+                                                     zip('MmlJ', (params.M, params.m, params.l, params.J))}),
+                       inputs=PHYSICAL, x0=[x0] * runs, Ts=0.01, rngs=[np.random.default_rng(r) for r in range(runs)],
+                       sensor_noise_std=[[0.01] * 4] * runs, disturbances=each)
+    hover = equilibrium_input(params)
+    for _ in range(300):
+        readings = plant.measure_runs()
+        for r, single in enumerate(singles):
+            np.testing.assert_array_equal(readings[r], single.measure())
+            single.advance(hover)
+        plant.advance_runs(np.tile(hover, (runs, 1)))
+    np.testing.assert_allclose(plant.states, [s.state for s in singles], rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize('inputs, u', [(PHYSICAL, [13.0, 0.1]), (VIRTUAL, [0.5, -0.2, 0.1])])
@@ -111,7 +144,7 @@ def test_payload_drag_from_the_params_file_damps_the_swing(params):
     for k in (0.0, 0.5):
         values['payload_drag_n_s2_m2'] = k
         plant = plant_from_parameters(values, params, x0=swinging)
-        assert plant.disturbance.payload_drag_n_s2_m2 == k
+        assert plant.disturbance == Disturbance.of(payload_drag_n_s2_m2=k)
         theta = []
         for _ in range(1000):
             plant.advance(hover)

@@ -9,14 +9,15 @@ Units: SI. State layout: uav_payload_core.layout. Two input conventions:
 - ``virtual`` (the paper's eq. 11): u = [v1, v2, tau], (Fy, Fz) = (v1, v2 + (M+m) g)
   applied in the world frame whatever the roll angle.
 
-An external disturbance force (dy, dz) in N acts on the UAV in the world frame.
+External loads (Loads) act over a step: a world-frame force on the UAV, one on the payload, and
+quadratic air drag on the payload.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -53,6 +54,34 @@ class Params:
     def pendulum_frequency_rad_s(self) -> float:
         """Payload swing frequency at hover with the UAV free (rad/s): sqrt((M+m) g / (M l))."""
         return math.sqrt(self.g * (self.M + self.m) / (self.M * self.l))
+
+
+class Loads(NamedTuple):
+    """External loads held over a step, world frame: the force on the UAV (N), the force on the
+    payload (N), and the payload's quadratic drag coefficient k (N s^2/m^2, F = -k |v| v in still air).
+    Floats (one run) or (R,) arrays (R runs side by side)."""
+
+    uav_y_n: Any = 0.0
+    uav_z_n: Any = 0.0
+    payload_y_n: Any = 0.0
+    payload_z_n: Any = 0.0
+    payload_drag_n_s2_m2: Any = 0.0
+
+
+NO_LOADS = Loads()
+
+
+def check_loads(loads: Loads) -> Loads:
+    """Loads of floats, each finite and the drag >= 0; ValueError naming the field otherwise."""
+    if not isinstance(loads, Loads):
+        msg = f'loads must be a Loads, got {type(loads).__name__}'
+        raise ValueError(msg)
+    for name, value in zip(Loads._fields, loads):
+        if not isinstance(value, (int, float)) or not math.isfinite(value):
+            msg = f'loads.{name} must be a finite float, got {value!r}'
+            raise ValueError(msg)
+    nonnegative_scalar('loads.payload_drag_n_s2_m2', loads.payload_drag_n_s2_m2)
+    return Loads(*(float(v) for v in loads))
 
 
 def check_inputs(inputs: str) -> str:
@@ -107,36 +136,30 @@ def payload_velocity(x, p: Params, sin=math.sin, cos=math.cos) -> tuple[float, f
     return x[1] + p.l * x[5] * cos(x[4]), x[3] + p.l * x[5] * sin(x[4])
 
 
-def _derivative(x, u, p: Params, inputs: str, dy: float, dz: float, sin=math.sin, cos=math.cos,
-                drag: float = 0.0) -> list:
+def _derivative(x, u, p: Params, inputs: str, loads: Loads, sin=math.sin, cos=math.cos) -> list:
     fy, fz, tau = world_force(u, x[6], p, inputs, sin, cos)
+    py, pz, drag = loads.payload_y_n, loads.payload_z_n, loads.payload_drag_n_s2_m2
     if drag:
         # quadratic drag on the payload in still air: F = -k |v| v
         vy, vz = payload_velocity(x, p)
-        speed = math.sqrt(vy * vy + vz * vz)  # as state_derivative_batch: the same bits
-        a_y, a_z, a_th, a_phi = _accelerations(x, fy + dy, fz + dz, tau, p, sin, cos,
-                                               -drag * speed * vy, -drag * speed * vz)
-    else:
-        a_y, a_z, a_th, a_phi = _accelerations(x, fy + dy, fz + dz, tau, p, sin, cos)
+        k = drag * math.sqrt(vy * vy + vz * vz)  # as state_derivative_batch: the same bits
+        py, pz = py - k * vy, pz - k * vz
+    a_y, a_z, a_th, a_phi = _accelerations(x, fy + loads.uav_y_n, fz + loads.uav_z_n, tau, p, sin, cos, py, pz)
     return [x[1], a_y, x[3], a_z, x[5], a_th, x[7], a_phi]
 
 
 def symbolic_derivative(x, u, params: Params, inputs: str, sin, cos) -> list:
     """dx/dt of symbolic x (8 entries) and u, with the given sin and cos: the same equations as
     state_derivative, for optimisers such as CasADi (nonlinear MPC)."""
-    return _derivative(x, u, params, check_inputs(inputs), 0.0, 0.0, sin, cos)
+    return _derivative(x, u, params, check_inputs(inputs), NO_LOADS, sin, cos)
 
 
-def state_derivative(x, u, params: Params, inputs: str = PHYSICAL, disturbance_n=(0.0, 0.0),
-                     payload_drag_n_s2_m2: float = 0.0) -> np.ndarray:
-    """dx/dt, shape (8,), at state x (8,) and input u (2,) physical or (3,) virtual, with a world force
-    disturbance_n (N) on the UAV and quadratic drag -k |v| v (k in N s^2/m^2) on the payload."""
+def state_derivative(x, u, params: Params, inputs: str = PHYSICAL, loads: Loads = NO_LOADS) -> np.ndarray:
+    """dx/dt, shape (8,), at state x (8,) and input u (2,) physical or (3,) virtual, under loads."""
     check_inputs(inputs)
     xv = as_vector('x', x, N_STATES)
     uv = as_vector('u', u, n_inputs(inputs))
-    d = as_vector('disturbance_n', disturbance_n, 2)
-    drag = nonnegative_scalar('payload_drag_n_s2_m2', payload_drag_n_s2_m2)
-    return np.array(_derivative(xv.tolist(), uv.tolist(), params, inputs, d[0], d[1], drag=drag))
+    return np.array(_derivative(xv.tolist(), uv.tolist(), params, inputs, check_loads(loads)))
 
 
 def jacobians(x, u, params: Params, inputs: str = PHYSICAL) -> tuple[np.ndarray, np.ndarray]:
@@ -211,42 +234,30 @@ def jacobians_batch(x: np.ndarray, u: np.ndarray, p: Params, inputs: str) -> tup
     return A.reshape(runs, N_STATES, N_STATES), B.reshape(runs, N_STATES, -1)
 
 
-def step(
-    x,
-    u,
-    params: Params,
-    dt: float,
-    inputs: str = PHYSICAL,
-    substeps: int = 1,
-    disturbance_n=(0.0, 0.0),
-    payload_drag_n_s2_m2: float = 0.0,
-) -> np.ndarray:
-    """Advance x by dt (s) with u and the UAV disturbance force held constant: fixed-step RK4 in
-    substeps; quadratic payload drag as in state_derivative."""
+def step(x, u, params: Params, dt: float, inputs: str = PHYSICAL, substeps: int = 1,
+         loads: Loads = NO_LOADS) -> np.ndarray:
+    """Advance x by dt (s) with u and the loads held constant: fixed-step RK4 in substeps."""
     check_inputs(inputs)
     xv = as_vector('x', x, N_STATES)
     uv = as_vector('u', u, n_inputs(inputs))
-    d = as_vector('disturbance_n', disturbance_n, 2)
     if not (math.isfinite(dt) and dt > 0.0):
         msg = f'dt must be finite and > 0, got {dt}'
         raise ValueError(msg)
     if int(substeps) != substeps or substeps < 1:
         msg = f'substeps must be a whole number >= 1, got {substeps}'
         raise ValueError(msg)
-    drag = nonnegative_scalar('payload_drag_n_s2_m2', payload_drag_n_s2_m2)
-    return np.array(rk4_unchecked(xv.tolist(), uv.tolist(), params, dt, inputs, int(substeps), d[0], d[1], drag))
+    return np.array(rk4_unchecked(xv.tolist(), uv.tolist(), params, dt, inputs, int(substeps), check_loads(loads)))
 
 
-def rk4_unchecked(x, u, p: Params, dt: float, inputs: str, substeps: int, dy: float, dz: float,
-                  drag: float = 0.0) -> list[float]:
-    """RK4 on float lists, for the simulation loop."""
+def rk4_unchecked(x, u, p: Params, dt: float, inputs: str, substeps: int, loads: Loads = NO_LOADS) -> list[float]:
+    """RK4 on float lists, for the simulation loop; loads of floats."""
     h = dt / substeps
     half, sixth = 0.5 * h, h / 6.0
     for _ in range(substeps):
-        k1 = _derivative(x, u, p, inputs, dy, dz, drag=drag)
-        k2 = _derivative([a + half * b for a, b in zip(x, k1)], u, p, inputs, dy, dz, drag=drag)
-        k3 = _derivative([a + half * b for a, b in zip(x, k2)], u, p, inputs, dy, dz, drag=drag)
-        k4 = _derivative([a + h * b for a, b in zip(x, k3)], u, p, inputs, dy, dz, drag=drag)
+        k1 = _derivative(x, u, p, inputs, loads)
+        k2 = _derivative([a + half * b for a, b in zip(x, k1)], u, p, inputs, loads)
+        k3 = _derivative([a + half * b for a, b in zip(x, k2)], u, p, inputs, loads)
+        k4 = _derivative([a + h * b for a, b in zip(x, k3)], u, p, inputs, loads)
         x = [a + sixth * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
     return x
 
@@ -266,25 +277,26 @@ class BatchParams(NamedTuple):
         return (self.M + self.m) * self.g
 
 
-def state_derivative_batch(x: np.ndarray, u: np.ndarray, p, inputs: str, dy, dz, drag) -> np.ndarray:
+def state_derivative_batch(x: np.ndarray, u: np.ndarray, p, inputs: str, loads: Loads = NO_LOADS) -> np.ndarray:
     """dx/dt of many runs at once, by the same equations as state_derivative: x (8, R), u (m, R),
-    p a Params (one model) or BatchParams (one per run), disturbance force dy, dz and payload drag
-    coefficient drag (floats or (R,)). Unchecked."""
+    p a Params (one model) or BatchParams (one per run), loads of floats or (R,) arrays. Unchecked."""
     fy, fz, tau = world_force(u, x[6], p, inputs, np.sin, np.cos)
     vy, vz = payload_velocity(x, p, np.sin, np.cos)
-    k = drag * np.sqrt(vy * vy + vz * vz)
-    a_y, a_z, a_th, a_phi = _accelerations(x, fy + dy, fz + dz, tau, p, np.sin, np.cos, -k * vy, -k * vz)
+    k = loads.payload_drag_n_s2_m2 * np.sqrt(vy * vy + vz * vz)
+    a_y, a_z, a_th, a_phi = _accelerations(x, fy + loads.uav_y_n, fz + loads.uav_z_n, tau, p, np.sin, np.cos,
+                                           loads.payload_y_n - k * vy, loads.payload_z_n - k * vz)
     return np.stack([x[1], a_y, x[3], a_z, x[5], a_th, x[7], a_phi])
 
 
-def rk4_batch(x: np.ndarray, u: np.ndarray, p, dt: float, inputs: str, substeps: int, dy, dz, drag) -> np.ndarray:
+def rk4_batch(x: np.ndarray, u: np.ndarray, p, dt: float, inputs: str, substeps: int,
+              loads: Loads = NO_LOADS) -> np.ndarray:
     """rk4_unchecked for many runs at once (x (8, R)), by state_derivative_batch."""
     h = dt / substeps
     for _ in range(substeps):
-        k1 = state_derivative_batch(x, u, p, inputs, dy, dz, drag)
-        k2 = state_derivative_batch(x + 0.5 * h * k1, u, p, inputs, dy, dz, drag)
-        k3 = state_derivative_batch(x + 0.5 * h * k2, u, p, inputs, dy, dz, drag)
-        k4 = state_derivative_batch(x + h * k3, u, p, inputs, dy, dz, drag)
+        k1 = state_derivative_batch(x, u, p, inputs, loads)
+        k2 = state_derivative_batch(x + 0.5 * h * k1, u, p, inputs, loads)
+        k3 = state_derivative_batch(x + 0.5 * h * k2, u, p, inputs, loads)
+        k4 = state_derivative_batch(x + h * k3, u, p, inputs, loads)
         x = x + h / 6.0 * (k1 + 2.0 * (k2 + k3) + k4)
     return x
 

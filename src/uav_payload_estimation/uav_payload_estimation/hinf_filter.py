@@ -136,7 +136,7 @@ class HinfKalmanFilter:
         """predict() for a checked input (a float list) and step: the estimator loop's entry."""
         x_list = self.x.tolist()
         A, _ = jacobians_unchecked(x_list, u, self.params, self.inputs)
-        self.x_prior = np.array(rk4_unchecked(x_list, u, self.params, dt, self.inputs, self.substeps, 0.0, 0.0))
+        self.x_prior = np.array(rk4_unchecked(x_list, u, self.params, dt, self.inputs, self.substeps))
         self.P_prior = _propagate(discretise(A, dt), self.P, self.Q)
         # With no measurement the prior is the best estimate. (Every step assigns new arrays and
         # none is changed in place, so x and x_prior may be the same array.)
@@ -248,7 +248,7 @@ class BatchHinfFilter:
         """Time update of every run with its input u (R, m), over Ts."""
         f = self.template
         A, _ = jacobians_batch(self.x.T, u.T, f.params, f.inputs)
-        self.x_prior = rk4_batch(self.x.T, u.T, f.params, f.Ts, f.inputs, f.substeps, 0.0, 0.0, 0.0).T
+        self.x_prior = rk4_batch(self.x.T, u.T, f.params, f.Ts, f.inputs, f.substeps).T
         self.P_prior = _propagate(discretise(A, f.Ts), self.P, f.Q)
         self.x, self.P = self.x_prior, self.P_prior
 

@@ -67,7 +67,9 @@ def _both(key):
     return lambda sim, base, value: sim.__setitem__(key, [value, value])
 
 
-#: quantity -> (what it sets on the plant's values (sim, the base's sim values, value), unit, meaning).
+#: quantity -> (what it sets on the plant's values (sim, the base's sim values, value), unit, meaning):
+#: the named ones. Any other sim parameter is a quantity by its own name (a number), or by name[i] (a
+#: component of a list): quantity() derives those from the parameter's spec.
 #: initial_theta_rad and initial_phi_rad set the scenario's initial state instead.
 QUANTITIES: dict[str, tuple[Any, str, str]] = {
     'payload_mass_ratio': (_ratio('m'), '', "plant payload mass over the model's"),
@@ -97,6 +99,40 @@ TOP_KEYS = {'params_file', 'scenarios_file', 'scenarios', 'samples', 'seed', 'sa
 
 class CampaignError(ValueError):
     """The campaign file is missing, malformed or has a bad value; the message names the key."""
+
+
+#: read-only sim parameters that are still a campaign quantity: a run sets them before it starts
+PLANT_READ_ONLY = frozenset({'payload_mass_step_kg', 'payload_mass_step_time_s'})
+
+
+def quantity(name: str) -> tuple[Any, str, str] | None:
+    """(apply, unit, meaning) of a named quantity or of a sim parameter's value (name) or component
+    (name[i]); None if there is none of that name."""
+    if name in QUANTITIES:
+        return QUANTITIES[name]
+    key, _, index = name.partition('[')
+    spec = spec_table(SIM_PARAMETERS).get(key)
+    if spec is None or spec.read_only and key not in PLANT_READ_ONLY:
+        return None
+    if not index and spec.kind == 'float':
+        return (lambda sim, base, v: sim.__setitem__(key, v)), spec.unit, spec.description
+    if index.endswith(']') and index[:-1].isdigit() and spec.kind == 'float_array' and int(index[:-1]) < spec.length:
+        i = int(index[:-1])
+        units = [u.strip() for u in spec.unit.split(',')]
+        return _component(key, i), units[i] if len(units) == spec.length else spec.unit, f'{spec.description}, [{i}]'
+    return None
+
+
+
+def quantity_names() -> list[str]:
+    """The named quantities, then the sim parameters that are quantities (lists as name[i])."""
+    derived = []
+    for spec in SIM_PARAMETERS:
+        if spec.kind == 'float' and quantity(spec.name):
+            derived.append(spec.name)
+        elif spec.kind == 'float_array' and quantity(f'{spec.name}[0]'):
+            derived.append(f'{spec.name}[i]')
+    return [*QUANTITIES, *(n for n in derived if n not in QUANTITIES)]
 
 
 @dataclass(frozen=True)
@@ -179,14 +215,13 @@ class Campaign:
         sim['seed'] = self.sample_seed(sample)
         x0 = list(scenario.initial_state)
         for name, value in values.items():
-            apply, _, _ = QUANTITIES[name]
+            apply, _, _ = quantity(name)
             if name in INITIAL_STATE_QUANTITIES:
                 x0[INITIAL_STATE_QUANTITIES[name]] = float(value)
             else:
                 apply(sim, self.base.sim, float(value))
         specs = spec_table(SIM_PARAMETERS) | spec_table(SHARED_PARAMETERS)
-        for key in ('m', 'l', 'M', 'J', 'wind_force_n', 'gust_amplitude_n', 'gust_period_s', 'force_noise_std_n',
-                    'sensor_noise_std', 'sensor_bias', 'payload_drag_n_s2_m2'):
+        for key in (key for key in sim if key in specs and sim[key] != self.base.sim[key]):
             try:
                 sim[key] = specs[key].validate(sim[key])
             except ParameterError as exc:
@@ -282,8 +317,9 @@ def load_campaign(path: str | Path) -> Campaign:
         raise CampaignError(msg)
     uncertain = {}
     for name, spec in uncertain_doc.items():
-        if name not in QUANTITIES:
-            msg = f'{_where(path, "uncertain")}: unknown quantity {name!r}; expected one of {", ".join(QUANTITIES)}'
+        if quantity(name) is None:
+            msg = (f'{_where(path, "uncertain")}: unknown quantity {name!r}; expected one of '
+                   f'{", ".join(quantity_names())}')
             raise CampaignError(msg)
         uncertain[name] = _distribution(path, f'uncertain.{name}', spec)
     success = doc.get('success') or {}

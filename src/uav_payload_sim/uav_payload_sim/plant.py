@@ -1,9 +1,9 @@
-"""The simulated plant: true state, disturbance forces and noisy sensors, stepped every Ts."""
+"""The simulated plant: true state, disturbances (disturbances.py) and noisy sensors, stepped every Ts."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -13,31 +13,7 @@ from uav_payload_core.ground import Ground, Touchdown
 from uav_payload_core.layout import MEASURED_INDEX, N_MEASUREMENTS, N_STATES, n_inputs
 from uav_payload_core.model import BatchParams, Params, check_inputs, rk4_batch, rk4_unchecked
 
-
-@dataclass(frozen=True)
-class Disturbance:
-    """External force on the UAV in the world frame (N): constant wind, a sinusoidal gust
-    of the given amplitude and period, and white noise drawn once per sampling period; and
-    quadratic drag -k |v| v on the payload (k in N s^2/m^2, still air)."""
-
-    wind_force_n: tuple[float, float] = (0.0, 0.0)
-    gust_amplitude_n: tuple[float, float] = (0.0, 0.0)
-    gust_period_s: float = 4.0
-    force_noise_std_n: tuple[float, float] = (0.0, 0.0)
-    payload_drag_n_s2_m2: float = 0.0
-
-    @property
-    def forced(self) -> bool:
-        """True if the force has a random part (two more normal draws a step)."""
-        return self.force_noise_std_n[0] > 0.0 or self.force_noise_std_n[1] > 0.0
-
-
-def uav_force(t: float, wind, gust, period_s, noise_std, noise, sin) -> tuple:
-    """(dy, dz) (N) on the UAV at time t (s): wind + gust sin(2 pi t / period_s) + noise_std noise, each of
-    wind, gust, noise_std and the unit normal draws noise a (y, z) pair of floats (sin: math.sin) or of (R,)
-    arrays (np.sin), period_s a float or (R,)."""
-    phase = sin(2.0 * math.pi * t / period_s)
-    return tuple(wind[i] + gust[i] * phase + noise_std[i] * noise[i] for i in range(2))
+from .disturbances import Disturbance, Disturbances
 
 
 def _load_due(t: float, mass_step_time_s, mass_step_kg):
@@ -45,44 +21,25 @@ def _load_due(t: float, mass_step_time_s, mass_step_kg):
     return (mass_step_kg > 0.0) & (t >= mass_step_time_s - 1e-9)
 
 
-class Disturbances:
-    """The Disturbance of each of R runs as columns, and the one definition of their force."""
-
-    def __init__(self, disturbances: list[Disturbance]) -> None:
-        self.each = list(disturbances)
-        self.wind = np.array([d.wind_force_n for d in disturbances], dtype=float).reshape(-1, 2)
-        self.gust = np.array([d.gust_amplitude_n for d in disturbances], dtype=float).reshape(-1, 2)
-        self.period_s = np.array([d.gust_period_s for d in disturbances], dtype=float)
-        self.noise_std = np.array([d.force_noise_std_n for d in disturbances], dtype=float).reshape(-1, 2)
-        self.drag = np.array([d.payload_drag_n_s2_m2 for d in disturbances], dtype=float)
-
-    def force(self, t: float, noise: np.ndarray) -> np.ndarray:
-        """(dy, dz) in N of every run (R, 2) at time t (s), from its unit normal draws noise (R, 2)."""
-        return np.column_stack(uav_force(t, self.wind.T, self.gust.T, self.period_s, self.noise_std.T, noise.T, np.sin))
-
-    def keep(self, index: np.ndarray) -> Disturbances:
-        return Disturbances([self.each[i] for i in index])
-
-
 #: steps of noise drawn at a time, per run
 NOISE_CHUNK_STEPS = 128
 
 
 class _Noise:
-    """Each run's unit normal draws for step k: its sensors' (4), then, if its force is random, the
-    force's (2), in that order from its own generator. Drawn NOISE_CHUNK_STEPS steps at a time, which
-    gives the same numbers as drawing them step by step."""
+    """Each run's unit normal draws for step k: its sensors' (4), then its disturbance's (draws of
+    it, Disturbance.draws), in that order from its own generator. Drawn NOISE_CHUNK_STEPS steps at a
+    time, which gives the same numbers as drawing them step by step."""
 
-    def __init__(self, rngs: list[np.random.Generator], forced: np.ndarray, k0: int) -> None:
+    def __init__(self, rngs: list[np.random.Generator], draws: np.ndarray, k0: int) -> None:
         self.rngs = list(rngs)
-        self.forced = np.array(forced, dtype=bool)
+        self.draws = np.array(draws, dtype=int)
         self._start = k0  # the step of the chunk's first row
         self._chunk = self._draw()
 
     def _draw(self) -> np.ndarray:
-        chunk = np.zeros((NOISE_CHUNK_STEPS, len(self.rngs), N_MEASUREMENTS + 2))
-        for r, (rng, forced) in enumerate(zip(self.rngs, self.forced)):
-            width = N_MEASUREMENTS + (2 if forced else 0)
+        chunk = np.zeros((NOISE_CHUNK_STEPS, len(self.rngs), N_MEASUREMENTS + max(1, int(self.draws.max(initial=0)))))
+        for r, (rng, draws) in enumerate(zip(self.rngs, self.draws)):
+            width = N_MEASUREMENTS + int(draws)
             chunk[:, r, :width] = rng.standard_normal((NOISE_CHUNK_STEPS, width))
         return chunk
 
@@ -95,7 +52,7 @@ class _Noise:
 
     def keep(self, index: np.ndarray) -> None:
         self.rngs = [self.rngs[i] for i in index]
-        self.forced, self._chunk = self.forced[index], self._chunk[:, index]
+        self.draws, self._chunk = self.draws[index], self._chunk[:, index]
 
 
 class BatchPlant:
@@ -137,7 +94,7 @@ class BatchPlant:
         self.ground = ground
         self.k = 0
         self._disturbances = Disturbances(disturbances if disturbances is not None else [Disturbance()] * runs)
-        self._noise = _Noise(rngs, [d.forced for d in self._disturbances.each], 0)
+        self._noise = _Noise(rngs, self._disturbances.draws, 0)
         self._touchdowns: list[Touchdown | None] = [None] * runs
         if ground is not None and self._contacts().any():
             msg = f'the initial state has the vehicle on or below the ground (height {ground.height_m:g} m)'
@@ -156,7 +113,7 @@ class BatchPlant:
             inputs=first['inputs'], x0=x0, Ts=first['Ts'], substeps=first['integration_substeps'],
             rngs=[np.random.default_rng(v['seed']) for v in values],
             sensor_noise_std=[v['sensor_noise_std'] for v in values], sensor_bias=[v['sensor_bias'] for v in values],
-            disturbances=[disturbance_from_parameters(v) for v in values],
+            disturbances=[Disturbance.from_parameters(v) for v in values],
             mass_step_time_s=[v['payload_mass_step_time_s'] for v in values],
             mass_step_kg=[v['payload_mass_step_kg'] for v in values], ground=ground_from_parameters(first))
 
@@ -180,12 +137,11 @@ class BatchPlant:
         return self._disturbances.each
 
     def set_disturbances(self, disturbances: list[Disturbance]) -> None:
-        """New disturbances from this step on. A run whose force noise is switched on or off draws
-        its noise from its generator's next numbers."""
+        """New disturbances from this step on. A run whose disturbance draws a different number of
+        noise values draws them from its generator's next numbers."""
         self._disturbances = Disturbances(disturbances)
-        forced = np.array([d.forced for d in disturbances])
-        if (forced != self._noise.forced).any():
-            self._noise = _Noise(self._noise.rngs, forced, self.k)
+        if (self._disturbances.draws != self._noise.draws).any():
+            self._noise = _Noise(self._noise.rngs, self._disturbances.draws, self.k)
 
     def keep(self, index: np.ndarray) -> None:
         """Go on with these runs only (indices into the current runs)."""
@@ -224,8 +180,8 @@ class BatchPlant:
         if stepped.any():
             self._params = self._params._replace(m=np.where(stepped, self.mass_step_kg, self._params.m))  # picked up
             self.mass_step_kg = np.where(stepped, 0.0, self.mass_step_kg)
-        force = self._disturbances.force(t, self._noise.row(self.k)[:, N_MEASUREMENTS:])
-        x = self._integrate(np.asarray(u, dtype=float), force)
+        loads = self._disturbances.loads(t, self._noise.row(self.k)[:, N_MEASUREMENTS:])
+        x = rk4_batch(self._x, np.asarray(u, dtype=float).T, self._params, self.Ts, self.inputs, self.substeps, loads)
         self.k += 1
         grounded = np.array([td is not None for td in self._touchdowns])
         self._x = np.where(grounded, self._x, x)
@@ -235,11 +191,6 @@ class BatchPlant:
 
     measure = measure_runs
     advance = advance_runs
-
-    def _integrate(self, u: np.ndarray, force: np.ndarray) -> np.ndarray:
-        """x (8, R) after Ts with u (R, m) and the UAV force (R, 2) held."""
-        return rk4_batch(self._x, u.T, self._params, self.Ts, self.inputs, self.substeps, force[:, 0], force[:, 1],
-                         self._disturbances.drag)
 
     def _contacts(self) -> np.ndarray:
         return np.array([td is not None for td in self.ground.touchdowns(self._x, self._params.l, self.t)])
@@ -338,7 +289,7 @@ class Plant(BatchPlant):
 
     def advance_runs(self, u) -> np.ndarray:
         """BatchPlant.advance_runs for the one run, on floats (the sim node's 100 Hz path): the same
-        load pick-up, force (uav_force), equations (rk4_unchecked) and ground (Ground.lowest)."""
+        load pick-up, loads (Disturbance.loads), equations (rk4_unchecked) and ground (Ground.lowest)."""
         if self._touchdowns[0] is not None:
             self.k += 1  # on the ground: time goes on, the vehicle stays
             return np.zeros(1, dtype=bool)
@@ -349,11 +300,9 @@ class Plant(BatchPlant):
             self.mass_step_kg = np.zeros(1)
             self._load_pending = False
         d = self._disturbances.each[0]
-        noise = self._noise.row(self.k)[0, N_MEASUREMENTS:].tolist() if d.forced else (0.0, 0.0)
-        dy, dz = uav_force(t, d.wind_force_n, d.gust_amplitude_n, d.gust_period_s, d.force_noise_std_n, noise, math.sin)
+        loads = d.loads(t, self._noise.row(self.k)[0, N_MEASUREMENTS:].tolist() if d.draws else ())
         params = self._single
-        x = rk4_unchecked(self._x[:, 0].tolist(), u[0].tolist(), params, self.Ts, self.inputs, self.substeps, dy, dz,
-                          d.payload_drag_n_s2_m2)
+        x = rk4_unchecked(self._x[:, 0].tolist(), u[0].tolist(), params, self.Ts, self.inputs, self.substeps, loads)
         self.k += 1
         broken = not all(math.isfinite(v) for v in x)
         if not broken and self.ground is not None:
@@ -363,12 +312,6 @@ class Plant(BatchPlant):
                 x = self.ground.rest(x, params.l)
         self._x = np.array(x, dtype=float).reshape(N_STATES, 1)
         return np.array([broken])
-
-
-def disturbance_from_parameters(values: dict[str, Any]) -> Disturbance:
-    """The Disturbance of validated sim parameter values."""
-    return Disturbance(tuple(values['wind_force_n']), tuple(values['gust_amplitude_n']), values['gust_period_s'],
-                       tuple(values['force_noise_std_n']), values['payload_drag_n_s2_m2'])
 
 
 def plant_from_parameters(values: dict[str, Any], physical: Params, x0=None) -> Plant:
@@ -381,7 +324,7 @@ def plant_from_parameters(values: dict[str, Any], physical: Params, x0=None) -> 
         rng=np.random.default_rng(values['seed']),
         substeps=values['integration_substeps'],
         sensor_noise_std=values['sensor_noise_std'],
-        disturbance=disturbance_from_parameters(values),
+        disturbance=Disturbance.from_parameters(values),
         sensor_bias=values['sensor_bias'],
         mass_step=((values['payload_mass_step_time_s'], values['payload_mass_step_kg'])
                    if values['payload_mass_step_kg'] > 0.0 else None),

@@ -31,7 +31,8 @@ from uav_payload_ros.node_support import (
 )
 
 from .failsafe import FailsafeSettings, FlightModes, Mode
-from .plant import disturbance_from_parameters, plant_from_parameters
+from .disturbances import Disturbance
+from .plant import plant_from_parameters
 
 MAX_CATCH_UP_STEPS = 10
 #: commands kept until their step comes (a stall of 0.64 s at 100 Hz)
@@ -103,7 +104,7 @@ class SimNode(SuiteNode):
         self.markers.set_rate(new['marker_rate_hz'])
         self.plant.sensor_noise_std = np.asarray(new['sensor_noise_std'], dtype=float)
         self.plant.sensor_bias = np.asarray(new['sensor_bias'], dtype=float)
-        self.plant.disturbance = disturbance_from_parameters(new)
+        self.plant.disturbance = Disturbance.from_parameters(new)
 
     def _step_stamp_ns(self) -> int:
         return self.t0_ns + self.plant.k * self.Ts_ns
