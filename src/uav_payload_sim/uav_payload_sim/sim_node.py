@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections import deque
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
@@ -33,11 +32,7 @@ from uav_payload_ros.node_support import (
 from .failsafe import FailsafeSettings, FlightModes, Mode
 from .disturbances import Disturbance
 from .plant import plant_from_parameters
-
-MAX_CATCH_UP_STEPS = 10
-#: commands kept until their step comes (a stall of 0.64 s at 100 Hz)
-PENDING_COMMANDS_KEPT = 64
-LOCKSTEP_RESEND_S = 0.25
+from .stepper import LockstepPacer, SimLoop, realtime_due
 
 
 class SimNode(SuiteNode):
@@ -53,14 +48,10 @@ class SimNode(SuiteNode):
         except ValueError as exc:
             raise ParameterError(f'{SIM_NODE}: {exc}') from None
         self.inputs = v['inputs']
-        self.Ts_ns = int(round(v['Ts'] * 1e9))
         self.lockstep = v['time_mode'] == 'lockstep'
         self.modes = FlightModes(self.physical, self.inputs, settings, 0.0)
+        self.loop = SimLoop(self.plant, self.modes, int(round(v['Ts'] * 1e9)), v['command_timeout_s'])
         self.transitions_reported = 0
-        self.stale_commands = 0
-        # commands not yet due, (stamp ns, input): after a stall of this process the queue holds
-        # several, and each must fly from its own step, not the newest from the oldest step
-        self.pending_commands: deque[tuple[int, np.ndarray]] = deque(maxlen=PENDING_COMMANDS_KEPT)
         # step to command arrival, here where it matters (real time only): the whole run and the last second
         self.latency = LatencyHistogram()
         self.latency_window = LatencyHistogram()
@@ -73,30 +64,16 @@ class SimNode(SuiteNode):
         self.stats = LoopStats(v['Ts'])
         self.markers = MarkerPublisher(self, v['marker_rate_hz'], with_tf=True)
         self.trail = visual.TrailBuffer()
-        self.commands_received = 0
-        self.last_command_stamp_ns = -1
-        self.lockstep_resends = 0
-        self.lockstep_timeouts = 0
         self.skipped_steps = 0
-        self.started = False
         self.ready_since = None
         if self.lockstep:
             self.clock_pub = self.create_publisher(Clock, CLOCK.name, STEP_HISTORY_DEPTH)
-            self.t0_ns = 0
-            self.published_at = 0.0
-            self.last_send = 0.0
+            self.pacer = LockstepPacer(v['lockstep_timeout_s'])
             self.create_timer(0.005, self._lockstep_watch, clock=steady_clock())
         else:
-            self.t0_ns = self.get_clock().now().nanoseconds
+            self.loop.t0_ns = self.get_clock().now().nanoseconds
             self.create_timer(v['Ts'], self._realtime_tick, clock=steady_clock())
         self.get_logger().info(f"{self.inputs} plant, {v['time_mode']} at Ts = {v['Ts']} s")
-
-    def _now_s(self) -> float:
-        """The failsafe's clock (s): the plant's own time, its step stamp (wall clock in real time,
-        simulated time in lockstep). A command counts at its stamp, so the silence is the plant's time
-        since the step a command answered: a stall of this process that the plant is simulated through
-        flies the failsafe after command_timeout_s of plant time, not the last command open-loop."""
-        return 1e-9 * self._step_stamp_ns()
 
     def _apply(self, new: dict) -> None:
         settings = FailsafeSettings.from_parameters(new)  # ValueError rejects the change
@@ -105,12 +82,12 @@ class SimNode(SuiteNode):
         self.plant.sensor_noise_std = np.asarray(new['sensor_noise_std'], dtype=float)
         self.plant.sensor_bias = np.asarray(new['sensor_bias'], dtype=float)
         self.plant.disturbance = Disturbance.from_parameters(new)
-
-    def _step_stamp_ns(self) -> int:
-        return self.t0_ns + self.plant.k * self.Ts_ns
+        self.loop.command_timeout_s = new['command_timeout_s']
+        if self.lockstep:
+            self.pacer.timeout_s = new['lockstep_timeout_s']
 
     def _publish_step(self) -> None:
-        t_ns = self._step_stamp_ns()
+        t_ns = self.loop.step_stamp_ns
         if self.lockstep:
             msg = Clock()
             msg.clock.sec, msg.clock.nanosec = divmod(t_ns, 1_000_000_000)
@@ -137,27 +114,20 @@ class SimNode(SuiteNode):
             return self.plant.touchdown.describe()
         if not self.modes.commands:
             return f'{mode.value}: no command yet'
-        silent = self._now_s() - self.modes.last_command_s  # the failsafe's own count, in plant time
+        silent = self.loop.now_s - self.modes.last_command_s  # the failsafe's own count, in plant time
         state = 'commands ok' if silent <= self.values['command_timeout_s'] else f'no command for {silent:.1f} s'
         return state if mode == Mode.EXTERNAL else f'FAILSAFE {mode.value}: {state}' if mode.failsafe \
             else f'{mode.value}: {state}'
 
     def _advance(self) -> None:
         """One step with the input of the current mode; the applied input is published with the step's stamp."""
-        t_ns = self._step_stamp_ns()
-        while self.pending_commands and self.pending_commands[0][0] <= t_ns:
-            stamp_ns, command = self.pending_commands.popleft()
-            self.modes.command(command, 1e-9 * stamp_ns)
-        u = self.modes.input(self.plant.x, self._now_s())
+        t_ns = self.loop.step_stamp_ns
         try:
-            self.plant.advance(u)
+            u = self.loop.advance()
         except FloatingPointError as exc:
             self.get_logger().error(f'{exc}; stopping the simulation', throttle_duration_sec=5.0)
             raise SystemExit(1) from None
         self.applied_pub.publish(cdr.wrench_stamped(t_ns, *wrench_from_input(u, self.inputs, self.physical)))
-        touchdown = self.plant.touchdown
-        if touchdown is not None and not self.modes.mode.on_ground:
-            self.modes.touchdown(touchdown.crashed, self._now_s(), touchdown.describe())
         self._report_transitions()
 
     def _report_transitions(self) -> None:
@@ -183,55 +153,40 @@ class SimNode(SuiteNode):
         except (CommandError, MessageError) as exc:
             self.reject(COMMAND.name, str(exc))
             return
-        if t_ns < self.last_command_stamp_ns:
-            self.reject(COMMAND.name, 'stamp went backwards')
+        refused = self.loop.command(t_ns, u)
+        if refused is not None:
+            self.reject(COMMAND.name, refused)
             return
-        behind_s = 1e-9 * (self._step_stamp_ns() - t_ns)
-        if self.started and behind_s > self.values['command_timeout_s']:
-            # e.g. what a reliable writer re-sends after a link outage: too old to fly
-            self.stale_commands += 1
-            self.reject(COMMAND.name, f'stale command, {behind_s:.2f} s behind the plant')
-            return
-        self.last_command_stamp_ns = t_ns
         if not self.lockstep:
             latency_ms = 1e-6 * (self.get_clock().now().nanoseconds - t_ns)
             self.latency.add(latency_ms)
             self.latency_window.add(latency_ms)
-        self.pending_commands.append((t_ns, u))
-        self.commands_received += 1
-        if self.lockstep and self.started and t_ns == self._step_stamp_ns():
+        elif self.loop.started and t_ns == self.loop.step_stamp_ns:
             self._advance()
             self._lockstep_send()
 
     def _lockstep_send(self) -> None:
         self._publish_step()
-        self.published_at = self.last_send = time.monotonic()
+        self.pacer.sent(time.monotonic())
 
     def _lockstep_watch(self) -> None:
-        now = time.monotonic()
-        if not self.started:
+        if not self.loop.started:
             # step 0 goes out once the estimator listens and the controller can answer
             if self._suite_ready():
-                self.started = True
-                self.modes.start(self._now_s(), self.plant.x)
+                self.loop.start(0)
                 self._lockstep_send()
             return
-        # step 0 waits for its command however long discovery takes: the plant has not started, and
-        # stepping it without one would make the run depend on how fast the suite found itself
-        if self.modes.commands and now - self.published_at > self.values['lockstep_timeout_s']:
-            self.lockstep_timeouts += 1
+        due = self.pacer.due(time.monotonic(), bool(self.modes.commands))
+        if due == LockstepPacer.TIMEOUT:
             self.get_logger().warn(f'no command for step {self.plant.k} within '
                                    f"{self.values['lockstep_timeout_s']} s; stepping with the last one",
                                    throttle_duration_sec=1.0)
             self._advance()
             self._lockstep_send()
-        elif now - self.last_send > LOCKSTEP_RESEND_S:
-            # same step again: estimator and controller answer a repeated stamp idempotently
-            self.lockstep_resends += 1
+        elif due == LockstepPacer.RESEND:
             self._publish_step()
-            self.last_send = now
             if not self.modes.commands:
-                self.get_logger().info(f'step 0 sent {self.lockstep_resends + 1} times: waiting for the first command',
+                self.get_logger().info(f'step 0 sent {self.pacer.resends + 1} times: waiting for the first command',
                                        throttle_duration_sec=5.0)
 
     def _suite_ready(self) -> bool:
@@ -244,25 +199,21 @@ class SimNode(SuiteNode):
         return now - self.ready_since >= self.values['start_delay_s']
 
     def _realtime_tick(self) -> None:
-        if not self.started:
+        if not self.loop.started:
             if not self._suite_ready():
                 return  # the plant waits at its initial state until estimator and controller are there
-            self.started = True
-            self.t0_ns = self.get_clock().now().nanoseconds
-            self.modes.start(self._now_s(), self.plant.x)
+            self.loop.start(self.get_clock().now().nanoseconds)
             self._publish_step()
             return
-        elapsed_ns = self.get_clock().now().nanoseconds - self.t0_ns
-        behind = int(round(elapsed_ns / self.Ts_ns)) - self.plant.k
-        if behind > MAX_CATCH_UP_STEPS:
+        due = realtime_due(self.loop, self.get_clock().now().nanoseconds)
+        if due.silent:
             # a long stall: the plant moves on through it, but only the last step is published
-            self.skipped_steps += behind - 1
-            self.get_logger().warn(f'the plant process stalled for {behind * self.values["Ts"]:.2f} s: simulated '
-                                   f'through, {behind - 1} steps not published', throttle_duration_sec=1.0)
-            for _ in range(behind - 1):
+            self.skipped_steps += due.silent
+            self.get_logger().warn(f'the plant process stalled for {(due.silent + 1) * self.values["Ts"]:.2f} s: '
+                                   f'simulated through, {due.silent} steps not published', throttle_duration_sec=1.0)
+            for _ in range(due.silent):
                 self._advance()
-            behind = 1
-        for _ in range(behind):
+        for _ in range(due.published):
             self._advance()
             self._publish_step()
 
@@ -271,14 +222,14 @@ class SimNode(SuiteNode):
         values = {
             'loop_rate_hz': rate, 'target_rate_hz': 1.0 / self.values['Ts'], 'step': self.plant.k,
             'sim_time_s': self.plant.t, 'deadline_misses': self.stats.deadline_misses,
-            'max_period_ms': 1e3 * self.stats.max_period_s, 'commands_received': self.commands_received,
+            'max_period_ms': 1e3 * self.stats.max_period_s, 'commands_received': self.loop.commands_received,
             'time_mode': self.values['time_mode'], 'markers_published': self.markers.published,
             'mode': self.modes.mode.value, 'failsafe_entries': self.modes.failsafe_entries,
-            'stale_commands': self.stale_commands,
+            'stale_commands': self.loop.stale_commands,
             'command_timeout_s': self.values['command_timeout_s'], 'loss_action': self.values['command_loss_action'],
         }
         if self.lockstep:
-            values.update(lockstep_resends=self.lockstep_resends, lockstep_timeouts=self.lockstep_timeouts)
+            values.update(lockstep_resends=self.pacer.resends, lockstep_timeouts=self.pacer.timeouts)
         else:
             values.update(command_latency_p50_ms=self.latency.percentile(50),
                           command_latency_p99_ms=self.latency.percentile(99), command_latency_max_ms=self.latency.max_ms,
@@ -298,12 +249,12 @@ class SimNode(SuiteNode):
         if mode == Mode.HANDOVER:
             return WARN, 'commands are back: handing over from the failsafe', values
         if self.lockstep:
-            level = WARN if self.lockstep_timeouts else OK
-            return level, 'waiting for the suite' if not self.started else 'stepping', values
+            level = WARN if self.pacer.timeouts else OK
+            return level, 'waiting for the suite' if not self.loop.started else 'stepping', values
         values['skipped_steps'] = self.skipped_steps
-        if not self.started:
+        if not self.loop.started:
             return WARN, 'waiting for estimator and controller', values
-        if self.commands_received == 0:
+        if self.loop.commands_received == 0:
             return WARN, 'no command received yet', values
         if rate < 0.9 / self.values['Ts']:
             return ERROR if rate < 0.5 / self.values['Ts'] else WARN, f'loop rate {rate:.1f} Hz', values

@@ -1,0 +1,138 @@
+"""The sim node's stepping without ROS: the plant, the failsafe's flight modes, the commands queued
+until their step, and the two schedules that say when a step is due (real time: the wall clock;
+lockstep: the command for the last step). The node turns messages into calls of these and the
+results back into messages; tests drive them with stamps and clocks of their own.
+
+Times are integer nanoseconds (message stamps) or float seconds (monotonic clocks).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from .failsafe import FlightModes
+from .plant import Plant
+
+#: commands kept until their step comes (a stall of 0.64 s at 100 Hz)
+PENDING_COMMANDS_KEPT = 64
+#: real time: behind by more than this many steps, the plant simulates through without publishing
+MAX_CATCH_UP_STEPS = 10
+#: lockstep: the same step is sent again after this long without its command (s)
+LOCKSTEP_RESEND_S = 0.25
+
+
+class SimLoop:
+    """One plant stepped at Ts from t0_ns, with commands that fly from the step their stamp names.
+
+    plant: Plant; modes: the FlightModes that pick each step's input (the command, or the failsafe's);
+    Ts_ns: the step (ns); command_timeout_s: a command further behind the plant than this is stale.
+    """
+
+    def __init__(self, plant: Plant, modes: FlightModes, Ts_ns: int, command_timeout_s: float) -> None:
+        self.plant, self.modes, self.Ts_ns = plant, modes, Ts_ns
+        self.command_timeout_s = command_timeout_s
+        self.t0_ns = 0
+        self.started = False
+        # (stamp ns, input): after a stall of the process the queue holds several, and each must fly
+        # from its own step, not the newest from the oldest step
+        self.pending: deque[tuple[int, np.ndarray]] = deque(maxlen=PENDING_COMMANDS_KEPT)
+        self.last_command_stamp_ns = -1
+        self.commands_received = 0
+        self.stale_commands = 0
+
+    @property
+    def step_stamp_ns(self) -> int:
+        """The current step's stamp (ns): t0_ns + k Ts_ns."""
+        return self.t0_ns + self.plant.k * self.Ts_ns
+
+    @property
+    def now_s(self) -> float:
+        """The failsafe's clock (s): the plant's own time, its step stamp. A command counts at its stamp,
+        so the silence is the plant's time since the step a command answered: a stall of the process
+        that the plant is simulated through flies the failsafe after command_timeout_s of plant time,
+        not the last command open-loop."""
+        return 1e-9 * self.step_stamp_ns
+
+    def start(self, t0_ns: int) -> None:
+        """Step 0 is stamped t0_ns; the failsafe's clock starts."""
+        self.t0_ns, self.started = t0_ns, True
+        self.modes.start(self.now_s, self.plant.x)
+
+    def command(self, t_ns: int, u: np.ndarray) -> str | None:
+        """Queue input u, stamped t_ns, to fly from the step of that stamp on. Returns why it was refused
+        (a stamp gone backwards, a stale command), or None."""
+        if t_ns < self.last_command_stamp_ns:
+            return 'stamp went backwards'
+        behind_s = 1e-9 * (self.step_stamp_ns - t_ns)
+        if self.started and behind_s > self.command_timeout_s:
+            # e.g. what a reliable writer re-sends after a link outage: too old to fly
+            self.stale_commands += 1
+            return f'stale command, {behind_s:.2f} s behind the plant'
+        self.last_command_stamp_ns = t_ns
+        self.pending.append((t_ns, u))
+        self.commands_received += 1
+        return None
+
+    def advance(self) -> np.ndarray:
+        """One step with the input of the current mode (commands due by now first); returns the input
+        applied over it. FloatingPointError if the plant's state became non-finite."""
+        t_ns = self.step_stamp_ns
+        while self.pending and self.pending[0][0] <= t_ns:
+            stamp_ns, command = self.pending.popleft()
+            self.modes.command(command, 1e-9 * stamp_ns)
+        u = self.modes.input(self.plant.x, self.now_s)
+        self.plant.advance(u)
+        touchdown = self.plant.touchdown
+        if touchdown is not None and not self.modes.mode.on_ground:
+            self.modes.touchdown(touchdown.crashed, self.now_s, touchdown.describe())
+        return u
+
+
+@dataclass(frozen=True)
+class CatchUp:
+    """What a real-time tick does: advance `silent` steps without publishing (a stall simulated through),
+    then `published` steps each published."""
+
+    silent: int
+    published: int
+
+
+def realtime_due(loop: SimLoop, now_ns: int) -> CatchUp:
+    """The steps due at wall-clock now_ns: the plant keeps k = round((now - t0) / Ts)."""
+    behind = int(round((now_ns - loop.t0_ns) / loop.Ts_ns)) - loop.plant.k
+    if behind > MAX_CATCH_UP_STEPS:
+        return CatchUp(behind - 1, 1)
+    return CatchUp(0, max(behind, 0))
+
+
+class LockstepPacer:
+    """Lockstep's watchdog: the step goes out again while its command has not come (LOCKSTEP_RESEND_S), and
+    the plant steps with the last command after timeout_s without one (never at step 0, which waits for
+    its first command however long discovery takes)."""
+
+    RESEND, TIMEOUT = 'resend', 'timeout'
+
+    def __init__(self, timeout_s: float) -> None:
+        self.timeout_s = timeout_s
+        self.published_at = self.last_send = 0.0
+        self.resends = 0
+        self.timeouts = 0
+
+    def sent(self, now_s: float) -> None:
+        """A new step went out at now_s (monotonic s)."""
+        self.published_at = self.last_send = now_s
+
+    def due(self, now_s: float, any_command: bool) -> str | None:
+        """TIMEOUT (step with the last command), RESEND (send the same step again) or None, at now_s."""
+        if any_command and now_s - self.published_at > self.timeout_s:
+            self.timeouts += 1
+            return self.TIMEOUT
+        if now_s - self.last_send > LOCKSTEP_RESEND_S:
+            # same step again: estimator and controller answer a repeated stamp idempotently
+            self.resends += 1
+            self.last_send = now_s
+            return self.RESEND
+        return None
