@@ -80,8 +80,7 @@ class User(SideNode):
         self.pub.publish(msg)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Command line entry point."""
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='demo', description=__doc__.split('\n\n')[0])
     parser.add_argument('--params-file', type=Path, default=DEFAULT_PARAMS_FILE)
     parser.add_argument('--scenarios-file', type=Path, default=DEFAULT_SCENARIOS_FILE,
@@ -97,27 +96,70 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--attach', action='store_true',
                         help='drive a suite that is running already (split across hosts, say): publish the '
                              'setpoints only; the bag and its analysis are on the recorder\'s host')
-    args = parser.parse_args(argv)
+    return parser
+
+
+class _Interrupt:
+    """Ctrl-C asks the demo to stop between two spins: the suite is stopped and its bag closed."""
+
+    def __init__(self) -> None:
+        self.asked = False
+        signal.signal(signal.SIGINT, self._on_signal)
+
+    def _on_signal(self, signum, frame) -> None:
+        self.asked = True
+
+
+def _fly(args, schedule, suite: Suite, interrupt: _Interrupt) -> dict[str, int]:
+    """Publish each setpoint and hold it for args.hold s of the suite clock; returns the nodes that died
+    ({name: exit code}, {'suite': -1} if it never came up), empty if none."""
+    user = User(args.namespace)
+    failed: dict[str, int] = {}
+    t0 = time.monotonic()
+    try:
+        # attached, the recorder may be anywhere: only the controller must listen to setpoints
+        if not user.wait_ready(READY_TIMEOUT_S, lambda: not suite.dead() and not interrupt.asked,
+                               setpoint_listeners=1 if args.attach else 2):
+            failed = suite.dead() or {'suite': -1}
+            print(f'error: the suite did not come up ({failed})', file=sys.stderr)
+        for i, (y, z) in enumerate(schedule):
+            if interrupt.asked or failed:
+                break
+            user.publish(y, z)
+            start_stamp = user.stamp_s
+            print(f'[{time.monotonic() - t0:6.1f} s] setpoint {i + 1}/{len(schedule)}: y = {y:g} m, z = {z:g} m',
+                  flush=True)
+            while not interrupt.asked and user.stamp_s - start_stamp < args.hold:
+                user.spin_for(0.2)
+                if suite.dead():
+                    failed = suite.dead()
+                    break
+                if args.duration and time.monotonic() - t0 >= args.duration:
+                    interrupt.asked = True
+            s = user.last_state or {}
+            print(f"          reached y = {s.get('y', float('nan')):+.3f} m, z = {s.get('z', float('nan')):+.3f} m, "
+                  f"theta = {s.get('theta', float('nan')):+.3f} rad", flush=True)
+    finally:
+        user.close()
+    return failed
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line entry point: 0 flown (and analysed), 1 a node died, 2 bad arguments or no suite."""
+    args = _parser().parse_args(argv)
     try:
         schedule = setpoint_schedule(args.scenarios_file)
-        load_suite_parameters(args.params_file)
+        flown = 'step' if args.step else load_suite_parameters(args.params_file).controller['reference_mode']
     except ConfigError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
     if not args.params_file.is_file():
         print(f'error: no parameters file {args.params_file}', file=sys.stderr)
         return 2
-    stop = False
-
-    def on_signal(signum, frame):
-        nonlocal stop
-        stop = True
-
-    signal.signal(signal.SIGINT, on_signal)
+    interrupt = _Interrupt()
     overrides = {CONTROLLER_NODE: {'reference_mode': 'step'}} if args.step else {}
     suite = Suite(SuiteConfig(args.params_file.resolve(), args.namespace, args.lockstep, True, args.bag_directory,
                               overrides=overrides), log_dir=args.out / 'logs')
-    flown = 'step' if args.step else load_suite_parameters(args.params_file).controller['reference_mode']
     mode = ("step setpoints (the paper's law)" if flown == 'step' else
             "shaped references: swing-free moves with feedforward (--step: the paper's step setpoints)")
     print(f"demo: {len(schedule)} setpoints, {args.hold:g} s each ({'lockstep' if args.lockstep else 'real time'}), "
@@ -128,34 +170,9 @@ def main(argv: list[str] | None = None) -> int:
     except LaunchError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
-    user = User(args.namespace)
-    failed: dict[str, int] = {}
-    t0 = time.monotonic()
     try:
-        # attached, the recorder may be anywhere: only the controller must listen to setpoints
-        if not user.wait_ready(READY_TIMEOUT_S, lambda: not suite.dead() and not stop,
-                               setpoint_listeners=1 if args.attach else 2):
-            failed = suite.dead() or {'suite': -1}
-            print(f'error: the suite did not come up ({failed})', file=sys.stderr)
-        for i, (y, z) in enumerate(schedule):
-            if stop or failed:
-                break
-            user.publish(y, z)
-            start_stamp = user.stamp_s
-            print(f'[{time.monotonic() - t0:6.1f} s] setpoint {i + 1}/{len(schedule)}: y = {y:g} m, z = {z:g} m',
-                  flush=True)
-            while not stop and user.stamp_s - start_stamp < args.hold:
-                user.spin_for(0.2)
-                if suite.dead():
-                    failed = suite.dead()
-                    break
-                if args.duration and time.monotonic() - t0 >= args.duration:
-                    stop = True
-            s = user.last_state or {}
-            print(f"          reached y = {s.get('y', float('nan')):+.3f} m, z = {s.get('z', float('nan')):+.3f} m, "
-                  f"theta = {s.get('theta', float('nan')):+.3f} rad", flush=True)
+        failed = _fly(args, schedule, suite, interrupt)
     finally:
-        user.close()
         codes = suite.stop()
     if args.attach:
         return 1 if failed else 0

@@ -174,15 +174,30 @@ class BatchPlant:
 
     def advance_runs(self, u) -> np.ndarray:
         """Hold u (R, m) for one sampling period; returns the runs whose state became non-finite (R,) bool.
-        Runs on the ground stay where they are."""
+        Runs on the ground stay where they are. The one step sequence: Plant specialises its parts."""
         t = self.t
+        self._pick_up(t)
+        x = self._integrate(u, self._disturbances_loads(t))
+        self.k += 1
+        return self._land(x)
+
+    def _pick_up(self, t: float) -> None:
+        """The payload mass steps of the runs due at t (s)."""
         stepped = _load_due(t, self.mass_step_time_s, self.mass_step_kg)
         if stepped.any():
-            self._params = self._params._replace(m=np.where(stepped, self.mass_step_kg, self._params.m))  # picked up
+            self._params = self._params._replace(m=np.where(stepped, self.mass_step_kg, self._params.m))
             self.mass_step_kg = np.where(stepped, 0.0, self.mass_step_kg)
-        loads = self._disturbances.loads(t, self._noise.row(self.k)[:, N_MEASUREMENTS:])
-        x = rk4_batch(self._x, np.asarray(u, dtype=float).T, self._params, self.Ts, self.inputs, self.substeps, loads)
-        self.k += 1
+
+    def _disturbances_loads(self, t: float):
+        return self._disturbances.loads(t, self._noise.row(self.k)[:, N_MEASUREMENTS:])
+
+    def _integrate(self, u, loads):
+        """The states after Ts with u and the loads held (runs on the ground included)."""
+        return rk4_batch(self._x, np.asarray(u, dtype=float).T, self._params, self.Ts, self.inputs, self.substeps, loads)
+
+    def _land(self, x) -> np.ndarray:
+        """Take the new states x: runs on the ground stay, new touch-downs come to rest. Returns the
+        runs whose state is non-finite (R,) bool."""
         grounded = np.array([td is not None for td in self._touchdowns])
         self._x = np.where(grounded, self._x, x)
         if self.ground is not None:
@@ -287,29 +302,35 @@ class Plant(BatchPlant):
             msg = f'plant state became non-finite at t = {self.t - self.Ts:.2f} s'
             raise FloatingPointError(msg)
 
-    def advance_runs(self, u) -> np.ndarray:
-        """BatchPlant.advance_runs for the one run, on floats (the sim node's 100 Hz path): the same
-        load pick-up, loads (Disturbance.loads), equations (rk4_unchecked) and ground (Ground.lowest)."""
-        if self._touchdowns[0] is not None:
-            self.k += 1  # on the ground: time goes on, the vehicle stays
-            return np.zeros(1, dtype=bool)
-        t = self.t
+    # BatchPlant.advance_runs's parts for the one run, on floats (the sim node's 100 Hz path): the same
+    # load pick-up, loads (Disturbance.loads), equations (rk4_unchecked) and ground (Ground.lowest)
+
+    def _pick_up(self, t: float) -> None:
         if self._load_pending and _load_due(t, float(self.mass_step_time_s[0]), float(self.mass_step_kg[0])):
-            self._params = self._params._replace(m=self.mass_step_kg.copy())  # the load is picked up
+            self._params = self._params._replace(m=self.mass_step_kg.copy())
             self._single = replace(self._single, m=float(self.mass_step_kg[0]))
             self.mass_step_kg = np.zeros(1)
             self._load_pending = False
+
+    def _disturbances_loads(self, t: float):
         d = self._disturbances.each[0]
-        loads = d.loads(t, self._noise.row(self.k)[0, N_MEASUREMENTS:].tolist() if d.draws else ())
-        params = self._single
-        x = rk4_unchecked(self._x[:, 0].tolist(), u[0].tolist(), params, self.Ts, self.inputs, self.substeps, loads)
-        self.k += 1
+        return d.loads(t, self._noise.row(self.k)[0, N_MEASUREMENTS:].tolist() if d.draws else ())
+
+    def _integrate(self, u, loads):
+        if self._touchdowns[0] is not None:
+            return None  # on the ground: time goes on, the vehicle stays
+        return rk4_unchecked(self._x[:, 0].tolist(), u[0].tolist(), self._single, self.Ts, self.inputs, self.substeps,
+                             loads)
+
+    def _land(self, x) -> np.ndarray:
+        if x is None:
+            return np.zeros(1, dtype=bool)
         broken = not all(math.isfinite(v) for v in x)
         if not broken and self.ground is not None:
-            touchdown = self.ground.contact(x, params, self.t)
+            touchdown = self.ground.contact(x, self._single, self.t)
             if touchdown is not None:
                 self._touchdowns[0] = touchdown
-                x = self.ground.rest(x, params.l)
+                x = self.ground.rest(x, self._single.l)
         self._x = np.array(x, dtype=float).reshape(N_STATES, 1)
         return np.array([broken])
 
