@@ -119,7 +119,8 @@ def test_a_dense_trajectory_flies_live_without_a_gap_and_a_one_shot_setpoint_is_
     window = (cmd.stamp_s > sent_s - 0.5) & (cmd.stamp_s < sent_s + 1.5)
     gaps = np.diff(cmd.log_s[window])
     print(f'largest gap between commands while the trajectory arrived: {1e3 * gaps.max():.1f} ms')
-    assert gaps.max() < 0.05  # the spline through every point took 1 s at 260 points, minutes at 1,300
+    # 14-15 ms here (the issue: 20 ms); the spline through every point took 1 s at 260 points, minutes at 1,300
+    assert gaps.max() < 0.025
     assert np.all(np.diff(np.round(cmd.stamp_s[window] / 0.01)) == 1)  # and no step went without one
     # flown: the payload within 2 cm RMS of the points, at their times from the trajectory's start
     accepted = topics['accepted_setpoint']

@@ -102,6 +102,22 @@ def test_a_joint_trajectory_reads_as_rclpy_wrote_it():
     assert points[1][2:] == ((0.1, 0.2), (0.3, -0.4)) and points[2][2:] == ((), ())
 
 
+@pytest.mark.parametrize('n_points', [0, 1, 7])
+def test_the_joint_trajectory_writer_agrees_with_rosbags_byte_for_byte(rng, n_points):
+    times_ns = np.cumsum(rng.integers(1, 3 * 10**9, n_points))
+    positions = rng.normal(size=(n_points, 2))
+    msg = T['trajectory_msgs/msg/JointTrajectory'](
+        header=header(1234 * 10**9 + 5, 'world'), joint_names=['y', 'z'],
+        points=[T['trajectory_msgs/msg/JointTrajectoryPoint'](
+            positions=p, velocities=np.zeros(0), accelerations=np.zeros(0), effort=np.zeros(0),
+            time_from_start=T['builtin_interfaces/msg/Duration'](sec=int(t // 10**9), nanosec=int(t % 10**9)))
+            for t, p in zip(times_ns, positions)])
+    data = cdr.joint_trajectory(1234 * 10**9 + 5, 'world', ['y', 'z'], list(zip(times_ns, positions.tolist())))
+    assert data == bytes(STORE.serialize_cdr(msg, 'trajectory_msgs/msg/JointTrajectory'))
+    _, names, points = cdr.read_joint_trajectory(data)
+    assert names == ['y', 'z'] and [p[0] for p in points] == list(times_ns)
+
+
 def test_a_truncated_joint_trajectory_is_a_value_error():
     from builtin_interfaces.msg import Duration
     from rclpy.serialization import serialize_message

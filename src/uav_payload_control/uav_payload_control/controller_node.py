@@ -11,10 +11,9 @@ import math
 import sys
 from concurrent.futures import Future, ThreadPoolExecutor
 
-from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import PointStamped, WrenchStamped
 from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory
 
 from uav_payload_core.commands import wrench_from_input
 from uav_payload_core.contract import ACCEPTED_SETPOINT, ACCEPTED_TRAJECTORY, COMMAND, CONTROLLER_NODE, ESTIMATE, \
@@ -142,14 +141,16 @@ class ControllerNode(SuiteNode):
         current = self.reference.payload_derivatives(start).copy()
         envelope = (self.values['setpoint_y_range_m'], self.values['setpoint_z_range_m'])
 
-        def fit() -> tuple[TrajectoryPlan, list, list]:
+        def fit() -> tuple[TrajectoryPlan, bytes]:
             t_ns, names, raw_points = cdr.read_joint_trajectory(data)
             times, points, velocities, accelerations = _parse_trajectory(names, raw_points)
             if t_ns > start + self.Ts_ns:
                 raise TrajectoryError('a start in the future is not supported: send it when it should start')
             plan = self.reference.plan_trajectory(times, points, start, current=current, envelope=envelope,
                                                   velocities=velocities, accelerations=accelerations)
-            return plan.compute(), times, points
+            # what the loop will say it flies, serialised here too: building 1,000 rclpy points there
+            # held the loop for about 10 ms
+            return plan.compute(), _accepted_trajectory(times, points, plan.t0_ns)
 
         self.reference_generation += 1
         if self.fit_inline:
@@ -175,7 +176,7 @@ class ControllerNode(SuiteNode):
         if generation != self.reference_generation:
             return
         try:
-            plan, times, points = future.result()
+            plan, accepted = future.result()
         except (MessageError, TrajectoryError, ValueError) as exc:  # ValueError: CDR that does not decode
             self.reject(TRAJECTORY.name, f'trajectory refused: {exc}')
             return
@@ -185,7 +186,7 @@ class ControllerNode(SuiteNode):
             return
         self.reference.install(plan)
         self.trajectories_accepted += 1
-        self.accepted_trajectory_pub.publish(_accepted_trajectory(times, points, plan.t0_ns))
+        self.accepted_trajectory_pub.publish(accepted)
         self.get_logger().info(f'following a trajectory of {len(plan.times)} points over {plan.times[-1]:g} s '
                                f'(the fit within {1e3 * plan.fit_miss_m:.2g} mm of every point)')
 
@@ -312,19 +313,10 @@ def _parse_trajectory(joint_names: list[str], raw_points: list[tuple]):
     return times, points, full[0], full[1]
 
 
-def _accepted_trajectory(times, points, start_ns: int) -> JointTrajectory:
-    """The trajectory as flown: stamped with its start step, joints in (y, z) order, positions only."""
-    out = JointTrajectory()
-    set_stamp_ns(out.header, start_ns)
-    out.header.frame_id = WORLD_FRAME
-    out.joint_names = list(TRAJECTORY_JOINTS)
-    for t, (y, z) in zip(times, points):
-        point = JointTrajectoryPoint()
-        point.positions = [float(y), float(z)]
-        sec, nanosec = divmod(int(round(t * 1e9)), 1_000_000_000)
-        point.time_from_start = Duration(sec=sec, nanosec=nanosec)
-        out.points.append(point)
-    return out
+def _accepted_trajectory(times, points, start_ns: int) -> bytes:
+    """The trajectory as flown (CDR): stamped with its start step, joints in (y, z) order, positions only."""
+    return cdr.joint_trajectory(start_ns, WORLD_FRAME, TRAJECTORY_JOINTS,
+                                [(int(round(t * 1e9)), (float(y), float(z))) for t, (y, z) in zip(times, points)])
 
 
 def main(args=None) -> int:

@@ -125,6 +125,25 @@ class _Buffer:
         return _HEADER + b''.join(self.parts)
 
 
+def joint_trajectory(stamp_ns: int, frame_id: str, joint_names, points) -> bytes:
+    """trajectory_msgs/msg/JointTrajectory of points (time_from_start ns, positions), no velocities,
+    accelerations or effort: a trajectory of 1,000 points without building 1,000 rclpy objects."""
+    out = _Buffer()
+    out.stamp(stamp_ns, frame_id)
+    out.u32(len(joint_names))
+    for name in joint_names:
+        out.string(name)
+    out.u32(len(points))
+    for t_ns, positions in points:
+        out.u32(len(positions))
+        if len(positions):
+            out.f64s(positions)
+        for _ in range(3):  # velocities, accelerations, effort: empty
+            out.u32(0)
+        out.i32s(*divmod(int(t_ns), 1_000_000_000))
+    return out.bytes()
+
+
 def marker_array(shapes, stamp_ns: int, frame_id: str) -> bytes:
     """visualization_msgs/msg/MarkerArray of uav_payload_core.visual.Shape's, all in frame_id (ADD, no
     texture, no mesh): a twentieth of the cost of building the message in rclpy."""

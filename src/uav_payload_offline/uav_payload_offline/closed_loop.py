@@ -230,15 +230,8 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
                       reference=x_d)
         if limits is None:
             continue
-        why = limits.reasons(np.where(broken[:, None], np.nan, plant.states), law.consecutive_failures)
-        ground = plant.touchdowns()
-        why = np.where(why == '', ground, why)
-        ended = np.flatnonzero(why != '')
-        if len(ended):
-            for i in ended:
-                record.end(active[i], k + 1, why[i], plant.touchdown_of(i), law.failures[i],
-                           np.atleast_1d(estimator.filter.violations)[i])
-            keep = np.flatnonzero(why == '')
+        keep = _retire(record, k, active, limits, broken, plant, estimator, law)
+        if keep is not None:
             active = rows = active[keep]
             if len(active) == 0:
                 break
@@ -248,6 +241,21 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
         record.end(r, record.flown[r], '', plant.touchdown_of(i), law.failures[i],
                    np.atleast_1d(estimator.filter.violations)[i])
     return record.results(runs, inputs, Ts)
+
+
+def _retire(record: _Runs, k: int, active: np.ndarray, limits: FailureLimits, broken: np.ndarray, plant, estimator,
+            law) -> np.ndarray | None:
+    """End the runs that failed at step k (limits, a non-finite state, a touch-down) in the record;
+    returns the indices (into active) of the runs that fly on, or None if all do."""
+    why = limits.reasons(np.where(broken[:, None], np.nan, plant.states), law.consecutive_failures)
+    why = np.where(why == '', plant.touchdowns(), why)
+    ended = np.flatnonzero(why != '')
+    if not len(ended):
+        return None
+    for i in ended:
+        record.end(active[i], k + 1, why[i], plant.touchdown_of(i), law.failures[i],
+                   np.atleast_1d(estimator.filter.violations)[i])
+    return np.flatnonzero(why == '')
 
 
 def _steer(references, active, k: int, Ts: float, t_ns: int, xhat: np.ndarray, setpoint, last_setpoint,
