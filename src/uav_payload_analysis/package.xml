@@ -9,6 +9,7 @@
 
   <exec_depend>uav_payload_core</exec_depend>
   <exec_depend>uav_payload_estimation</exec_depend>
+  <exec_depend>uav_payload_control</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

@@ -173,6 +173,22 @@ SIM_PARAMETERS: tuple[ParamSpec, ...] = (
               low=0.0, high=1e3, read_only=True),
     ParamSpec('payload_mass_step_time_s', 10.0, 's', 'when the payload mass steps', low=0.0, high=1e6,
               read_only=True),
+    ParamSpec('lift_time_constant_s', 0.0, 's',
+              'the motors: first-order lag of the lift force behind its command (virtual inputs: of the '
+              'world force); 0: at once (the paper)', low=0.0, high=1.0, read_only=True),
+    ParamSpec('torque_time_constant_s', 0.0, 's', 'first-order lag of the roll torque behind its command; 0: at once',
+              low=0.0, high=1.0, read_only=True),
+    ParamSpec('lift_rate_limit_n_s', 0.0, 'N/s', 'the fastest the lift force (virtual: each force) can change; 0: '
+              'no limit', low=0.0, high=1e6, read_only=True),
+    ParamSpec('torque_rate_limit_nm_s', 0.0, 'N m/s', 'the fastest the roll torque can change; 0: no limit',
+              low=0.0, high=1e6, read_only=True),
+    ParamSpec('command_delay_s', 0.0, 's',
+              'transport delay of the command link: a command stamped t flies from the first step at or after '
+              't + delay (the onboard failsafe is not delayed); 0: the step its stamp names', low=0.0, high=1.0,
+              read_only=True),
+    ParamSpec('command_delay_jitter_s', 0.0, 's',
+              'a further delay drawn per command, uniform in [0, this], seeded; the link keeps the order',
+              low=0.0, high=1.0, read_only=True),
     ParamSpec('time_mode', 'realtime', '',
               'realtime: step every Ts of wall-clock time; lockstep: publish /clock and step only when the '
               'command for the last step has arrived (deterministic, as fast as the nodes go)',

@@ -102,7 +102,9 @@ class CampaignError(ValueError):
 
 
 #: read-only sim parameters that are still a campaign quantity: a run sets them before it starts
-PLANT_READ_ONLY = frozenset({'payload_mass_step_kg', 'payload_mass_step_time_s'})
+PLANT_READ_ONLY = frozenset({'payload_mass_step_kg', 'payload_mass_step_time_s', 'lift_time_constant_s',
+                             'torque_time_constant_s', 'lift_rate_limit_n_s', 'torque_rate_limit_nm_s',
+                             'command_delay_s', 'command_delay_jitter_s'})
 
 
 def quantity(name: str) -> tuple[Any, str, str] | None:

@@ -25,6 +25,7 @@ from uav_payload_core.ground import Touchdown
 from uav_payload_core.layout import N_MEASUREMENTS, N_STATES, POSITION_INDEX, THETA, VELOCITY_INDEX, Y, Z, n_inputs
 from uav_payload_core.scenarios import Scenario
 from uav_payload_estimation.loop import EstimatorLoop
+from uav_payload_sim.actuators import RunLinks, step_mean
 from uav_payload_sim.plant import BatchPlant, plant_from_parameters
 
 
@@ -191,6 +192,7 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
     estimator_hover = physical_params(first.estimator).hover_force_n
     controller_hover = physical_params(first.controller).hover_force_n
     references = [reference_from_parameters(first.controller) for _ in runs]
+    links = RunLinks.from_parameters([s.sim for s, _ in runs])  # None: the commands fly at their stamps
     record = _Runs(n_steps, len(runs), n_inputs(inputs))
     active = np.arange(len(runs))  # the runs still flying, as indices into runs
     rows = slice(None)  # active as an index into the records: all of them while none has ended
@@ -214,10 +216,21 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
         u, saturated, seconds = law.compute(xhat, x_d, u_d, lambda i: _preview(references[active[i]], t_ns))
         # the command's way to the filter and the plant: its fields, then each one's model of the input
         fields = wrench_columns(list(u.T), inputs, controller_hover, 0.0 * u[:, 0])
-        u_filter = np.array(input_columns(*fields, inputs, estimator_hover)).T
+        # what the link delivers (the command's fields): the filter gets the input the plant flies from
+        # the step's start, as the sim node's applied_command tells it live
+        flown, switch = (fields, None) if links is None else links.deliver(t_ns, np.array(fields).T, Ts_ns)
+        if links is not None:
+            told = tuple(step_mean(flown, switch, Ts).T)  # a command that arrives within the step: the mean
+            flown = tuple(flown.T)
+        else:
+            told = fields
+        u_filter = np.array(input_columns(*told, inputs, estimator_hover)).T
         estimator.on_command(u_filter[0] if single else u_filter, t_ns)
         t3 = clock()
-        broken = plant.advance_runs(np.array(input_columns(*fields, inputs, plant.hover_forces_n)).T)
+        u_plant = np.array(input_columns(*flown, inputs, plant.hover_forces_n)).T
+        if switch is not None:
+            switch = (switch[0], np.array(input_columns(*switch[1].T, inputs, plant.hover_forces_n)).T)
+        broken = plant.advance_runs(u_plant, switch)
         t4 = clock()
         if limits is None and broken.any():
             msg = f'plant state became non-finite at t = {k * Ts:.2f} s'
@@ -235,8 +248,9 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
             active = rows = active[keep]
             if len(active) == 0:
                 break
-            for part in (plant, estimator, law):
-                part.keep(keep)
+            for part in (plant, estimator, law, links):
+                if part is not None:
+                    part.keep(keep)
     for i, r in enumerate(active):
         record.end(r, record.flown[r], '', plant.touchdown_of(i), law.failures[i],
                    np.atleast_1d(estimator.filter.violations)[i])

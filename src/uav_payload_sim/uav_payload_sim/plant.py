@@ -13,6 +13,7 @@ from uav_payload_core.ground import Ground, Touchdown
 from uav_payload_core.layout import MEASURED_INDEX, N_MEASUREMENTS, N_STATES, n_inputs
 from uav_payload_core.model import BatchParams, Params, check_inputs, rk4_batch, rk4_unchecked
 
+from .actuators import Actuators, hover_start
 from .disturbances import Disturbance, Disturbances
 
 
@@ -63,12 +64,14 @@ class BatchPlant:
     by the caller); sensor_noise_std, sensor_bias (R, 4); disturbances: R Disturbance; mass_step_time_s,
     mass_step_kg (R,): the payload mass becomes mass_step_kg (kg) at that time (s), 0 kg: never;
     ground: the plane the runs touch down on (None: no ground). A run that touches down stays at rest
-    where it touched (touchdown_of); time goes on.
+    where it touched (touchdown_of); time goes on. actuators: the motors between the input and the
+    force (None: the input acts at once).
     """
 
     def __init__(self, params: BatchParams, *, inputs: str, x0, Ts: float, rngs: list[np.random.Generator],
                  substeps: int = 1, sensor_noise_std=None, sensor_bias=None, disturbances=None,
-                 mass_step_time_s=None, mass_step_kg=None, ground: Ground | None = None) -> None:
+                 mass_step_time_s=None, mass_step_kg=None, ground: Ground | None = None,
+                 actuators: Actuators | None = None) -> None:
         """ValueError if a run's x0 is on or below the ground."""
         self.inputs = check_inputs(inputs)
         x0 = np.array(x0, dtype=float)
@@ -92,6 +95,7 @@ class BatchPlant:
         self.mass_step_time_s = per_run('mass_step_time_s', mass_step_time_s, 1)
         self.mass_step_kg = per_run('mass_step_kg', mass_step_kg, 1)
         self.ground = ground
+        self.actuators = actuators
         self.k = 0
         self._disturbances = Disturbances(disturbances if disturbances is not None else [Disturbance()] * runs)
         self._noise = _Noise(rngs, self._disturbances.draws, 0)
@@ -115,7 +119,8 @@ class BatchPlant:
             sensor_noise_std=[v['sensor_noise_std'] for v in values], sensor_bias=[v['sensor_bias'] for v in values],
             disturbances=[Disturbance.from_parameters(v) for v in values],
             mass_step_time_s=[v['payload_mass_step_time_s'] for v in values],
-            mass_step_kg=[v['payload_mass_step_kg'] for v in values], ground=ground_from_parameters(first))
+            mass_step_kg=[v['payload_mass_step_kg'] for v in values], ground=ground_from_parameters(first),
+            actuators=actuators_from_parameters(values))
 
     @property
     def x(self) -> np.ndarray:
@@ -152,6 +157,8 @@ class BatchPlant:
         self._x = self._x[:, index]
         self._disturbances = self._disturbances.keep(index)
         self._noise.keep(index)
+        if self.actuators is not None:
+            self.actuators.keep(index)
         self._touchdowns = [self._touchdowns[i] for i in index]
 
     @property
@@ -172,12 +179,14 @@ class BatchPlant:
         clean = self._x[list(MEASURED_INDEX)].T
         return clean + self.sensor_bias + self.sensor_noise_std * self._noise.row(self.k)[:, :N_MEASUREMENTS]
 
-    def advance_runs(self, u) -> np.ndarray:
+    def advance_runs(self, u, switch: tuple | None = None) -> np.ndarray:
         """Hold u (R, m) for one sampling period; returns the runs whose state became non-finite (R,) bool.
-        Runs on the ground stay where they are. The one step sequence: Plant specialises its parts."""
+        switch: (switch_s (R,), u_after (R, m)): run r flies u until switch_s[r] s into the step, then
+        u_after (a command that arrives within the step; switch_s Ts: none). Runs on the ground stay where
+        they are. The one step sequence: Plant specialises its parts."""
         t = self.t
         self._pick_up(t)
-        x = self._integrate(u, self._disturbances_loads(t))
+        x = self._integrate(u, self._disturbances_loads(t), switch)
         self.k += 1
         return self._land(x)
 
@@ -191,9 +200,21 @@ class BatchPlant:
     def _disturbances_loads(self, t: float):
         return self._disturbances.loads(t, self._noise.row(self.k)[:, N_MEASUREMENTS:])
 
-    def _integrate(self, u, loads):
-        """The states after Ts with u and the loads held (runs on the ground included)."""
-        return rk4_batch(self._x, np.asarray(u, dtype=float).T, self._params, self.Ts, self.inputs, self.substeps, loads)
+    def _integrate(self, u, loads, switch=None):
+        """The states after Ts with u (then switch's) and the loads held (runs on the ground included);
+        with actuators, each substep with their mean output over it."""
+        u = np.asarray(u, dtype=float)
+        if self.actuators is None and switch is None:
+            return rk4_batch(self._x, u.T, self._params, self.Ts, self.inputs, self.substeps, loads)
+        pieces = [(u, self.Ts)] if switch is None else \
+            [(u, np.asarray(switch[0], dtype=float)), (np.asarray(switch[1], dtype=float), self.Ts - switch[0])]
+        x = self._x
+        for u_piece, seconds in pieces:
+            h = np.asarray(seconds, dtype=float) / self.substeps  # a float, or (R,): each run's own
+            for _ in range(self.substeps):
+                applied = u_piece if self.actuators is None else self.actuators.substep(u_piece, np.reshape(h, (-1, 1)))
+                x = rk4_batch(x, applied.T, self._params, h, self.inputs, 1, loads)
+        return x
 
     def _land(self, x) -> np.ndarray:
         """Take the new states x: runs on the ground stay, new touch-downs come to rest. Returns the
@@ -245,6 +266,7 @@ class Plant(BatchPlant):
         sensor_bias=(0.0, 0.0, 0.0, 0.0),
         mass_step: tuple[float, float] | None = None,
         ground: Ground | None = None,
+        actuators: Actuators | None = None,
     ) -> None:
         """mass_step: (time s, new payload mass kg), or None. ValueError if x0 is on or below the ground."""
         self._single = params
@@ -256,7 +278,7 @@ class Plant(BatchPlant):
             sensor_bias=[as_vector('sensor_bias', sensor_bias, N_MEASUREMENTS)],
             disturbances=[disturbance if disturbance is not None else Disturbance()],
             mass_step_time_s=[mass_step[0] if mass_step else 0.0], mass_step_kg=[mass_step[1] if mass_step else 0.0],
-            ground=ground)
+            ground=ground, actuators=actuators)
 
     @property
     def params(self) -> Params:
@@ -294,11 +316,13 @@ class Plant(BatchPlant):
         """Noisy y, z, theta, phi (m, m, rad, rad) (4,) of the current state, as BatchPlant.measure."""
         return self.measure_runs()[0]
 
-    def advance(self, u) -> None:
-        """Hold u (2,) physical or (3,) virtual for one sampling period; FloatingPointError if the
-        state becomes non-finite."""
+    def advance(self, u, switch: tuple[float, np.ndarray] | None = None) -> None:
+        """Hold u (2,) physical or (3,) virtual for one sampling period, or until switch_s s into it and
+        then u_after (switch = (switch_s, u_after)); FloatingPointError if the state becomes non-finite."""
         uv = as_vector('u', u, n_inputs(self.inputs))
-        if self.advance_runs(uv[None, :])[0]:
+        if switch is not None:
+            switch = (float(switch[0]), as_vector('u_after', switch[1], n_inputs(self.inputs))[None, :])
+        if self.advance_runs(uv[None, :], switch)[0]:
             msg = f'plant state became non-finite at t = {self.t - self.Ts:.2f} s'
             raise FloatingPointError(msg)
 
@@ -316,11 +340,23 @@ class Plant(BatchPlant):
         d = self._disturbances.each[0]
         return d.loads(t, self._noise.row(self.k)[0, N_MEASUREMENTS:].tolist() if d.draws else ())
 
-    def _integrate(self, u, loads):
+    def _integrate(self, u, loads, switch=None):
         if self._touchdowns[0] is not None:
             return None  # on the ground: time goes on, the vehicle stays
-        return rk4_unchecked(self._x[:, 0].tolist(), u[0].tolist(), self._single, self.Ts, self.inputs, self.substeps,
-                             loads)
+        x = self._x[:, 0].tolist()
+        if self.actuators is None and switch is None:
+            return rk4_unchecked(x, u[0].tolist(), self._single, self.Ts, self.inputs, self.substeps, loads)
+        if switch is None:
+            pieces = [(u, self.Ts)]
+        else:  # (float or (1,), (m,) or (1, m)): advance's or advance_runs' of one run
+            switch_s = float(np.reshape(switch[0], -1)[0])
+            pieces = [(u, switch_s), (np.reshape(switch[1], (1, -1)), self.Ts - switch_s)]
+        for u_piece, seconds in pieces:
+            h = seconds / self.substeps
+            for _ in range(self.substeps):
+                applied = u_piece if self.actuators is None else self.actuators.substep(u_piece, h)
+                x = rk4_unchecked(x, applied[0].tolist(), self._single, h, self.inputs, 1, loads)
+        return x
 
     def _land(self, x) -> np.ndarray:
         if x is None:
@@ -350,7 +386,15 @@ def plant_from_parameters(values: dict[str, Any], physical: Params, x0=None) -> 
         mass_step=((values['payload_mass_step_time_s'], values['payload_mass_step_kg'])
                    if values['payload_mass_step_kg'] > 0.0 else None),
         ground=ground_from_parameters(values),
+        actuators=actuators_from_parameters([dict(values, **{key: getattr(physical, key) for key in 'MmlJg'})]),
     )
+
+
+def actuators_from_parameters(values: list[dict[str, Any]]) -> Actuators | None:
+    """The motors of R runs from their validated shared + sim values, at hover at the start; None if
+    every run's act at once."""
+    hover = np.array([(v['M'] + v['m']) * v['g'] for v in values])
+    return Actuators.from_parameters(values, hover_start(values[0]['inputs'], hover))
 
 
 def ground_from_parameters(values: dict[str, Any]) -> Ground:

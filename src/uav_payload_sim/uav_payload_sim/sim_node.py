@@ -30,6 +30,7 @@ from uav_payload_ros.node_support import (
 )
 
 from .failsafe import FailsafeSettings, FlightModes, Mode
+from .actuators import CommandLink
 from .disturbances import Disturbance
 from .plant import plant_from_parameters
 from .stepper import LockstepPacer, SimLoop, realtime_due
@@ -50,7 +51,8 @@ class SimNode(SuiteNode):
         self.inputs = v['inputs']
         self.lockstep = v['time_mode'] == 'lockstep'
         self.modes = FlightModes(self.physical, self.inputs, settings, 0.0)
-        self.loop = SimLoop(self.plant, self.modes, int(round(v['Ts'] * 1e9)), v['command_timeout_s'])
+        self.loop = SimLoop(self.plant, self.modes, int(round(v['Ts'] * 1e9)), v['command_timeout_s'],
+                            CommandLink.from_parameters(v))
         self.transitions_reported = 0
         # step to command arrival, here where it matters (real time only): the whole run and the last second
         self.latency = LatencyHistogram()

@@ -8,12 +8,12 @@ Times are integer nanoseconds (message stamps) or float seconds (monotonic clock
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
-from .failsafe import FlightModes
+from .actuators import CommandLink, step_mean
+from .failsafe import FlightModes, Mode
 from .plant import Plant
 
 #: commands kept until their step comes (a stall of 0.64 s at 100 Hz)
@@ -25,20 +25,25 @@ LOCKSTEP_RESEND_S = 0.25
 
 
 class SimLoop:
-    """One plant stepped at Ts from t0_ns, with commands that fly from the step their stamp names.
+    """One plant stepped at Ts from t0_ns, with commands that fly from the step their stamp names (plus
+    the link's delay).
 
     plant: Plant; modes: the FlightModes that pick each step's input (the command, or the failsafe's);
-    Ts_ns: the step (ns); command_timeout_s: a command further behind the plant than this is stale.
+    Ts_ns: the step (ns); command_timeout_s: a command further behind the plant than this is stale;
+    link: the command link's delay (None: none), which the onboard failsafe does not see.
     """
 
-    def __init__(self, plant: Plant, modes: FlightModes, Ts_ns: int, command_timeout_s: float) -> None:
+    def __init__(self, plant: Plant, modes: FlightModes, Ts_ns: int, command_timeout_s: float,
+                 link: CommandLink | None = None) -> None:
         self.plant, self.modes, self.Ts_ns = plant, modes, Ts_ns
         self.command_timeout_s = command_timeout_s
         self.t0_ns = 0
         self.started = False
-        # (stamp ns, input): after a stall of the process the queue holds several, and each must fly
-        # from its own step, not the newest from the oldest step
-        self.pending: deque[tuple[int, np.ndarray]] = deque(maxlen=PENDING_COMMANDS_KEPT)
+        # after a stall of the process the link holds several commands, and each must fly from its own
+        # step, not the newest from the oldest step
+        link = CommandLink(0) if link is None else link
+        self.link = CommandLink(link.delay_ns, link.jitter_ns, link.rng,
+                                capacity=PENDING_COMMANDS_KEPT + (link.delay_ns + link.jitter_ns) // Ts_ns)
         self.last_command_stamp_ns = -1
         self.commands_received = 0
         self.stale_commands = 0
@@ -72,18 +77,24 @@ class SimLoop:
             self.stale_commands += 1
             return f'stale command, {behind_s:.2f} s behind the plant'
         self.last_command_stamp_ns = t_ns
-        self.pending.append((t_ns, u))
+        self.link.send(t_ns, u)
         self.commands_received += 1
         return None
 
     def advance(self) -> np.ndarray:
         """One step with the input of the current mode (commands due by now first); returns the input
-        applied over it. FloatingPointError if the plant's state became non-finite."""
-        t_ns = self.step_stamp_ns
-        while self.pending and self.pending[0][0] <= t_ns:
-            stamp_ns, command = self.pending.popleft()
-            self.modes.command(command, 1e-9 * stamp_ns)
+        applied over it (its mean over the step where a command arrives within it). FloatingPointError if the plant's state became non-finite."""
+        for arrival_ns, command in self.link.arrived(self.step_stamp_ns):
+            # the vehicle's silence counts from when a command reached it
+            self.modes.command(command, 1e-9 * arrival_ns)
         u = self.modes.input(self.plant.x, self.now_s)
+        within = self.link.next_within(self.step_stamp_ns, self.Ts_ns) if self.link.delayed else None
+        if within is not None and self.modes.mode == Mode.EXTERNAL:
+            # a command that reaches the vehicle within the step acts from its arrival; the step's mean
+            # input is what it applied
+            switch = (1e-9 * (within[0] - self.step_stamp_ns), within[1])
+            self.plant.advance(u, switch)
+            return step_mean(u[None, :], (switch[0], switch[1][None, :]), self.plant.Ts)[0]
         self.plant.advance(u)
         touchdown = self.plant.touchdown
         if touchdown is not None and not self.modes.mode.on_ground:
