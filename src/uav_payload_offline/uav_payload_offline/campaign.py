@@ -24,11 +24,12 @@ import yaml
 
 from uav_payload_control.factory import law
 from uav_payload_core.config import SuiteParameters, physical_params
+from uav_payload_core.feedback import ActuatorLimits
 from uav_payload_core.layout import PHYSICAL, THETA
 from uav_payload_core.scenarios import Scenario, scenario_document
 
 from .campaign_progress import Progress
-from .campaign_spec import Campaign, CampaignError, Variant
+from .campaign_spec import Campaign, CampaignError, SuccessBounds, Variant
 from .campaign_table import METRIC_COLUMNS, RUNS_DIR, table_schema, write_part, write_table
 from .closed_loop import FailureLimits, RunResult, fly_runs, run_closed_loop
 
@@ -59,8 +60,7 @@ class Task:
     key: str
     runs: tuple[RunSpec, ...]
     limits: FailureLimits
-    max_steady_error_m: float
-    max_final_swing_rad: float
+    success: SuccessBounds
     batched: bool
 
 
@@ -81,8 +81,7 @@ def build_tasks(campaign: Campaign) -> list[Task]:
             size = campaign.batch_size if batched else max(1, min(campaign.batch_size, 4))
             for start in range(0, len(specs), size):
                 key = f'{_slug(variant.name)}-s{scenario.number}-{start // size:05d}'
-                tasks.append(Task(key, tuple(specs[start:start + size]), campaign.limits,
-                                  campaign.max_steady_error_m, campaign.max_final_swing_rad, batched))
+                tasks.append(Task(key, tuple(specs[start:start + size]), campaign.limits, campaign.success, batched))
     return tasks
 
 
@@ -121,18 +120,19 @@ def run_row(run: RunSpec, result: RunResult | str, task: Task) -> dict:
         row.update(dict.fromkeys(METRIC_COLUMNS, math.nan), success=False, failure_reason=f'exception: {last}',
                    flown_s=0.0, failed_solves=0, filter_violations=0, traceback=result)
         return row
-    row.update(run_metrics(result, run.suite, task.max_steady_error_m, task.max_final_swing_rad), traceback='')
+    row.update(run_metrics(result, run.suite, task.success), traceback='')
     return row
 
 
-def run_metrics(result: RunResult, suite: SuiteParameters, max_steady_error_m: float,
-                max_final_swing_rad: float) -> dict:
+def run_metrics(result: RunResult, suite: SuiteParameters, bounds: SuccessBounds) -> dict:
     """The metrics of a run from its true states and commands, by the analysis' metrics module.
 
     settling_time_s and overshoot_percent: the worst over the setpoint segments (nan if a segment
     never settles); steady_error_m: the worst segment's mean distance over its last second;
-    peak_swing_rad: max |theta|; final_swing_rad: max |theta| over the last second. success: flown
-    to the end, every segment settled, steady error and final swing within the campaign's bounds.
+    peak_swing_rad: max |theta|; final_swing_rad: max |theta| over the last second; final_lift_std_n,
+    final_torque_std_nm: each input's std over the last second (the command noise at rest);
+    final_saturated_fraction: the share of the last second's steps with an input at a limit. success:
+    flown to the end, every segment settled, and within the campaign's bounds (SuccessBounds).
     """
     t, x = result.t, result.state
     rows = [row for _, _, row in result.segment_metrics()]
@@ -142,22 +142,32 @@ def run_metrics(result: RunResult, suite: SuiteParameters, max_steady_error_m: f
         return math.nan if not values or any(math.isnan(v) for v in values) else float(max(values))
 
     theta = np.abs(x[:, THETA]) if len(t) else np.array([math.nan])
+    hover = physical_params(suite.controller).hover_force_n
     if result.inputs == PHYSICAL:
         lift = result.command[:, 0]
     else:
-        lift = np.hypot(result.command[:, 0], result.command[:, 1] + physical_params(suite.controller).hover_force_n)
+        lift = np.hypot(result.command[:, 0], result.command[:, 1] + hover)
+    last = t >= t[-1] - 1.0 if len(t) else np.zeros(0, dtype=bool)
+    limits = ActuatorLimits.from_parameters(suite.controller)
+    torque = result.command[:, -1]
+    at_limit = (np.abs(torque) >= limits.roll_torque_max_nm * (1 - 1e-9)) | (lift >= limits.lift_force_max_n * (1 - 1e-9)) \
+        | (lift <= limits.lift_force_min_n * (1 + 1e-9))
     steady = worst('steady_state_error_m')
-    final_swing = float(theta[t >= t[-1] - 1.0].max()) if len(t) else math.nan
+    final_swing = float(theta[last].max()) if len(t) else math.nan
+    saturated = float(at_limit[last].mean()) if last.any() else math.nan
     settling = worst('settling_time_s')
-    ok = (not result.failure_reason and math.isfinite(settling) and steady <= max_steady_error_m
-          and final_swing <= max_final_swing_rad)
+    ok = (not result.failure_reason and math.isfinite(settling) and steady <= bounds.max_steady_error_m
+          and final_swing <= bounds.max_final_swing_rad and saturated <= bounds.max_final_saturated_fraction)
     return {
         'success': bool(ok), 'failure_reason': result.failure_reason,
         'flown_s': float(len(t) * result.Ts), 'settling_time_s': settling,
         'overshoot_percent': worst('overshoot_percent'), 'steady_error_m': steady,
         'peak_swing_rad': float(np.nanmax(theta)), 'final_swing_rad': final_swing,
         'peak_lift_force_n': float(lift.max()) if len(lift) else math.nan,
-        'peak_roll_torque_nm': float(np.abs(result.command[:, -1]).max()) if len(t) else math.nan,
+        'peak_roll_torque_nm': float(np.abs(torque).max()) if len(t) else math.nan,
+        'final_lift_std_n': float(lift[last].std()) if last.any() else math.nan,
+        'final_torque_std_nm': float(torque[last].std()) if last.any() else math.nan,
+        'final_saturated_fraction': saturated,
         'time_saturated_s': result.saturated_steps * result.Ts, 'failed_solves': int(result.riccati_failures),
         'filter_violations': int(result.filter_violations),
         'compute_ms_per_step': float(np.mean(result.solve_time_s)) * 1e3 if len(t) else math.nan,

@@ -21,6 +21,7 @@ import numpy as np
 import scipy.stats
 import yaml
 
+from uav_payload_analysis import margins
 from uav_payload_analysis.report import Report
 from uav_payload_core.bag import BagWriteError
 from uav_payload_core.config import merge_node_overrides
@@ -35,7 +36,8 @@ from .closed_loop import run_closed_loop, write_run_bag
 #: The metrics the report summarises, with their units.
 REPORTED = {
     'settling_time_s': 's', 'overshoot_percent': '%', 'steady_error_m': 'm', 'peak_swing_rad': 'rad',
-    'final_swing_rad': 'rad', 'peak_lift_force_n': 'N', 'peak_roll_torque_nm': 'N m', 'time_saturated_s': 's',
+    'final_swing_rad': 'rad', 'peak_lift_force_n': 'N', 'peak_roll_torque_nm': 'N m', 'final_lift_std_n': 'N',
+    'final_torque_std_nm': 'N m', 'final_saturated_fraction': '', 'time_saturated_s': 's',
     'failed_solves': '', 'compute_ms_per_step': 'ms',
 }
 PERCENTILES = (5, 50, 95)
@@ -88,6 +90,68 @@ def percentile_rows(cols: dict[str, np.ndarray]) -> list[dict]:
             row['max'] = float(values.max()) if len(values) else math.nan
             rows.append(row)
     return rows
+
+
+#: swept quantity -> the theory's margin of a law's hover loop (analysis.margins), in the quantity's unit
+THEORY_MARGINS = {'command_delay_s': 'sampled_delay_margin', 'motor_time_constant_s': 'sampled_lag_margin'}
+#: the share of runs that must succeed at a swept value for the law to hold there
+MARGIN_RATE = 0.95
+
+
+def margin_rows(cols: dict[str, np.ndarray], quantity: str, grid: tuple[float, ...]) -> list[dict]:
+    """Per variant, a sweep's margin: the largest grid value up to which (every value at or below it) at
+    least MARGIN_RATE of the runs succeed, with the interval the Wilson bounds give (the largest value
+    up to which the lower bound, and the upper bound, stay at or above MARGIN_RATE); and the rates
+    at each value."""
+    out = []
+    for variant in sorted(set(cols['variant'])):
+        mine = cols['variant'] == variant
+        rates = []
+        for value in grid:
+            here = mine & np.isclose(cols[quantity].astype(float), value, rtol=0, atol=1e-12)
+            n, k = int(here.sum()), int(cols['success'][here].sum())
+            rates.append((value, n, k, k / n if n else math.nan, *wilson_interval(k, n)))
+
+        def held(column: int) -> float:
+            last = math.nan
+            for row in rates:
+                if not row[column] >= MARGIN_RATE:
+                    break
+                last = row[0]
+            return last
+
+        out.append({'variant': variant, 'margin': held(3), 'low': held(4), 'high': held(5), 'rates': rates})
+    return out
+
+
+def theory_margin(campaign: Campaign, variant_name: str, quantity: str) -> float:
+    """The theory's margin of a variant for a swept quantity (nan if the theory has none for it)."""
+    if quantity not in THEORY_MARGINS:
+        return math.nan
+    variant = next(v for v in campaign.variants if v.name == variant_name)
+    suite, _ = campaign.run(variant, campaign.scenarios[0], 0, {})
+    return getattr(margins, THEORY_MARGINS[quantity])(margins.hover_loop(suite.controller))
+
+
+def deciding_factors(cols: dict[str, np.ndarray], quantities: list[str]) -> tuple[str, str] | None:
+    """The two quantities that matter most: the largest rank correlation (Spearman, in absolute value)
+    with failure or with the steady error, over all runs (None with fewer than two quantities)."""
+    if len(quantities) < 2:
+        return None
+    failed = (~cols['success'].astype(bool)).astype(float)
+    steady = cols['steady_error_m'].astype(float)
+
+    def score(name: str) -> float:
+        values = cols[name].astype(float)
+        best = 0.0
+        for outcome in (failed, steady):
+            keep = np.isfinite(outcome) & np.isfinite(values)
+            if keep.sum() > 2 and np.ptp(outcome[keep]) > 0 and np.ptp(values[keep]) > 0:
+                best = max(best, abs(scipy.stats.spearmanr(values[keep], outcome[keep]).statistic))
+        return best
+
+    ranked = sorted(quantities, key=score, reverse=True)
+    return ranked[0], ranked[1]
 
 
 def robustness_maps(cols: dict[str, np.ndarray], factors: tuple[str, str], out: Path, bins: int) -> list[Path]:
@@ -171,7 +235,7 @@ def refly(campaign: Campaign, run: str, bag: Path) -> dict:
     write_run_bag(result, bag, params_text)
     (bag / 'scenario.yaml').write_text(yaml.safe_dump({'scenarios': [scenario_document(sc)]}, sort_keys=False))
     return {'run_id': run, 'bag': str(bag), **values,
-            **run_metrics(result, suite, campaign.max_steady_error_m, campaign.max_final_swing_rad)}
+            **run_metrics(result, suite, campaign.success)}
 
 
 def _fmt(value) -> str:
@@ -186,19 +250,15 @@ def write_report(results: Path, out: Path, factors: tuple[str, str] | None, wors
     cols = columns(read_table(results))
     quantities = list(campaign.uncertain)
     if factors is None:
-        if len(quantities) < 2:
-            factors = None
-        else:
-            factors = (quantities[0], quantities[1])
+        factors = deciding_factors(cols, quantities)
     elif any(f not in cols for f in factors):
         msg = f'--factors must name two of the uncertain quantities {quantities}, got {list(factors)}'
         raise CampaignError(msg)
     report = Report(f'uav-payload robustness campaign: {campaign.path.name}')
     report.text(f'{len(cols["run_id"])} runs: {campaign.samples} samples ({campaign.sampler}, seed {campaign.seed}) '
-                f'over {", ".join(f"{n} ~ {d.kind}({d.a:g}, {d.b:g})" for n, d in campaign.uncertain.items())}; '
+                f'over {", ".join(f"{n} ~ {d.describe()}" for n, d in campaign.uncertain.items())}; '
                 f'scenarios {", ".join(str(s.number) for s in campaign.scenarios)}. A run succeeds when it flies to '
-                f'the end, every setpoint settles, the steady error stays within {campaign.max_steady_error_m:g} m '
-                f'and the final swing within {campaign.max_final_swing_rad:g} rad.')
+                f'the end, every setpoint settles, {campaign.success.describe()}.')
     report.heading('Success rate')
     rates = success_rates(cols)
     report.table(['variant', 'runs', 'successes', 'rate', '95 % interval', 'failures by reason'],
@@ -209,6 +269,19 @@ def write_report(results: Path, out: Path, factors: tuple[str, str] | None, wors
     report.table(['variant', 'metric', 'runs'] + [f'p{q}' for q in PERCENTILES] + ['max'],
                  [[r['variant'], r['metric'], r['defined']] + [r[f'p{q}'] for q in PERCENTILES] + [r['max']]
                   for r in pct])
+    for quantity, dist in campaign.uncertain.items():
+        if dist.kind != 'grid':
+            continue
+        unit = quantity.rsplit('_', 1)[-1]
+        report.heading(f'Margin: {quantity}')
+        report.text(f'The largest {quantity} up to which at least {MARGIN_RATE:.0%} of the runs succeed (over the '
+                    f'other quantities), the interval of the 95 % Wilson bounds, and the margin of the hover '
+                    f'linearisation (analysis.margins, sampled at Ts; nan where it has none).')
+        rows = margin_rows(cols, quantity, dist.values)
+        report.table(['variant', f'margin [{unit}]', '95 % interval', f'theory [{unit}]', 'rate at each value'],
+                     [[r['variant'], r['margin'], f"{_fmt(r['low'])} - {_fmt(r['high'])}",
+                       theory_margin(campaign, r['variant'], quantity),
+                       ', '.join(f'{v:g}: {rate:.2f}' for v, _, _, rate, _, _ in r['rates'])] for r in rows])
     if factors is not None:
         report.heading(f'Robustness maps: {factors[0]} x {factors[1]}')
         bins = int(np.clip(round(math.sqrt(campaign.samples / 8)), 3, 12))

@@ -14,7 +14,8 @@
     uncertain:                      # quantity -> distribution: {uniform: [lo, hi]}, {normal: [mean, std]},
       payload_mass_ratio: {uniform: [0.5, 1.5]}   # {loguniform: [lo, hi]} or a number
       wind_y_n: {uniform: [0.0, 1.0]}
-    success: {max_steady_error_m: 0.05, max_final_swing_rad: 0.05}
+      command_delay_s: {grid: [0.0, 0.002, 0.004]}  # a sweep: each value as often
+    success: {max_steady_error_m: 0.05, max_final_swing_rad: 0.05, max_final_saturated_fraction: 1.0}
     limits: {y_range_m: [-50, 50], z_range_m: [-50, 50], max_theta_rad: 1.5708, solver_failure_storm: 25}
 
 Each sample is one seeded run of the offline closed loop per variant and scenario, so every variant
@@ -45,7 +46,7 @@ from uav_payload_core.scenarios import Scenario, load_scenarios, parse_scenario
 from .closed_loop import FailureLimits
 
 SAMPLERS = ('random', 'sobol', 'lhs')
-DISTRIBUTIONS = ('uniform', 'normal', 'loguniform')
+DISTRIBUTIONS = ('uniform', 'normal', 'loguniform', 'grid')
 
 
 def _ratio(key):
@@ -89,6 +90,8 @@ QUANTITIES: dict[str, tuple[Any, str, str]] = {
     'sensor_bias_phi_rad': (_component('sensor_bias', 3), 'rad', 'bias of the measured phi'),
     'payload_drag_n_s2_m2': (lambda sim, base, v: sim.__setitem__('payload_drag_n_s2_m2', v), 'N s^2/m^2',
                              'quadratic drag on the payload'),
+    'motor_time_constant_s': (lambda sim, base, v: sim.update(lift_time_constant_s=v, torque_time_constant_s=v), 's',
+                              "the motors' lag, lift and torque alike"),
     'initial_theta_rad': (None, 'rad', 'initial payload swing'),
     'initial_phi_rad': (None, 'rad', 'initial roll'),
 }
@@ -99,6 +102,25 @@ TOP_KEYS = {'params_file', 'scenarios_file', 'scenarios', 'samples', 'seed', 'sa
 
 class CampaignError(ValueError):
     """The campaign file is missing, malformed or has a bad value; the message names the key."""
+
+
+@dataclass(frozen=True)
+class SuccessBounds:
+    """A run succeeds when it flies to the end, every setpoint settles, and over the last second its mean
+    distance to the setpoint (steady error, m), its largest swing (rad) and the share of its steps with an
+    input at a limit stay within these (1: no bound on the saturation; a loop that has lost its margin
+    limit-cycles on the limits, which the position hardly shows)."""
+
+    max_steady_error_m: float = 0.05
+    max_final_swing_rad: float = 0.05
+    max_final_saturated_fraction: float = 1.0
+
+    def describe(self) -> str:
+        text = (f'the steady error stays within {self.max_steady_error_m:g} m and the final swing within '
+                f'{self.max_final_swing_rad:g} rad')
+        if self.max_final_saturated_fraction < 1.0:
+            text += f', and at most {self.max_final_saturated_fraction:.0%} of the last second saturates an input'
+        return text
 
 
 #: read-only sim parameters that are still a campaign quantity: a run sets them before it starts
@@ -139,16 +161,26 @@ def quantity_names() -> list[str]:
 
 @dataclass(frozen=True)
 class Distribution:
-    """kind: uniform, normal, loguniform or constant; a, b: (lo, hi), (mean, std) or (value, value)."""
+    """kind: uniform, normal, loguniform, grid or constant; a, b: (lo, hi), (mean, std), (first, last) or
+    (value, value); values: a grid's values, each drawn as often (a sweep)."""
 
     kind: str
     a: float
     b: float
+    values: tuple[float, ...] = ()
+
+    def describe(self) -> str:
+        if self.kind == 'grid':
+            return f'grid of {len(self.values)} values {self.a:g}-{self.b:g}'
+        return f'{self.kind}({self.a:g}, {self.b:g})'
 
     def ppf(self, u: np.ndarray) -> np.ndarray:
         """The values at the quantiles u in (0, 1)."""
         if self.kind == 'constant':
             return np.full(len(u), self.a)
+        if self.kind == 'grid':
+            grid = np.array(self.values)
+            return grid[np.minimum((u * len(grid)).astype(int), len(grid) - 1)]
         if self.kind == 'uniform':
             return self.a + (self.b - self.a) * u
         if self.kind == 'loguniform':
@@ -182,8 +214,7 @@ class Campaign:
     batch_size: int
     variants: tuple[Variant, ...]
     uncertain: dict[str, Distribution]
-    max_steady_error_m: float
-    max_final_swing_rad: float
+    success: SuccessBounds
     limits: FailureLimits
 
     @property
@@ -264,6 +295,15 @@ def _distribution(path, key, spec) -> Distribution:
     if kind not in DISTRIBUTIONS:
         msg = f'{_where(path, key)}: unknown distribution {kind!r}; expected one of {", ".join(DISTRIBUTIONS)}'
         raise CampaignError(msg)
+    if kind == 'grid':
+        if not isinstance(args, list) or len(args) < 2:
+            msg = f'{_where(path, key)}.grid must be a list of at least two numbers'
+            raise CampaignError(msg)
+        values = tuple(_number(path, f'{key}.grid', v) for v in args)
+        if any(b <= a for a, b in zip(values, values[1:])):
+            msg = f'{_where(path, key)}.grid must increase'
+            raise CampaignError(msg)
+        return Distribution('grid', values[0], values[-1], values)
     if not isinstance(args, list) or len(args) != 2:
         msg = f'{_where(path, key)}.{kind} must be a list of two numbers'
         raise CampaignError(msg)
@@ -326,7 +366,7 @@ def load_campaign(path: str | Path) -> Campaign:
         uncertain[name] = _distribution(path, f'uncertain.{name}', spec)
     success = doc.get('success') or {}
     limits_doc = doc.get('limits') or {}
-    for key, section, known in (('success', success, {'max_steady_error_m', 'max_final_swing_rad'}),
+    for key, section, known in (('success', success, set(SuccessBounds.__dataclass_fields__)),
                                 ('limits', limits_doc, {'y_range_m', 'z_range_m', 'max_theta_rad',
                                                         'solver_failure_storm'})):
         if not isinstance(section, dict) or set(section) - known:
@@ -338,11 +378,10 @@ def load_campaign(path: str | Path) -> Campaign:
         max_theta_rad=_number(path, 'limits.max_theta_rad', limits_doc.get('max_theta_rad', math.pi / 2), low=0.0),
         solver_failure_storm=_number(path, 'limits.solver_failure_storm',
                                      limits_doc.get('solver_failure_storm', 25), integer=True, low=1))
+    bounds = SuccessBounds(**{name: _number(path, f'success.{name}', success.get(name, default.default), low=0.0)
+                              for name, default in SuccessBounds.__dataclass_fields__.items()})
     campaign = Campaign(path, text, base, base_document, params_file, scenarios, samples, seed, sampler, batch_size,
-                        variants, uncertain,
-                        _number(path, 'success.max_steady_error_m', success.get('max_steady_error_m', 0.05), low=0.0),
-                        _number(path, 'success.max_final_swing_rad', success.get('max_final_swing_rad', 0.05), low=0.0),
-                        limits)
+                        variants, uncertain, bounds, limits)
     # every draw must make a valid plant: find out now, not in a worker
     draws = campaign.draws()
     names = list(uncertain)

@@ -1,0 +1,66 @@
+"""Margin sweeps in a campaign: a grid of command delays flown at hover, the sweep's margin with its
+Wilson interval beside the hover linearisation's, and the maps' factors picked by what decides."""
+
+import numpy as np
+import pytest
+
+from uav_payload_offline.campaign import build_tasks, fly_task
+from uav_payload_offline.campaign_report import deciding_factors, margin_rows, theory_margin
+from uav_payload_offline.campaign_spec import CampaignError, load_campaign
+
+SWEEP = """\
+scenarios:
+  - {number: 1, name: hover, duration_s: 3.0, initial_state: [0, 0, 2, 0, 0.1, 0, 0, 0],
+     setpoints: [{t: 0, y: 0.0, z: 2.0}]}
+samples: 12
+seed: 3
+sampler: sobol
+batch_size: 12
+variants:
+  hinf: {controller_type: hinf}
+uncertain:
+  command_delay_s: {grid: [0.0, 0.004, 0.012]}
+  motor_time_constant_s: 0.0
+success: {max_steady_error_m: 0.05, max_final_swing_rad: 0.05, max_final_saturated_fraction: 0.05}
+"""
+
+
+def test_a_delay_sweep_finds_the_margin_the_hover_linearisation_predicts(tmp_path):
+    path = tmp_path / 'sweep.yaml'
+    path.write_text(SWEEP)
+    campaign = load_campaign(path)
+    assert campaign.uncertain['command_delay_s'].values == (0.0, 0.004, 0.012)
+    rows = [row for task in build_tasks(campaign) for row in fly_task(task)]
+    assert sorted({r['command_delay_s'] for r in rows}) == [0.0, 0.004, 0.012]
+    cols = {name: np.array([r[name] for r in rows]) for name in rows[0]}
+    (hinf,) = margin_rows(cols, 'command_delay_s', campaign.uncertain['command_delay_s'].values)
+    rates = {value: rate for value, _, _, rate, _, _ in hinf['rates']}
+    # 12 ms is past the paper's law's margin: its roll loop limit-cycles on the torque limit
+    assert rates[0.0] == 1.0 and rates[0.004] == 1.0 and rates[0.012] == 0.0
+    assert hinf['margin'] == 0.004 and hinf['high'] == 0.004
+    theory = theory_margin(campaign, 'hinf', 'command_delay_s')
+    assert 0.004 < theory < 0.012
+    saturated = cols['final_saturated_fraction'][cols['command_delay_s'] == 0.012]
+    assert saturated.min() > 0.05 and cols['final_torque_std_nm'][cols['command_delay_s'] == 0.0].max() < 0.6
+
+
+def test_a_grid_must_increase_and_a_bound_must_be_known(tmp_path):
+    path = tmp_path / 'bad.yaml'
+    path.write_text(SWEEP.replace('[0.0, 0.004, 0.012]', '[0.0, 0.012, 0.004]'))
+    with pytest.raises(CampaignError, match='command_delay_s.grid must increase'):
+        load_campaign(path)
+    path.write_text(SWEEP.replace('max_final_saturated_fraction', 'max_chatter'))
+    with pytest.raises(CampaignError, match='success'):
+        load_campaign(path)
+
+
+def test_the_maps_default_to_the_quantities_that_decide_failure():
+    rng = np.random.default_rng(0)
+    n = 400
+    cols = {'link_length_ratio': rng.uniform(0.8, 1.2, n), 'wind_y_n': rng.uniform(0, 1, n),
+            'payload_mass_ratio': rng.uniform(0.5, 1.5, n)}
+    cols['success'] = cols['wind_y_n'] + 0.5 * cols['payload_mass_ratio'] < 1.0
+    cols['steady_error_m'] = np.where(cols['success'], 0.01 * cols['wind_y_n'], np.nan)
+    assert deciding_factors(cols, ['link_length_ratio', 'payload_mass_ratio', 'wind_y_n']) == \
+        ('wind_y_n', 'payload_mass_ratio')
+    assert deciding_factors(cols, ['wind_y_n']) is None
