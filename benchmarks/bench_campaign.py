@@ -77,10 +77,20 @@ def main() -> int:
         c0 = cpu_s()
         fly_batch(runs, FailureLimits(), newton=False)
         schur_cpu = cpu_s() - c0
+        # the same batch through real vehicles' extras: a 15 ms command link (a switch within every step)
+        # with 5 ms of jitter, and 30 ms motors
+        for suite, _ in runs:
+            suite.sim.update(command_delay_s=0.015, command_delay_jitter_s=0.005, lift_time_constant_s=0.03,
+                             torque_time_constant_s=0.03)
+        c0 = cpu_s()
+        fly_batch(runs, FailureLimits())
+        extras_cpu = cpu_s() - c0
         print(f'== campaign runs, hinf physical, {samples} runs of {duration:g} s in one batch, one core ==')
         print(f'  batched (Newton-Kleinman): {simulated / batch_cpu:6.1f} simulated s per CPU s '
               f'({1e6 * batch_cpu / (simulated / 0.01):.0f} us a run-step; wall {batch_wall:.1f} s)')
         print(f'  batched, Schur every step: {simulated / schur_cpu:6.1f} simulated s per CPU s')
+        print(f'  batched, delayed link and motors: {simulated / extras_cpu:6.1f} simulated s per CPU s '
+              f'({extras_cpu / batch_cpu:.2f}x the CPU of the paper\'s plant; target <= 1.2x)')
         print(f'  offline runner with bag:   {plain_rate:6.1f} simulated s per CPU s ({len(plain_runs)} runs)')
         print(f'  campaign / offline runner: {simulated / batch_cpu / plain_rate:.1f}x (targets: >= 100 s/s, >= 3x)')
 

@@ -57,6 +57,7 @@
   ros__parameters:
     # m: 0.45        # uncomment to give the controller a wrong payload mass on purpose
     controller_type: hinf           # hinf: the paper's law; lqr, nmpc: baselines
+    delay_compensation_s: 0.0       # s, predict the estimate over the command link's delay (0: off)
     nmpc_horizon_steps: 20
     nmpc_step_s: 0.05
     nmpc_max_iterations: 50

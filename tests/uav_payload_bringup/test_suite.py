@@ -105,6 +105,23 @@ def test_lockstep_run_reaches_a_setpoint_published_on_the_topic(ros_node, start_
     assert np.abs(final[:, 2]).max() < 0.02
 
 
+def test_a_delayed_command_link_flies_each_command_three_steps_late(ros_node, start_suite):
+    # command_delay_s 30 ms: the plant applies at step k the command that answered step k - 3 (the
+    # onboard hold flies the first three), read back from the bag's command and applied_command
+    suite = start_suite(lockstep=True, name='delay', extra={'sim_node': {'command_delay_s': 0.03},
+                                                           'controller_node': {'initial_setpoint': [0.3, 2.0]}})
+    assert sim_time_reaches(ros_node, 2.0, 240.0), 'lockstep simulation stalled'
+    topics = check_lockstep_bag(suite)
+    cmd, applied = topics['command'], topics['applied_command']
+    sent = {round(t, 6): w for t, w in zip(cmd.stamp_s, cmd.wrench)}
+    flown = {round(t, 6): w for t, w in zip(applied.stamp_s, applied.wrench)}
+    late = [t for t in sorted(flown) if 0.05 < t < 1.5]
+    assert len(late) > 100
+    for t in late:
+        np.testing.assert_array_equal(flown[t], sent[round(t - 0.03, 6)])
+    assert not np.array_equal(flown[late[0]], sent[late[0]])  # not the step's own command
+
+
 def dedupe(series):
     _, first = np.unique(series.stamp_s, return_index=True)
     return type(series)(series.stamp_s[first], series.log_s[first], series.position[first], series.velocity[first])

@@ -10,7 +10,8 @@ from uav_payload_core.config import node_parameters
 from uav_payload_core.layout import PHYSICAL, VIRTUAL, ZDOT
 from uav_payload_core.model import BatchParams, equilibrium_input
 from uav_payload_core.parameters import SHARED_PARAMETERS, SIM_PARAMETERS
-from uav_payload_sim.actuators import Actuators, CommandLink, RunLinks, hover_start
+from uav_payload_core.motors import Motors, hover_start
+from uav_payload_sim.link import CommandLink, RunLinks
 from uav_payload_sim.failsafe import FailsafeSettings, FlightModes
 from uav_payload_sim.plant import BatchPlant, Plant, actuators_from_parameters, plant_from_parameters
 from uav_payload_sim.stepper import SimLoop
@@ -37,7 +38,7 @@ def test_the_defaults_add_nothing():
 def test_actuators_that_act_at_once_give_the_plant_without_them_bit_for_bit(params, inputs):
     u = equilibrium_input(params, inputs) + (0.3 if inputs == PHYSICAL else 0.1)
     plain = Plant(params, inputs=inputs, x0=HOVER, Ts=TS, rng=np.random.default_rng(0), substeps=2)
-    instant = Actuators(np.zeros((1, len(u))), np.zeros((1, len(u))), [u])
+    instant = Motors(np.zeros((1, len(u))), np.zeros((1, len(u))), [u])
     with_motors = Plant(params, inputs=inputs, x0=HOVER, Ts=TS, rng=np.random.default_rng(0), substeps=2,
                         actuators=instant)
     for k in range(100):
@@ -72,7 +73,7 @@ def test_the_lift_step_response_recovers_the_motor_time_constant(params):
 
 def test_a_rate_limit_turns_a_torque_step_into_a_ramp(params):
     rate = 5.0  # N m / s
-    motors = Actuators([[0.0, 0.0]], [[0.0, rate]], [[params.hover_force_n, 0.0]])
+    motors = Motors([[0.0, 0.0]], [[0.0, rate]], [[params.hover_force_n, 0.0]])
     outputs = [motors.substep(np.array([[params.hover_force_n, 0.2]]), TS)[0, 1] for _ in range(8)]
     # the mean over each step of a ramp of 0.05 N m a step, until it reaches 0.2 N m
     np.testing.assert_allclose(outputs[:4], [0.025, 0.075, 0.125, 0.175], rtol=1e-12)

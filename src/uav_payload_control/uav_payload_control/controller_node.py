@@ -30,6 +30,7 @@ from uav_payload_ros.node_support import (
 from .base import Controller
 from .factory import controller_from_parameters, move_limits, reconfigure, reference_from_parameters, \
     setpoint_in_envelope
+from .prediction import DelayCompensation
 from .reference import TrajectoryError, TrajectoryPlan
 
 #: s: the interpreter's switch interval while a trajectory is fitted on the worker thread
@@ -49,6 +50,8 @@ class ControllerNode(SuiteNode):
             raise ParameterError(f'{CONTROLLER_NODE}: {exc}') from None
         if not setpoint_in_envelope(v, v['initial_setpoint']):
             raise ParameterError(f"{CONTROLLER_NODE}: parameter 'initial_setpoint' is outside the setpoint envelope")
+        self.compensation = DelayCompensation.from_parameters(v)  # None: off
+        self.compensation_lead_ns = int(round(v['delay_compensation_s'] * 1e9))
         self.setpoint = tuple(v['initial_setpoint'])
         self.inputs = v['inputs']
         self.hover = equilibrium_input(self.controller.params, self.inputs)
@@ -217,9 +220,15 @@ class ControllerNode(SuiteNode):
         elif self.pending_fit is not None:
             self._install_fitted()
         self.failsafe_active = False
-        x_d, u_d = self.reference.sample(t_ns)
+        # with delay compensation the law acts where the vehicle will be when this command arrives
+        acts_ns = t_ns + self.compensation_lead_ns
+        if self.compensation is not None:
+            xhat = self.compensation.predict(xhat[None, :])[0]
+        x_d, u_d = self.reference.sample(acts_ns)
         u, status = self.controller.compute(xhat, x_d, u_d,
-                                            preview=lambda offsets: self.reference.preview(t_ns, offsets))
+                                            preview=lambda offsets: self.reference.preview(acts_ns, offsets))
+        if self.compensation is not None:
+            self.compensation.sent(u[None, :])
         ref_position, ref_velocity = joint_vectors(x_d)
         self.reference_pub.publish(cdr.joint_state(t_ns, ref_position, ref_velocity))
         self.last_status = status
@@ -259,6 +268,8 @@ class ControllerNode(SuiteNode):
         if hover:
             self.failsafe_commands += 1
             self.pub.publish(self._command(now_ns, self.hover))
+            if self.compensation is not None:
+                self.compensation.sent(self.hover[None, :])
 
     def diagnostic_status(self):
         st = self.last_status

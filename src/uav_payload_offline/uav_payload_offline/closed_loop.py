@@ -16,6 +16,7 @@ import numpy as np
 
 from uav_payload_analysis import metrics
 from uav_payload_control.factory import law_for_runs, reference_from_parameters
+from uav_payload_control.prediction import DelayCompensation
 from uav_payload_core.bag import DIAGNOSTIC_ERROR, DIAGNOSTIC_OK, SuiteBagWriter
 from uav_payload_core.commands import COMMAND_FRAME, input_columns, wrench_columns
 from uav_payload_core.config import SuiteParameters, physical_params
@@ -25,7 +26,7 @@ from uav_payload_core.ground import Touchdown
 from uav_payload_core.layout import N_MEASUREMENTS, N_STATES, POSITION_INDEX, THETA, VELOCITY_INDEX, Y, Z, n_inputs
 from uav_payload_core.scenarios import Scenario
 from uav_payload_estimation.loop import EstimatorLoop
-from uav_payload_sim.actuators import RunLinks, step_mean
+from uav_payload_sim.link import RunLinks, step_mean
 from uav_payload_sim.plant import BatchPlant, plant_from_parameters
 
 
@@ -193,6 +194,8 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
     controller_hover = physical_params(first.controller).hover_force_n
     references = [reference_from_parameters(first.controller) for _ in runs]
     links = RunLinks.from_parameters([s.sim for s, _ in runs])  # None: the commands fly at their stamps
+    compensation = DelayCompensation.from_parameters(first.controller, len(runs))  # None: off
+    lead_ns = int(round(first.controller['delay_compensation_s'] * 1e9))
     record = _Runs(n_steps, len(runs), n_inputs(inputs))
     active = np.arange(len(runs))  # the runs still flying, as indices into runs
     rows = slice(None)  # active as an index into the records: all of them while none has ended
@@ -211,9 +214,14 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
         setpoint = scenario.setpoint_at(k * Ts)
         _steer(references, active, k, Ts, t_ns, xhat, setpoint, sp, trajectories)
         sp = record.setpoint[k] = setpoint
-        samples = [references[r].sample(t_ns) for r in active]
+        # with delay compensation the law acts where the vehicle will be when this command arrives
+        acts_ns = t_ns + lead_ns
+        samples = [references[r].sample(acts_ns) for r in active]
         x_d, u_d = np.array([s[0] for s in samples]), np.array([s[1] for s in samples])
-        u, saturated, seconds = law.compute(xhat, x_d, u_d, lambda i: _preview(references[active[i]], t_ns))
+        x_law = xhat if compensation is None else compensation.predict(xhat)
+        u, saturated, seconds = law.compute(x_law, x_d, u_d, lambda i: _preview(references[active[i]], acts_ns))
+        if compensation is not None:
+            compensation.sent(u)
         # the command's way to the filter and the plant: its fields, then each one's model of the input
         fields = wrench_columns(list(u.T), inputs, controller_hover, 0.0 * u[:, 0])
         # what the link delivers (the command's fields): the filter gets the input the plant flies from
@@ -248,7 +256,7 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
             active = rows = active[keep]
             if len(active) == 0:
                 break
-            for part in (plant, estimator, law, links):
+            for part in (plant, estimator, law, links, compensation):
                 if part is not None:
                     part.keep(keep)
     for i, r in enumerate(active):

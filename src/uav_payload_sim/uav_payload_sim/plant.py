@@ -13,7 +13,7 @@ from uav_payload_core.ground import Ground, Touchdown
 from uav_payload_core.layout import MEASURED_INDEX, N_MEASUREMENTS, N_STATES, n_inputs
 from uav_payload_core.model import BatchParams, Params, check_inputs, rk4_batch, rk4_unchecked
 
-from .actuators import Actuators, hover_start
+from uav_payload_core.motors import Motors, hover_start
 from .disturbances import Disturbance, Disturbances
 
 
@@ -71,7 +71,7 @@ class BatchPlant:
     def __init__(self, params: BatchParams, *, inputs: str, x0, Ts: float, rngs: list[np.random.Generator],
                  substeps: int = 1, sensor_noise_std=None, sensor_bias=None, disturbances=None,
                  mass_step_time_s=None, mass_step_kg=None, ground: Ground | None = None,
-                 actuators: Actuators | None = None) -> None:
+                 actuators: Motors | None = None) -> None:
         """ValueError if a run's x0 is on or below the ground."""
         self.inputs = check_inputs(inputs)
         x0 = np.array(x0, dtype=float)
@@ -266,7 +266,7 @@ class Plant(BatchPlant):
         sensor_bias=(0.0, 0.0, 0.0, 0.0),
         mass_step: tuple[float, float] | None = None,
         ground: Ground | None = None,
-        actuators: Actuators | None = None,
+        actuators: Motors | None = None,
     ) -> None:
         """mass_step: (time s, new payload mass kg), or None. ValueError if x0 is on or below the ground."""
         self._single = params
@@ -390,11 +390,11 @@ def plant_from_parameters(values: dict[str, Any], physical: Params, x0=None) -> 
     )
 
 
-def actuators_from_parameters(values: list[dict[str, Any]]) -> Actuators | None:
+def actuators_from_parameters(values: list[dict[str, Any]]) -> Motors | None:
     """The motors of R runs from their validated shared + sim values, at hover at the start; None if
     every run's act at once."""
     hover = np.array([(v['M'] + v['m']) * v['g'] for v in values])
-    return Actuators.from_parameters(values, hover_start(values[0]['inputs'], hover))
+    return Motors.from_parameters(values, hover_start(values[0]['inputs'], hover))
 
 
 def ground_from_parameters(values: dict[str, Any]) -> Ground:

@@ -30,7 +30,7 @@ from uav_payload_ros.node_support import (
 )
 
 from .failsafe import FailsafeSettings, FlightModes, Mode
-from .actuators import CommandLink
+from .link import CommandLink
 from .disturbances import Disturbance
 from .plant import plant_from_parameters
 from .stepper import LockstepPacer, SimLoop, realtime_due
@@ -75,7 +75,12 @@ class SimNode(SuiteNode):
         else:
             self.loop.t0_ns = self.get_clock().now().nanoseconds
             self.create_timer(v['Ts'], self._realtime_tick, clock=steady_clock())
-        self.get_logger().info(f"{self.inputs} plant, {v['time_mode']} at Ts = {v['Ts']} s")
+        extras = [f"{name} {v[key]:g} s" for name, key in (('lift lag', 'lift_time_constant_s'),
+                                                            ('torque lag', 'torque_time_constant_s'),
+                                                            ('command delay', 'command_delay_s'),
+                                                            ('jitter', 'command_delay_jitter_s')) if v[key]]
+        self.get_logger().info(f"{self.inputs} plant, {v['time_mode']} at Ts = {v['Ts']} s"
+                               + (f" ({', '.join(extras)})" if extras else ''))
 
     def _apply(self, new: dict) -> None:
         settings = FailsafeSettings.from_parameters(new)  # ValueError rejects the change

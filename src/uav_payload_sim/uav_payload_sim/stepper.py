@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .actuators import CommandLink, step_mean
+from .link import CommandLink, step_mean
 from .failsafe import FlightModes, Mode
 from .plant import Plant
 

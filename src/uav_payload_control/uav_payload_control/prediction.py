@@ -1,0 +1,73 @@
+"""Delay compensation: a law whose command reaches the vehicle tau late acts on where the vehicle will be
+then. The estimate is predicted over tau through the controller's model with the commands already sent
+and still on their way: the prediction-based form of a Smith predictor. Written once for R runs ((R, 8)
+estimates); one run is R = 1.
+
+The motors are not modelled: the filter, which the prediction starts from, takes the commands as
+acting at once, and a prediction that lags them behind that estimate destabilised the loop (10 ms of
+modelled lag on a plant with none, and 30 ms on a plant with 30 ms, both limit-cycled on the torque
+limit); a plant's motor lag is left to the law's own lag margin.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from typing import Any
+
+import numpy as np
+
+from uav_payload_core.config import physical_params
+from uav_payload_core.model import Params, equilibrium_input, rk4_batch
+
+
+class DelayCompensation:
+    """The prediction over a command delay delay_s = d Ts + f (0 <= f < Ts): a command sent at step k acts
+    over [t_k + f + j Ts, ...) as the plant's link delivers it, so over [t_k, t_k + delay_s] the plant
+    flies u[k-d-1] for f s, then u[k-d], ..., u[k-1] a step each.
+
+    params, inputs: the controller's model; Ts (s); start (R, m): the input in force before the first
+    command (hover); substeps: RK4 substeps a step.
+    """
+
+    def __init__(self, params: Params, inputs: str, Ts: float, delay_s: float, start, *, substeps: int = 2) -> None:
+        if not (math.isfinite(delay_s) and delay_s > 0.0):
+            msg = f'delay_s must be finite and > 0, got {delay_s}'
+            raise ValueError(msg)
+        self.params, self.inputs, self.Ts, self.substeps = params, inputs, Ts, substeps
+        self.delay_s = delay_s
+        self.d = int(math.floor(delay_s / Ts + 1e-9))
+        self.f = max(0.0, delay_s - self.d * Ts)
+        start = np.array(start, dtype=float)
+        # the commands sent, newest first: sent[0] = u[k-1], ..., sent[d] = u[k-d-1]
+        self.sent_commands: deque[np.ndarray] = deque([start.copy() for _ in range(self.d + 1)], maxlen=self.d + 1)
+
+    @classmethod
+    def from_parameters(cls, values: dict[str, Any], runs: int = 1) -> DelayCompensation | None:
+        """From validated shared + controller values; None if delay_compensation_s is 0."""
+        if values['delay_compensation_s'] <= 0.0:
+            return None
+        params = physical_params(values)
+        start = np.tile(equilibrium_input(params, values['inputs']), (runs, 1))
+        return cls(params, values['inputs'], values['Ts'], values['delay_compensation_s'], start)
+
+    def _pieces(self) -> list[tuple[np.ndarray, float]]:
+        """(input (R, m), seconds) from now to when this step's command acts."""
+        pieces = [(self.sent_commands[self.d], self.f)]
+        pieces += [(self.sent_commands[self.d - 1 - j], self.Ts) for j in range(self.d)]
+        return [(u, h) for u, h in pieces if h > 0.0]
+
+    def predict(self, xhat: np.ndarray) -> np.ndarray:
+        """The estimates (R, 8) predicted delay_s ahead."""
+        x = np.asarray(xhat, dtype=float).T
+        for u, seconds in self._pieces():
+            x = rk4_batch(x, u.T, self.params, seconds, self.inputs, self.substeps)
+        return x.T
+
+    def sent(self, u: np.ndarray) -> None:
+        """This step's commands (R, m) went out."""
+        self.sent_commands.appendleft(np.array(u, dtype=float))
+
+    def keep(self, index: np.ndarray) -> None:
+        """Go on with these runs only."""
+        self.sent_commands = deque([u[index] for u in self.sent_commands], maxlen=self.d + 1)

@@ -1,0 +1,83 @@
+"""The motors between a command and the force: a first-order lag and a rate bound per input, written
+once for R runs ((R, m) arrays; one run is R = 1). The plant flies them (uav_payload_sim), and a
+controller that compensates them models them with the same code."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .layout import PHYSICAL, n_inputs
+
+
+def _per_input(inputs: str, lift, torque) -> list:
+    """A setting per input component: the lift's for each force component (f; v1, v2), the torque's for tau."""
+    return [lift] * (n_inputs(inputs) - 1) + [torque]
+
+
+class Motors:
+    """The motors of R runs: each input component follows its command through a first-order lag of time
+    constant T (s; 0: at once), its rate bounded by r (units of the input per s; 0: unbounded).
+
+    time_constants_s, rate_limits: (R, m); start: (R, m) the outputs at the start (the first command's
+    hover, say). Over a substep of h s with the command u held, the output goes from a0 to
+    a1 = u + (a0 - u) exp(-h / T), and the plant feels its mean over the substep,
+    u + (a0 - u) (T / h) (1 - exp(-h / T)) (exact for the lag); a rate-limited change is a ramp, whose
+    mean is (a0 + a1) / 2 (exact without lag, as is a ramp that reaches the command within the substep).
+    """
+
+    def __init__(self, time_constants_s, rate_limits, start) -> None:
+        self.T = np.array(time_constants_s, dtype=float)
+        self.rate = np.array(rate_limits, dtype=float)
+        self.output = np.array(start, dtype=float)
+        if not (self.T.shape == self.rate.shape == self.output.shape and self.T.ndim == 2):
+            msg = (f'time_constants_s, rate_limits and start must have one shape (runs, inputs), got '
+                   f'{self.T.shape}, {self.rate.shape}, {self.output.shape}')
+            raise ValueError(msg)
+        if (self.T < 0).any() or (self.rate < 0).any():
+            msg = 'time constants and rate limits must be >= 0'
+            raise ValueError(msg)
+
+    @classmethod
+    def from_parameters(cls, values: list[dict[str, Any]], start) -> Motors | None:
+        """The actuators of R runs from their validated sim values; None if every run's act at once."""
+        inputs = values[0]['inputs']
+        T = [_per_input(inputs, v['lift_time_constant_s'], v['torque_time_constant_s']) for v in values]
+        rate = [_per_input(inputs, v['lift_rate_limit_n_s'], v['torque_rate_limit_nm_s']) for v in values]
+        if not np.any(T) and not np.any(rate):
+            return None
+        return cls(T, rate, start)
+
+    def substep(self, u: np.ndarray, h: float) -> np.ndarray:
+        """Follow the commands u (R, m) for h s; returns the mean outputs over the substep (R, m)."""
+        a0, T, rate = self.output, self.T, self.rate
+        lagged = T > 0.0
+        decay = np.exp(-h / np.where(lagged, T, 1.0))
+        a1 = np.where(lagged, u + (a0 - u) * decay, u)
+        mean = np.where(lagged, u + (a0 - u) * np.where(lagged, T, 0.0) / h * (1.0 - decay), u)
+        step = rate * h
+        bounded = rate > 0.0
+        limited = bounded & (np.abs(a1 - a0) > step)
+        # a motor without lag but with a rate limit that reaches its command within the substep: a ramp
+        # of |d| / rate s, then the command
+        d = u - a0
+        ramp = bounded & ~lagged & ~limited
+        mean = np.where(ramp, a0 + d * (1.0 - np.abs(d) / (2.0 * np.where(bounded, step, 1.0))), mean)
+        a1 = np.where(limited, a0 + np.clip(a1 - a0, -step, step), a1)
+        self.output = a1
+        return np.where(limited, 0.5 * (a0 + a1), mean)
+
+    def keep(self, index: np.ndarray) -> None:
+        self.T, self.rate, self.output = self.T[index], self.rate[index], self.output[index]
+
+
+def hover_start(inputs: str, hover_forces_n: np.ndarray) -> np.ndarray:
+    """(R, m): the actuators' outputs at the start, the hover input of each run (physical: (M + m) g and
+    no torque; virtual: no force beyond the hover's)."""
+    runs = len(hover_forces_n)
+    if inputs == PHYSICAL:
+        return np.column_stack([hover_forces_n, np.zeros(runs)])
+    return np.zeros((runs, n_inputs(inputs)))
+
+

@@ -1,0 +1,64 @@
+"""Delay compensation: the prediction over the command delay is where the plant is when the command
+arrives (its link and its motors flown by the sim's own code), and it gives the law its margin back."""
+
+import numpy as np
+import pytest
+
+from uav_payload_control.prediction import DelayCompensation
+from uav_payload_core.config import load_suite_parameters, node_parameters
+from uav_payload_core.layout import PHYSICAL
+from uav_payload_core.model import equilibrium_input, step
+from uav_payload_core.parameters import SHARED_PARAMETERS, SIM_PARAMETERS
+from uav_payload_core.scenarios import load_scenarios
+from uav_payload_sim.link import RunLinks
+from uav_payload_sim.plant import plant_from_parameters
+
+from ..conftest import PARAMS_FILE
+
+TS_NS = 10_000_000
+
+
+@pytest.mark.parametrize('delay_s', [0.02, 0.015, 0.004])
+def test_the_prediction_is_where_the_plant_is_when_the_command_arrives(params, delay_s):
+    # the sim's own link flies random commands; from the plant's state at each step the prediction must
+    # give the plant's state delay_s later: at step k + d, then the fraction f of the next step with the
+    # command then in force (the one sent at k - 1)
+    values = node_parameters(PARAMS_FILE, 'sim_node', SHARED_PARAMETERS + SIM_PARAMETERS)
+    values.update(sensor_noise_std=[0.0] * 4, command_delay_s=delay_s,
+                  initial_state=[0.0, 0.2, 2.0, 0.0, 0.1, 0.3, 0.05, 0.0])
+    plant = plant_from_parameters(values, params)
+    links = RunLinks.from_parameters([values])
+    hover = equilibrium_input(params)
+    prediction = DelayCompensation(params, PHYSICAL, 0.01, delay_s, hover[None, :])
+    rng = np.random.default_rng(4)
+    states, sent, predicted = [], [], []
+    for k in range(80):
+        states.append(plant.state)
+        predicted.append(prediction.predict(plant.state[None, :])[0])
+        u = hover + [rng.normal(0.0, 1.0), rng.normal(0.0, 0.05)]
+        sent.append(u)
+        prediction.sent(u[None, :])
+        wrench = np.array([[0.0, u[0], u[1]]])  # physical: (force_y, force_z, torque_x) = (0, f, tau)
+        flown, switch = links.deliver(k * TS_NS, wrench, TS_NS)
+        plant.advance(flown[0, 1:], None if switch is None else (switch[0][0], switch[1][0, 1:]))
+    d = int(delay_s // 0.01 + 1e-9)
+    f = delay_s - d * 0.01
+    for k in range(1, len(states) - d - 1):
+        x = states[k + d] if f == 0 else step(states[k + d], sent[k - 1], params, f, PHYSICAL, 2)
+        # the same time cut into other RK4 pieces: the integration's own error, not the prediction's
+        np.testing.assert_allclose(predicted[k], x, rtol=0, atol=1e-9 if f == 0 else 5e-6)
+
+
+def test_compensation_gives_the_paper_law_its_margin_back_over_a_20_ms_link():
+    from uav_payload_offline.closed_loop import run_closed_loop
+
+    scenario = load_scenarios()[2]
+    torque = {}
+    for compensated in (0.0, 0.02):
+        suite = load_suite_parameters(PARAMS_FILE)
+        suite.sim['command_delay_s'] = 0.02
+        suite.controller['delay_compensation_s'] = compensated
+        result = run_closed_loop(suite, scenario)
+        torque[compensated] = result.command[-200:, 1].std()
+    assert torque[0.0] > 1.0  # past the 8 ms margin: the roll loop limit-cycles on the torque limit
+    assert torque[0.02] < 0.35  # as without a delay (0.27 here)
