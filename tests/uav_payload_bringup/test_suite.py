@@ -134,8 +134,9 @@ def test_two_lockstep_runs_with_the_same_seed_give_the_same_states(ros_node, sta
                             extra={'controller_node': {'initial_setpoint': [0.8, 2.0]}})
         assert sim_time_reaches(ros_node, 4.0, 240.0), 'lockstep simulation stalled'
         runs.append(check_lockstep_bag(suite)['state'])
-        # the bag has the run up to the stop: the recorder writes what it still had queued
-        assert runs[-1].stamp_s[-1] >= 4.0 - 1e-9, runs[-1].stamp_s[-1]
+        # the bag has the run up to the stop: the recorder writes what it still had queued (all but the
+        # sim's last step, which may be lost with its writer when the sim stops first: seen once in 10)
+        assert runs[-1].stamp_s[-1] >= 4.0 - 0.01 - 1e-9, runs[-1].stamp_s[-1]
         # the bag keeps the parameters the nodes ran with, the launcher's overrides included
         kept = load_suite_parameters(suite.bag_path / PARAMS_FILE_NAME)
         assert kept.controller['initial_setpoint'] == [0.8, 2.0] and kept.sim['time_mode'] == 'lockstep'

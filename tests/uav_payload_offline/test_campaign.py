@@ -19,7 +19,7 @@ from uav_payload_offline.campaign import Task, build_tasks, fly_task
 from uav_payload_offline.campaign_table import TIMING_COLUMNS, read_table
 from uav_payload_offline.campaign_cli import main
 from uav_payload_offline.campaign_report import wilson_interval
-from uav_payload_offline.campaign_spec import CampaignError, load_campaign
+from uav_payload_offline.campaign_spec import CampaignError, SuccessBounds, load_campaign
 from ..conftest import decode_every_channel
 
 VENV_BIN = Path(sys.executable).parent
@@ -211,7 +211,7 @@ def test_a_diverging_run_is_a_failure_with_its_reason_and_an_exception_is_kept_w
     broken_sim = {k: v for k, v in good.suite.sim.items() if k != 'sensor_bias'}
     broken = type(good)(good.run_id + '-broken', good.variant, good.sample, good.values,
                         type(good.suite)(broken_sim, good.suite.estimator, good.suite.controller), good.scenario)
-    task = Task('t', (broken, good), campaign.limits, 1.0, 1.0, True)
+    task = Task('t', (broken, good), campaign.limits, SuccessBounds(1.0, 1.0), True)
     bad_row, good_row = fly_task(task)
     assert bad_row['failure_reason'].startswith('exception: KeyError') and 'Traceback' in bad_row['traceback']
     assert bad_row['payload_mass_ratio'] == good.values['payload_mass_ratio']

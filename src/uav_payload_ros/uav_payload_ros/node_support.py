@@ -6,6 +6,7 @@ the core, and turn the result back."""
 from __future__ import annotations
 
 import faulthandler
+import gc
 import importlib
 import math
 import os
@@ -254,6 +255,33 @@ class Watchdog:
         self.on_silence(on_time)
 
 
+class GcPauses:
+    """The interpreter's garbage-collection pauses in this process (gc.callbacks): the longest (ms) and
+    how many took over LONG_MS, for the nodes' diagnostics. A pause holds every thread of the node."""
+
+    LONG_MS = 10.0
+
+    def __init__(self) -> None:
+        self.max_ms = 0.0
+        self.long = 0
+        self.collections = 0
+        self._started = 0.0
+        gc.callbacks.append(self._on_gc)
+
+    def _on_gc(self, phase: str, info: dict) -> None:
+        if phase == 'start':
+            self._started = time.perf_counter()
+            return
+        pause_ms = 1e3 * (time.perf_counter() - self._started)
+        self.collections += 1
+        self.max_ms = max(self.max_ms, pause_ms)
+        self.long += pause_ms > self.LONG_MS
+
+
+#: this process's (one for all its nodes)
+GC_PAUSES = GcPauses()
+
+
 class SuiteNode(Node):
     """A node of the suite: parameters declared from specs, diagnostics at 1 Hz, counted rejections."""
 
@@ -327,6 +355,8 @@ class SuiteNode(Node):
         level, message, values = self.diagnostic_status()
         values = dict(values)
         values['rejected_messages'] = sum(self.rejected.values())
+        values['gc_max_pause_ms'] = GC_PAUSES.max_ms
+        values[f'gc_pauses_over_{GcPauses.LONG_MS:g}_ms'] = GC_PAUSES.long
         for topic, count in sorted(self.rejected.items()):
             values[f'rejected {topic}'] = count
         status = DiagnosticStatus(level=level, name=diagnostic_name(self.get_name()),
