@@ -33,7 +33,7 @@
     torque_time_constant_s: 0.0         # s, first-order lag of the roll torque
     lift_rate_limit_n_s: 0.0            # N/s, 0: none
     torque_rate_limit_nm_s: 0.0         # N m/s, 0: none
-    command_delay_s: 0.0                # s, a command flies from the first step at or after its stamp + this
+    command_delay_s: 0.0                # s, a command acts from its stamp + this (within a step if it falls there)
     command_delay_jitter_s: 0.0         # s, uniform extra delay per command (seeded, order kept)
     ground_height_m: 0.0                # m: the payload (the lowest point) touches down here and the plant stops
     crash_speed_m_s: 1.0                # m/s: faster is a crash (ERROR), slower a landing

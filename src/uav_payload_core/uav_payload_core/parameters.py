@@ -183,8 +183,9 @@ SIM_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('torque_rate_limit_nm_s', 0.0, 'N m/s', 'the fastest the roll torque can change; 0: no limit',
               low=0.0, high=1e6, read_only=True),
     ParamSpec('command_delay_s', 0.0, 's',
-              'transport delay of the command link: a command stamped t flies from the first step at or after '
-              't + delay (the onboard failsafe is not delayed); 0: the step its stamp names', low=0.0, high=1.0,
+              'transport delay of the command link: a command stamped t acts from t + delay, within a step if '
+              'it falls there (the onboard failsafe is not delayed); 0: from the step its stamp names',
+              low=0.0, high=1.0,
               read_only=True),
     ParamSpec('command_delay_jitter_s', 0.0, 's',
               'a further delay drawn per command, uniform in [0, this], seeded; the link keeps the order',
