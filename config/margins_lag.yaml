@@ -23,7 +23,7 @@ uncertain:
   motor_time_constant_s: {grid: [0.0, 0.005, 0.01, 0.015, 0.02, 0.025, 0.03, 0.035, 0.04, 0.045, 0.05, 0.06, 0.07, 0.08, 0.09, 0.1, 0.11, 0.12, 0.13, 0.14, 0.15]}
   payload_mass_ratio: {uniform: [0.75, 1.25]}
   wind_y_n: {uniform: [0.0, 0.5]}
-# a margin is about stability: a run fails if it does not settle, if more than 5 % of its last second
+# a margin is about stability: a run fails if more than 5 % of its last second
 # saturates an input (a loop past its margin limit-cycles on the torque limit, which the position hardly
 # shows), or if it ends off by more than 0.5 m (the laws without integral action end 20-40 cm off in the
 # wind: an accuracy matter, the study of config/campaign.yaml)
@@ -31,3 +31,4 @@ success:
   max_steady_error_m: 0.5
   max_final_swing_rad: 0.05
   max_final_saturated_fraction: 0.05
+  require_settled: false

@@ -156,7 +156,8 @@ def run_metrics(result: RunResult, suite: SuiteParameters, bounds: SuccessBounds
     final_swing = float(theta[last].max()) if len(t) else math.nan
     saturated = float(at_limit[last].mean()) if last.any() else math.nan
     settling = worst('settling_time_s')
-    ok = (not result.failure_reason and math.isfinite(settling) and steady <= bounds.max_steady_error_m
+    ok = (not result.failure_reason and (math.isfinite(settling) or not bounds.require_settled)
+          and steady <= bounds.max_steady_error_m
           and final_swing <= bounds.max_final_swing_rad and saturated <= bounds.max_final_saturated_fraction)
     return {
         'success': bool(ok), 'failure_reason': result.failure_reason,

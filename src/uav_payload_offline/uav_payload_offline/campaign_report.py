@@ -258,7 +258,7 @@ def write_report(results: Path, out: Path, factors: tuple[str, str] | None, wors
     report.text(f'{len(cols["run_id"])} runs: {campaign.samples} samples ({campaign.sampler}, seed {campaign.seed}) '
                 f'over {", ".join(f"{n} ~ {d.describe()}" for n, d in campaign.uncertain.items())}; '
                 f'scenarios {", ".join(str(s.number) for s in campaign.scenarios)}. A run succeeds when it flies to '
-                f'the end, every setpoint settles, {campaign.success.describe()}.')
+                f'the end, {campaign.success.describe()}.')
     report.heading('Success rate')
     rates = success_rates(cols)
     report.table(['variant', 'runs', 'successes', 'rate', '95 % interval', 'failures by reason'],

@@ -106,18 +106,22 @@ class CampaignError(ValueError):
 
 @dataclass(frozen=True)
 class SuccessBounds:
-    """A run succeeds when it flies to the end, every setpoint settles, and over the last second its mean
-    distance to the setpoint (steady error, m), its largest swing (rad) and the share of its steps with an
-    input at a limit stay within these (1: no bound on the saturation; a loop that has lost its margin
-    limit-cycles on the limits, which the position hardly shows)."""
+    """A run succeeds when it flies to the end, every setpoint settles (require_settled), and over the
+    last second its mean distance to the setpoint (steady error, m), its largest swing (rad) and the
+    share of its steps with an input at a limit stay within these (1: no bound on the saturation; a
+    loop that has lost its margin limit-cycles on the limits, which the position hardly shows)."""
 
     max_steady_error_m: float = 0.05
     max_final_swing_rad: float = 0.05
     max_final_saturated_fraction: float = 1.0
+    #: False: a run need not settle within the settling band (a margin study of laws without integral
+    #: action, which end off the setpoint in a wind and so never settle by that definition)
+    require_settled: bool = True
 
     def describe(self) -> str:
-        text = (f'the steady error stays within {self.max_steady_error_m:g} m and the final swing within '
-                f'{self.max_final_swing_rad:g} rad')
+        text = ('every setpoint settles, ' if self.require_settled else '') + \
+            (f'the steady error stays within {self.max_steady_error_m:g} m and the final swing within '
+             f'{self.max_final_swing_rad:g} rad')
         if self.max_final_saturated_fraction < 1.0:
             text += f', and at most {self.max_final_saturated_fraction:.0%} of the last second saturates an input'
         return text
@@ -378,8 +382,13 @@ def load_campaign(path: str | Path) -> Campaign:
         max_theta_rad=_number(path, 'limits.max_theta_rad', limits_doc.get('max_theta_rad', math.pi / 2), low=0.0),
         solver_failure_storm=_number(path, 'limits.solver_failure_storm',
                                      limits_doc.get('solver_failure_storm', 25), integer=True, low=1))
+    settled = success.get('require_settled', True)
+    if not isinstance(settled, bool):
+        msg = f'{_where(path, "success.require_settled")} must be true or false, got {settled!r}'
+        raise CampaignError(msg)
     bounds = SuccessBounds(**{name: _number(path, f'success.{name}', success.get(name, default.default), low=0.0)
-                              for name, default in SuccessBounds.__dataclass_fields__.items()})
+                              for name, default in SuccessBounds.__dataclass_fields__.items()
+                              if name != 'require_settled'}, require_settled=settled)
     campaign = Campaign(path, text, base, base_document, params_file, scenarios, samples, seed, sampler, batch_size,
                         variants, uncertain, bounds, limits)
     # every draw must make a valid plant: find out now, not in a worker
