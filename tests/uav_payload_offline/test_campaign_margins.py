@@ -52,10 +52,11 @@ def test_a_grid_must_increase_and_a_bound_must_be_known(tmp_path):
     path.write_text(SWEEP.replace('max_final_saturated_fraction', 'max_chatter'))
     with pytest.raises(CampaignError, match='success'):
         load_campaign(path)
-    path.write_text(SWEEP.replace('max_final_saturated_fraction: 0.05', 'max_final_saturated_fraction: 0.05, require_settled: 1'))
+    bound = 'max_final_saturated_fraction: 0.05'
+    path.write_text(SWEEP.replace(bound, f'{bound}, require_settled: 1'))
     with pytest.raises(CampaignError, match='success.require_settled must be true or false'):
         load_campaign(path)
-    path.write_text(SWEEP.replace('max_final_saturated_fraction: 0.05', 'max_final_saturated_fraction: 0.05, require_settled: false'))
+    path.write_text(SWEEP.replace(bound, f'{bound}, require_settled: false'))
     assert not load_campaign(path).success.require_settled
 
 
