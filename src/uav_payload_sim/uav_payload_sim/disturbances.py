@@ -23,6 +23,12 @@ from uav_payload_core.parameters import SIM_PARAMETERS, validate_all
 UAV_Y, UAV_Z, PAYLOAD_Y, PAYLOAD_Z, PAYLOAD_DRAG = range(len(Loads._fields))
 
 
+def _acting(values: dict[str, Any], key: str) -> tuple[float, float] | None:
+    """The (y, z) pair of a sim parameter if either is non-zero, else None (the term is off)."""
+    y, z = values[key]
+    return (y, z) if y or z else None
+
+
 @dataclass(frozen=True)
 class Wind:
     """A constant force on the UAV, world frame (N): sim parameter wind_force_n."""
@@ -33,8 +39,8 @@ class Wind:
 
     @classmethod
     def from_parameters(cls, values: dict[str, Any]) -> Wind | None:
-        y, z = values['wind_force_n']
-        return cls(y, z) if y or z else None
+        pair = _acting(values, 'wind_force_n')
+        return None if pair is None else cls(*pair)
 
     def add(self, acc: list, t: float, noise, ops: Ops) -> None:
         acc[UAV_Y] += self.y_n
@@ -53,8 +59,8 @@ class Gust:
 
     @classmethod
     def from_parameters(cls, values: dict[str, Any]) -> Gust | None:
-        y, z = values['gust_amplitude_n']
-        return cls(y, z, values['gust_period_s']) if y or z else None
+        pair = _acting(values, 'gust_amplitude_n')
+        return None if pair is None else cls(*pair, values['gust_period_s'])
 
     def add(self, acc: list, t: float, noise, ops: Ops) -> None:
         phase = ops.sin(2.0 * math.pi * t / self.period_s)
@@ -134,13 +140,23 @@ class Disturbance:
         return Loads(*acc)
 
 
+def _draws_before(disturbance: Disturbance, kind: type) -> int:
+    """Where a term kind's draws start in the run's row (after the terms before it; all of them if the
+    run has none of that kind)."""
+    count = 0
+    for term in disturbance.terms:
+        if isinstance(term, kind):
+            break
+        count += term.draws
+    return count
+
+
 class Disturbances:
     """The Disturbance of each of R runs, each term kind as one term of (R,) columns (0: the run has
     none), and the one definition of their loads."""
 
     def __init__(self, disturbances: list[Disturbance]) -> None:
         self.each = list(disturbances)
-        runs = len(self.each)
         self._columns = []  # (term of columns, (R,) start of its draws in each run's row)
         for kind in TERMS:
             present = [next((t for t in d.terms if isinstance(t, kind)), None) for d in self.each]
@@ -149,10 +165,7 @@ class Disturbances:
             idle = kind()
             term = kind(*(np.array([getattr(t if t is not None else idle, f.name) for t in present], dtype=float)
                           for f in fields(kind)))
-            start = np.zeros(runs, dtype=int)
-            for r, d in enumerate(self.each):
-                start[r] = sum(t.draws for t in d.terms[:next((i for i, t in enumerate(d.terms) if isinstance(t, kind)),
-                                                              len(d.terms))])
+            start = np.array([_draws_before(d, kind) for d in self.each], dtype=int)
             self._columns.append((term, start))
         self.draws = np.array([d.draws for d in self.each], dtype=int)
 
