@@ -115,12 +115,15 @@ class _Runs:
     """The per-step records of R runs, (steps, R, ...) arrays, cut to each run's own length at the end."""
 
     def __init__(self, n_steps: int, runs: int, m: int) -> None:
-        shapes = {'state': N_STATES, 'measurement': N_MEASUREMENTS, 'estimate': N_STATES, 'command': m,
+        widths = {'state': N_STATES, 'measurement': N_MEASUREMENTS, 'estimate': N_STATES, 'command': m,
                   'wrench': 3, 'reference': N_STATES}
-        self.arrays = {name: np.full((n_steps, runs, width), np.nan) for name, width in shapes.items()}
+        # one wide row per step and run (one store a step), split into the named arrays at the end
+        self.names = tuple(widths)
+        self.edges = np.cumsum([0, *widths.values()])
+        self.rows = np.full((n_steps, runs, self.edges[-1]), np.nan)
         self.solve_time_s = np.zeros((n_steps, runs))
         self.setpoint = np.empty((n_steps, 2))
-        self.saturated_steps = np.zeros(runs, dtype=int)
+        self.saturated = np.zeros((n_steps, runs), dtype=bool)
         # each step's wall time (plant, filter, controller) for all the runs flying, and their number
         self.step_seconds = np.zeros((n_steps, 3))
         self.flying = np.ones(n_steps)
@@ -130,9 +133,13 @@ class _Runs:
         self.touchdowns: list[Touchdown | None] = [None] * runs
         self.failures, self.violations = np.zeros(runs, dtype=int), np.zeros(runs, dtype=int)
 
-    def record(self, k: int, active, **values) -> None:
-        for name, value in values.items():
-            self.arrays[name][k, active] = value
+    def record(self, k: int, active, *values) -> None:
+        """Step k of the active runs: state, measurement, estimate, command, wrench, reference ((R, .) each)."""
+        self.rows[k, active] = np.concatenate(values, axis=1)
+
+    @property
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {name: self.rows[:, :, lo:hi] for name, lo, hi in zip(self.names, self.edges[:-1], self.edges[1:])}
 
     def end(self, r: int, steps: int, reason: str, touchdown: Touchdown | None, failures: int, violations: int) -> None:
         """Run r ended after steps (reason '': it flew the whole scenario)."""
@@ -146,11 +153,12 @@ class _Runs:
 
     def results(self, runs: list[tuple[SuiteParameters, Scenario]], inputs: str, Ts: float) -> list[RunResult]:
         t = np.arange(len(self.setpoint)) * Ts
+        arrays, saturated = self.arrays, self.saturated.sum(axis=0)
         return [RunResult(sc, inputs, Ts, t[:n], setpoint=self.setpoint[:n], riccati_failures=int(self.failures[r]),
-                          filter_violations=int(self.violations[r]), saturated_steps=int(self.saturated_steps[r]),
+                          filter_violations=int(self.violations[r]), saturated_steps=int(saturated[r]),
                           seconds=self.seconds(n), solve_time_s=self.solve_time_s[:n, r],
                           failure_reason=self.reasons[r], touchdown=self.touchdowns[r],
-                          **{name: a[:n, r] for name, a in self.arrays.items()})
+                          **{name: a[:n, r].copy() for name, a in arrays.items()})
                 for r, ((_, sc), n) in enumerate(zip(runs, self.flown))]
 
 
@@ -202,6 +210,7 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
     trajectories = list(scenario.trajectories)
     clock = time.perf_counter
     sp = None
+    zeros = np.zeros(len(runs))  # force_y of the physical inputs' commands
     for k in range(n_steps):
         t_ns = k * Ts_ns
         t0 = clock()
@@ -216,17 +225,17 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
         sp = record.setpoint[k] = setpoint
         # with delay compensation the law acts where the vehicle will be when this command arrives
         acts_ns = t_ns + lead_ns
-        samples = [references[r].sample(acts_ns) for r in active]
-        x_d, u_d = np.array([s[0] for s in samples]), np.array([s[1] for s in samples])
+        x_d, u_d = _sample(references, active, acts_ns)
         x_law = xhat if compensation is None else compensation.predict(xhat)
         u, saturated, seconds = law.compute(x_law, x_d, u_d, lambda i: _preview(references[active[i]], acts_ns))
         if compensation is not None:
             compensation.sent(u)
         # the command's way to the filter and the plant: its fields, then each one's model of the input
-        fields = wrench_columns(list(u.T), inputs, controller_hover, 0.0 * u[:, 0])
+        fields = wrench_columns(u.T, inputs, controller_hover, zeros[:len(active)])
+        wrench = np.array(fields).T
         # what the link delivers (the command's fields): the filter gets the input the plant flies from
         # the step's start, as the sim node's applied_command tells it live
-        flown, switch = (fields, None) if links is None else links.deliver(t_ns, np.array(fields).T, Ts_ns)
+        flown, switch = (fields, None) if links is None else links.deliver(t_ns, wrench, Ts_ns)
         if links is not None:
             told = tuple(step_mean(flown, switch, Ts).T)  # a command that arrives within the step: the mean
             flown = tuple(flown.T)
@@ -246,9 +255,8 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
         record.step_seconds[k] = (t1 - t0) + (t4 - t3), t2 - t1, t3 - t2
         record.flying[k] = len(active)
         record.solve_time_s[k, rows] = seconds
-        record.saturated_steps[rows] += saturated
-        record.record(k, rows, state=x, measurement=y, estimate=xhat, command=u, wrench=np.array(fields).T,
-                      reference=x_d)
+        record.saturated[k, rows] = saturated
+        record.record(k, rows, x, y, xhat, u, wrench, x_d)
         if limits is None:
             continue
         keep = _retire(record, k, active, limits, broken, plant, estimator, law)
@@ -287,13 +295,22 @@ def _steer(references, active, k: int, Ts: float, t_ns: int, xhat: np.ndarray, s
     if k == 0:
         for i, r in enumerate(active):
             references[r].start((xhat[i, Y], xhat[i, Z]), t_ns)
-    if last_setpoint is None or tuple(setpoint) != tuple(last_setpoint):
+    if setpoint != last_setpoint:
         for r in active:
             references[r].set_setpoint(setpoint, t_ns)
     while trajectories and trajectories[0].t_s <= k * Ts + 1e-9:
         change = trajectories.pop(0)
         for r in active:
             references[r].set_trajectory(change.times_s, change.points, t_ns)
+
+
+def _sample(references, active, t_ns: int) -> tuple[np.ndarray, np.ndarray]:
+    """The reference state and input (R, 8), (R, m) of each active run's reference at t_ns."""
+    if len(active) == 1:
+        x_d, u_d = references[active[0]].sample(t_ns)
+        return x_d[None, :], u_d[None, :]
+    samples = [references[r].sample(t_ns) for r in active]
+    return np.array([s[0] for s in samples]), np.array([s[1] for s in samples])
 
 
 def _preview(reference, t_ns: int):

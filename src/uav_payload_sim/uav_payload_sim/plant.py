@@ -16,6 +16,8 @@ from uav_payload_core.model import BatchParams, Params, check_inputs, rk4_batch,
 from uav_payload_core.motors import Motors, hover_start
 from .disturbances import Disturbance, Disturbances
 
+_MEASURED = np.array(MEASURED_INDEX)
+
 
 def _load_due(t: float, mass_step_time_s, mass_step_kg):
     """The runs whose payload mass step is due at time t (s): floats or (R,) arrays."""
@@ -176,7 +178,7 @@ class BatchPlant:
     def measure_runs(self) -> np.ndarray:
         """Noisy y, z, theta, phi (m, m, rad, rad) of every run (R, 4) at the current step. The noise
         is the step's own: asked again in the same step (a lockstep re-send) it gives the same reading."""
-        clean = self._x[list(MEASURED_INDEX)].T
+        clean = self._x[_MEASURED].T
         return clean + self.sensor_bias + self.sensor_noise_std * self._noise.row(self.k)[:, :N_MEASUREMENTS]
 
     def advance_runs(self, u, switch: tuple | None = None) -> np.ndarray:
