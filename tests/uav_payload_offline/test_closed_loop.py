@@ -138,8 +138,10 @@ def test_baselines_reach_every_nominal_setpoint(tmp_path, inputs, kind):
     path = tmp_path / f'{kind}.yaml'
     path.write_text(PARAMS_FILE.read_text().replace('controller_type: hinf', f'controller_type: {kind}'))
     suite = load_suite_parameters(path, inputs)
-    # NMPC flies the lateral move and the descent here (14 s a scenario); `make compare` flies it through all six
-    for scenario in (SCENARIOS.values() if kind == 'lqr' else (SCENARIOS[2], SCENARIOS[4])):
+    # NMPC flies the lateral move (physical) or the descent (virtual) here, 14 s each; `make compare` flies
+    # it through all six in both conventions
+    nmpc_scenarios = (SCENARIOS[2],) if inputs == 'physical' else (SCENARIOS[4],)
+    for scenario in (SCENARIOS.values() if kind == 'lqr' else nmpc_scenarios):
         result = run_closed_loop(suite, scenario)
         assert result.riccati_failures == 0, f'scenario {scenario.number}: {result.riccati_failures} failed solves'
         for i, change in enumerate(scenario.setpoints):

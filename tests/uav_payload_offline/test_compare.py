@@ -7,10 +7,20 @@ from uav_payload_core.bag import PARAMS_FILE_NAME
 from uav_payload_core.config import load_suite_parameters
 
 
-def test_quick_campaign_writes_a_table(tmp_path, capsys):
+def test_quick_campaign_writes_a_table_into_a_used_folder_and_bad_input_is_one_line(tmp_path, capsys):
     from ..conftest import PARAMS_FILE
 
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('/**: [unclosed\n')
+    assert main(['--params-file', str(bad), '--out', str(tmp_path / 'x'), '--quick']) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('error:') and 'not valid YAML' in err and 'Traceback' not in err
+    # a folder of an earlier campaign: its runs are flown again, nothing of the old ones is left
+    stale = tmp_path / 'hinf_physical' / 'scenario1'
+    stale.mkdir(parents=True)
+    (stale / 'leftover.txt').write_text('from an earlier run')
     assert main(['--params-file', str(PARAMS_FILE), '--out', str(tmp_path), '--quick']) == 0
+    assert not (stale / 'leftover.txt').exists() and (stale / 'metadata.yaml').exists()
     rows = json.loads((tmp_path / 'table.json').read_text())
     by_name = {r['controller']: r for r in rows}
     assert set(by_name) == {f'{c} {i}' for c in ('hinf', 'hinf+integral', 'lqr') for i in ('physical', 'virtual')}
@@ -27,18 +37,3 @@ def test_quick_campaign_writes_a_table(tmp_path, capsys):
     from ..conftest import decode_every_channel
 
     assert decode_every_channel(tmp_path / 'hinf_virtual' / 'scenario1')['/uav_payload/state'] > 100
-
-
-def test_a_second_campaign_into_the_same_folder_flies_again_and_bad_input_is_one_line(tmp_path, capsys):
-    from ..conftest import PARAMS_FILE
-
-    stale = tmp_path / 'hinf_physical' / 'scenario1'
-    stale.mkdir(parents=True)
-    (stale / 'leftover.txt').write_text('from an earlier run')
-    bad = tmp_path / 'bad.yaml'
-    bad.write_text('/**: [unclosed\n')
-    assert main(['--params-file', str(bad), '--out', str(tmp_path / 'x'), '--quick']) == 2
-    err = capsys.readouterr().err
-    assert err.startswith('error:') and 'not valid YAML' in err and 'Traceback' not in err
-    assert main(['--params-file', str(PARAMS_FILE), '--out', str(tmp_path), '--quick']) == 0
-    assert not (stale / 'leftover.txt').exists() and (stale / 'metadata.yaml').exists()

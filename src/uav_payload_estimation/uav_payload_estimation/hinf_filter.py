@@ -24,6 +24,7 @@ import scipy.linalg
 from uav_payload_core.checks import as_vector, nonnegative_scalar, positive_scalar, symmetric_psd
 from uav_payload_core.layout import MEASURED_INDEX, N_MEASUREMENTS, N_STATES, PHYSICAL, n_inputs
 from uav_payload_core.model import Params, check_inputs, jacobians_batch, jacobians_unchecked, rk4_batch, rk4_unchecked
+from uav_payload_core.sensing import MeasurementModel
 
 
 class FilterConditionError(ArithmeticError):
@@ -117,7 +118,22 @@ class HinfKalmanFilter:
     def update(self, y) -> FilterStatus:
         """Measurement update with y = [y, z, theta, phi] (m, m, rad, rad); sets x, P (posterior)."""
         yv = as_vector('measurement', y, N_MEASUREMENTS)
-        x, P, ok, innovation = _measurement_update(self, self.x_prior, self.P_prior, yv, _spd_inverse)
+        return self._update(yv - self.x_prior[_MEASURED], self._Ct_Rinv_C, self._Ct_Rinv)
+
+    def update_channels(self, y, model: MeasurementModel, R, u=None) -> FilterStatus:
+        """Measurement update with the channels of model (uav_payload_core.sensing): their readings
+        y (k,), noise covariance R (k x k, SPD), and u the input held over the step before (the
+        accelerometer's channels need it). Nonlinear channels update at the prior's linearisation."""
+        k = len(model.channels)
+        yv = as_vector('measurement', y, k)
+        R = symmetric_psd('R', R, k, definite=True)
+        x_list = self.x_prior.tolist()
+        C = model.H(x_list, u)
+        return self._update(yv - model.h(x_list, u), C.T @ np.linalg.solve(R, C), C.T @ np.linalg.inv(R))
+
+    def _update(self, innovation, Ct_Rinv_C, Ct_Rinv) -> FilterStatus:
+        x, P, ok, innovation = _measurement_update(self.x_prior, self.P_prior, innovation, Ct_Rinv_C, Ct_Rinv,
+                                                   self._theta_W, _spd_inverse)
         if not ok:
             self.violations += 1
             if self.strict:
@@ -178,22 +194,22 @@ def _all(ok) -> bool:
     return ok if isinstance(ok, bool) else bool(ok.all())
 
 
-def _measurement_update(f: HinfKalmanFilter, x_prior, P_prior, y, spd_inverse):
-    """The measurement update (the module's D, K, xhat), once for one run (x_prior (8,), P_prior (8, 8),
-    y (4,)) and for R runs ((R, 8), (R, 8, 8), (R, 4)); spd_inverse is _spd_inverse or its batch form.
-    Returns (x, P, condition held (bool or (R,)), innovation). Where the H-infinity condition fails,
-    that run's update is the theta = 0 one."""
+def _measurement_update(x_prior, P_prior, innovation, Ct_Rinv_C, Ct_Rinv, theta_W, spd_inverse):
+    """The measurement update (the module's D, K, xhat) for an innovation y - h(x-) with the
+    linearisation C = dh/dx, given as C' R^-1 C and C' R^-1; once for one run (x_prior (8,), P_prior
+    (8, 8), innovation (k,)) and for R runs ((R, 8), (R, 8, 8), (R, k)); spd_inverse is _spd_inverse
+    or its batch form. Returns (x, P, condition held (bool or (R,)), innovation). Where the
+    H-infinity condition fails, that run's update is the theta = 0 one."""
     prior_inverse, ok = spd_inverse(P_prior)
     if not _all(ok):
         # Cannot happen with Q > 0 unless the numbers are broken: say which matrix.
         msg = 'prior covariance P- is not positive definite'
         raise FilterConditionError(msg)
-    info = prior_inverse + f._Ct_Rinv_C
-    PD, ok = spd_inverse(info - f._theta_W)
+    info = prior_inverse + Ct_Rinv_C
+    PD, ok = spd_inverse(info - theta_W)
     if not _all(ok):
         PD = np.where(np.asarray(ok)[..., None, None], PD, spd_inverse(info)[0])
-    innovation = y - x_prior[..., _MEASURED]
-    K = PD @ f._Ct_Rinv
+    K = PD @ Ct_Rinv
     x = x_prior + (K @ innovation if innovation.ndim == 1 else (K @ innovation[..., None])[..., 0])
     return x, PD, ok, innovation
 
@@ -256,7 +272,8 @@ class BatchHinfFilter:
         """Measurement update of every run with its y (R, 4); a run whose H-infinity condition fails
         falls back to theta = 0 for this step and counts a violation, as HinfKalmanFilter does. The
         status holds (R,) arrays."""
-        self.x, self.P, ok, innovation = _measurement_update(self.template, self.x_prior, self.P_prior, y,
-                                                             _spd_inverse_batch)
+        f = self.template
+        self.x, self.P, ok, innovation = _measurement_update(self.x_prior, self.P_prior, y - self.x_prior[:, _MEASURED],
+                                                             f._Ct_Rinv_C, f._Ct_Rinv, f._theta_W, _spd_inverse_batch)
         self.violations += ~ok
         return FilterStatus(ok, self.violations.copy(), innovation)

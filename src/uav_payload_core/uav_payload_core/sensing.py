@@ -1,0 +1,113 @@
+"""What each sensor channel measures, h(x, u), and its Jacobian dh/dx: one definition for the
+plant's sensors and the filter's measurement update.
+
+Channels, by the JointState names the measurement topic carries them under:
+
+- ``y``, ``z``, ``theta``, ``phi``: the state's own entries (m, m, rad, rad): the vehicle's
+  position (GNSS), the link angle (an encoder or a camera) and the roll (the attitude estimate).
+- ``payload_y``, ``payload_z``: the payload's world position (m), (y + l sin theta, z - l cos theta),
+  as a GNSS receiver on the payload gives it.
+- ``accel_y``, ``accel_z``: the accelerometer's specific force in the vehicle's body frame (m/s^2):
+  the acceleration without gravity, R(phi)' (yddot, zddot + g). At rest it reads (0, g). The cable's
+  pull on the vehicle shows in it, which is what makes theta observable without a payload sensor.
+  It depends on the input: a reading at step k is taken with the input held over the step before.
+
+A reading of the specific force is instantaneous here (no accelerometer bandwidth or vibration).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from .layout import PHI, THETA, YDOT, Z, ZDOT, Y
+from .model import NO_LOADS, Loads, Params, _derivative, check_inputs, jacobians_unchecked
+
+#: Every channel a measurement can carry, and its unit.
+CHANNELS: tuple[str, ...] = ('y', 'z', 'theta', 'phi', 'payload_y', 'payload_z', 'accel_y', 'accel_z')
+CHANNEL_UNITS: dict[str, str] = {'y': 'm', 'z': 'm', 'theta': 'rad', 'phi': 'rad', 'payload_y': 'm',
+                                 'payload_z': 'm', 'accel_y': 'm/s^2', 'accel_z': 'm/s^2'}
+_STATE_CHANNELS = {'y': Y, 'z': Z, 'theta': THETA, 'phi': PHI}
+_ACCEL = ('accel_y', 'accel_z')
+
+
+class ChannelError(ValueError):
+    """A measurement names a channel that does not exist, or names one twice."""
+
+
+def check_channels(channels: Sequence[str]) -> tuple[str, ...]:
+    """channels as a tuple; ChannelError if one is unknown or repeated, or there are none."""
+    channels = tuple(channels)
+    unknown = [c for c in channels if c not in CHANNELS]
+    if unknown:
+        msg = f'unknown measurement channel(s) {unknown}; the channels are {CHANNELS}'
+        raise ChannelError(msg)
+    if len(set(channels)) != len(channels) or not channels:
+        msg = f'measurement channels must be distinct and at least one, got {list(channels)}'
+        raise ChannelError(msg)
+    return channels
+
+
+class MeasurementModel:
+    """h(x, u) and dh/dx of a set of channels for the model params and input convention inputs.
+
+    x (8,) float sequence, u the input held over the step before (n_inputs,), loads the external loads
+    (the plant's sensors read the true specific force; the filter's model knows none)."""
+
+    def __init__(self, channels: Sequence[str], params: Params, inputs: str) -> None:
+        self.channels = check_channels(channels)
+        self.params = params
+        self.inputs = check_inputs(inputs)
+        self.needs_input = any(c in _ACCEL for c in self.channels)
+
+    def h(self, x, u=None, loads: Loads = NO_LOADS) -> np.ndarray:
+        """The channels' noise-free values (k,) at (x, u)."""
+        p = self.params
+        s, c = math.sin(x[THETA]), math.cos(x[THETA])
+        accel = self._specific_force_body(x, u, loads) if self.needs_input else None
+        values = []
+        for name in self.channels:
+            if name in _STATE_CHANNELS:
+                values.append(x[_STATE_CHANNELS[name]])
+            elif name == 'payload_y':
+                values.append(x[Y] + p.l * s)
+            elif name == 'payload_z':
+                values.append(x[Z] - p.l * c)
+            else:
+                values.append(accel[_ACCEL.index(name)])
+        return np.array(values, dtype=float)
+
+    def H(self, x, u=None) -> np.ndarray:
+        """dh/dx (k, 8) at (x, u), without loads (the filter's model)."""
+        p = self.params
+        H = np.zeros((len(self.channels), len(x)))
+        if self.needs_input:
+            A, _ = jacobians_unchecked(list(x), list(u), p, self.inputs)
+            a_by, a_bz = self._specific_force_body(x, u, NO_LOADS)
+            sp, cp = math.sin(x[PHI]), math.cos(x[PHI])
+            # a_b = R(phi)' s with s = (yddot, zddot + g): ds/dx are A's rows of yddot and zddot
+            d_by = cp * A[YDOT] + sp * A[ZDOT]
+            d_bz = -sp * A[YDOT] + cp * A[ZDOT]
+            d_by[PHI] += a_bz
+            d_bz[PHI] -= a_by
+        for row, name in enumerate(self.channels):
+            if name in _STATE_CHANNELS:
+                H[row, _STATE_CHANNELS[name]] = 1.0
+            elif name == 'payload_y':
+                H[row, Y], H[row, THETA] = 1.0, p.l * math.cos(x[THETA])
+            elif name == 'payload_z':
+                H[row, Z], H[row, THETA] = 1.0, p.l * math.sin(x[THETA])
+            else:
+                H[row] = d_by if name == 'accel_y' else d_bz
+        return H
+
+    def _specific_force_body(self, x, u, loads: Loads) -> tuple[float, float]:
+        if u is None:
+            msg = f'the channels {[c for c in self.channels if c in _ACCEL]} need the input held (u)'
+            raise ValueError(msg)
+        xdot = _derivative(list(x), list(u), self.params, self.inputs, loads)
+        s_y, s_z = xdot[YDOT], xdot[ZDOT] + self.params.g
+        sp, cp = math.sin(x[PHI]), math.cos(x[PHI])
+        return cp * s_y + sp * s_z, -sp * s_y + cp * s_z
