@@ -6,6 +6,9 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
+
+import pytest
 
 from uav_payload_core.bagread import read_suite_topics
 
@@ -104,10 +107,11 @@ def test_sigusr1_makes_a_node_dump_its_stacks_and_carry_on(ros_domain, tmp_path)
             assert proc.wait(timeout=20) == 0
 
 
-def test_an_unsourced_workspace_is_one_clear_line(tmp_path):
-    env = {k: v for k, v in os.environ.items() if k != 'AMENT_PREFIX_PATH'}
-    result = subprocess.run([sys.executable, '-m', 'uav_payload_bringup.launcher', '--params-file', str(PARAMS_FILE),
-                             '--no-record', '--log-dir', str(tmp_path)], capture_output=True, text=True, env=env,
-                            timeout=60)
-    assert result.returncode != 0 and 'Traceback' not in result.stderr
-    assert 'source ros2_ws/install/setup.bash' in result.stderr
+def test_an_unsourced_shell_runs_the_venvs_nodes_and_a_missing_one_is_one_clear_line(monkeypatch):
+    from uav_payload_bringup.launcher import LaunchError, executable_path
+
+    monkeypatch.delenv('AMENT_PREFIX_PATH', raising=False)
+    # the project's packages are installed into the venv too: their entry points stand beside its Python
+    assert executable_path('uav_payload_sim', 'sim_node') == Path(sys.executable).parent / 'sim_node'
+    with pytest.raises(LaunchError, match='source ros2_ws/install/setup.bash'):
+        executable_path('uav_payload_sim', 'no_such_node')

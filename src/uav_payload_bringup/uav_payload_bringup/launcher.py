@@ -48,11 +48,16 @@ class LaunchError(RuntimeError):
 
 
 def executable_path(package: str, executable: str) -> Path:
-    """What `ros2 run package executable` runs: <prefix>/lib/<package>/<executable> from the ament index."""
+    """What `ros2 run package executable` runs: <prefix>/lib/<package>/<executable> from the ament index;
+    in an unsourced shell, the same entry point installed beside this Python (the project's venv)."""
     try:
         prefix = Path(get_package_prefix(package))
     except (PackageNotFoundError, OSError):  # OSError: AMENT_PREFIX_PATH is not set at all
-        raise LaunchError(f"package '{package}' is not in the ament index: source ros2_ws/install/setup.bash") from None
+        beside = Path(sys.executable).parent / executable
+        if os.access(beside, os.X_OK):
+            return beside
+        raise LaunchError(f"package '{package}' is not in the ament index and {beside} does not exist: "
+                          'source ros2_ws/install/setup.bash') from None
     path = prefix / 'lib' / package / executable
     if not os.access(path, os.X_OK):
         raise LaunchError(f'{path} is not an executable: rebuild the workspace')
