@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
+import threading
 from pathlib import Path
 
 from .campaign import run_campaign
@@ -63,6 +65,10 @@ def run_command(args: argparse.Namespace) -> int:
     print(f'campaign {args.campaign}: {campaign.samples} samples ({campaign.sampler}, seed {campaign.seed}), '
           f'{len(campaign.variants)} variants, {len(campaign.scenarios)} scenario(s): {n_runs} runs -> {args.out}',
           flush=True)
+    if threading.current_thread() is threading.main_thread():
+        # Ctrl-C interrupts the campaign however it was started, as it stops the nodes and the launcher:
+        # a shell starts a background job with SIGINT ignored, and Python then leaves it ignored
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         client, cluster = connect(args)
     except (OSError, TimeoutError, ValueError) as exc:
