@@ -145,3 +145,16 @@ def test_a_sample_from_the_future_or_beyond_the_history_is_refused_and_counted(p
     assert mrf.refused == 2
     mrf.fuse(Sample(2 * TS_NS, ('y',), np.array([0.01])))  # the oldest step kept
     assert mrf.samples_at(2 * TS_NS) == {'y': 0.01}
+
+
+def test_the_papers_four_channels_through_update_channels_are_update_to_the_bit(params, rng):
+    a, b = make(params, 0.5).filter, make(params, 0.5).filter
+    paper = MeasurementModel(('y', 'z', 'theta', 'phi'), params, PHYSICAL)
+    hover = equilibrium_input(params)
+    for _ in range(10):
+        y = rng.normal(scale=0.1, size=4)
+        a.update(y)
+        b.update_channels(y, paper, a.R)
+        assert np.array_equal(a.x, b.x) and np.array_equal(a.P, b.P)
+        a.predict(hover)
+        b.predict(hover)

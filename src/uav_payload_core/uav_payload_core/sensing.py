@@ -23,13 +23,14 @@ from collections.abc import Sequence
 import numpy as np
 
 from .layout import PHI, THETA, YDOT, Z, ZDOT, Y
-from .model import NO_LOADS, Loads, Params, _derivative, check_inputs, jacobians_unchecked
+from .model import NO_LOADS, Loads, Params, _derivative, check_inputs, jacobians_unchecked, payload_position
 
 #: Every channel a measurement can carry, and its unit.
 CHANNELS: tuple[str, ...] = ('y', 'z', 'theta', 'phi', 'payload_y', 'payload_z', 'accel_y', 'accel_z')
 CHANNEL_UNITS: dict[str, str] = {'y': 'm', 'z': 'm', 'theta': 'rad', 'phi': 'rad', 'payload_y': 'm',
                                  'payload_z': 'm', 'accel_y': 'm/s^2', 'accel_z': 'm/s^2'}
 _STATE_CHANNELS = {'y': Y, 'z': Z, 'theta': THETA, 'phi': PHI}
+_PAYLOAD = ('payload_y', 'payload_z')
 _ACCEL = ('accel_y', 'accel_z')
 
 
@@ -64,17 +65,14 @@ class MeasurementModel:
 
     def h(self, x, u=None, loads: Loads = NO_LOADS) -> np.ndarray:
         """The channels' noise-free values (k,) at (x, u)."""
-        p = self.params
-        s, c = math.sin(x[THETA]), math.cos(x[THETA])
+        payload = payload_position(x, self.params)
         accel = self._specific_force_body(x, u, loads) if self.needs_input else None
         values = []
         for name in self.channels:
             if name in _STATE_CHANNELS:
                 values.append(x[_STATE_CHANNELS[name]])
-            elif name == 'payload_y':
-                values.append(x[Y] + p.l * s)
-            elif name == 'payload_z':
-                values.append(x[Z] - p.l * c)
+            elif name in _PAYLOAD:
+                values.append(payload[_PAYLOAD.index(name)])
             else:
                 values.append(accel[_ACCEL.index(name)])
         return np.array(values, dtype=float)

@@ -64,7 +64,7 @@ class MultiRateFilter:
         self.filter = filter_
         self.noise_var = {c: float(noise_std[c]) ** 2 for c in CHANNELS}
         self.Ts_ns = int(round(filter_.Ts * 1e9))
-        self._models: dict[tuple[str, ...], MeasurementModel] = {}
+        self._models: dict[tuple[str, ...], tuple[MeasurementModel, np.ndarray]] = {}  # and each set's R
         self._steps: deque[_Step] = deque(maxlen=int(history_steps) + 1)
         self._steps.append(_Step(int(stamp_ns), filter_.x_prior, filter_.P_prior, list(u_held)))
         self.refused = 0  # samples too old for the history, or from the future
@@ -113,16 +113,18 @@ class MultiRateFilter:
                 f.x, f.P = step.x_prior, step.P_prior
             if step.readings:
                 channels = tuple(c for c in CHANNELS if c in step.readings)
-                status = f.update_channels([step.readings[c] for c in channels], self._model(channels),
-                                           np.diag([self.noise_var[c] for c in channels]), step.u_held)
+                model, R = self._model(channels)
+                status = f.update_channels([step.readings[c] for c in channels], model, R, step.u_held)
         self.last_status = status if status is not None else self.last_status
         return status
 
-    def _model(self, channels: tuple[str, ...]) -> MeasurementModel:
-        model = self._models.get(channels)
-        if model is None:
-            model = self._models[channels] = MeasurementModel(channels, self.filter.params, self.filter.inputs)
-        return model
+    def _model(self, channels: tuple[str, ...]) -> tuple[MeasurementModel, np.ndarray]:
+        """The measurement model of a set of channels and their noise covariance R, made once a set."""
+        found = self._models.get(channels)
+        if found is None:
+            found = self._models[channels] = (MeasurementModel(channels, self.filter.params, self.filter.inputs),
+                                              np.diag([self.noise_var[c] for c in channels]))
+        return found
 
     def samples_at(self, stamp_ns: int) -> dict[str, float]:
         """The readings fused at the step stamp_ns (empty if none, or out of the history)."""
