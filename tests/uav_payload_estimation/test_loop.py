@@ -203,3 +203,65 @@ def test_new_noise_levels_apply_and_a_bad_combination_changes_nothing(values, rn
     with pytest.raises(ValueError):
         loop.configure(dict(values, process_noise_diag=[0.0] * 8))
     np.testing.assert_allclose(np.diag(loop.filter.R), [4e-4, 4e-4, 1e-4, 1e-4])
+
+
+# the multi-rate path: a sensor suite's samples of any channels, some of them late
+
+def gnss_values(values):
+    return dict(values, sensor_suite='payload_gnss')
+
+
+def test_a_suites_step_sample_gives_its_estimate_and_a_late_one_none(values):
+    loop = EstimatorLoop(gnss_values(values), wait_for_command=True)
+    u = equilibrium_input(physical_params(values), values['inputs'])
+    first = loop.on_sample(('y', 'z', 'phi', 'payload_y', 'payload_z'), [0.0, 1.0, 0.0, 0.0, 0.2], 0)
+    assert [e.stamp_ns for e in first] == [0]
+    for k in range(1, 8):
+        loop.on_command(u, (k - 1) * TS_NS)
+        (estimate,) = loop.on_sample(('y', 'z', 'phi'), [0.0, 1.0, 0.0], k * TS_NS)
+        assert estimate.stamp_ns == k * TS_NS
+    before = loop.filter.x.copy()
+    assert loop.on_sample(('payload_y', 'payload_z'), [0.05, 0.2], 2 * TS_NS) == []  # 50 ms late
+    assert not np.array_equal(loop.filter.x, before)  # carried to step 7 with the late fix
+    assert loop.fusion.samples_at(2 * TS_NS) == {'y': 0.0, 'z': 1.0, 'phi': 0.0, 'payload_y': 0.05, 'payload_z': 0.2}
+    # a lockstep re-send of step 7 gives step 7's estimate again; an empty sample is a step's tick
+    (again,) = loop.on_sample(('y', 'z', 'phi'), [0.0, 1.0, 0.0], 7 * TS_NS)
+    np.testing.assert_array_equal(again.x, loop.filter.x)
+    loop.on_command(u, 7 * TS_NS)
+    (tick,) = loop.on_sample((), [], 8 * TS_NS)
+    assert tick.stamp_ns == 8 * TS_NS
+    with pytest.raises(StampError):
+        loop.on_sample(('payload_y',), [0.0], -5 * TS_NS)  # older than the history
+    assert loop.refused_samples == 1
+
+
+def test_a_suites_sample_waits_for_the_command_of_the_step_before(values):
+    loop = EstimatorLoop(gnss_values(values), wait_for_command=True)
+    u = equilibrium_input(physical_params(values), values['inputs'])
+    loop.on_sample(('y', 'z', 'phi'), [0.0, 1.0, 0.0], 0)
+    assert loop.on_sample(('y', 'z', 'phi'), [0.0, 1.0, 0.0], TS_NS) == []  # step 0's command not yet here
+    assert loop.waiting
+    (released,) = loop.on_command(u + np.array([1.0, 0.0]), 0)
+    assert released.stamp_ns == TS_NS
+    assert loop.fusion._steps[-2].u_next == list(u + np.array([1.0, 0.0]))
+
+
+def test_the_paper_suite_through_on_sample_is_on_measurement(values):
+    # the encoder suite reads y, z, theta, phi every step, theta with its own std of 0.002 rad: with the
+    # paper's theta std set to that, the multi-rate path is the paper's to rounding
+    values = dict(values, measurement_noise_std=[0.01, 0.01, 0.002, 0.005])
+    rng = np.random.default_rng(4)
+    ys, us = measurements(rng, 30), commands(30)
+    paper = EstimatorLoop(values, wait_for_command=True)
+    named = EstimatorLoop(dict(values, sensor_suite='encoder'), wait_for_command=True)
+    for k, y in enumerate(ys):
+        if k:
+            paper.on_command(us[k - 1], (k - 1) * TS_NS)
+            named.on_command(us[k - 1], (k - 1) * TS_NS)
+        (a,) = paper.on_measurement(y, k * TS_NS)
+        (b,) = named.on_sample(('y', 'z', 'theta', 'phi'), y, k * TS_NS)
+        np.testing.assert_allclose(b.x, a.x, rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match='run by run'):
+        EstimatorLoop(dict(values, sensor_suite='camera'), wait_for_command=True, runs=3)
+    with pytest.raises(ValueError, match='multi-rate'):
+        paper.on_sample(('y',), [0.0], 40 * TS_NS)

@@ -81,13 +81,15 @@ class SuiteBagWriter:
         if params_file_text is not None:
             (self.path / PARAMS_FILE_NAME).write_text(params_file_text)
 
-    def write_joint_state(self, topic: Topic, log_ns: int, stamp_ns: int, position, velocity=()) -> None:
+    def write_joint_state(self, topic: Topic, log_ns: int, stamp_ns: int, position, velocity=(),
+                          names=None) -> None:
         """A JointState on one of the suite's JointState topics (contract.STATE, MEASUREMENT, ESTIMATE)
-        with the suite's joint names; velocity may be empty (measurement)."""
+        with the suite's joint names (or names: a measurement's channels); velocity may be empty
+        (measurement)."""
         if topic.msgtype != JOINT_STATE:
             msg = f'{topic.name} is not a JointState topic'
             raise BagWriteError(msg)
-        data = cdr.joint_state(stamp_ns, [float(v) for v in position], [float(v) for v in velocity])
+        data = cdr.joint_state(stamp_ns, [float(v) for v in position], [float(v) for v in velocity], names)
         self._writer.write(self._suite[topic], int(log_ns), data)
 
     def write_command(self, log_ns: int, stamp_ns: int, frame_id: str, force_y: float, force_z: float,

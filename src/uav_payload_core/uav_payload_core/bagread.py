@@ -19,6 +19,7 @@ from .bag import TYPESTORE
 from .contract import DIAGNOSTICS, JOINT_STATE, PARAMETER_EVENTS, POINT_STAMPED, SUITE_TOPICS, \
     WRENCH_STAMPED
 from .layout import JOINT_NAMES, N_STATES, POSITION_INDEX, VELOCITY_INDEX
+from .sensing import CHANNELS
 
 
 class BagReadError(ValueError):
@@ -107,6 +108,17 @@ class JointSeries:
         if self.velocity.shape[1]:
             x[:, list(VELOCITY_INDEX)] = self.velocity
         return x
+
+
+@dataclass(frozen=True)
+class Sample:
+    """A measurement of a sensor suite other than the paper's: stamp (when taken) and log time (when it
+    arrived) in s, its channels and their values."""
+
+    stamp_s: float
+    log_s: float
+    channels: tuple[str, ...]
+    values: tuple[float, ...]
 
 
 @dataclass
@@ -209,13 +221,15 @@ def read_suite_topics(path: str | Path) -> dict[str, object]:
     'reference'} -> series,
     for those present,
     plus 'truncated' -> bool, 'topic_names' -> {key: the topic's name in the bag}, 'diagnostics' -> records, 'parameter_changes' -> values set on running
-    nodes (/parameter_events, changed_parameters only) and 'malformed' -> {topic key: messages skipped
+    nodes (/parameter_events, changed_parameters only), 'measurement_samples' -> [Sample] (a sensor suite
+    other than the paper's: measurements of any channels) and 'malformed' -> {topic key: messages skipped
     for bad CDR, wrong joint names or lengths}. Topics are found by name suffix and type, so any
     namespace works. Non-finite values are kept (the analysis counts them)."""
     joints: dict[str, tuple[list, list, list, list]] = {}
     commands: dict[str, tuple[list, list, list, list]] = {}  # command, applied_command
     setpoints: dict[str, tuple[list, list, list]] = {}  # setpoint, accepted_setpoint
     diagnostics: list[DiagnosticRecord] = []
+    samples: list[Sample] = []  # measurements of channels other than the paper's four
     parameter_changes: list[ParameterChange] = []
     malformed: dict[str, int] = {}
     keys: dict[tuple[str, str], str | None] = {}
@@ -249,6 +263,9 @@ def read_suite_topics(path: str | Path) -> dict[str, object]:
                 column.append(value)
         else:
             row = _joint_row(*decoded)
+            if row is None and key == 'measurement' and _is_sample(decoded[1], decoded[2]):
+                samples.append(Sample(decoded[0] * 1e-9, raw.log_ns * 1e-9, tuple(decoded[1]), tuple(decoded[2])))
+                continue
             if row is None:
                 malformed[key] = malformed.get(key, 0) + 1
                 continue
@@ -257,7 +274,14 @@ def read_suite_topics(path: str | Path) -> dict[str, object]:
     out: dict[str, object] = {'truncated': truncated, 'diagnostics': diagnostics, 'malformed': malformed,
                               'parameter_changes': parameter_changes, 'topic_names': topic_names}
     out.update(_series(joints, commands, setpoints, malformed))
+    if samples:
+        out['measurement_samples'] = samples
     return out
+
+
+def _is_sample(names: list, position) -> bool:
+    """A sensor suite's measurement: distinct channels of sensing.CHANNELS (none: a step's tick), one value each."""
+    return len(names) == len(position) and len(set(names)) == len(names) and set(names) <= set(CHANNELS)
 
 
 def _joint_row(stamp: int, names: list, position, velocity) -> tuple | None:

@@ -33,11 +33,11 @@ def _header(stamp_ns: int, frame_id: str) -> tuple[bytes, int]:
     return stamp + frame, end
 
 
-def _names_block(offset: int) -> tuple[bytes, int]:
+def _names_block(offset: int, names=JOINT_NAMES) -> tuple[bytes, int]:
     pad = (-offset) % 4
-    out = b'\x00' * pad + struct.pack('<I', len(JOINT_NAMES))
+    out = b'\x00' * pad + struct.pack('<I', len(names))
     offset += len(out)
-    for name in JOINT_NAMES:
+    for name in names:
         piece, offset = _string(name, offset)
         out += piece
     return out, offset
@@ -59,13 +59,20 @@ _JS_NAMES, _JS_POSITION_OFFSET = _names_block(_header(0, '')[1])
 _JS_MIDDLE = _header(0, '')[0][8:] + _JS_NAMES
 
 
-def joint_state(stamp_ns: int, position, velocity=()) -> bytes:
-    """sensor_msgs/msg/JointState with the suite's joint names, empty frame_id and effort."""
+def joint_state(stamp_ns: int, position, velocity=(), names=None) -> bytes:
+    """sensor_msgs/msg/JointState with the suite's joint names (or names: a measurement's channels),
+    empty frame_id and effort."""
     sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
-    pos, offset = _doubles(position, _JS_POSITION_OFFSET)
+    if names is None:
+        middle, offset = _JS_MIDDLE, _JS_POSITION_OFFSET
+    else:
+        frame, offset = _header(0, '')
+        block, offset = _names_block(offset, names)
+        middle = frame[8:] + block
+    pos, offset = _doubles(position, offset)
     vel, offset = _doubles(velocity, offset)
     eff, _ = _doubles((), offset)
-    return b''.join((_HEADER, struct.pack('<iI', sec, nanosec), _JS_MIDDLE, pos, vel, eff))
+    return b''.join((_HEADER, struct.pack('<iI', sec, nanosec), middle, pos, vel, eff))
 
 
 def wrench_stamped(stamp_ns: int, frame_id: str, force_y: float, force_z: float, torque_x: float) -> bytes:

@@ -14,6 +14,7 @@ from importlib.metadata import entry_points
 from typing import Any
 
 from .contract import CONTROLLER_NODE, ESTIMATOR_NODE, RECORDER_NODE, SIM_NODE
+from .sensor_suites import SUITES
 
 
 class ParameterError(ValueError):
@@ -137,6 +138,10 @@ SHARED_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('inputs', 'physical', '', 'input convention: physical (lift force, roll torque) or '
               "virtual (the paper's world-frame force)", kind='str', choices=('physical', 'virtual'),
               read_only=True),
+    ParamSpec('sensor_suite', 'paper', '',
+              "what the vehicle senses (docs/model.md, Sensor channels): paper (y, z, theta, phi at 100 Hz), "
+              'encoder, payload_gnss, camera or vehicle_imu; the sim samples it, the estimator fuses it',
+              kind='str', choices=tuple(SUITES), read_only=True),
     ParamSpec('executor', 'events', '',
               "the node's executor: events, rclpy's EventsExecutor (less CPU a callback), or single, the "
               'SingleThreadedExecutor', kind='str', choices=('events', 'single'), read_only=True),

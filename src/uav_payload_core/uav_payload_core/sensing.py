@@ -23,7 +23,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from .layout import PHI, THETA, YDOT, Z, ZDOT, Y
-from .model import NO_LOADS, Loads, Params, _derivative, check_inputs, jacobians_unchecked, payload_position
+from .model import NO_LOADS, Loads, Params, _derivative, check_inputs, jacobians_unchecked, payload_position, \
+    state_derivative_batch
 
 #: Every channel a measurement can carry, and its unit.
 CHANNELS: tuple[str, ...] = ('y', 'z', 'theta', 'phi', 'payload_y', 'payload_z', 'accel_y', 'accel_z')
@@ -67,15 +68,7 @@ class MeasurementModel:
         """The channels' noise-free values (k,) at (x, u)."""
         payload = payload_position(x, self.params)
         accel = self._specific_force_body(x, u, loads) if self.needs_input else None
-        values = []
-        for name in self.channels:
-            if name in _STATE_CHANNELS:
-                values.append(x[_STATE_CHANNELS[name]])
-            elif name in _PAYLOAD:
-                values.append(payload[_PAYLOAD.index(name)])
-            else:
-                values.append(accel[_ACCEL.index(name)])
-        return np.array(values, dtype=float)
+        return np.array(_pick(self.channels, x, payload, accel), dtype=float)
 
     def H(self, x, u=None) -> np.ndarray:
         """dh/dx (k, 8) at (x, u), without loads (the filter's model)."""
@@ -106,6 +99,30 @@ class MeasurementModel:
             msg = f'the channels {[c for c in self.channels if c in _ACCEL]} need the input held (u)'
             raise ValueError(msg)
         xdot = _derivative(list(x), list(u), self.params, self.inputs, loads)
-        s_y, s_z = xdot[YDOT], xdot[ZDOT] + self.params.g
-        sp, cp = math.sin(x[PHI]), math.cos(x[PHI])
-        return cp * s_y + sp * s_z, -sp * s_y + cp * s_z
+        return _body_frame(xdot[YDOT], xdot[ZDOT] + self.params.g, x[PHI], math.sin, math.cos)
+
+    def values_batch(self, x: np.ndarray, u: np.ndarray | None, params, loads: Loads = NO_LOADS) -> np.ndarray:
+        """h of R runs at once (the plant's sensors): x (8, R), u (m, R) the input held, params a BatchParams
+        (each run's own) or Params, loads of (R,) arrays or floats; returns (k, R). The same equations as
+        h, through the model's batch derivative."""
+        payload = payload_position(x, params, np.sin, np.cos)
+        if self.needs_input:
+            if u is None:
+                self._specific_force_body(x[:, 0], None, loads)  # the error h gives
+            xdot = state_derivative_batch(x, u, params, self.inputs, loads)
+            accel = _body_frame(xdot[YDOT], xdot[ZDOT] + params.g, x[PHI], np.sin, np.cos)
+        else:
+            accel = None
+        return np.array(_pick(self.channels, x, payload, accel), dtype=float)
+
+
+def _pick(channels, x, payload, accel) -> list:
+    """Each channel's value from the state x (entries or rows), the payload's position and the specific force."""
+    return [x[_STATE_CHANNELS[name]] if name in _STATE_CHANNELS else
+            payload[_PAYLOAD.index(name)] if name in _PAYLOAD else accel[_ACCEL.index(name)] for name in channels]
+
+
+def _body_frame(s_y, s_z, phi, sin, cos):
+    """A world vector (s_y, s_z) in the vehicle's body frame, R(phi)' s (floats or arrays)."""
+    sp, cp = sin(phi), cos(phi)
+    return cp * s_y + sp * s_z, -sp * s_y + cp * s_z

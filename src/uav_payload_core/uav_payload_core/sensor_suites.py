@@ -2,7 +2,14 @@
 late and with what noise. The plant samples them, the filter fuses them; both read this table.
 
 A sensor takes a sample on the steps where its clock ticks (at rate_hz, on the sim's grid of Ts) and
-the sample arrives latency_s later, stamped with the step it was taken at.
+the sample arrives latency_s later, stamped with the step it was taken at. Before step 0 the plant
+holds its initial state, so each sensor's last sample before the start describes it: at step 0 every
+sensor's sample of the initial state is there at once (stamped 0), whatever its latency, and the
+filter starts from it.
+
+Noise: a sensor's own noise_std where the table gives one; otherwise the state channels (y, z, theta,
+phi) take the std the parameters give them (the sim's sensor_noise_std, the estimator's
+measurement_noise_std), and the others DEFAULT_NOISE_STD.
 """
 
 from __future__ import annotations
@@ -10,7 +17,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .sensing import CHANNEL_UNITS, check_channels
+from .layout import JOINT_NAMES
+from .sensing import CHANNEL_UNITS, CHANNELS, check_channels
 
 #: Each channel's noise std where a sensor does not set its own (the channel's unit).
 DEFAULT_NOISE_STD: dict[str, float] = {'y': 0.01, 'z': 0.01, 'theta': 0.005, 'phi': 0.005, 'payload_y': 0.02,
@@ -40,9 +48,13 @@ class Sensor:
             msg = f'sensor {self.name}: noise_std needs a finite std > 0 per channel {self.channels}'
             raise ValueError(msg)
 
-    def std(self) -> tuple[float, ...]:
-        """The noise std of each channel."""
-        return self.noise_std if self.noise_std is not None else tuple(DEFAULT_NOISE_STD[c] for c in self.channels)
+    def std(self, state_std=None) -> tuple[float, ...]:
+        """The noise std of each channel; state_std: the std (4,) of y, z, theta, phi where the sensor sets
+        none of its own (None: DEFAULT_NOISE_STD)."""
+        if self.noise_std is not None:
+            return self.noise_std
+        given = {} if state_std is None else dict(zip(JOINT_NAMES, (float(v) for v in state_std)))
+        return tuple(given.get(c, DEFAULT_NOISE_STD[c]) for c in self.channels)
 
     def sampled_at(self, k: int, Ts: float) -> bool:
         """True if the sensor takes a sample at step k (t = k Ts): its clock ticked since step k - 1."""
@@ -74,6 +86,17 @@ SUITES: dict[str, tuple[Sensor, ...]] = {
 }
 
 
+def _check_suites() -> None:
+    for name, sensors in SUITES.items():
+        sensed = [c for sensor in sensors for c in sensor.channels]
+        if len(set(sensed)) != len(sensed):
+            msg = f'suite {name} senses a channel twice: {sensed}'
+            raise ValueError(msg)
+
+
+_check_suites()
+
+
 def suite(name: str) -> tuple[Sensor, ...]:
     """The sensors of a suite; ValueError naming the suites if there is none of that name."""
     try:
@@ -86,3 +109,14 @@ def suite(name: str) -> tuple[Sensor, ...]:
 def channel_units(name: str) -> dict[str, str]:
     """The unit of every channel a suite senses."""
     return {c: CHANNEL_UNITS[c] for sensor in suite(name) for c in sensor.channels}
+
+
+def noise_std(name: str, state_std=None) -> dict[str, float]:
+    """Each channel's noise std in a suite, in CHANNELS order (Sensor.std with state_std)."""
+    std = {c: v for sensor in suite(name) for c, v in zip(sensor.channels, sensor.std(state_std))}
+    return {c: std[c] for c in CHANNELS if c in std}
+
+
+def history_steps(name: str, Ts: float) -> int:
+    """The steps a filter keeps to fuse the suite's latest sample at its own step (at least 1)."""
+    return max(1, *(sensor.latency_steps(Ts) for sensor in suite(name)))

@@ -18,11 +18,12 @@ from uav_payload_core.parameters import ESTIMATOR_PARAMETERS
 from uav_payload_core import cdr, visual
 from uav_payload_ros.node_support import (
     ERROR, LOOP_QOS, OK, STEP_HISTORY_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError, ParameterError, SuiteNode,
-    Watchdog, read_joint_state, read_wrench_stamped, run,
+    Watchdog, read_joint_state, read_sample, read_wrench_stamped, run,
 )
 
 from .factory import filter_from_parameters
 from .loop import Estimate, EstimatorLoop, StampError
+from uav_payload_core.sensing import ChannelError
 
 
 class EstimatorNode(SuiteNode):
@@ -55,7 +56,7 @@ class EstimatorNode(SuiteNode):
         # asleep while measurements come; after 1.5 Ts without one, predicts through the gap every Ts
         self.watchdog = Watchdog(self, 1.5 * v['Ts'], v['Ts'], self._watch_measurements, late_s=3.0 * v['Ts'])
         self.get_logger().info(f"H-infinity Kalman filter, theta = {v['theta']}, {self.inputs} inputs from "
-                               f'{self.input_topic.name}')
+                               f"{self.input_topic.name}, sensors {v['sensor_suite']}")
 
     def _apply(self, new: dict) -> None:
         self.loop.configure(new)
@@ -87,11 +88,15 @@ class EstimatorNode(SuiteNode):
 
     def _on_measurement(self, data: bytes) -> None:
         self.watchdog.kick()
+        restarts = self.loop.restarts
         try:
-            t_ns, y, _ = read_joint_state(data, with_velocity=False)
-            restarts = self.loop.restarts
-            estimates = self.loop.on_measurement(y, t_ns, self.get_clock().now().nanoseconds)
-        except (MessageError, StampError) as exc:
+            if self.loop.multirate:
+                t_ns, channels, values = read_sample(data)
+                estimates = self.loop.on_sample(channels, values, t_ns, self.get_clock().now().nanoseconds)
+            else:
+                t_ns, y, _ = read_joint_state(data, with_velocity=False)
+                estimates = self.loop.on_measurement(y, t_ns, self.get_clock().now().nanoseconds)
+        except (MessageError, StampError, ChannelError) as exc:
             self.reject(MEASUREMENT.name, str(exc))
             return
         if self.loop.restarts != restarts:
@@ -121,8 +126,10 @@ class EstimatorNode(SuiteNode):
             'theta': self.values['theta'], 'missed_measurement_steps': loop.gap_steps,
             'predicting_without_measurement': loop.predicted_without_measurement, 'filter_restarts': loop.restarts,
             'condition_violations': loop.filter.violations if loop.filter is not None else 0,
-            'warmup_left': loop.warmup_left,
+            'warmup_left': loop.warmup_left, 'sensor_suite': self.values['sensor_suite'],
         }
+        if loop.multirate:
+            values['refused_samples'] = loop.refused_samples
         if loop.filter is None:
             return WARN, 'waiting for the first measurement', values
         if loop.warmup_left:

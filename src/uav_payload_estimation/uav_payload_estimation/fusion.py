@@ -70,6 +70,11 @@ class MultiRateFilter:
         self.refused = 0  # samples too old for the history, or from the future
         self.last_status: FilterStatus | None = None
 
+    def set_noise_std(self, noise_std: Mapping[str, float]) -> None:
+        """New noise std of some channels (the others keep theirs), from the next update on."""
+        self.noise_var.update({c: float(v) ** 2 for c, v in noise_std.items() if c in self.noise_var})
+        self._models.clear()
+
     @property
     def stamp_ns(self) -> int:
         """The step of the current estimate."""

@@ -3,6 +3,10 @@ predictions a measurement needs, and what happens to repeated, late and missing 
 
 One object serves the estimator node (messages in, estimates out), the offline closed loop and
 the NEES/NIS replay of a bag, so the three do the same thing step for step.
+
+The paper's sensors (y, z, theta, phi every step) come in through on_measurement; any other sensor
+suite's samples (any channels, some of them late) through on_sample, fused by MultiRateFilter at the
+step they were taken.
 """
 
 from __future__ import annotations
@@ -13,11 +17,16 @@ import numpy as np
 
 from uav_payload_core.checks import as_vector
 from uav_payload_core.config import physical_params
-from uav_payload_core.layout import N_MEASUREMENTS, N_STATES, n_inputs
+from uav_payload_core.layout import JOINT_NAMES, N_MEASUREMENTS, N_STATES, n_inputs
 from uav_payload_core.model import equilibrium_input
+from uav_payload_core.sensor_suites import DEFAULT_NOISE_STD, history_steps, noise_std
 
 from .factory import filter_from_parameters
+from .fusion import MultiRateFilter, Sample, SampleError
 from .hinf_filter import BatchHinfFilter, FilterStatus, HinfKalmanFilter
+
+#: steps a multi-rate filter keeps beyond its suite's longest latency (a sample that real time delays more)
+HISTORY_MARGIN_STEPS = 3
 
 
 class StampError(ValueError):
@@ -43,7 +52,12 @@ class EstimatorLoop:
 
     def __init__(self, values: dict[str, Any], *, wait_for_command: bool, runs: int | None = None) -> None:
         """runs: None for one run (inputs (m,), measurements (4,)); R for R runs side by side that share
-        their stamps (the offline batches): inputs (R, m), measurements (R, 4), one BatchHinfFilter."""
+        their stamps (the offline batches): inputs (R, m), measurements (R, 4), one BatchHinfFilter (the
+        paper's suite only: ValueError for another)."""
+        self.multirate = values['sensor_suite'] != 'paper'
+        if self.multirate and runs is not None:
+            msg = f"runs side by side fly the paper's sensors; the {values['sensor_suite']} suite flies run by run"
+            raise ValueError(msg)
         self.values = values
         self.wait_for_command = wait_for_command
         self.runs = runs
@@ -63,8 +77,10 @@ class EstimatorLoop:
         self.gap_steps = 0
         self.restarts = 0
         self.warmup_left = 0  # measurements before a (re)started filter's estimates go out
-        self._pending: tuple[np.ndarray, int] | None = None
+        self._pending: tuple[np.ndarray | Sample, int] | None = None
         self._posterior: tuple[np.ndarray, np.ndarray] | None = None
+        self.fusion: MultiRateFilter | None = None  # the multi-rate path's filter (self.filter is its own)
+        self.refused_samples = 0  # multi-rate: samples older than the history
 
     @property
     def withheld(self) -> bool:
@@ -82,6 +98,8 @@ class EstimatorLoop:
         if self.filter is not None:
             self.filter.set_noise(probe.Q, probe.R)
             self.filter.set_theta(probe.theta, probe.W)
+        if self.fusion is not None:
+            self.fusion.set_noise_std(self._noise_std(values))
         self.values = values
 
     def on_command(self, u, stamp_ns: int) -> list[Estimate]:
@@ -91,6 +109,8 @@ class EstimatorLoop:
         self.u_stamp_ns = int(stamp_ns)
         if self._pending is not None and self.u_stamp_ns >= self.last_measurement_stamp_ns:
             (y, t_ns), self._pending = self._pending, None
+            if self.multirate:
+                return self._process_sample(y, self.last_measurement_clock_ns)
             return self._process(y, t_ns, self.last_measurement_clock_ns)
         return []
 
@@ -132,6 +152,83 @@ class EstimatorLoop:
             self._pending = (y, stamp_ns)  # the last step's command may reach us after this measurement
             return []
         return self._process(y, stamp_ns, clock_ns)
+
+    def on_sample(self, channels, values, stamp_ns: int, clock_ns: int | None = None) -> list[Estimate]:
+        """A sample of any channels (uav_payload_core.sensing.CHANNELS), values (k,), taken at the step
+        stamp_ns and received at clock_ns: the multi-rate path. A sample of a new step (its channels may be
+        none: the step's tick) predicts to it, fuses and gives that step's estimate; a late one is fused
+        at its own step, and the estimate carried to the current step goes out from the next. StampError
+        if it is older than the filter's history; ChannelError or SampleError (ValueErrors) if it is
+        malformed."""
+        if not self.multirate:
+            msg = "on_sample is the multi-rate path; the paper's suite is on_measurement"
+            raise ValueError(msg)
+        sample = Sample(int(stamp_ns), tuple(channels), np.asarray(values, dtype=float))
+        if sample.values.shape != (len(sample.channels),) or not np.isfinite(sample.values).all():
+            msg = f'a sample of {list(sample.channels)} needs {len(sample.channels)} finite values'
+            raise SampleError(msg)
+        new_step = self.fusion is None or sample.stamp_ns > self.fusion.stamp_ns
+        if (new_step and self.wait_for_command and self.fusion is not None
+                and self.u_stamp_ns < self.last_measurement_stamp_ns and sample.stamp_ns > self.last_measurement_stamp_ns):
+            self._pending = (sample, sample.stamp_ns)  # as on_measurement: the last step's command first
+            return []
+        return self._process_sample(sample, clock_ns)
+
+    def _process_sample(self, sample: Sample, clock_ns: int | None) -> list[Estimate]:
+        fusion, t_ns = self.fusion, sample.stamp_ns
+        if fusion is not None and t_ns > fusion.stamp_ns:
+            if int(round((t_ns - self.last_measurement_stamp_ns) / self.Ts_ns)) > self.values['max_prediction_steps']:
+                fusion = None  # too long without measurements: start again from this one
+                self.restarts += 1
+            else:
+                steps = int(round((t_ns - fusion.stamp_ns) / self.Ts_ns))
+                self.gap_steps += steps - 1
+                for _ in range(steps):
+                    fusion.predict(self.u)
+        if fusion is None:
+            fusion = self.fusion = self._start_fusion(sample)
+            self.warmup_left = 0 if self.wait_for_command else self.values['warmup_steps']
+        repeated = t_ns == self.last_measurement_stamp_ns  # a lockstep re-send of the step: the same answer
+        if sample.channels:
+            try:
+                self.last_status = fusion.fuse(sample) or self.last_status
+            except SampleError as exc:
+                self.refused_samples += 1
+                raise StampError(str(exc)) from None
+        if self.last_measurement_stamp_ns is None or t_ns > self.last_measurement_stamp_ns:
+            self.last_measurement_stamp_ns, self.last_measurement_clock_ns = t_ns, clock_ns
+        self.predicted_without_measurement = int(round((fusion.stamp_ns - self.last_measurement_stamp_ns)
+                                                       / self.Ts_ns))
+        if t_ns < fusion.stamp_ns or (self.filter_stamp_ns is not None and t_ns <= self.filter_stamp_ns
+                                      and not repeated):
+            # late, or of a step tick() has published: estimates never go back; the next one has it
+            return []
+        self.filter_stamp_ns = t_ns
+        if self.warmup_left > 0:
+            self.warmup_left -= 1
+            return []
+        return [self._current()]
+
+    def _noise_std(self, values: dict[str, Any]) -> dict[str, float]:
+        """Each channel's noise std: the suite's (sensor_suites.noise_std), DEFAULT_NOISE_STD for the rest."""
+        given = noise_std(values['sensor_suite'], values['measurement_noise_std'])
+        state = dict(zip(JOINT_NAMES, values['measurement_noise_std']))
+        return {c: given.get(c, state.get(c, std)) for c, std in DEFAULT_NOISE_STD.items()}
+
+    def _start_fusion(self, sample: Sample) -> MultiRateFilter:
+        """A multi-rate filter started at a sample: the positions it reads (y, z from the payload's if only
+        those), zero for those it does not."""
+        read = dict(zip(sample.channels, sample.values.tolist()))
+        theta = read.get('theta', 0.0)
+        l = physical_params(self.values).l  # noqa: E741 - the paper's name
+        y = read['y'] if 'y' in read else read['payload_y'] - l * np.sin(theta) if 'payload_y' in read else 0.0
+        z = read['z'] if 'z' in read else read['payload_z'] + l * np.cos(theta) if 'payload_z' in read else 0.0
+        start = [y, z, theta, read.get('phi', 0.0)]
+        self.filter = filter_from_parameters(self.values, start)
+        self.filter_stamp_ns = None
+        return MultiRateFilter(self.filter, self._noise_std(self.values),
+                               history_steps(self.values['sensor_suite'], self.values['Ts']) + HISTORY_MARGIN_STEPS,
+                               sample.stamp_ns, self.u)
 
     def _process(self, y: np.ndarray, t_ns: int, clock_ns: int | None) -> list[Estimate]:
         if t_ns == self.last_measurement_stamp_ns:
@@ -192,7 +289,10 @@ class EstimatorLoop:
         if behind_ns < self.Ts_ns * (self.predicted_without_measurement + 1.5) or self.withheld:
             return None
         u = self.u_sent if self.u_sent is not None and self.u_sent_stamp_ns > self.u_stamp_ns else self.u
-        self.filter.predict_unchecked(u, self.filter.Ts)
+        if self.fusion is not None:
+            self.fusion.predict(u)  # into its history: the step's sample, if it comes, is fused there
+        else:
+            self.filter.predict_unchecked(u, self.filter.Ts)
         self.predicted_without_measurement += 1
         self.filter_stamp_ns += self.Ts_ns
         return self._current()
@@ -200,8 +300,8 @@ class EstimatorLoop:
     def resync(self, x, stamp_ns: int) -> None:
         """Continue from the estimate x (8,) of the step stamp_ns, keeping the covariance: the replay
         of a bag follows the recorded estimates, so that one differing step does not carry on."""
-        if self.filter is None:
-            msg = 'resync needs a running filter (after the first measurement)'
+        if self.filter is None or self.multirate:
+            msg = "resync needs a running filter (after the first measurement) of the paper's suite"
             raise ValueError(msg)
         x = as_vector('x', x, N_STATES).copy()
         self.filter.x = x

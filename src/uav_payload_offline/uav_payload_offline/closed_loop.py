@@ -23,7 +23,8 @@ from uav_payload_core.config import SuiteParameters, physical_params
 from uav_payload_core.contract import ACCEPTED_SETPOINT, APPLIED_COMMAND, ESTIMATE, MEASUREMENT, REFERENCE, \
     SIM_NODE, STATE, diagnostic_name
 from uav_payload_core.ground import Touchdown
-from uav_payload_core.layout import N_MEASUREMENTS, N_STATES, POSITION_INDEX, THETA, VELOCITY_INDEX, Y, Z, n_inputs
+from uav_payload_core.layout import JOINT_NAMES, N_MEASUREMENTS, N_STATES, POSITION_INDEX, THETA, VELOCITY_INDEX, Y, \
+    Z, n_inputs
 from uav_payload_core.scenarios import Scenario
 from uav_payload_estimation.loop import EstimatorLoop
 from uav_payload_sim.link import RunLinks, step_mean
@@ -79,6 +80,10 @@ class RunResult:
     failure_reason: str = ''  # why the run ended early ('' if it flew the whole scenario; see FailureLimits)
     reference: np.ndarray | None = None  # (N, 8) the reference state x_d the controller tracked
     touchdown: Touchdown | None = None  # the plant touched the ground (landed or crashed): it stays there
+    # a sensor suite other than the paper's: every sample as it arrived, (arrival step, step taken,
+    # channels, values (k,)), in the order the estimator got them; measurement is then what of y, z,
+    # theta, phi was taken at each step and there on time (NaN where not)
+    samples: list[tuple[int, int, tuple[str, ...], np.ndarray]] | None = None
 
     def segment_metrics(self) -> list[tuple[metrics.Segment, np.ndarray, dict]]:
         """metrics.segment_metrics of the run's true state against its scenario's setpoints."""
@@ -187,9 +192,17 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
     the law's runs form, whose H-infinity Riccati equations are solved by Newton's method from each run's
     last solution: newton False, the Schur solve every step).
     limits None: fly it all (a non-finite state raises FloatingPointError).
+    A sensor suite other than the paper's flies run by run (the multi-rate filter is one run's): its
+    samples go to the estimator as they arrive (EstimatorLoop.on_sample), late ones first.
     """
     _check_batch(runs)
     first, scenario = runs[0]
+    suites = {s.sim['sensor_suite'] for s, _ in runs} | {first.estimator['sensor_suite']}
+    if len(suites) > 1:
+        msg = f"the sim and the estimator of a batch sense one suite, got {sorted(suites)}"
+        raise ValueError(msg)
+    if first.estimator['sensor_suite'] != 'paper' and len(runs) > 1:
+        return [fly_runs([run], limits, newton=newton)[0] for run in runs]
     inputs, Ts = first.sim['inputs'], first.sim['Ts']
     Ts_ns = int(round(Ts * 1e9))
     n_steps = int(round(scenario.duration_s / Ts)) + 1
@@ -205,6 +218,7 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
     compensation = DelayCompensation.from_parameters(first.controller, len(runs))  # None: off
     lead_ns = int(round(first.controller['delay_compensation_s'] * 1e9))
     record = _Runs(n_steps, len(runs), n_inputs(inputs))
+    samples = None if plant.sampler is None else []
     active = np.arange(len(runs))  # the runs still flying, as indices into runs
     rows = slice(None)  # active as an index into the records: all of them while none has ended
     trajectories = list(scenario.trajectories)
@@ -215,9 +229,13 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
         t_ns = k * Ts_ns
         t0 = clock()
         x = plant.states  # a view: the step replaces the plant's array, it does not change it
-        y = plant.measure_runs()
-        t1 = clock()
-        (estimate,) = estimator.on_measurement(y[0] if single else y, t_ns)
+        if samples is None:
+            y = plant.measure_runs()
+            t1 = clock()
+            (estimate,) = estimator.on_measurement(y[0] if single else y, t_ns)
+        else:
+            y, estimate = _sense(plant.arrivals(), estimator, k, Ts_ns, samples)
+            t1 = clock()
         xhat = estimate.x[None, :] if single else estimate.x
         t2 = clock()
         setpoint = scenario.setpoint_at(k * Ts)
@@ -270,7 +288,21 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
     for i, r in enumerate(active):
         record.end(r, record.flown[r], '', plant.touchdown_of(i), law.failures[i],
                    np.atleast_1d(estimator.filter.violations)[i])
-    return record.results(runs, inputs, Ts)
+    results = record.results(runs, inputs, Ts)
+    if samples is not None:
+        results[0].samples = [s for s in samples if s[0] < len(results[0].t)]
+    return results
+
+
+def _sense(arrivals, estimator: EstimatorLoop, k: int, Ts_ns: int, samples: list) -> tuple[np.ndarray, object]:
+    """Step k's samples of one run to the estimator, in their order (late first, the step's own last);
+    returns the step's y, z, theta, phi on time ((1, 4), NaN where not sampled) and its estimate."""
+    for arrival in arrivals:
+        values = arrival.values[0]
+        samples.append((k, arrival.taken, arrival.channels, values))
+        estimates = estimator.on_sample(arrival.channels, values, arrival.taken * Ts_ns)
+    read = dict(zip(arrivals[-1].channels, arrivals[-1].values[0]))
+    return np.array([[read.get(c, np.nan) for c in JOINT_NAMES]]), estimates[0]
 
 
 def _retire(record: _Runs, k: int, active: np.ndarray, limits: FailureLimits, broken: np.ndarray, plant, estimator,
@@ -335,6 +367,7 @@ def write_run_bag(result: RunResult, path: str | Path, params_file_text: str | N
     position, velocity = list(POSITION_INDEX), list(VELOCITY_INDEX)
     modes = result.plant_modes()
     frame = COMMAND_FRAME[result.inputs]
+    samples = list(result.samples or ())
     with SuiteBagWriter(path, params_file_text=params_file_text) as bag:
         last_sp = None
         for k, t in enumerate(result.t):
@@ -348,7 +381,12 @@ def write_run_bag(result: RunResult, path: str | Path, params_file_text: str | N
             while modes and modes[0][0] <= t + 1e-9:
                 _write_sim_status(bag, ns, modes.pop(0), result.touchdown)
             bag.write_joint_state(STATE, ns, ns, x[position], x[velocity])
-            bag.write_joint_state(MEASUREMENT, ns, ns, result.measurement[k])
+            if result.samples is None:
+                bag.write_joint_state(MEASUREMENT, ns, ns, result.measurement[k])
+            while samples and samples[0][0] == k:
+                # as the sim publishes them: at their arrival, stamped when taken, named by their channels
+                _, taken, channels, values = samples.pop(0)
+                bag.write_joint_state(MEASUREMENT, ns, int(round(taken * result.Ts * 1e9)), values, names=channels)
             xh = result.estimate[k]
             bag.write_joint_state(ESTIMATE, ns, ns, xh[position], xh[velocity])
             wrench = (frame, *map(float, result.wrench[k]))

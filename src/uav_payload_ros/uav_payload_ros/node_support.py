@@ -154,6 +154,22 @@ def read_joint_state(data: bytes, *, with_velocity: bool) -> tuple[int, list[flo
     return stamp, *_check_joints(names, position, velocity, with_velocity)
 
 
+def read_sample(data: bytes) -> tuple[int, tuple[str, ...], list[float]]:
+    """(stamp_ns, channels, values) of a measurement JointState of any channels (a sensor suite's
+    sample); MessageError if it does not decode, its lengths differ or a value is not finite. The
+    channels' names are checked by the estimator (sensing.check_channels)."""
+    try:
+        stamp, names, position, _ = cdr.read_joint_state(data)
+    except (ValueError, struct.error, UnicodeDecodeError, IndexError):
+        raise MessageError('not a decodable JointState') from None
+    if len(position) != len(names):
+        raise MessageError(f'{len(position)} positions for {len(names)} channels')
+    values = [float(v) for v in position]
+    if not all(math.isfinite(v) for v in values):
+        raise MessageError('non-finite value')
+    return stamp, tuple(names), values
+
+
 def read_wrench_stamped(data: bytes) -> tuple[int, str, tuple[float, ...]]:
     """(stamp_ns, frame_id, (fx, fy, fz, tx, ty, tz)) of a serialized WrenchStamped; MessageError if it
     does not decode."""

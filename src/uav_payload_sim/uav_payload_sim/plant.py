@@ -11,10 +11,11 @@ import numpy as np
 from uav_payload_core.checks import as_vector
 from uav_payload_core.ground import Ground, Touchdown
 from uav_payload_core.layout import MEASURED_INDEX, N_MEASUREMENTS, N_STATES, n_inputs
-from uav_payload_core.model import BatchParams, Params, check_inputs, rk4_batch, rk4_unchecked
+from uav_payload_core.model import NO_LOADS, BatchParams, Loads, Params, check_inputs, rk4_batch, rk4_unchecked
 
 from uav_payload_core.motors import Motors, hover_start
 from .disturbances import Disturbance, Disturbances
+from .sampling import Arrival, SuiteSampler
 
 _MEASURED = np.array(MEASURED_INDEX)
 
@@ -67,14 +68,16 @@ class BatchPlant:
     mass_step_kg (R,): the payload mass becomes mass_step_kg (kg) at that time (s), 0 kg: never;
     ground: the plane the runs touch down on (None: no ground). A run that touches down stays at rest
     where it touched (touchdown_of); time goes on. actuators: the motors between the input and the
-    force (None: the input acts at once).
+    force (None: the input acts at once). sensor_suite: what the sensors read (sensor_suites.SUITES):
+    'paper' is measure_runs(), y, z, theta, phi every step; any other is arrivals() (sampling.py), with
+    sensor_noise_std and sensor_bias the std and bias of those four channels where its sensors read them.
     """
 
     def __init__(self, params: BatchParams, *, inputs: str, x0, Ts: float, rngs: list[np.random.Generator],
                  substeps: int = 1, sensor_noise_std=None, sensor_bias=None, disturbances=None,
                  mass_step_time_s=None, mass_step_kg=None, ground: Ground | None = None,
-                 actuators: Motors | None = None) -> None:
-        """ValueError if a run's x0 is on or below the ground."""
+                 actuators: Motors | None = None, sensor_suite: str = 'paper') -> None:
+        """ValueError if a run's x0 is on or below the ground, or the sensor suite is unknown."""
         self.inputs = check_inputs(inputs)
         x0 = np.array(x0, dtype=float)
         if x0.ndim != 2 or x0.shape[1] != N_STATES or not np.isfinite(x0).all():
@@ -102,6 +105,13 @@ class BatchPlant:
         self._disturbances = Disturbances(disturbances if disturbances is not None else [Disturbance()] * runs)
         self._noise = _Noise(rngs, self._disturbances.draws, 0)
         self._touchdowns: list[Touchdown | None] = [None] * runs
+        self.sensor_suite = sensor_suite
+        self.sampler = None if sensor_suite == 'paper' else SuiteSampler(
+            sensor_suite, self.sensor_noise_std, self.sensor_bias, rngs, Ts,
+            Params(*(float(a[0]) for a in params[:4]), params.g), self.inputs)
+        # the force the plant felt last (R, m) and the loads over the last step: the accelerometer's
+        self._felt = hover_start(self.inputs, params.hover_force_n)
+        self._loads = NO_LOADS
         if ground is not None and self._contacts().any():
             msg = f'the initial state has the vehicle on or below the ground (height {ground.height_m:g} m)'
             raise ValueError(msg)
@@ -110,7 +120,7 @@ class BatchPlant:
     def from_parameters(cls, values: list[dict[str, Any]], x0) -> BatchPlant:
         """R runs from each one's validated shared + sim values (the same inputs, Ts, substeps and ground)."""
         first = values[0]
-        for key in ('inputs', 'Ts', 'integration_substeps', 'g', 'ground_height_m', 'crash_speed_m_s'):
+        for key in ('inputs', 'Ts', 'integration_substeps', 'g', 'ground_height_m', 'crash_speed_m_s', 'sensor_suite'):
             if any(v[key] != first[key] for v in values):
                 msg = f'every run of a batch needs the same {key}'
                 raise ValueError(msg)
@@ -122,7 +132,7 @@ class BatchPlant:
             disturbances=[Disturbance.from_parameters(v) for v in values],
             mass_step_time_s=[v['payload_mass_step_time_s'] for v in values],
             mass_step_kg=[v['payload_mass_step_kg'] for v in values], ground=ground_from_parameters(first),
-            actuators=actuators_from_parameters(values))
+            actuators=actuators_from_parameters(values), sensor_suite=first['sensor_suite'])
 
     @property
     def x(self) -> np.ndarray:
@@ -150,6 +160,14 @@ class BatchPlant:
         if (self._disturbances.draws != self._noise.draws).any():
             self._noise = _Noise(self._noise.rngs, self._disturbances.draws, self.k)
 
+    def set_sensor_errors(self, noise_std, bias) -> None:
+        """New noise std and bias of y, z, theta, phi ((4,) for every run, or (R, 4)), from the next sample on."""
+        runs = self._x.shape[1]
+        self.sensor_noise_std = np.broadcast_to(np.asarray(noise_std, dtype=float), (runs, N_MEASUREMENTS)).copy()
+        self.sensor_bias = np.broadcast_to(np.asarray(bias, dtype=float), (runs, N_MEASUREMENTS)).copy()
+        if self.sampler is not None:
+            self.sampler.set_noise(self.sensor_noise_std, self.sensor_bias)
+
     def keep(self, index: np.ndarray) -> None:
         """Go on with these runs only (indices into the current runs)."""
         for name in ('sensor_noise_std', 'sensor_bias', 'mass_step_time_s', 'mass_step_kg'):
@@ -157,6 +175,11 @@ class BatchPlant:
         self._params = BatchParams(self._params.M[index], self._params.m[index], self._params.l[index],
                                   self._params.J[index], self._params.g)
         self._x = self._x[:, index]
+        self._felt = self._felt[index]
+        if self.sampler is not None:
+            self.sampler.keep(index)
+        if not isinstance(self._loads.uav_y_n, float):
+            self._loads = Loads(*(np.asarray(v)[index] if np.ndim(v) else v for v in self._loads))
         self._disturbances = self._disturbances.keep(index)
         self._noise.keep(index)
         if self.actuators is not None:
@@ -181,6 +204,17 @@ class BatchPlant:
         clean = self._x[_MEASURED].T
         return clean + self.sensor_bias + self.sensor_noise_std * self._noise.row(self.k)[:, :N_MEASUREMENTS]
 
+    def arrivals(self) -> list[Arrival]:
+        """The samples of a suite other than the paper's that reach the estimator at the current step
+        (SuiteSampler.arrived: late ones first, the step's own last); the sensors of this step take theirs
+        now. Asked again in the same step (a lockstep re-send), the same samples."""
+        if self.sampler is None:
+            msg = "the paper's suite is measure(): y, z, theta, phi every step"
+            raise ValueError(msg)
+        felt = self._felt if self.actuators is None else self.actuators.output
+        self.sampler.take(self.k, self._x, np.asarray(felt).T, self._params, self._loads)
+        return self.sampler.arrived(self.k)
+
     def advance_runs(self, u, switch: tuple | None = None) -> np.ndarray:
         """Hold u (R, m) for one sampling period; returns the runs whose state became non-finite (R,) bool.
         switch: (switch_s (R,), u_after (R, m)): run r flies u until switch_s[r] s into the step, then
@@ -188,7 +222,11 @@ class BatchPlant:
         they are. The one step sequence: Plant specialises its parts."""
         t = self.t
         self._pick_up(t)
-        x = self._integrate(u, self._disturbances_loads(t), switch)
+        loads = self._disturbances_loads(t)
+        x = self._integrate(u, loads, switch)
+        if self.sampler is not None:
+            self._loads = loads
+            self._felt = np.asarray(u if switch is None else switch[1], dtype=float).reshape(self._felt.shape)
         self.k += 1
         return self._land(x)
 
@@ -269,6 +307,7 @@ class Plant(BatchPlant):
         mass_step: tuple[float, float] | None = None,
         ground: Ground | None = None,
         actuators: Motors | None = None,
+        sensor_suite: str = 'paper',
     ) -> None:
         """mass_step: (time s, new payload mass kg), or None. ValueError if x0 is on or below the ground."""
         self._single = params
@@ -280,7 +319,7 @@ class Plant(BatchPlant):
             sensor_bias=[as_vector('sensor_bias', sensor_bias, N_MEASUREMENTS)],
             disturbances=[disturbance if disturbance is not None else Disturbance()],
             mass_step_time_s=[mass_step[0] if mass_step else 0.0], mass_step_kg=[mass_step[1] if mass_step else 0.0],
-            ground=ground, actuators=actuators)
+            ground=ground, actuators=actuators, sensor_suite=sensor_suite)
 
     @property
     def params(self) -> Params:
@@ -389,6 +428,7 @@ def plant_from_parameters(values: dict[str, Any], physical: Params, x0=None) -> 
                    if values['payload_mass_step_kg'] > 0.0 else None),
         ground=ground_from_parameters(values),
         actuators=actuators_from_parameters([dict(values, **{key: getattr(physical, key) for key in 'MmlJg'})]),
+        sensor_suite=values['sensor_suite'],
     )
 
 

@@ -79,6 +79,8 @@ class SimNode(SuiteNode):
                                                             ('torque lag', 'torque_time_constant_s'),
                                                             ('command delay', 'command_delay_s'),
                                                             ('jitter', 'command_delay_jitter_s')) if v[key]]
+        if v['sensor_suite'] != 'paper':
+            extras.append(f"sensors {v['sensor_suite']}")
         self.get_logger().info(f"{self.inputs} plant, {v['time_mode']} at Ts = {v['Ts']} s"
                                + (f" ({', '.join(extras)})" if extras else ''))
 
@@ -86,8 +88,7 @@ class SimNode(SuiteNode):
         settings = FailsafeSettings.from_parameters(new)  # ValueError rejects the change
         self.modes.configure(settings)
         self.markers.set_rate(new['marker_rate_hz'])
-        self.plant.sensor_noise_std = np.asarray(new['sensor_noise_std'], dtype=float)
-        self.plant.sensor_bias = np.asarray(new['sensor_bias'], dtype=float)
+        self.plant.set_sensor_errors(new['sensor_noise_std'], new['sensor_bias'])
         self.plant.disturbance = Disturbance.from_parameters(new)
         self.loop.command_timeout_s = new['command_timeout_s']
         if self.lockstep:
@@ -101,7 +102,14 @@ class SimNode(SuiteNode):
             self.clock_pub.publish(msg)
         # the measurement first: it starts the loop (estimator, controller); the middleware sends each
         # message to its readers before publish returns. Serialized by the project's CDR.
-        self.meas_pub.publish(cdr.joint_state(t_ns, self.plant.measure().tolist()))
+        if self.plant.sampler is None:
+            self.meas_pub.publish(cdr.joint_state(t_ns, self.plant.measure().tolist()))
+        else:
+            # a suite's samples as they arrive, stamped when taken, named by their channels: late ones
+            # first, the step's own last (its channels may be none: the step's tick)
+            for arrival in self.plant.arrivals():
+                self.meas_pub.publish(cdr.joint_state(self.loop.t0_ns + arrival.taken * self.loop.Ts_ns,
+                                                      arrival.values[0].tolist(), names=arrival.channels))
         position, velocity = joint_vectors(self.plant.x)
         self.state_pub.publish(cdr.joint_state(t_ns, position, velocity))
         self.stats.tick()
