@@ -281,3 +281,21 @@ def test_a_stalled_plant_process_is_simulated_through_on_the_vehicles_failsafe(r
     assert ros_node.spin_until(lambda: distance(*states[-1]) < 0.05, 5.0), distance(*states[-1])
     assert max(distance(y, z) for y, z in states) < HELD_COMMAND_EXCURSION_M
     assert sim.poll() is None and suite.processes['controller_node'].poll() is None
+
+
+#: a real vehicle's loop: a 20 ms command link and 30 ms motors; the controller predicts over the link
+#: (delay_compensation_s) with an input weight r ten times the default (README: real vehicles)
+REAL_VEHICLE = {'sim_node': {'command_delay_s': 0.02, 'lift_time_constant_s': 0.03, 'torque_time_constant_s': 0.03},
+                'controller_node': {'delay_compensation_s': 0.02, 'r': 1.0, 'initial_setpoint': [0.5, 1.5]}}
+
+
+def test_lockstep_a_late_link_and_slow_motors_fly_with_delay_compensation(ros_node, start_suite):
+    suite = start_suite(lockstep=True, name='real_vehicle', extra=REAL_VEHICLE)
+    assert sim_time_reaches(ros_node, 10.0, 240.0), 'lockstep simulation stalled'
+    topics = check_lockstep_bag(suite)
+    state, cmd = topics['state'], topics['command']
+    final = state.position[state.stamp_s > 8.0]
+    assert np.abs(final[:, 0] - 0.5).max() < 0.02 and np.abs(final[:, 1] - 1.5).max() < 0.02
+    # no limit cycle on the torque (2 N m): without compensation the default law's torque std is 1.8 N m
+    torque = cmd.wrench[cmd.stamp_s > 8.0, 2]
+    assert torque.std() < 0.3 and np.abs(torque).max() < 1.5

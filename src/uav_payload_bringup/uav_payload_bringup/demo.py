@@ -19,7 +19,8 @@ from uav_payload_core.contract import COMMAND, CONTROLLER_NODE, SETPOINT, STATE,
 from uav_payload_core.layout import Y, Z
 from uav_payload_core.scenarios import load_scenarios
 
-from .launcher import LaunchError, SideNode, Suite, SuiteConfig
+from .launcher import LaunchError, SideNode, Suite, SuiteConfig, add_settings_argument
+from .overrides import parse_settings
 
 READY_TIMEOUT_S = 60.0
 
@@ -96,6 +97,7 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--attach', action='store_true',
                         help='drive a suite that is running already (split across hosts, say): publish the '
                              'setpoints only; the bag and its analysis are on the recorder\'s host')
+    add_settings_argument(parser)
     return parser
 
 
@@ -157,7 +159,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f'error: no parameters file {args.params_file}', file=sys.stderr)
         return 2
     interrupt = _Interrupt()
-    overrides = {CONTROLLER_NODE: {'reference_mode': 'step'}} if args.step else {}
+    try:
+        overrides = parse_settings(args.set)
+    except ValueError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    if args.step:
+        overrides.setdefault(CONTROLLER_NODE, {})['reference_mode'] = 'step'
     suite = Suite(SuiteConfig(args.params_file.resolve(), args.namespace, args.lockstep, True, args.bag_directory,
                               overrides=overrides), log_dir=args.out / 'logs')
     mode = ("step setpoints (the paper's law)" if flown == 'step' else

@@ -27,7 +27,7 @@ from uav_payload_core.config import DEFAULT_PARAMS_FILE, merge_node_overrides
 from uav_payload_core.contract import CONTROLLER_NODE, ESTIMATOR_NODE, RECORDER_NODE, SETPOINT, SIM_NODE, STATE
 
 from .middleware import PROFILES_VARIABLE, RANGE_VARIABLE, suite_environment
-from .overrides import SUITE_NODES, node_overrides, selected_nodes
+from .overrides import SUITE_NODES, node_overrides, parse_settings, selected_nodes
 
 NODES = SUITE_NODES
 #: The executable of the composed suite (sim, estimator and controller in one process).
@@ -285,6 +285,13 @@ class Progress(SideNode):
                 f"theta {pos.get('theta', 0):+.3f} rad  {self.count} states{sp}")
 
 
+def add_settings_argument(parser: argparse.ArgumentParser) -> None:
+    """--set NODE.PARAM=VALUE (repeatable): parameters on top of the params file (overrides.parse_settings)."""
+    parser.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
+                        help='a parameter on top of the params file, e.g. --set sim_node.command_delay_s=0.02 '
+                             '(repeatable; the value in YAML)')
+
+
 def main(argv: list[str] | None = None) -> int:
     """Command line entry point."""
     parser = argparse.ArgumentParser(prog='launch_suite', description=__doc__.split('\n\n')[0])
@@ -301,6 +308,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--nodes', default='',
                         help='comma-separated: start only these, e.g. estimator_node,controller_node on the vehicle '
                              'and sim_node,recorder_node on the ground (README: several hosts)')
+    add_settings_argument(parser)
     args = parser.parse_args(argv)
     if not args.params_file.is_file():
         print(f'error: no parameters file {args.params_file}', file=sys.stderr)
@@ -309,7 +317,8 @@ def main(argv: list[str] | None = None) -> int:
         nodes = selected_nodes(args.nodes)
         config = SuiteConfig(args.params_file.resolve(), args.namespace, args.lockstep,
                              not args.no_record and (nodes is None or RECORDER_NODE in nodes),
-                             args.bag_directory, args.bag_name, composed=args.composed, nodes=nodes)
+                             args.bag_directory, args.bag_name, composed=args.composed, nodes=nodes,
+                             overrides=parse_settings(args.set))
         suite = Suite(config, args.log_dir)
     except (LaunchError, ValueError) as exc:
         print(f'error: {exc}', file=sys.stderr)

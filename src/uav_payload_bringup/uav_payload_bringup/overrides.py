@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import yaml
+
 from uav_payload_core.contract import CONTROLLER_NODE, ESTIMATOR_NODE, RECORDER_NODE, SIM_NODE
 
 #: (package, executable) of each node, in start order (the recorder first, so the bag misses nothing;
@@ -29,6 +31,29 @@ def selected_nodes(text: str) -> tuple[str, ...] | None:
         msg = f'unknown node(s) {unknown}; the suite has {known}'
         raise ValueError(msg)
     return names
+
+
+def parse_settings(texts: list[str]) -> dict[str, dict]:
+    """The command line's `--set NODE.PARAM=VALUE` (VALUE in YAML: 0.02, true, [1.0, 2.0]) as node name ->
+    parameters; ValueError naming a setting that is not of that form or not of a node of the suite. The
+    nodes validate the values as they would the params file's."""
+    known = [name for _, name in SUITE_NODES]
+    out: dict[str, dict] = {}
+    for text in texts:
+        target, sep, value = text.partition('=')
+        node, dot, param = target.strip().partition('.')
+        if not sep or not dot or not param:
+            msg = f'--set {text!r}: expected NODE.PARAM=VALUE, e.g. sim_node.command_delay_s=0.02'
+            raise ValueError(msg)
+        if node not in known:
+            msg = f'--set {text!r}: unknown node {node!r}; the suite has {known}'
+            raise ValueError(msg)
+        try:
+            out.setdefault(node, {})[param] = yaml.safe_load(value)
+        except yaml.YAMLError:
+            msg = f'--set {text!r}: the value is not YAML'
+            raise ValueError(msg) from None
+    return out
 
 
 #: s: after its subscribers and the controller are there, the sim waits this long for the rest of discovery.

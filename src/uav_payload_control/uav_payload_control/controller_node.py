@@ -11,6 +11,8 @@ import math
 import sys
 from concurrent.futures import Future, ThreadPoolExecutor
 
+import numpy as np
+
 from geometry_msgs.msg import PointStamped, WrenchStamped
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
@@ -223,12 +225,12 @@ class ControllerNode(SuiteNode):
         # with delay compensation the law acts where the vehicle will be when this command arrives
         acts_ns = t_ns + self.compensation_lead_ns
         if self.compensation is not None:
-            xhat = self.compensation.predict(xhat[None, :])[0]
+            xhat = self.compensation.predict(np.asarray(xhat, dtype=float)[None, :])[0]
         x_d, u_d = self.reference.sample(acts_ns)
         u, status = self.controller.compute(xhat, x_d, u_d,
                                             preview=lambda offsets: self.reference.preview(acts_ns, offsets))
         if self.compensation is not None:
-            self.compensation.sent(u[None, :])
+            self.compensation.sent(np.asarray(u, dtype=float)[None, :])
         ref_position, ref_velocity = joint_vectors(x_d)
         self.reference_pub.publish(cdr.joint_state(t_ns, ref_position, ref_velocity))
         self.last_status = status
