@@ -312,3 +312,26 @@ def test_a_results_folder_of_another_campaign_is_refused(tmp_path, capsys):
     assert main([str(campaign_file(tmp_path, samples=2)), '--out', str(out), '--workers', '1']) == 0
     assert main([str(campaign_file(tmp_path, 'b.yaml', samples=3)), '--out', str(out), '--workers', '1']) == 2
     assert 'another campaign' in capsys.readouterr().err
+
+
+def test_the_sensor_suite_is_a_variant_and_the_swing_estimate_a_metric(tmp_path):
+    path = tmp_path / 'sensors.yaml'
+    path.write_text(CAMPAIGN.replace('''  hinf: {{controller_type: hinf}}
+  hinf+integral: {{controller_type: hinf, integral_action: true}}
+  lqr: {{controller_type: lqr}}''', '''  paper: {{controller_type: hinf, integral_action: true}}
+  gnss: {{controller_type: hinf, integral_action: true, sensor_suite: payload_gnss}}
+  imu: {{controller_type: hinf, integral_action: true, sensor_suite: vehicle_imu}}''').format(
+        duration=3.0, samples=4, seed=5, sampler='sobol', batch=4))
+    out = tmp_path / 'out'
+    assert main([str(path), '--out', str(out), '--workers', '1']) == 0
+    cols = pq.read_table(out / 'runs.parquet').to_pydict()
+    rms = {v: [e for w, e in zip(cols['variant'], cols['theta_estimate_rms_rad']) if w == v]
+           for v in ('paper', 'gnss', 'imu')}
+    assert all(len(r) == 4 and all(0.0 < e < 0.5 for e in r) for r in rms.values())
+    # theta sensed, from the payload's position, from the accelerometer alone: the last one reads the
+    # wind on the vehicle and a wrong payload mass as the cable's pull (README: sensor suites)
+    assert max(rms['paper']) < 0.005 < min(rms['gnss']) and np.median(rms['gnss']) < np.median(rms['imu'])
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(path.read_text().replace('sensor_suite: payload_gnss', 'sensor_suite: sonar'))
+    with pytest.raises(CampaignError, match='sensor_suite must be one of'):
+        load_campaign(bad)

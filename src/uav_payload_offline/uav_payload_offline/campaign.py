@@ -131,7 +131,9 @@ def run_metrics(result: RunResult, suite: SuiteParameters, bounds: SuccessBounds
     never settles); steady_error_m: the worst segment's mean distance over its last second;
     peak_swing_rad: max |theta|; final_swing_rad: max |theta| over the last second; final_lift_std_n,
     final_torque_std_nm: each input's std over the last second (the command noise at rest);
-    final_saturated_fraction: the share of the last second's steps with an input at a limit. success:
+    final_saturated_fraction: the share of the last second's steps with an input at a limit;
+    theta_estimate_rms_rad: the RMS error of the swing's estimate over the run (what the sensor suite
+    lets the filter see). success:
     flown to the end, every segment settled, and within the campaign's bounds (SuccessBounds).
     """
     t, x = result.t, result.state
@@ -169,6 +171,8 @@ def run_metrics(result: RunResult, suite: SuiteParameters, bounds: SuccessBounds
         'final_lift_std_n': float(lift[last].std()) if last.any() else math.nan,
         'final_torque_std_nm': float(torque[last].std()) if last.any() else math.nan,
         'final_saturated_fraction': saturated,
+        'theta_estimate_rms_rad': float(np.sqrt(np.mean((result.estimate[:, THETA] - x[:, THETA]) ** 2)))
+        if len(t) else math.nan,
         'time_saturated_s': result.saturated_steps * result.Ts, 'failed_solves': int(result.riccati_failures),
         'filter_violations': int(result.filter_violations),
         'compute_ms_per_step': float(np.mean(result.solve_time_s)) * 1e3 if len(t) else math.nan,

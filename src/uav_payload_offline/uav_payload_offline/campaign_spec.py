@@ -7,7 +7,7 @@
     seed: 7
     sampler: sobol                  # random, sobol or lhs (scipy.stats.qmc)
     batch_size: 50                  # runs one task flies side by side
-    variants:                       # name -> controller parameters, and optionally inputs, samples
+    variants:                       # name -> controller parameters, and optionally inputs, samples, sensor_suite
       hinf: {controller_type: hinf}
       hinf+integral: {controller_type: hinf, integral_action: true}
       nmpc: {controller_type: nmpc, samples: 20}   # the first 20 samples only
@@ -42,6 +42,7 @@ from uav_payload_core.layout import INPUT_CONVENTIONS, PHI, THETA
 from uav_payload_core.parameters import CONTROLLER_PARAMETERS, SHARED_PARAMETERS, SIM_PARAMETERS, ParameterError, \
     spec_table
 from uav_payload_core.scenarios import Scenario, load_scenarios, parse_scenario
+from uav_payload_core.sensor_suites import SUITES
 
 from .closed_loop import FailureLimits
 
@@ -200,6 +201,7 @@ class Variant:
     controller: dict[str, Any]
     inputs: str | None
     samples: int
+    sensor_suite: str | None = None  # what the vehicle senses (None: the params file's)
 
 
 @dataclass(frozen=True)
@@ -268,6 +270,8 @@ class Campaign:
         controller = dict(self.base.controller, **variant.controller)
         for v in (sim, estimator, controller):
             v['inputs'] = inputs
+            if variant.sensor_suite is not None:
+                v['sensor_suite'] = variant.sensor_suite
         return SuiteParameters(sim, estimator, controller), replace(scenario, initial_state=tuple(x0))
 
 
@@ -457,6 +461,10 @@ def _variants(path, doc, samples) -> tuple[Variant, ...]:
             msg = f'{_where(path, where)}.inputs must be one of {", ".join(INPUT_CONVENTIONS)}, got {inputs!r}'
             raise CampaignError(msg)
         count = _number(path, f'{where}.samples', settings.pop('samples', samples), integer=True, low=1)
+        sensors = settings.pop('sensor_suite', None)
+        if sensors is not None and sensors not in SUITES:
+            msg = f'{_where(path, where)}.sensor_suite must be one of {", ".join(SUITES)}, got {sensors!r}'
+            raise CampaignError(msg)
         controller = {}
         for key, value in settings.items():
             if key not in specs:
@@ -467,5 +475,5 @@ def _variants(path, doc, samples) -> tuple[Variant, ...]:
             except ParameterError as exc:
                 msg = f'{_where(path, where)}: {exc}'
                 raise CampaignError(msg) from None
-        out.append(Variant(str(name), controller, inputs, min(count, samples)))
+        out.append(Variant(str(name), controller, inputs, min(count, samples), sensors))
     return tuple(out)
