@@ -98,12 +98,12 @@ def test_a_batch_with_mixed_motors_flies_each_run_as_its_single_plant(params):
 def test_a_delayed_command_shows_up_exactly_k_steps_later_and_a_fraction_of_a_step_within_it():
     hover = hover_start(PHYSICAL, np.array([12.753]))
     for delay_s, steps in ((0.05, 5), (0.0, 0)):
-        links = RunLinks([CommandLink(int(round(delay_s * 1e9)))], hover)
+        links = RunLinks([int(round(delay_s * 1e9))], [0], [None], hover, 10_000_000)
         flown = [links.deliver(k * 10_000_000, np.array([[100.0 + k, 0.0]]), 10_000_000) for k in range(20)]
         assert all(switch is None for _, switch in flown)
         assert [u[0, 0] for u, _ in flown] == [12.753] * steps + [100.0 + k for k in range(20 - steps)]
     # 15 ms: step k starts with command k - 2 and switches to command k - 1 5 ms in
-    links = RunLinks([CommandLink(15_000_000)], hover)
+    links = RunLinks([15_000_000], [0], [None], hover, 10_000_000)
     flown = [links.deliver(k * 10_000_000, np.array([[100.0 + k, 0.0]]), 10_000_000) for k in range(10)]
     assert [u[0, 0] for u, _ in flown] == [12.753] * 2 + [100.0 + k for k in range(8)]
     assert flown[0][1] is None
@@ -166,3 +166,31 @@ def test_a_batch_of_links_delivers_each_run_its_own_delay(params):
     np.testing.assert_array_equal(flown[:, 0], 100.0 + np.arange(10))
     np.testing.assert_array_equal(flown[:, 1], [hover] * 2 + list(100.0 + np.arange(8)))
     np.testing.assert_array_equal(flown[:, 2], [hover] * 5 + list(100.0 + np.arange(5)))
+
+
+def test_the_links_of_a_batch_are_each_runs_command_link_to_the_bit():
+    # R runs at once against CommandLink one by one: delays on and off the grid, jitter, ties in arrival
+    delays, jitters = [0, 20_000_000, 15_000_000, 20_000_000], [0, 0, 7_000_000, 30_000_000]
+    start = np.tile([0.0, 12.753, 0.0], (4, 1))
+    batch = RunLinks(delays, jitters, [np.random.default_rng(r) if j else None for r, j in enumerate(jitters)],
+                     start, 10_000_000)
+    singles = [CommandLink(d, j, np.random.default_rng(r) if j else None)
+               for r, (d, j) in enumerate(zip(delays, jitters))]
+    current = start.copy()
+    rng = np.random.default_rng(9)
+    for k in range(400):
+        t = k * 10_000_000
+        u = rng.standard_normal((4, 3))
+        flown, switch = batch.deliver(t, u, 10_000_000)
+        for r, link in enumerate(singles):
+            link.send(t, u[r])
+            arrived = link.arrived(t)
+            if arrived:
+                current[r] = arrived[-1][1]
+            within = link.next_within(t, 10_000_000)
+            if within is None:
+                assert switch is None or switch[0][r] == pytest.approx(0.01, abs=1e-15)
+            else:
+                assert switch[0][r] == 1e-9 * (within[0] - t)
+                np.testing.assert_array_equal(switch[1][r], within[1])
+        np.testing.assert_array_equal(flown, current)
