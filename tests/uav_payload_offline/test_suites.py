@@ -3,10 +3,11 @@ suite senses, and a bag whose measurements are the samples as they arrived, stam
 
 import numpy as np
 import pytest
+import yaml
 
 from uav_payload_analysis.analysis import analyse_bag
 from uav_payload_core.bagread import read_suite_topics
-from uav_payload_core.config import SuiteParameters, load_suite_parameters
+from uav_payload_core.config import SuiteParameters, load_suite_parameters, load_yaml, merge_node_overrides
 from uav_payload_core.layout import THETA, Y, Z
 from uav_payload_core.scenarios import load_scenarios
 from uav_payload_offline.closed_loop import FailureLimits, fly_runs, run_closed_loop, write_run_bag
@@ -52,6 +53,12 @@ def test_a_suites_bag_has_each_sample_at_its_arrival_stamped_when_taken(tmp_path
     assert len(vehicle) == len(result.t) and all(s.log_s == s.stamp_s for s in vehicle)
     report = analyse_bag(bag)
     assert report['segments'] and report['estimation']['rms_error']['theta'] < 0.03
+    # the encoder's step messages are y, z, theta, phi: the paper's channels, but not its suite
+    encoder = tmp_path / 'encoder'
+    params = yaml.safe_dump(merge_node_overrides(load_yaml(PARAMS_FILE), {name: {'sensor_suite': 'encoder'} for name in
+                                                                         ('sim_node', 'estimator_node')}))
+    write_run_bag(run_closed_loop(with_suite('encoder'), scenario, FailureLimits()), encoder, params)
+    assert any("paper's sensors only" in m for m in analyse_bag(encoder)['not_computed'])
 
 
 def test_a_batch_of_a_suite_flies_run_by_run_as_each_alone():

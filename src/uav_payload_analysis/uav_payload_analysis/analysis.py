@@ -227,6 +227,11 @@ def _estimation(topics: dict, suite, missing: list) -> dict | None:
     if suite is None or meas is None:
         missing.append('filter consistency, NEES and NIS (need measurement and the parameters file)')
         return estimation
+    if suite.estimator['sensor_suite'] != 'paper':
+        # the replay and the noise check are the paper's four channels every step
+        missing.append(f"filter consistency, NEES and NIS (the paper's sensors only; this bag's suite is "
+                       f"{suite.estimator['sensor_suite']})")
+        return estimation
     estimation['consistency'] = _consistency(meas, est, state, suite.estimator)
     replay = filter_consistency(state, meas, est, cmd, suite.estimator) if cmd is not None else None
     if replay is not None:

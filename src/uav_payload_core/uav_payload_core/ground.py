@@ -51,25 +51,25 @@ class Ground:
             raise ValueError(msg)
         object.__setattr__(self, 'crash_speed_m_s', positive_scalar('Ground.crash_speed_m_s', self.crash_speed_m_s))
 
-    def lowest(self, z, zdot, theta, thetadot, l, ops: Ops):
+    def lowest(self, z, zdot, theta, thetadot, l, ops: Ops, ldot=0.0):
         """(touched, downward speed m/s, the payload is the lowest point) of the UAV at height z (m) with
-        vertical speed zdot and the link at theta, thetadot, length l: floats (ops SCALAR) or (R,) arrays
-        (ops ARRAY)."""
+        vertical speed zdot and the link at theta, thetadot, length l (changing at ldot: a slack cable):
+        floats (ops SCALAR) or (R,) arrays (ops ARRAY)."""
         payload_z = z - l * ops.cos(theta)
         payload_lower = payload_z <= z
         height = ops.where(payload_lower, payload_z, z)
-        rate = ops.where(payload_lower, zdot + l * ops.sin(theta) * thetadot, zdot)
+        rate = ops.where(payload_lower, zdot + l * ops.sin(theta) * thetadot - ldot * ops.cos(theta), zdot)
         return height <= self.height_m, ops.maximum(0.0, -rate), payload_lower
 
     def _touchdown(self, t_s: float, payload_lower, speed) -> Touchdown:
         return Touchdown(t_s, PAYLOAD if payload_lower else UAV, float(speed), bool(speed > self.crash_speed_m_s))
 
-    def touchdowns(self, x, l, t_s: float) -> list[Touchdown | None]:
-        """The touch-down of each of R states x (8, R) with link lengths l (R,) (m) at time t_s, or None
-        where the lowest point is above the ground."""
+    def touchdowns(self, x, l, t_s: float, ldot=0.0) -> list[Touchdown | None]:
+        """The touch-down of each of R states x (8, R) with link lengths l (R,) (m; a slack cable's
+        distance, changing at ldot m/s) at time t_s, or None where the lowest point is above the ground."""
         x = np.asarray(x, dtype=float)
         touched, speed, payload_lower = self.lowest(x[Z], x[ZDOT], x[THETA], x[THETADOT], np.asarray(l, dtype=float),
-                                                    ARRAY)
+                                                    ARRAY, ldot)
         return [self._touchdown(t_s, payload_lower[r], speed[r]) if touched[r] else None for r in range(x.shape[1])]
 
     def contact(self, x, params: Params, t_s: float) -> Touchdown | None:

@@ -293,12 +293,17 @@ def rk4_batch(x: np.ndarray, u: np.ndarray, p, dt: float, inputs: str, substeps:
     """rk4_unchecked for many runs at once (x (8, R)), by state_derivative_batch."""
     h = dt / substeps
     for _ in range(substeps):
-        k1 = state_derivative_batch(x, u, p, inputs, loads)
-        k2 = state_derivative_batch(x + 0.5 * h * k1, u, p, inputs, loads)
-        k3 = state_derivative_batch(x + 0.5 * h * k2, u, p, inputs, loads)
-        k4 = state_derivative_batch(x + h * k3, u, p, inputs, loads)
-        x = x + h / 6.0 * (k1 + 2.0 * (k2 + k3) + k4)
+        x = rk4_step(lambda x_: state_derivative_batch(x_, u, p, inputs, loads), x, h)
     return x
+
+
+def rk4_step(f, x: np.ndarray, h):
+    """One classical Runge-Kutta step of dx/dt = f(x) over h (a float, or (R,) for runs side by side)."""
+    k1 = f(x)
+    k2 = f(x + 0.5 * h * k1)
+    k3 = f(x + 0.5 * h * k2)
+    k4 = f(x + h * k3)
+    return x + h / 6.0 * (k1 + 2.0 * (k2 + k3) + k4)
 
 
 def energy(x, params: Params) -> float:

@@ -208,6 +208,13 @@ SIM_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('start_delay_s', 0.0, 's',
               'then waits this long more, for the rest of discovery (the launcher sets 1 s in lockstep)',
               low=0.0, high=60.0, read_only=True),
+    ParamSpec('link', 'rigid', '',
+              "the payload's link: rigid (the paper's) or cable, which goes slack where the rigid link would "
+              'push and re-tightens with an impulse (docs/model.md, The cable)', kind='str', choices=('rigid', 'cable'),
+              read_only=True),
+    ParamSpec('cable_restitution', 0.0, '',
+              'the speed a re-tightening cable sends the payload back at, as a share of the speed it reached '
+              'its length at (0: inelastic)', low=0.0, high=1.0),
     ParamSpec('ground_height_m', 0.0, 'm',
               "height of the ground: the vehicle's lowest point (the payload) touches down there and the "
               'plant stops (very low: no ground)', low=-1e6, high=1e4, read_only=True),

@@ -84,6 +84,11 @@ class RunResult:
     # channels, values (k,)), in the order the estimator got them; measurement is then what of y, z,
     # theta, phi was taken at each step and there on time (NaN where not)
     samples: list[tuple[int, int, tuple[str, ...], np.ndarray]] | None = None
+    # the link's tension at the start of each step (N; the rigid link's may be negative, where it would
+    # push: core.cable.tension_n), and with a cable (link: cable) whether it was slack then (0 tension)
+    tension_n: np.ndarray | None = None
+    slack: np.ndarray | None = None
+    retightenings: int = 0
 
     def segment_metrics(self) -> list[tuple[metrics.Segment, np.ndarray, dict]]:
         """metrics.segment_metrics of the run's true state against its scenario's setpoints."""
@@ -121,7 +126,7 @@ class _Runs:
 
     def __init__(self, n_steps: int, runs: int, m: int) -> None:
         widths = {'state': N_STATES, 'measurement': N_MEASUREMENTS, 'estimate': N_STATES, 'command': m,
-                  'wrench': 3, 'reference': N_STATES}
+                  'wrench': 3, 'reference': N_STATES, 'tension_n': 1, 'slack': 1}
         # one wide row per step and run (one store a step), split into the named arrays at the end
         self.names = tuple(widths)
         self.edges = np.cumsum([0, *widths.values()])
@@ -137,19 +142,22 @@ class _Runs:
         self.reasons = [''] * runs
         self.touchdowns: list[Touchdown | None] = [None] * runs
         self.failures, self.violations = np.zeros(runs, dtype=int), np.zeros(runs, dtype=int)
+        self.retightenings = np.zeros(runs, dtype=int)
 
     def record(self, k: int, active, *values) -> None:
-        """Step k of the active runs: state, measurement, estimate, command, wrench, reference ((R, .) each)."""
+        """Step k of the active runs: state, measurement, estimate, command, wrench, reference, tension,
+        slack ((R, .) each)."""
         self.rows[k, active] = np.concatenate(values, axis=1)
 
     @property
     def arrays(self) -> dict[str, np.ndarray]:
         return {name: self.rows[:, :, lo:hi] for name, lo, hi in zip(self.names, self.edges[:-1], self.edges[1:])}
 
-    def end(self, r: int, steps: int, reason: str, touchdown: Touchdown | None, failures: int, violations: int) -> None:
+    def end(self, r: int, steps: int, reason: str, touchdown: Touchdown | None, failures: int, violations: int,
+            retightenings: int = 0) -> None:
         """Run r ended after steps (reason '': it flew the whole scenario)."""
         self.flown[r], self.reasons[r], self.touchdowns[r] = steps, reason, touchdown
-        self.failures[r], self.violations[r] = failures, violations
+        self.failures[r], self.violations[r], self.retightenings[r] = failures, violations, retightenings
 
     def seconds(self, steps: int) -> dict[str, float]:
         """A run's share of the wall time over its first steps."""
@@ -159,12 +167,18 @@ class _Runs:
     def results(self, runs: list[tuple[SuiteParameters, Scenario]], inputs: str, Ts: float) -> list[RunResult]:
         t = np.arange(len(self.setpoint)) * Ts
         arrays, saturated = self.arrays, self.saturated.sum(axis=0)
-        return [RunResult(sc, inputs, Ts, t[:n], setpoint=self.setpoint[:n], riccati_failures=int(self.failures[r]),
-                          filter_violations=int(self.violations[r]), saturated_steps=int(saturated[r]),
-                          seconds=self.seconds(n), solve_time_s=self.solve_time_s[:n, r],
-                          failure_reason=self.reasons[r], touchdown=self.touchdowns[r],
-                          **{name: a[:n, r].copy() for name, a in arrays.items()})
-                for r, ((_, sc), n) in enumerate(zip(runs, self.flown))]
+        out = []
+        for r, ((_, sc), n) in enumerate(zip(runs, self.flown)):
+            columns = {name: a[:n, r].copy() for name, a in arrays.items()}
+            tension, slack = columns.pop('tension_n')[:, 0], columns.pop('slack')[:, 0]
+            out.append(RunResult(sc, inputs, Ts, t[:n], setpoint=self.setpoint[:n],
+                                 riccati_failures=int(self.failures[r]), filter_violations=int(self.violations[r]),
+                                 saturated_steps=int(saturated[r]), seconds=self.seconds(n),
+                                 solve_time_s=self.solve_time_s[:n, r], failure_reason=self.reasons[r],
+                                 touchdown=self.touchdowns[r], tension_n=tension,
+                                 slack=None if np.isnan(slack).all() else slack > 0.5,
+                                 retightenings=int(self.retightenings[r]), **columns))
+        return out
 
 
 def _check_batch(runs: list[tuple[SuiteParameters, Scenario]]) -> None:
@@ -219,6 +233,8 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
     lead_ns = int(round(first.controller['delay_compensation_s'] * 1e9))
     record = _Runs(n_steps, len(runs), n_inputs(inputs))
     samples = None if plant.sampler is None else []
+    plant.records_tension = True
+    no_slack = np.full((len(runs), 1), np.nan)
     active = np.arange(len(runs))  # the runs still flying, as indices into runs
     rows = slice(None)  # active as an index into the records: all of them while none has ended
     trajectories = list(scenario.trajectories)
@@ -265,6 +281,7 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
         u_plant = np.array(input_columns(*flown, inputs, plant.hover_forces_n)).T
         if switch is not None:
             switch = (switch[0], np.array(input_columns(*switch[1].T, inputs, plant.hover_forces_n)).T)
+        slack = no_slack[:len(active)] if plant.cable is None else plant.cable.slack[:, None].astype(float)
         broken = plant.advance_runs(u_plant, switch)
         t4 = clock()
         if limits is None and broken.any():
@@ -274,7 +291,7 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
         record.flying[k] = len(active)
         record.solve_time_s[k, rows] = seconds
         record.saturated[k, rows] = saturated
-        record.record(k, rows, x, y, xhat, u, wrench, x_d)
+        record.record(k, rows, x, y, xhat, u, wrench, x_d, plant.tension_n[:, None], slack)
         if limits is None:
             continue
         keep = _retire(record, k, active, limits, broken, plant, estimator, law)
@@ -287,11 +304,15 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
                     part.keep(keep)
     for i, r in enumerate(active):
         record.end(r, record.flown[r], '', plant.touchdown_of(i), law.failures[i],
-                   np.atleast_1d(estimator.filter.violations)[i])
+                   np.atleast_1d(estimator.filter.violations)[i], _retightenings(plant, i))
     results = record.results(runs, inputs, Ts)
     if samples is not None:
         results[0].samples = [s for s in samples if s[0] < len(results[0].t)]
     return results
+
+
+def _retightenings(plant, i: int) -> int:
+    return 0 if plant.cable is None else int(plant.cable.retightenings[i])
 
 
 def _sense(arrivals, estimator: EstimatorLoop, k: int, Ts_ns: int, samples: list) -> tuple[np.ndarray, object]:
@@ -316,7 +337,7 @@ def _retire(record: _Runs, k: int, active: np.ndarray, limits: FailureLimits, br
         return None
     for i in ended:
         record.end(active[i], k + 1, why[i], plant.touchdown_of(i), law.failures[i],
-                   np.atleast_1d(estimator.filter.violations)[i])
+                   np.atleast_1d(estimator.filter.violations)[i], _retightenings(plant, i))
     return np.flatnonzero(why == '')
 
 

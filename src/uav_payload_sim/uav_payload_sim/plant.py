@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from uav_payload_core.cable import Cable, tension_n
 from uav_payload_core.checks import as_vector
 from uav_payload_core.ground import Ground, Touchdown
 from uav_payload_core.layout import MEASURED_INDEX, N_MEASUREMENTS, N_STATES, n_inputs
@@ -71,12 +72,13 @@ class BatchPlant:
     force (None: the input acts at once). sensor_suite: what the sensors read (sensor_suites.SUITES):
     'paper' is measure_runs(), y, z, theta, phi every step; any other is arrivals() (sampling.py), with
     sensor_noise_std and sensor_bias the std and bias of those four channels where its sensors read them.
+    cable: the payload on a cable that can go slack (core.cable; None: the rigid link, the paper's).
     """
 
     def __init__(self, params: BatchParams, *, inputs: str, x0, Ts: float, rngs: list[np.random.Generator],
                  substeps: int = 1, sensor_noise_std=None, sensor_bias=None, disturbances=None,
                  mass_step_time_s=None, mass_step_kg=None, ground: Ground | None = None,
-                 actuators: Motors | None = None, sensor_suite: str = 'paper') -> None:
+                 actuators: Motors | None = None, sensor_suite: str = 'paper', cable: Cable | None = None) -> None:
         """ValueError if a run's x0 is on or below the ground, or the sensor suite is unknown."""
         self.inputs = check_inputs(inputs)
         x0 = np.array(x0, dtype=float)
@@ -106,12 +108,19 @@ class BatchPlant:
         self._noise = _Noise(rngs, self._disturbances.draws, 0)
         self._touchdowns: list[Touchdown | None] = [None] * runs
         self.sensor_suite = sensor_suite
+        self.cable = cable
+        if cable is not None and sensor_suite != 'paper':
+            msg = "a cable plant flies the paper's sensors (the suites' payload channels read a rigid link)"
+            raise ValueError(msg)
         self.sampler = None if sensor_suite == 'paper' else SuiteSampler(
             sensor_suite, self.sensor_noise_std, self.sensor_bias, rngs, Ts,
             Params(*(float(a[0]) for a in params[:4]), params.g), self.inputs)
         # the force the plant felt last (R, m) and the loads over the last step: the accelerometer's
         self._felt = hover_start(self.inputs, params.hover_force_n)
         self._loads = NO_LOADS
+        # the link's tension (N) at the start of the last step, where asked (records_tension) or a cable
+        self.records_tension = cable is not None
+        self.tension_n = np.full(runs, np.nan)
         if ground is not None and self._contacts().any():
             msg = f'the initial state has the vehicle on or below the ground (height {ground.height_m:g} m)'
             raise ValueError(msg)
@@ -120,7 +129,8 @@ class BatchPlant:
     def from_parameters(cls, values: list[dict[str, Any]], x0) -> BatchPlant:
         """R runs from each one's validated shared + sim values (the same inputs, Ts, substeps and ground)."""
         first = values[0]
-        for key in ('inputs', 'Ts', 'integration_substeps', 'g', 'ground_height_m', 'crash_speed_m_s', 'sensor_suite'):
+        for key in ('inputs', 'Ts', 'integration_substeps', 'g', 'ground_height_m', 'crash_speed_m_s', 'sensor_suite',
+                    'link'):
             if any(v[key] != first[key] for v in values):
                 msg = f'every run of a batch needs the same {key}'
                 raise ValueError(msg)
@@ -132,7 +142,8 @@ class BatchPlant:
             disturbances=[Disturbance.from_parameters(v) for v in values],
             mass_step_time_s=[v['payload_mass_step_time_s'] for v in values],
             mass_step_kg=[v['payload_mass_step_kg'] for v in values], ground=ground_from_parameters(first),
-            actuators=actuators_from_parameters(values), sensor_suite=first['sensor_suite'])
+            actuators=actuators_from_parameters(values), sensor_suite=first['sensor_suite'],
+            cable=Cable.from_parameters(values))
 
     @property
     def x(self) -> np.ndarray:
@@ -176,6 +187,9 @@ class BatchPlant:
                                   self._params.J[index], self._params.g)
         self._x = self._x[:, index]
         self._felt = self._felt[index]
+        self.tension_n = self.tension_n[index]
+        if self.cable is not None:
+            self.cable.keep(index)
         if self.sampler is not None:
             self.sampler.keep(index)
         if not isinstance(self._loads.uav_y_n, float):
@@ -223,6 +237,10 @@ class BatchPlant:
         t = self.t
         self._pick_up(t)
         loads = self._disturbances_loads(t)
+        if self.records_tension:
+            felt = np.asarray(u if self.actuators is None else self.actuators.output, dtype=float)
+            tension = tension_n(self._x, felt.reshape(len(self.tension_n), -1).T, self._params, self.inputs, loads)
+            self.tension_n = tension if self.cable is None else np.where(self.cable.slack, 0.0, tension)
         x = self._integrate(u, loads, switch)
         if self.sampler is not None:
             self._loads = loads
@@ -244,7 +262,7 @@ class BatchPlant:
         """The states after Ts with u (then switch's) and the loads held (runs on the ground included);
         with actuators, each substep with their mean output over it."""
         u = np.asarray(u, dtype=float)
-        if self.actuators is None and switch is None:
+        if self.actuators is None and switch is None and self.cable is None:
             return rk4_batch(self._x, u.T, self._params, self.Ts, self.inputs, self.substeps, loads)
         pieces = [(u, self.Ts)] if switch is None else \
             [(u, np.asarray(switch[0], dtype=float)), (np.asarray(switch[1], dtype=float), self.Ts - switch[0])]
@@ -253,7 +271,10 @@ class BatchPlant:
             h = np.asarray(seconds, dtype=float) / self.substeps  # a float, or (R,): each run's own
             for _ in range(self.substeps):
                 applied = u_piece if self.actuators is None else self.actuators.substep(u_piece, np.reshape(h, (-1, 1)))
-                x = rk4_batch(x, applied.T, self._params, h, self.inputs, 1, loads)
+                if self.cable is None:
+                    x = rk4_batch(x, applied.T, self._params, h, self.inputs, 1, loads)
+                else:
+                    x = self.cable.substep(x, applied.T, self._params, h, self.inputs, loads)
         return x
 
     def _land(self, x) -> np.ndarray:
@@ -268,15 +289,21 @@ class BatchPlant:
     measure = measure_runs
     advance = advance_runs
 
+    def payload_distance_m(self) -> np.ndarray:
+        """Each run's distance from the UAV to the payload (R,) (m): the link's length unless a cable is slack."""
+        return self._params.l if self.cable is None else self.cable.distance(self._params)
+
     def _contacts(self) -> np.ndarray:
         return np.array([td is not None for td in self.ground.touchdowns(self._x, self._params.l, self.t)])
 
     def _settle(self) -> None:
         """Record each new touch-down, and put its run at rest on the ground."""
-        for r, touchdown in enumerate(self.ground.touchdowns(self._x, self._params.l, self.t)):
+        distance = self.payload_distance_m()
+        rdot = 0.0 if self.cable is None else np.where(self.cable.slack, self.cable.rdot, 0.0)
+        for r, touchdown in enumerate(self.ground.touchdowns(self._x, distance, self.t, rdot)):
             if touchdown is not None and self._touchdowns[r] is None:
                 self._touchdowns[r] = touchdown
-                self._x[:, r] = self.ground.rest(self._x[:, r], float(self._params.l[r]))
+                self._x[:, r] = self.ground.rest(self._x[:, r], float(distance[r]))
 
     def touchdown_of(self, r: int) -> Touchdown | None:
         """Run r's touch-down, or None while it is in the air."""
@@ -308,6 +335,7 @@ class Plant(BatchPlant):
         ground: Ground | None = None,
         actuators: Motors | None = None,
         sensor_suite: str = 'paper',
+        cable: Cable | None = None,
     ) -> None:
         """mass_step: (time s, new payload mass kg), or None. ValueError if x0 is on or below the ground."""
         self._single = params
@@ -319,7 +347,7 @@ class Plant(BatchPlant):
             sensor_bias=[as_vector('sensor_bias', sensor_bias, N_MEASUREMENTS)],
             disturbances=[disturbance if disturbance is not None else Disturbance()],
             mass_step_time_s=[mass_step[0] if mass_step else 0.0], mass_step_kg=[mass_step[1] if mass_step else 0.0],
-            ground=ground, actuators=actuators, sensor_suite=sensor_suite)
+            ground=ground, actuators=actuators, sensor_suite=sensor_suite, cable=cable)
 
     @property
     def params(self) -> Params:
@@ -384,6 +412,8 @@ class Plant(BatchPlant):
     def _integrate(self, u, loads, switch=None):
         if self._touchdowns[0] is not None:
             return None  # on the ground: time goes on, the vehicle stays
+        if self.cable is not None:  # the cable's equations are written for R runs: this is R = 1
+            return BatchPlant._integrate(self, u, loads, switch)[:, 0].tolist()
         x = self._x[:, 0].tolist()
         if self.actuators is None and switch is None:
             return rk4_unchecked(x, u[0].tolist(), self._single, self.Ts, self.inputs, self.substeps, loads)
@@ -404,10 +434,17 @@ class Plant(BatchPlant):
             return np.zeros(1, dtype=bool)
         broken = not all(math.isfinite(v) for v in x)
         if not broken and self.ground is not None:
-            touchdown = self.ground.contact(x, self._single, self.t)
+            if self.cable is None:
+                touchdown = self.ground.contact(x, self._single, self.t)
+                distance = self._single.l
+            else:
+                self._x = np.array(x, dtype=float).reshape(N_STATES, 1)
+                distance = float(self.payload_distance_m()[0])
+                rdot = float(self.cable.rdot[0]) if self.cable.slack[0] else 0.0
+                touchdown = self.ground.touchdowns(self._x, [distance], self.t, rdot)[0]
             if touchdown is not None:
                 self._touchdowns[0] = touchdown
-                x = self.ground.rest(x, self._single.l)
+                x = self.ground.rest(x, distance)
         self._x = np.array(x, dtype=float).reshape(N_STATES, 1)
         return np.array([broken])
 
@@ -429,6 +466,7 @@ def plant_from_parameters(values: dict[str, Any], physical: Params, x0=None) -> 
         ground=ground_from_parameters(values),
         actuators=actuators_from_parameters([dict(values, **{key: getattr(physical, key) for key in 'MmlJg'})]),
         sensor_suite=values['sensor_suite'],
+        cable=Cable.from_parameters([values]),
     )
 
 
