@@ -335,3 +335,24 @@ def test_the_sensor_suite_is_a_variant_and_the_swing_estimate_a_metric(tmp_path)
     bad.write_text(path.read_text().replace('sensor_suite: payload_gnss', 'sensor_suite: sonar'))
     with pytest.raises(CampaignError, match='sensor_suite must be one of'):
         load_campaign(bad)
+
+
+def test_the_link_is_a_variant_and_the_cables_slack_a_metric(tmp_path):
+    path = tmp_path / 'cable.yaml'
+    path.write_text(CAMPAIGN.replace('''  hinf: {{controller_type: hinf}}
+  hinf+integral: {{controller_type: hinf, integral_action: true}}
+  lqr: {{controller_type: lqr}}''', '''  rigid: {{controller_type: hinf}}
+  cable: {{controller_type: hinf, link: cable}}''').format(duration=3.0, samples=4, seed=5, sampler='sobol', batch=4))
+    out = tmp_path / 'out'
+    assert main([str(path), '--out', str(out), '--workers', '1']) == 0
+    cols = pq.read_table(out / 'runs.parquet').to_pydict()
+    by = {v: [i for i, w in enumerate(cols['variant']) if w == v] for v in ('rigid', 'cable')}
+    # a short move never slackens the cable: both links fly the same, tension and all
+    for i, j in zip(by['rigid'], by['cable']):
+        assert cols['min_tension_n'][i] == pytest.approx(cols['min_tension_n'][j], abs=1e-9)
+        assert cols['slack_fraction'][j] == 0.0 and cols['retightenings'][j] == 0
+        assert cols['min_tension_n'][j] > 0.5
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(path.read_text().replace('link: cable', 'link: rope'))
+    with pytest.raises(CampaignError, match='link must be one of'):
+        load_campaign(bad)

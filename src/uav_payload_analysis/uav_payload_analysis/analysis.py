@@ -17,7 +17,7 @@ import numpy as np
 
 from uav_payload_core.bag import PARAMS_FILE_NAME
 from uav_payload_core.bagread import CommandSeries, JointSeries, SetpointSeries, read_suite_topics
-from uav_payload_core.config import ConfigError, load_suite_parameters
+from uav_payload_core.config import ConfigError, load_suite_parameters, physical_params
 from uav_payload_core.contract import BODY_FRAME, SIM_NODE
 from uav_payload_core.layout import JOINT_NAMES, STATE_NAMES, STATE_UNITS
 from uav_payload_core.model import Params
@@ -90,7 +90,8 @@ def _finite_rows(series):
     elif isinstance(series, SetpointSeries):
         kept = SetpointSeries(series.stamp_s[keep], series.log_s[keep], series.yz[keep])
     else:
-        kept = JointSeries(series.stamp_s[keep], series.log_s[keep], series.position[keep], series.velocity[keep])
+        kept = JointSeries(series.stamp_s[keep], series.log_s[keep], series.position[keep], series.velocity[keep],
+                           None if series.tension_n is None else series.tension_n[keep])
     return kept, int(np.count_nonzero(~keep))
 
 
@@ -122,6 +123,9 @@ def analyse_topics(topics: dict, period_s: float = 0.01, suite=None) -> dict:
     estimation = _estimation(topics, suite, missing)
     if estimation is not None:
         out['estimation'] = estimation
+    link = _link(topics.get('state'), suite, period_s, missing)
+    if link is not None:
+        out['link'] = link
     diag = topics.get('diagnostics') or []
     out['loop'] = _loop(topics, diag, period_s)
     state = topics.get('state')
@@ -324,6 +328,27 @@ def _f(value, scale=1.0, fmt='.2f') -> str:
     return 'n/a' if value is None or (isinstance(value, float) and math.isnan(value)) else format(value * scale, fmt)
 
 
+def _link(state, suite, period_s: float, missing: list) -> dict | None:
+    """The link's tension over the run (the state's effort of theta): its lowest, the time below 0.1 m g
+    (where the rigid link the laws assume stops being true), and with a cable the time slack (0 tension)
+    and the re-tightenings (slack to taut)."""
+    if state is None or state.tension_n is None or suite is None:
+        missing.append('link tension (needs the state with its effort and the parameters file)')
+        return None
+    tension = state.tension_n[np.isfinite(state.tension_n)]
+    if not len(tension):
+        return None
+    p = physical_params(suite.sim)
+    threshold = 0.1 * p.m * p.g
+    out = {'min_tension_n': float(tension.min()), 'threshold_n': threshold,
+           'time_below_threshold_s': float(np.count_nonzero(tension < threshold) * period_s), 'link': suite.sim['link']}
+    if suite.sim['link'] == 'cable':
+        slack = tension == 0.0
+        out['time_slack_s'] = float(np.count_nonzero(slack) * period_s)
+        out['retightenings'] = int(np.count_nonzero(slack[:-1] & ~slack[1:]))
+    return out
+
+
 def format_tables(result: dict) -> str:
     """The per-setpoint table and the loop figures as text."""
     lines = []
@@ -373,6 +398,13 @@ def format_tables(result: dict) -> str:
     if len(modes.get('changes', [])) > 1:
         lines.append('plant modes: ' + ' -> '.join(f"{c['mode']} at {_f(c['t_s'])} s" for c in modes['changes']))
         lines.append('time in each mode: ' + ', '.join(f'{m} {_f(v)} s' for m, v in modes['time_in_mode_s'].items()))
+    link = result.get('link')
+    if link:
+        line = (f"link ({link['link']}): tension down to {_f(link['min_tension_n'])} N, "
+                f"{_f(link['time_below_threshold_s'])} s below 0.1 m g = {_f(link['threshold_n'])} N")
+        if 'time_slack_s' in link:
+            line += f", slack {_f(link['time_slack_s'])} s, {link['retightenings']} re-tightenings"
+        lines.append(line)
     if result.get('estimation'):
         rms = result['estimation']['rms_error']
         lines.append('estimation RMS error: ' + ', '.join(

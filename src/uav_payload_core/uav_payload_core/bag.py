@@ -82,14 +82,15 @@ class SuiteBagWriter:
             (self.path / PARAMS_FILE_NAME).write_text(params_file_text)
 
     def write_joint_state(self, topic: Topic, log_ns: int, stamp_ns: int, position, velocity=(),
-                          names=None) -> None:
+                          names=None, effort=()) -> None:
         """A JointState on one of the suite's JointState topics (contract.STATE, MEASUREMENT, ESTIMATE)
         with the suite's joint names (or names: a measurement's channels); velocity may be empty
         (measurement)."""
         if topic.msgtype != JOINT_STATE:
             msg = f'{topic.name} is not a JointState topic'
             raise BagWriteError(msg)
-        data = cdr.joint_state(stamp_ns, [float(v) for v in position], [float(v) for v in velocity], names)
+        data = cdr.joint_state(stamp_ns, [float(v) for v in position], [float(v) for v in velocity], names,
+                               [float(v) for v in effort])
         self._writer.write(self._suite[topic], int(log_ns), data)
 
     def write_command(self, log_ns: int, stamp_ns: int, frame_id: str, force_y: float, force_z: float,

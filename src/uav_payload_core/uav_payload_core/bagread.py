@@ -94,12 +94,14 @@ def iter_messages(path: str | Path) -> tuple[bool, Iterator[RawMessage]]:
 @dataclass
 class JointSeries:
     """A JointState topic: stamp and log time (s), position and velocity (N, 4) in JOINT_NAMES order
-    (velocity is (N, 0) where the topic carries none)."""
+    (velocity is (N, 0) where the topic carries none); the state's tension (N,) (N, the effort of theta:
+    the link's tension at the step's start; None where the bag has none)."""
 
     stamp_s: np.ndarray
     log_s: np.ndarray
     position: np.ndarray
     velocity: np.ndarray
+    tension_n: np.ndarray | None = None
 
     def states(self) -> np.ndarray:
         """(N, 8) in the state layout (zero rates where the topic carries no velocity)."""
@@ -230,6 +232,7 @@ def read_suite_topics(path: str | Path) -> dict[str, object]:
     setpoints: dict[str, tuple[list, list, list]] = {}  # setpoint, accepted_setpoint
     diagnostics: list[DiagnosticRecord] = []
     samples: list[Sample] = []  # measurements of channels other than the paper's four
+    tensions: list[float] = []  # the state's, where it carries effort
     parameter_changes: list[ParameterChange] = []
     malformed: dict[str, int] = {}
     keys: dict[tuple[str, str], str | None] = {}
@@ -271,12 +274,26 @@ def read_suite_topics(path: str | Path) -> dict[str, object]:
                 continue
             for column, value in zip(joints.setdefault(key, ([], [], [], [])), (row[0], raw.log_ns, row[1], row[2])):
                 column.append(value)
+            if key == 'state':
+                tensions.append(_tension(decoded[1], raw.data))
     out: dict[str, object] = {'truncated': truncated, 'diagnostics': diagnostics, 'malformed': malformed,
                               'parameter_changes': parameter_changes, 'topic_names': topic_names}
     out.update(_series(joints, commands, setpoints, malformed))
+    state = out.get('state')
+    if state is not None and len(tensions) == len(state.stamp_s) and not np.isnan(tensions).all():
+        state.tension_n = np.array(tensions)
     if samples:
         out['measurement_samples'] = samples
     return out
+
+
+def _tension(names: list, data: bytes) -> float:
+    """The effort of theta in a state message (the link's tension), NaN if it carries none."""
+    try:
+        effort = cdr.read_joint_effort(data)
+    except (ValueError, struct.error, UnicodeDecodeError, IndexError):
+        return np.nan
+    return float(effort[names.index('theta')]) if len(effort) == len(names) and 'theta' in names else np.nan
 
 
 def _is_sample(names: list, position) -> bool:

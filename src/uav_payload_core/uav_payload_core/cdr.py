@@ -59,9 +59,9 @@ _JS_NAMES, _JS_POSITION_OFFSET = _names_block(_header(0, '')[1])
 _JS_MIDDLE = _header(0, '')[0][8:] + _JS_NAMES
 
 
-def joint_state(stamp_ns: int, position, velocity=(), names=None) -> bytes:
+def joint_state(stamp_ns: int, position, velocity=(), names=None, effort=()) -> bytes:
     """sensor_msgs/msg/JointState with the suite's joint names (or names: a measurement's channels),
-    empty frame_id and effort."""
+    empty frame_id, and effort (the state's: the link's tension as theta's)."""
     sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
     if names is None:
         middle, offset = _JS_MIDDLE, _JS_POSITION_OFFSET
@@ -71,7 +71,7 @@ def joint_state(stamp_ns: int, position, velocity=(), names=None) -> bytes:
         middle = frame[8:] + block
     pos, offset = _doubles(position, offset)
     vel, offset = _doubles(velocity, offset)
-    eff, _ = _doubles((), offset)
+    eff, _ = _doubles(effort, offset)
     return b''.join((_HEADER, struct.pack('<iI', sec, nanosec), middle, pos, vel, eff))
 
 
@@ -265,6 +265,14 @@ def read_joint_state(data: bytes) -> tuple[int, list[str], tuple[float, ...], tu
     position, offset = _read_doubles(data, offset)
     velocity, offset = _read_doubles(data, offset)
     return stamp, names, position, velocity
+
+
+def read_joint_effort(data: bytes) -> tuple[float, ...]:
+    """The effort of a sensor_msgs/msg/JointState (empty if it carries none)."""
+    _, _, offset = _names_end(data)
+    for _ in range(2):  # position, velocity
+        _, offset = _read_doubles(data, offset)
+    return _read_doubles(data, offset)[0]
 
 
 def _read_stamped_doubles(data: bytes, count: int, what: str) -> tuple[int, str, tuple[float, ...]]:

@@ -133,7 +133,8 @@ def run_metrics(result: RunResult, suite: SuiteParameters, bounds: SuccessBounds
     final_torque_std_nm: each input's std over the last second (the command noise at rest);
     final_saturated_fraction: the share of the last second's steps with an input at a limit;
     theta_estimate_rms_rad: the RMS error of the swing's estimate over the run (what the sensor suite
-    lets the filter see). success:
+    lets the filter see); min_tension_n: the link's lowest tension (the rigid link's may be negative,
+    where it would push), slack_fraction: the share of the steps a cable was slack, retightenings. success:
     flown to the end, every segment settled, and within the campaign's bounds (SuccessBounds).
     """
     t, x = result.t, result.state
@@ -171,6 +172,9 @@ def run_metrics(result: RunResult, suite: SuiteParameters, bounds: SuccessBounds
         'final_lift_std_n': float(lift[last].std()) if last.any() else math.nan,
         'final_torque_std_nm': float(torque[last].std()) if last.any() else math.nan,
         'final_saturated_fraction': saturated,
+        'min_tension_n': float(np.min(result.tension_n)) if len(t) else math.nan,
+        'slack_fraction': float(np.mean(result.slack)) if result.slack is not None and len(t) else 0.0,
+        'retightenings': int(result.retightenings),
         'theta_estimate_rms_rad': float(np.sqrt(np.mean((result.estimate[:, THETA] - x[:, THETA]) ** 2)))
         if len(t) else math.nan,
         'time_saturated_s': result.saturated_steps * result.Ts, 'failed_solves': int(result.riccati_failures),

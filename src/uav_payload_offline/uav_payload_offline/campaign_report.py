@@ -37,7 +37,8 @@ from .closed_loop import run_closed_loop, write_run_bag
 REPORTED = {
     'settling_time_s': 's', 'overshoot_percent': '%', 'steady_error_m': 'm', 'peak_swing_rad': 'rad',
     'final_swing_rad': 'rad', 'peak_lift_force_n': 'N', 'peak_roll_torque_nm': 'N m', 'final_lift_std_n': 'N',
-    'final_torque_std_nm': 'N m', 'final_saturated_fraction': '', 'theta_estimate_rms_rad': 'rad',
+    'final_torque_std_nm': 'N m', 'final_saturated_fraction': '', 'theta_estimate_rms_rad': 'rad', 'min_tension_n': 'N',
+    'slack_fraction': '',
     'time_saturated_s': 's',
     'failed_solves': '', 'compute_ms_per_step': 'ms',
 }

@@ -7,7 +7,7 @@
     seed: 7
     sampler: sobol                  # random, sobol or lhs (scipy.stats.qmc)
     batch_size: 50                  # runs one task flies side by side
-    variants:                       # name -> controller parameters, and optionally inputs, samples, sensor_suite
+    variants:                       # name -> controller parameters, and optionally inputs, samples, sensor_suite, link
       hinf: {controller_type: hinf}
       hinf+integral: {controller_type: hinf, integral_action: true}
       nmpc: {controller_type: nmpc, samples: 20}   # the first 20 samples only
@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 import scipy.stats
 
+from uav_payload_core.cable import LINKS
 from uav_payload_core.config import DEFAULT_PARAMS_FILE, DEFAULT_SCENARIOS_FILE, ConfigError, SuiteParameters, \
     load_suite_parameters, load_yaml
 from uav_payload_core.layout import INPUT_CONVENTIONS, PHI, THETA
@@ -202,6 +203,7 @@ class Variant:
     inputs: str | None
     samples: int
     sensor_suite: str | None = None  # what the vehicle senses (None: the params file's)
+    link: str | None = None  # the plant's payload link, rigid or cable (None: the params file's)
 
 
 @dataclass(frozen=True)
@@ -272,6 +274,8 @@ class Campaign:
             v['inputs'] = inputs
             if variant.sensor_suite is not None:
                 v['sensor_suite'] = variant.sensor_suite
+        if variant.link is not None:
+            sim['link'] = variant.link
         return SuiteParameters(sim, estimator, controller), replace(scenario, initial_state=tuple(x0))
 
 
@@ -465,6 +469,10 @@ def _variants(path, doc, samples) -> tuple[Variant, ...]:
         if sensors is not None and sensors not in SUITES:
             msg = f'{_where(path, where)}.sensor_suite must be one of {", ".join(SUITES)}, got {sensors!r}'
             raise CampaignError(msg)
+        link = settings.pop('link', None)
+        if link is not None and link not in LINKS:
+            msg = f'{_where(path, where)}.link must be one of {", ".join(LINKS)}, got {link!r}'
+            raise CampaignError(msg)
         controller = {}
         for key, value in settings.items():
             if key not in specs:
@@ -475,5 +483,5 @@ def _variants(path, doc, samples) -> tuple[Variant, ...]:
             except ParameterError as exc:
                 msg = f'{_where(path, where)}: {exc}'
                 raise CampaignError(msg) from None
-        out.append(Variant(str(name), controller, inputs, min(count, samples), sensors))
+        out.append(Variant(str(name), controller, inputs, min(count, samples), sensors, link))
     return tuple(out)

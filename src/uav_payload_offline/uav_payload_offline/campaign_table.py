@@ -21,7 +21,8 @@ METRIC_COLUMNS: dict[str, pa.DataType] = {
     'settling_time_s': pa.float64(), 'overshoot_percent': pa.float64(), 'steady_error_m': pa.float64(),
     'peak_swing_rad': pa.float64(), 'final_swing_rad': pa.float64(), 'peak_lift_force_n': pa.float64(),
     'peak_roll_torque_nm': pa.float64(), 'final_lift_std_n': pa.float64(), 'final_torque_std_nm': pa.float64(),
-    'final_saturated_fraction': pa.float64(), 'theta_estimate_rms_rad': pa.float64(), 'time_saturated_s': pa.float64(), 'failed_solves': pa.int64(),
+    'final_saturated_fraction': pa.float64(), 'theta_estimate_rms_rad': pa.float64(),
+    'min_tension_n': pa.float64(), 'slack_fraction': pa.float64(), 'retightenings': pa.int64(), 'time_saturated_s': pa.float64(), 'failed_solves': pa.int64(),
     'filter_violations': pa.int64(), 'compute_ms_per_step': pa.float64(), 'traceback': pa.string(),
 }
 #: Columns that depend on the machine, not on the campaign: left out when two tables are compared.

@@ -84,8 +84,8 @@ class RunResult:
     # channels, values (k,)), in the order the estimator got them; measurement is then what of y, z,
     # theta, phi was taken at each step and there on time (NaN where not)
     samples: list[tuple[int, int, tuple[str, ...], np.ndarray]] | None = None
-    # the link's tension at the start of each step (N; the rigid link's may be negative, where it would
-    # push: core.cable.tension_n), and with a cable (link: cable) whether it was slack then (0 tension)
+    # the link's tension at each step's state (N; BatchPlant.link_tension_n: the rigid link's may be
+    # negative, where it would push), and with a cable (link: cable) whether it was slack then (0 tension)
     tension_n: np.ndarray | None = None
     slack: np.ndarray | None = None
     retightenings: int = 0
@@ -233,7 +233,6 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
     lead_ns = int(round(first.controller['delay_compensation_s'] * 1e9))
     record = _Runs(n_steps, len(runs), n_inputs(inputs))
     samples = None if plant.sampler is None else []
-    plant.records_tension = True
     no_slack = np.full((len(runs), 1), np.nan)
     active = np.arange(len(runs))  # the runs still flying, as indices into runs
     rows = slice(None)  # active as an index into the records: all of them while none has ended
@@ -245,6 +244,8 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
         t_ns = k * Ts_ns
         t0 = clock()
         x = plant.states  # a view: the step replaces the plant's array, it does not change it
+        tension = plant.link_tension_n()[:, None]
+        slack = no_slack[:len(active)] if plant.cable is None else plant.cable.slack[:, None].astype(float)
         if samples is None:
             y = plant.measure_runs()
             t1 = clock()
@@ -281,7 +282,6 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
         u_plant = np.array(input_columns(*flown, inputs, plant.hover_forces_n)).T
         if switch is not None:
             switch = (switch[0], np.array(input_columns(*switch[1].T, inputs, plant.hover_forces_n)).T)
-        slack = no_slack[:len(active)] if plant.cable is None else plant.cable.slack[:, None].astype(float)
         broken = plant.advance_runs(u_plant, switch)
         t4 = clock()
         if limits is None and broken.any():
@@ -291,7 +291,7 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
         record.flying[k] = len(active)
         record.solve_time_s[k, rows] = seconds
         record.saturated[k, rows] = saturated
-        record.record(k, rows, x, y, xhat, u, wrench, x_d, plant.tension_n[:, None], slack)
+        record.record(k, rows, x, y, xhat, u, wrench, x_d, tension, slack)
         if limits is None:
             continue
         keep = _retire(record, k, active, limits, broken, plant, estimator, law)
@@ -401,7 +401,8 @@ def write_run_bag(result: RunResult, path: str | Path, params_file_text: str | N
                 last_sp = sp
             while modes and modes[0][0] <= t + 1e-9:
                 _write_sim_status(bag, ns, modes.pop(0), result.touchdown)
-            bag.write_joint_state(STATE, ns, ns, x[position], x[velocity])
+            tension = () if result.tension_n is None else (0.0, 0.0, float(result.tension_n[k]), 0.0)
+            bag.write_joint_state(STATE, ns, ns, x[position], x[velocity], effort=tension)
             if result.samples is None:
                 bag.write_joint_state(MEASUREMENT, ns, ns, result.measurement[k])
             while samples and samples[0][0] == k:

@@ -118,9 +118,6 @@ class BatchPlant:
         # the force the plant felt last (R, m) and the loads over the last step: the accelerometer's
         self._felt = hover_start(self.inputs, params.hover_force_n)
         self._loads = NO_LOADS
-        # the link's tension (N) at the start of the last step, where asked (records_tension) or a cable
-        self.records_tension = cable is not None
-        self.tension_n = np.full(runs, np.nan)
         if ground is not None and self._contacts().any():
             msg = f'the initial state has the vehicle on or below the ground (height {ground.height_m:g} m)'
             raise ValueError(msg)
@@ -187,7 +184,6 @@ class BatchPlant:
                                   self._params.J[index], self._params.g)
         self._x = self._x[:, index]
         self._felt = self._felt[index]
-        self.tension_n = self.tension_n[index]
         if self.cable is not None:
             self.cable.keep(index)
         if self.sampler is not None:
@@ -218,6 +214,14 @@ class BatchPlant:
         clean = self._x[_MEASURED].T
         return clean + self.sensor_bias + self.sensor_noise_std * self._noise.row(self.k)[:, :N_MEASUREMENTS]
 
+    def link_tension_n(self) -> np.ndarray:
+        """Each run's link tension now (R,) (N): at the current state with the force the plant feels (the
+        input held over the last step, or the motors' output) and that step's loads; 0 where a cable is
+        slack. The rigid link's is negative where it would have to push (core.cable.tension_n)."""
+        felt = self._felt if self.actuators is None else self.actuators.output
+        tension = tension_n(self._x, np.asarray(felt).T, self._params, self.inputs, self._loads)
+        return tension if self.cable is None else np.where(self.cable.slack, 0.0, tension)
+
     def arrivals(self) -> list[Arrival]:
         """The samples of a suite other than the paper's that reach the estimator at the current step
         (SuiteSampler.arrived: late ones first, the step's own last); the sensors of this step take theirs
@@ -237,14 +241,9 @@ class BatchPlant:
         t = self.t
         self._pick_up(t)
         loads = self._disturbances_loads(t)
-        if self.records_tension:
-            felt = np.asarray(u if self.actuators is None else self.actuators.output, dtype=float)
-            tension = tension_n(self._x, felt.reshape(len(self.tension_n), -1).T, self._params, self.inputs, loads)
-            self.tension_n = tension if self.cable is None else np.where(self.cable.slack, 0.0, tension)
         x = self._integrate(u, loads, switch)
-        if self.sampler is not None:
-            self._loads = loads
-            self._felt = np.asarray(u if switch is None else switch[1], dtype=float).reshape(self._felt.shape)
+        self._loads = loads
+        self._felt = np.asarray(u if switch is None else switch[1], dtype=float).reshape(self._felt.shape)
         self.k += 1
         return self._land(x)
 

@@ -32,7 +32,7 @@ from .failsafe import FailsafeSettings, FlightModes, Mode
 from .link import CommandLink
 from .disturbances import Disturbance
 from .plant import plant_from_parameters
-from .stepper import LockstepPacer, SimLoop, realtime_due
+from .stepper import LockstepPacer, SimLoop, TensionWatch, realtime_due
 
 
 class SimNode(SuiteNode):
@@ -67,6 +67,7 @@ class SimNode(SuiteNode):
         self.trail = visual.TrailBuffer()
         self.skipped_steps = 0
         self.ready_since = None
+        self.cable_watch = TensionWatch(0.1 * self.physical.m * self.physical.g)
         if self.lockstep:
             self.clock_pub = self.create_publisher(Clock, CLOCK.name, STEP_HISTORY_DEPTH)
             self.pacer = LockstepPacer(v['lockstep_timeout_s'])
@@ -110,7 +111,9 @@ class SimNode(SuiteNode):
                 self.meas_pub.publish(cdr.joint_state(self.loop.t0_ns + arrival.taken * self.loop.Ts_ns,
                                                       arrival.values[0].tolist(), names=arrival.channels))
         position, velocity = joint_vectors(self.plant.x)
-        self.state_pub.publish(cdr.joint_state(t_ns, position, velocity))
+        tension = float(self.plant.link_tension_n()[0])
+        self.cable_watch.observe(tension)
+        self.state_pub.publish(cdr.joint_state(t_ns, position, velocity, effort=(0.0, 0.0, tension, 0.0)))
         self.stats.tick()
         if self.markers.due():  # the step is out: the drawing does not hold it back
             self._draw(t_ns)
@@ -250,6 +253,7 @@ class SimNode(SuiteNode):
                           command_latency_count=self.latency.count,
                           command_latency_p99_window_ms=self.latency_window.percentile(99))
             self.latency_window.reset()
+        values.update(self.cable_watch.values(self.plant.cable))
         touchdown = self.plant.touchdown
         if touchdown is not None:
             values.update(touchdown_speed_m_s=touchdown.speed_m_s, touchdown_time_s=touchdown.t_s,
@@ -262,6 +266,10 @@ class SimNode(SuiteNode):
             return ERROR, f'FAILSAFE {mode.value}: no command for over {self.values["command_timeout_s"]} s', values
         if mode == Mode.HANDOVER:
             return WARN, 'commands are back: handing over from the failsafe', values
+        low = self.cable_watch.window_low()
+        if low is not None:
+            return WARN, (f'the rigid-link model the controller relies on is violated: link tension down to {low:.2f} N '
+                          f'(below 0.1 m g = {self.cable_watch.threshold_n:.2f} N)'), values
         if self.lockstep:
             level = WARN if self.pacer.timeouts else OK
             return level, 'waiting for the suite' if not self.loop.started else 'stepping', values

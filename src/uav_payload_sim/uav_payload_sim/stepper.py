@@ -8,6 +8,7 @@ Times are integer nanoseconds (message stamps) or float seconds (monotonic clock
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -147,3 +148,34 @@ class LockstepPacer:
             self.last_send = now_s
             return self.RESEND
         return None
+
+
+class TensionWatch:
+    """The link's tension as the sim publishes it, against threshold_n (0.1 m g): below it, the rigid link
+    the controller and the filter assume is no longer true (a cable near slack or slack). Counts the steps
+    below it over the whole run and reports the lowest tension of the last diagnostics window."""
+
+    def __init__(self, threshold_n: float) -> None:
+        self.threshold_n = threshold_n
+        self.low_steps = 0
+        self.min_n = math.inf
+        self._window_min = math.inf
+
+    def observe(self, tension_n: float) -> None:
+        if tension_n < self.threshold_n:
+            self.low_steps += 1
+        self.min_n = min(self.min_n, tension_n)
+        self._window_min = min(self._window_min, tension_n)
+
+    def window_low(self) -> float | None:
+        """The lowest tension of the window if it went below the threshold, else None; starts a new window."""
+        low, self._window_min = self._window_min, math.inf
+        return low if low < self.threshold_n else None
+
+    def values(self, cable) -> dict:
+        """The diagnostics' values: the lowest tension, the steps below the threshold, and a cable's slack
+        time and re-tightenings."""
+        out = {'min_tension_n': self.min_n, 'low_tension_steps': self.low_steps}
+        if cable is not None:
+            out.update(slack_substeps=int(cable.slack_substeps[0]), retightenings=int(cable.retightenings[0]))
+        return out
