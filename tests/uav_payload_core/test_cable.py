@@ -113,3 +113,25 @@ def test_a_cable_that_never_goes_slack_is_the_rigid_link(params):
     with pytest.raises(ValueError, match="paper's sensors"):
         Plant(params, inputs=PHYSICAL, x0=x0, Ts=0.01, rng=np.random.default_rng(2), cable=Cable(0.0, 1),
               sensor_suite='payload_gnss')
+
+
+def test_the_one_run_float_path_is_the_batchs_cable_through_slack_and_retightening(params):
+    from uav_payload_sim.disturbances import Disturbance, PayloadDrag
+    from uav_payload_sim.plant import BatchPlant
+
+    drag = Disturbance(terms=(PayloadDrag(0.05),))
+    x0 = [0.0, 0.0, 50.0, 0.0, 0.2, 0.0, 0.0, 0.0]
+    one = Plant(params, inputs=PHYSICAL, x0=x0, Ts=0.01, rng=np.random.default_rng(1), substeps=2,
+                cable=Cable(0.3, 1), disturbance=drag)
+    many = BatchPlant(batch(params), inputs=PHYSICAL, x0=[x0], Ts=0.01, rngs=[np.random.default_rng(1)], substeps=2,
+                      cable=Cable(0.3, 1), disturbances=[drag])
+    hover = equilibrium_input(params)
+    for k in range(150):  # motors off for 0.4 s: slack; then twice the hover lift: the cable snaps taut
+        u = [0.0, 0.0] if k < 40 else [2.0 * hover[0], 0.0]
+        one.advance(u)
+        many.advance_runs(np.array([u]))
+    assert one.cable.slack_substeps[0] > 40 and one.cable.retightenings[0] >= 1
+    np.testing.assert_allclose(one.state, many.states[0], rtol=0, atol=1e-9)
+    for name in ('slack_substeps', 'retightenings', 'slack'):
+        np.testing.assert_array_equal(getattr(one.cable, name), getattr(many.cable, name))
+    assert one.cable.min_tension_n[0] == pytest.approx(many.cable.min_tension_n[0], abs=1e-9)

@@ -10,12 +10,13 @@ cable stops the relative motion along it (restitution e: it bounces back at e ti
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
 from .layout import PHI, PHIDOT, THETA, THETADOT, YDOT, ZDOT
-from .model import NO_LOADS, Loads, rk4_batch, rk4_step, world_force
+from .model import NO_LOADS, Loads, rk4_batch, rk4_step, rk4_step_floats, rk4_unchecked, world_force
 
 RIGID, CABLE = 'rigid', 'cable'
 LINKS = (RIGID, CABLE)
@@ -23,24 +24,25 @@ LINKS = (RIGID, CABLE)
 _TAUT_TOLERANCE_M = 1e-12
 
 
-def _forces(x, u, p, inputs: str, loads: Loads, payload_velocity):
+def _forces(x, u, p, inputs: str, loads: Loads, payload_velocity, sin=np.sin, cos=np.cos, sqrt=np.sqrt):
     """The world force on the UAV (thrust and its loads), the roll torque, and the payload's force
     (its loads and drag at payload_velocity (vy, vz))."""
-    fy, fz, tau = world_force(u, x[PHI], p, inputs, np.sin, np.cos)
+    fy, fz, tau = world_force(u, x[PHI], p, inputs, sin, cos)
     vy, vz = payload_velocity
-    k = loads.payload_drag_n_s2_m2 * np.sqrt(vy * vy + vz * vz)
+    k = loads.payload_drag_n_s2_m2 * sqrt(vy * vy + vz * vz)
     return (fy + loads.uav_y_n, fz + loads.uav_z_n), tau, (loads.payload_y_n - k * vy, loads.payload_z_n - k * vz)
 
 
-def tension_n(x: np.ndarray, u: np.ndarray, p, inputs: str, loads: Loads = NO_LOADS) -> np.ndarray:
+def tension_n(x: np.ndarray, u: np.ndarray, p, inputs: str, loads: Loads = NO_LOADS, sin=np.sin, cos=np.cos,
+              sqrt=np.sqrt) -> np.ndarray:
     """The tension (N) a taut link of length p.l carries at x (8, R) with the input u (m, R): from the
     payload's and the UAV's accelerations along the link, T = mu (e_r.F_p / m - e_r.F_u / M + l thetadot^2)
     with mu = M m / (M + m) and e_r the unit vector from the UAV to the payload. Negative: the rigid link
-    would push."""
-    s, c = np.sin(x[THETA]), np.cos(x[THETA])
+    would push. One run on floats: x (8 floats), u (m floats), a Params, and math's sin, cos, sqrt."""
+    s, c = sin(x[THETA]), cos(x[THETA])
     thd = x[THETADOT]
     v_p = (x[YDOT] + p.l * thd * c, x[ZDOT] + p.l * thd * s)
-    (fuy, fuz), _, (fpy, fpz) = _forces(x, u, p, inputs, loads, v_p)
+    (fuy, fuz), _, (fpy, fpz) = _forces(x, u, p, inputs, loads, v_p, sin, cos, sqrt)
     mu = p.M * p.m / (p.M + p.m)
     return mu * ((fpy * s - fpz * c) / p.m - (fuy * s - fuz * c) / p.M + p.l * thd * thd)
 
@@ -50,15 +52,23 @@ def slack_derivative(x: np.ndarray, r: np.ndarray, rdot: np.ndarray, u: np.ndarr
     """(dx/dt (8, R), rddot (R,)) with the cable slack: the UAV under its thrust and loads, the payload
     at distance r (m, rate rdot) under gravity, its loads and drag, in polar coordinates about the UAV:
     rddot = r thetadot^2 + e_r.(a_p - a_u), thetaddot = (e_theta.(a_p - a_u) - 2 rdot thetadot) / r."""
-    s, c = np.sin(x[THETA]), np.cos(x[THETA])
+    rates = slack_rates([*x, r, rdot], u, p, inputs, loads, np.sin, np.cos, np.sqrt)
+    return np.stack(rates[:8]), rates[9]
+
+
+def slack_rates(state, u, p, inputs: str, loads: Loads, sin=math.sin, cos=math.cos, sqrt=math.sqrt) -> list:
+    """The rates of (x, r, rdot) (10 entries) with the cable slack, as slack_derivative: floats with math's
+    functions (one run), or rows of arrays with numpy's."""
+    x, r, rdot = state, state[8], state[9]
+    s, c = sin(x[THETA]), cos(x[THETA])
     thd = x[THETADOT]
     v_p = (x[YDOT] + rdot * s + r * thd * c, x[ZDOT] - rdot * c + r * thd * s)
-    (fuy, fuz), tau, (fpy, fpz) = _forces(x, u, p, inputs, loads, v_p)
+    (fuy, fuz), tau, (fpy, fpz) = _forces(x, u, p, inputs, loads, v_p, sin, cos, sqrt)
     a_uy, a_uz = fuy / p.M, fuz / p.M - p.g
     rel_y, rel_z = fpy / p.m - a_uy, fpz / p.m - p.g - a_uz
     rddot = r * thd * thd + rel_y * s - rel_z * c
     thddot = (rel_y * c + rel_z * s - 2.0 * rdot * thd) / r
-    return np.stack([x[YDOT], a_uy, x[ZDOT], a_uz, thd, thddot, x[PHIDOT], tau / p.J]), rddot
+    return [x[YDOT], a_uy, x[ZDOT], a_uz, thd, thddot, x[PHIDOT], tau / p.J, rdot, rddot]
 
 
 def retighten(x: np.ndarray, rdot: np.ndarray, p, restitution) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -149,6 +159,29 @@ class Cable:
             self.rdot = np.where(out, rdot_after, self.rdot)
             # taut again unless it bounces back (restitution > 0 and a speed to bounce with)
             self.slack = self.slack & ~(out & (self.rdot >= 0.0))
+        return x
+
+    def substep_floats(self, x: list, u: list, p, h: float, inputs: str, loads: Loads) -> list:
+        """substep for one run (R = 1) on floats, p a Params: the plant's one-run path at float speed
+        (the rigid link's rk4_unchecked while taut); the switches are substep's own."""
+        if not self.slack[0]:
+            tension = tension_n(x, u, p, inputs, loads, math.sin, math.cos, math.sqrt)
+            if tension >= 0.0:
+                self.substeps += 1
+                self.min_tension_n[0] = min(self.min_tension_n[0], tension)
+                return rk4_unchecked(x, u, p, h, inputs, 1, loads)
+            self.slack[0], self.r[0], self.rdot[0] = True, p.l, 0.0
+        self.substeps += 1
+        self.slack_substeps[0] += 1
+        state = rk4_step_floats(lambda s: slack_rates(s, u, p, inputs, loads), [*x, self.r[0], self.rdot[0]], h)
+        x, self.r[0], self.rdot[0] = state[:8], state[8], state[9]
+        if self.r[0] >= p.l - _TAUT_TOLERANCE_M and self.rdot[0] >= 0.0:
+            tight, rdot_after, _ = retighten(np.array(x, dtype=float).reshape(-1, 1), self.rdot[:1], p,
+                                             self.restitution[:1])
+            x = tight[:, 0].tolist()
+            self.retightenings[0] += 1
+            self.r[0], self.rdot[0] = p.l, rdot_after[0]
+            self.slack[0] = self.rdot[0] < 0.0
         return x
 
     def keep(self, index: np.ndarray) -> None:

@@ -252,14 +252,19 @@ def step(x, u, params: Params, dt: float, inputs: str = PHYSICAL, substeps: int 
 def rk4_unchecked(x, u, p: Params, dt: float, inputs: str, substeps: int, loads: Loads = NO_LOADS) -> list[float]:
     """RK4 on float lists, for the simulation loop; loads of floats."""
     h = dt / substeps
-    half, sixth = 0.5 * h, h / 6.0
     for _ in range(substeps):
-        k1 = _derivative(x, u, p, inputs, loads)
-        k2 = _derivative([a + half * b for a, b in zip(x, k1)], u, p, inputs, loads)
-        k3 = _derivative([a + half * b for a, b in zip(x, k2)], u, p, inputs, loads)
-        k4 = _derivative([a + h * b for a, b in zip(x, k3)], u, p, inputs, loads)
-        x = [a + sixth * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
+        x = rk4_step_floats(lambda x_: _derivative(x_, u, p, inputs, loads), x, h)
     return x
+
+
+def rk4_step_floats(f, x: list, h: float) -> list[float]:
+    """rk4_step on a list of floats (one run at float speed)."""
+    half, sixth = 0.5 * h, h / 6.0
+    k1 = f(x)
+    k2 = f([a + half * b for a, b in zip(x, k1)])
+    k3 = f([a + half * b for a, b in zip(x, k2)])
+    k4 = f([a + h * b for a, b in zip(x, k3)])
+    return [a + sixth * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
 
 
 class BatchParams(NamedTuple):

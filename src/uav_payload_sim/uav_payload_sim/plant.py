@@ -411,8 +411,8 @@ class Plant(BatchPlant):
     def _integrate(self, u, loads, switch=None):
         if self._touchdowns[0] is not None:
             return None  # on the ground: time goes on, the vehicle stays
-        if self.cable is not None:  # the cable's equations are written for R runs: this is R = 1
-            return BatchPlant._integrate(self, u, loads, switch)[:, 0].tolist()
+        if self.cable is not None:
+            return self._integrate_cable(u, loads, switch)
         x = self._x[:, 0].tolist()
         if self.actuators is None and switch is None:
             return rk4_unchecked(x, u[0].tolist(), self._single, self.Ts, self.inputs, self.substeps, loads)
@@ -426,6 +426,15 @@ class Plant(BatchPlant):
             for _ in range(self.substeps):
                 applied = u_piece if self.actuators is None else self.actuators.substep(u_piece, h)
                 x = rk4_unchecked(x, applied[0].tolist(), self._single, h, self.inputs, 1, loads)
+        return x
+
+    def _integrate_cable(self, u, loads, switch):
+        """Cable.substep_floats each substep (with motors or a switch, the cable's R-run equations)."""
+        if self.actuators is not None or switch is not None:
+            return BatchPlant._integrate(self, u, loads, switch)[:, 0].tolist()
+        x, u_list, h = self._x[:, 0].tolist(), u[0].tolist(), self.Ts / self.substeps
+        for _ in range(self.substeps):
+            x = self.cable.substep_floats(x, u_list, self._single, h, self.inputs, loads)
         return x
 
     def _land(self, x) -> np.ndarray:
