@@ -5,12 +5,12 @@
 scenarios:
   - number: 1
     name: descent_and_lateral
-    description: from hover at 3 m down to 1 m, then at 8 s 4 m to the side
+    description: from hover at 4 m down to 2 m, then at 8 s 4 m to the side
     duration_s: 16.0
-    initial_state: [0.0, 0.0, 3.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    initial_state: [0.0, 0.0, 4.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     setpoints:
-      - {t: 0.0, y: 0.0, z: 1.0}
-      - {t: 8.0, y: 4.0, z: 1.0}
+      - {t: 0.0, y: 0.0, z: 2.0}
+      - {t: 8.0, y: 4.0, z: 2.0}
 samples: 64
 seed: 2029
 sampler: sobol

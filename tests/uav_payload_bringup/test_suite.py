@@ -103,6 +103,12 @@ def test_lockstep_run_reaches_a_setpoint_published_on_the_topic(ros_node, start_
     final = state.position[state.stamp_s > t_set + 8.0]
     assert np.abs(final[:, 0] - 0.5).max() < 0.02 and np.abs(final[:, 1] - 1.5).max() < 0.02
     assert np.abs(final[:, 2]).max() < 0.02
+    # the state carries the link's tension (the effort of theta): m g at rest, in the sim's diagnostics too
+    params = physical_params(load_suite_parameters(PARAMS_FILE).sim)
+    rest = state.tension_n[state.stamp_s > t_set + 8.0]
+    assert np.median(rest) == pytest.approx(params.m * params.g, rel=0.02)
+    sim = [d for d in topics['diagnostics'] if d.name.endswith('sim_node')]
+    assert 0.0 < float(sim[-1].values['min_tension_n']) < params.m * params.g
 
 
 def test_a_delayed_command_link_flies_each_command_three_steps_late(ros_node, start_suite):
