@@ -37,7 +37,7 @@ $(BUILD_STAMP): $(EDITABLE_STAMP) $(PKG_SOURCES)
 	touch $@
 
 test: build
-	source $(WS)/install/setup.bash && $(PY) -m pytest -q tests
+	source $(WS)/install/setup.bash && $(PY) -m pytest -q --durations=25 tests
 
 # DURATION=60 make demo cuts the demo short; HOLD sets the seconds per setpoint; DEMO_ARGS=--step flies
 # the paper's step setpoints instead of the shaped references.

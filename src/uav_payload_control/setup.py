@@ -25,6 +25,8 @@ setup(
             'hinf = uav_payload_control.hinf:LAW',
             'lqr = uav_payload_control.lqr:LAW',
             'nmpc = uav_payload_control.nmpc:LAW',
+            'geometric = uav_payload_control.cascade:GEOMETRIC',
+            'swing_damper = uav_payload_control.cascade:SWING_DAMPER',
         ],
     },
 )

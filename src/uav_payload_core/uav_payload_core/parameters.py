@@ -270,7 +270,25 @@ CONTROLLER_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('controller_type', 'hinf', '',
               "the law, by its registered name (entry points uav_payload.laws): hinf, the paper's nonlinear "
               'H-infinity law, re-linearised every step; lqr, one LQR gain at hover (baseline); nmpc, nonlinear '
-              'MPC with CasADi and IPOPT (baseline)', kind='str', choices=registered_laws()),
+              'MPC with CasADi and IPOPT (baseline); geometric, the cascaded geometric payload controller '
+              "(baseline); swing_damper, a position loop with the practitioner's swing damping (baseline)",
+              kind='str', choices=registered_laws()),
+    ParamSpec('position_bandwidth_rad_s', 1.5, 'rad/s',
+              "the cascaded baselines' position loop (geometric: the payload's; swing_damper: the UAV's)",
+              low=0.0, high=100.0, exclusive_low=True),
+    ParamSpec('position_damping', 1.0, '', "the damping ratio of the cascaded baselines' position loop", low=0.0,
+              high=10.0, exclusive_low=True),
+    ParamSpec('link_bandwidth_rad_s', 6.0, 'rad/s', "the geometric controller's loop on the link's direction",
+              low=0.0, high=1000.0, exclusive_low=True),
+    ParamSpec('link_damping', 1.0, '', "the damping ratio of the geometric controller's link loop", low=0.0,
+              high=10.0, exclusive_low=True),
+    ParamSpec('attitude_bandwidth_rad_s', 25.0, 'rad/s', "the cascaded baselines' roll loop", low=0.0,
+              high=1000.0, exclusive_low=True),
+    ParamSpec('attitude_damping', 0.9, '', "the damping ratio of the cascaded baselines' roll loop", low=0.0,
+              high=10.0, exclusive_low=True),
+    ParamSpec('swing_damping_gain', 0.6, '',
+              "swing_damper: the share of the payload's horizontal velocity relative to the vehicle added to the "
+              "vehicle's velocity target (0: a plain position loop)", low=0.0, high=10.0),
     ParamSpec('nmpc_horizon_steps', 20, '', 'NMPC horizon in intervals', kind='int', low=1, high=500),
     ParamSpec('nmpc_step_s', 0.05, 's', 'NMPC interval length', low=0.001, high=1.0),
     ParamSpec('nmpc_max_iterations', 50, '', 'IPOPT iterations per NMPC solve', kind='int', low=1, high=10000),
