@@ -74,8 +74,8 @@ def test_a_new_controller_type_builds_the_other_law():
     assert other is not ctl and other.kind == 'lqr'
 
 
-def test_the_registry_names_the_three_laws_and_refuses_an_unknown_one():
-    assert registered_laws() == ('hinf', 'lqr', 'nmpc')
+def test_the_registry_names_the_five_laws_and_refuses_an_unknown_one():
+    assert registered_laws() == ('geometric', 'hinf', 'lqr', 'nmpc', 'swing_damper')
     with pytest.raises(ValueError, match="no law 'pid' is registered"):
         law('pid')
 
