@@ -20,6 +20,8 @@ variants:
   hinf+integral: {controller_type: hinf, integral_action: true, reference_mode: step}
   lqr: {controller_type: lqr, reference_mode: step}
   nmpc: {controller_type: nmpc, reference_mode: step, samples: 40}   # 9 CPU seconds a run: the first 40
+  geometric: {controller_type: geometric, reference_mode: step}
+  swing_damper: {controller_type: swing_damper, reference_mode: step}
 uncertain:
   payload_mass_ratio: {uniform: [0.5, 1.5]}
   link_length_ratio: {uniform: [0.8, 1.2]}

@@ -305,3 +305,16 @@ def test_lockstep_a_late_link_and_slow_motors_fly_with_delay_compensation(ros_no
     # no limit cycle on the torque (2 N m): without compensation the default law's torque std is 1.8 N m
     torque = cmd.wrench[cmd.stamp_s > 8.0, 2]
     assert torque.std() < 0.3 and np.abs(torque).max() < 1.5
+
+
+def test_lockstep_the_cascaded_baselines_fly_in_the_controller_node(ros_node, start_suite):
+    # a registered law is a controller_type in the node like the paper's: the geometric one flies a move
+    suite = start_suite(lockstep=True, name='geometric',
+                        extra={'controller_node': {'controller_type': 'geometric', 'initial_setpoint': [0.5, 1.5]}})
+    assert sim_time_reaches(ros_node, 8.0, 240.0), 'lockstep simulation stalled'
+    topics = check_lockstep_bag(suite)
+    state = topics['state']
+    final = state.position[state.stamp_s > 7.0]
+    assert np.abs(final[:, 0] - 0.5).max() < 0.02 and np.abs(final[:, 1] - 1.5).max() < 0.02
+    controller = [d for d in topics['diagnostics'] if d.name.endswith('controller_node')]
+    assert controller and controller[-1].values['controller_type'] == 'geometric'
