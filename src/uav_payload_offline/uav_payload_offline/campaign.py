@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 import yaml
 
 from uav_payload_control.factory import law
@@ -118,7 +119,8 @@ def run_row(run: RunSpec, result: RunResult | str, task: Task) -> dict:
     if isinstance(result, str):
         last = result.strip().splitlines()[-1]
         row.update(dict.fromkeys(METRIC_COLUMNS, math.nan), success=False, failure_reason=f'exception: {last}',
-                   flown_s=0.0, failed_solves=0, filter_violations=0, traceback=result)
+                   flown_s=0.0, traceback=result)
+        row.update({name: 0 for name, kind in METRIC_COLUMNS.items() if pa.types.is_integer(kind)})  # counts
         return row
     row.update(run_metrics(result, run.suite, task.success), traceback='')
     return row

@@ -5,12 +5,14 @@
     uav_payload_campaign run CAMPAIGN.yaml --out DIR --scheduler-file scheduler.json
     uav_payload_campaign report DIR [--factors payload_mass_ratio,wind_y_n] [--worst 3]
     uav_payload_campaign refly DIR RUN_ID --bag BAG
+    uav_payload_campaign tune CAMPAIGN.yaml --law VARIANT --trials N --out DIR [--samples S]
 
 Every sample of the campaign file is flown by every variant through every scenario: one run of the
 offline closed loop each, batched where the law allows. Each finished task is written at once as a
 Parquet part in DIR/runs/, and DIR/runs.parquet holds the whole table at the end. Ctrl-C, then the same
 command, resumes. `report` writes the success rates, percentiles, maps and the worst runs as bags;
-`refly` flies one run of the table alone.
+`refly` flies one run of the table alone. `tune` searches a variant's weights over the campaign's
+distribution with Optuna (uav_payload_offline.tuning, docs/tuning.md).
 """
 
 from __future__ import annotations
@@ -91,11 +93,60 @@ def run_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def add_tune_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of `uav_payload_campaign tune`."""
+    add_run_arguments(parser)
+    parser.add_argument('--law', required=True, help="the campaign's variant to tune (its settings are the start)")
+    parser.add_argument('--trials', type=int, required=True, help='finished trials the study should have')
+    parser.add_argument('--samples', type=int, default=None, help="samples a trial flies (default: the campaign's)")
+    parser.add_argument('--held-out-seed', type=int, default=None,
+                        help="the seed of the held-out samples the best is evaluated on (default: the campaign's + 1)")
+    parser.add_argument('--max-settling-s', type=float, default=6.4,
+                        help='the p95 settling time above which the objective is penalised')
+
+
+def tune_command(args: argparse.Namespace) -> int:
+    """Tune a variant (or resume the study); exit code."""
+    from .tuning import tune
+
+    if args.trials < 1 or (args.samples is not None and args.samples < 1):
+        print('error: --trials and --samples must be >= 1', file=sys.stderr)
+        return 2
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        client, cluster = connect(args)
+    except (OSError, TimeoutError, ValueError) as exc:
+        print(f'error: cannot reach the Dask cluster: {exc}', file=sys.stderr)
+        return 2
+    try:
+        summary = tune(args.campaign, args.law, args.trials, args.out, client, samples=args.samples,
+                       held_out_seed=args.held_out_seed, max_settling_s=args.max_settling_s,
+                       progress=lambda line: print(line, flush=True))
+    except KeyboardInterrupt:
+        print(f'\ninterrupted: the study is in {args.out}; the same command resumes', file=sys.stderr)
+        return 130
+    except CampaignError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    held = summary['held_out']
+    print(f"best: trial {summary['best_trial']} of {summary['trials']}, objective {summary['best_objective']:.3f}; "
+          f"held out (seed {held['seed']}): objective {held['best']['objective']:.3f} against "
+          f"{held['start']['objective']:.3f} at the start; params: {args.out / 'best_params.yaml'}")
+    return 0
+
+
 #: subcommand -> (help, its arguments, its command)
 SUBCOMMANDS = {
     'run': ('fly a campaign, or resume it (the default)', add_run_arguments, run_command),
     'report': ('the report of a results folder', add_report_arguments, report_command),
     'refly': ('fly one run of the table alone, to a bag', add_refly_arguments, refly_command),
+    'tune': ("search a variant's weights over the campaign's distribution (Optuna)", add_tune_arguments,
+             tune_command),
 }
 
 
@@ -104,7 +155,7 @@ def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog='uav_payload_campaign', description=__doc__.split('\n\n')[0],
                                   epilog='\n\n'.join(__doc__.split('\n\n')[1:]),
                                   formatter_class=argparse.RawDescriptionHelpFormatter)
-    commands = top.add_subparsers(dest='command', required=True, metavar='{run,report,refly}')
+    commands = top.add_subparsers(dest='command', required=True, metavar='{run,report,refly,tune}')
     for name, (text, add_arguments, _) in SUBCOMMANDS.items():
         add_arguments(commands.add_parser(name, help=text, description=text))
     return top

@@ -7,7 +7,8 @@
     seed: 7
     sampler: sobol                  # random, sobol or lhs (scipy.stats.qmc)
     batch_size: 50                  # runs one task flies side by side
-    variants:                       # name -> controller parameters, and optionally inputs, samples, sensor_suite, link
+    variants:                       # name -> controller parameters, and optionally inputs, samples, sensor_suite,
+                                    # link, estimator (a mapping of estimator parameters)
       hinf: {controller_type: hinf}
       hinf+integral: {controller_type: hinf, integral_action: true}
       nmpc: {controller_type: nmpc, samples: 20}   # the first 20 samples only
@@ -29,7 +30,7 @@ import copy
 import hashlib
 import math
 import warnings
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -40,8 +41,8 @@ from uav_payload_core.cable import LINKS
 from uav_payload_core.config import DEFAULT_PARAMS_FILE, DEFAULT_SCENARIOS_FILE, ConfigError, SuiteParameters, \
     load_suite_parameters, load_yaml
 from uav_payload_core.layout import INPUT_CONVENTIONS, PHI, THETA
-from uav_payload_core.parameters import CONTROLLER_PARAMETERS, SHARED_PARAMETERS, SIM_PARAMETERS, ParameterError, \
-    spec_table
+from uav_payload_core.parameters import CONTROLLER_PARAMETERS, ESTIMATOR_PARAMETERS, SHARED_PARAMETERS, \
+    SIM_PARAMETERS, ParameterError, spec_table
 from uav_payload_core.scenarios import Scenario, load_scenarios, parse_scenario
 from uav_payload_core.sensor_suites import SUITES
 
@@ -204,6 +205,7 @@ class Variant:
     samples: int
     sensor_suite: str | None = None  # what the vehicle senses (None: the params file's)
     link: str | None = None  # the plant's payload link, rigid or cable (None: the params file's)
+    estimator: dict[str, Any] = field(default_factory=dict)  # the filter's settings (a tuned law's weights)
 
 
 @dataclass(frozen=True)
@@ -268,7 +270,7 @@ class Campaign:
             except ParameterError as exc:
                 msg = f'{self.path}: sample {sample} ({values}) gives a bad plant: {exc}'
                 raise CampaignError(msg) from None
-        estimator = dict(self.base.estimator)
+        estimator = dict(self.base.estimator, **variant.estimator)
         controller = dict(self.base.controller, **variant.controller)
         for v in (sim, estimator, controller):
             v['inputs'] = inputs
@@ -451,6 +453,25 @@ def _scenarios(path, entries, scenarios_file) -> tuple[Scenario, ...]:
     return tuple(out)
 
 
+def _estimator_settings(path, where: str, doc) -> dict[str, Any]:
+    """A variant's `estimator:` mapping, validated against the estimator's parameters."""
+    specs = spec_table(ESTIMATOR_PARAMETERS)
+    if not isinstance(doc, dict):
+        msg = f'{_where(path, where)}.estimator must map estimator parameters to values'
+        raise CampaignError(msg)
+    out = {}
+    for key, value in doc.items():
+        if key not in specs:
+            msg = f'{_where(path, where)}.estimator: unknown estimator parameter {key!r}'
+            raise CampaignError(msg)
+        try:
+            out[key] = specs[key].validate(value)
+        except ParameterError as exc:
+            msg = f'{_where(path, where)}.estimator: {exc}'
+            raise CampaignError(msg) from None
+    return out
+
+
 def _variants(path, doc, samples) -> tuple[Variant, ...]:
     if not isinstance(doc, dict) or not doc:
         msg = f'{_where(path, "variants")} must map names to controller parameters, e.g. hinf: {{controller_type: hinf}}'
@@ -469,6 +490,7 @@ def _variants(path, doc, samples) -> tuple[Variant, ...]:
         if sensors is not None and sensors not in SUITES:
             msg = f'{_where(path, where)}.sensor_suite must be one of {", ".join(SUITES)}, got {sensors!r}'
             raise CampaignError(msg)
+        estimator = _estimator_settings(path, where, settings.pop('estimator', None) or {})
         link = settings.pop('link', None)
         if link is not None and link not in LINKS:
             msg = f'{_where(path, where)}.link must be one of {", ".join(LINKS)}, got {link!r}'
@@ -483,5 +505,5 @@ def _variants(path, doc, samples) -> tuple[Variant, ...]:
             except ParameterError as exc:
                 msg = f'{_where(path, where)}: {exc}'
                 raise CampaignError(msg) from None
-        out.append(Variant(str(name), controller, inputs, min(count, samples), sensors, link))
+        out.append(Variant(str(name), controller, inputs, min(count, samples), sensors, link, estimator))
     return tuple(out)

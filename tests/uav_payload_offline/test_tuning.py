@@ -1,0 +1,66 @@
+"""Robust tuning on a real Dask cluster: the study searches the law's weights over the campaign's
+draws, resumes, writes the best as a params file the suite loads, and evaluates it on held-out draws."""
+
+import json
+
+import pytest
+import yaml
+
+from uav_payload_core.config import load_suite_parameters
+from uav_payload_offline.campaign_cli import main
+from uav_payload_offline.tuning import score, search_space
+
+CAMPAIGN = """\
+scenarios:
+  - {number: 1, name: short_move, duration_s: 3.0, initial_state: [0, 0, 2, 0, 0, 0, 0, 0],
+     setpoints: [{t: 0, y: 0.4, z: 2.0}]}
+samples: 6
+seed: 7
+sampler: sobol
+batch_size: 3
+variants:
+  hinf+integral: {controller_type: hinf, integral_action: true, reference_mode: step}
+uncertain:
+  payload_mass_ratio: {uniform: [0.8, 1.2]}
+  wind_y_n: {uniform: [0.0, 0.5]}
+success: {max_steady_error_m: 0.05, max_final_swing_rad: 0.05, require_settled: false}
+"""
+
+
+def test_a_study_tunes_resumes_and_writes_params_the_suite_loads(tmp_path, capsys):
+    path = tmp_path / 'campaign.yaml'
+    path.write_text(CAMPAIGN)
+    out = tmp_path / 'tuned'
+    args = [str(path), '--out', str(out), '--law', 'hinf+integral', '--samples', '4', '--workers', '2']
+    assert main(['tune', *args, '--trials', '2']) == 0
+    first = capsys.readouterr().out
+    assert sum(line.startswith('trial ') for line in first.splitlines()) == 2 and 'held out (seed 8)' in first
+    # the same command with more trials resumes the study: only the third trial is flown
+    assert main(['tune', *args, '--trials', '3']) == 0
+    again = capsys.readouterr().out
+    assert 'trial 2:' in again and 'trial 0:' not in again
+    summary = json.loads((out / 'held_out.json').read_text())
+    assert summary['trials'] == 3 and set(summary['held_out']) >= {'best', 'start', 'seed'}
+    # trial 0 is the law as it was: its settings are the variant's own
+    assert (out / 'trials' / '0000' / 'runs.parquet').exists()
+    tuned = load_suite_parameters(out / 'best_params.yaml')
+    best = summary['best_settings']
+    assert tuned.controller['controller_type'] == 'hinf' and tuned.controller['integral_action'] is True
+    assert tuned.controller['r'] == pytest.approx(best.get('r', tuned.controller['r']))
+    assert yaml.safe_load((out / 'best_params.yaml').read_text())  # a params file, the suite's layout
+    assert main(['tune', str(path), '--out', str(tmp_path / 'x'), '--law', 'nope', '--trials', '1']) == 2
+    assert "no variant 'nope'" in capsys.readouterr().err
+
+
+def test_the_objective_puts_success_first_and_penalises_slow_settling():
+    rows = {'success': [True] * 10, 'peak_swing_rad': [0.2] * 10, 'steady_error_m': [0.01] * 10,
+            'final_torque_std_nm': [0.05] * 10, 'settling_time_s': [5.0] * 10}
+    good = score(rows, 6.4)
+    one_failure = score(dict(rows, success=[False] + [True] * 9), 6.4)
+    no_swing = score(dict(rows, peak_swing_rad=[0.0] * 10), 6.4)
+    slow = score(dict(rows, settling_time_s=[8.0] * 10), 6.4)
+    assert one_failure.objective - good.objective == pytest.approx(10.0)
+    assert 0 < good.objective - no_swing.objective < one_failure.objective - good.objective
+    assert slow.objective > good.objective
+    assert [w.name for w in search_space('swing_damper', {}, {'process_noise_diag': [1.0]})][-1] == \
+        'filter_process_noise_factor'
