@@ -46,6 +46,40 @@ def connect(args):
     return Client(cluster), cluster
 
 
+class Exit(int):
+    """A command's exit code, where on_cluster did not get a result."""
+
+    @property
+    def code(self) -> int:
+        return int(self)
+
+
+def on_cluster(args: argparse.Namespace, work, kept: str):
+    """work(client) on the cluster args name (connect), closed after; Ctrl-C interrupts it however the
+    command was started (a shell starts a background job with SIGINT ignored, and Python leaves it
+    ignored), and says what is kept (`kept`; the same command resumes). Returns work's result, or an
+    Exit (2: no cluster or a CampaignError, 130: interrupted)."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        client, cluster = connect(args)
+    except (OSError, TimeoutError, ValueError) as exc:
+        print(f'error: cannot reach the Dask cluster: {exc}', file=sys.stderr)
+        return Exit(2)
+    try:
+        return work(client)
+    except KeyboardInterrupt:
+        print(f'\ninterrupted: {kept}; the same command resumes', file=sys.stderr)
+        return Exit(130)
+    except CampaignError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return Exit(2)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
 def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     """The arguments of `uav_payload_campaign [run] CAMPAIGN.yaml --out DIR`."""
     parser.add_argument('campaign', type=Path, help='the campaign file (YAML)')
@@ -67,28 +101,10 @@ def run_command(args: argparse.Namespace) -> int:
     print(f'campaign {args.campaign}: {campaign.samples} samples ({campaign.sampler}, seed {campaign.seed}), '
           f'{len(campaign.variants)} variants, {len(campaign.scenarios)} scenario(s): {n_runs} runs -> {args.out}',
           flush=True)
-    if threading.current_thread() is threading.main_thread():
-        # Ctrl-C interrupts the campaign however it was started, as it stops the nodes and the launcher:
-        # a shell starts a background job with SIGINT ignored, and Python then leaves it ignored
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
-        client, cluster = connect(args)
-    except (OSError, TimeoutError, ValueError) as exc:
-        print(f'error: cannot reach the Dask cluster: {exc}', file=sys.stderr)
-        return 2
-    try:
-        flown = run_campaign(campaign, args.out, client)
-    except KeyboardInterrupt:
-        print(f'\ninterrupted: the runs written so far are in {args.out / RUNS_DIR}; the same command resumes',
-              file=sys.stderr)
-        return 130
-    except CampaignError as exc:
-        print(f'error: {exc}', file=sys.stderr)
-        return 2
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+    flown = on_cluster(args, lambda client: run_campaign(campaign, args.out, client),
+                       f'the runs written so far are in {args.out / RUNS_DIR}')
+    if isinstance(flown, Exit):
+        return flown.code
     print(f'{flown} runs flown now; table: {args.out / TABLE}')
     return 0
 
@@ -112,27 +128,13 @@ def tune_command(args: argparse.Namespace) -> int:
     if args.trials < 1 or (args.samples is not None and args.samples < 1):
         print('error: --trials and --samples must be >= 1', file=sys.stderr)
         return 2
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
-        client, cluster = connect(args)
-    except (OSError, TimeoutError, ValueError) as exc:
-        print(f'error: cannot reach the Dask cluster: {exc}', file=sys.stderr)
-        return 2
-    try:
-        summary = tune(args.campaign, args.law, args.trials, args.out, client, samples=args.samples,
-                       held_out_seed=args.held_out_seed, max_settling_s=args.max_settling_s,
-                       progress=lambda line: print(line, flush=True))
-    except KeyboardInterrupt:
-        print(f'\ninterrupted: the study is in {args.out}; the same command resumes', file=sys.stderr)
-        return 130
-    except CampaignError as exc:
-        print(f'error: {exc}', file=sys.stderr)
-        return 2
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+    summary = on_cluster(args, lambda client: tune(args.campaign, args.law, args.trials, args.out, client,
+                                                   samples=args.samples, held_out_seed=args.held_out_seed,
+                                                   max_settling_s=args.max_settling_s,
+                                                   progress=lambda line: print(line, flush=True)),
+                         f'the study is in {args.out}')
+    if isinstance(summary, Exit):
+        return summary.code
     held = summary['held_out']
     print(f"best: trial {summary['best_trial']} of {summary['trials']}, objective {summary['best_objective']:.3f}; "
           f"held out (seed {held['seed']}): objective {held['best']['objective']:.3f} against "

@@ -453,57 +453,47 @@ def _scenarios(path, entries, scenarios_file) -> tuple[Scenario, ...]:
     return tuple(out)
 
 
-def _estimator_settings(path, where: str, doc) -> dict[str, Any]:
-    """A variant's `estimator:` mapping, validated against the estimator's parameters."""
-    specs = spec_table(ESTIMATOR_PARAMETERS)
+def _node_settings(path, where: str, doc, specs: dict, node: str) -> dict[str, Any]:
+    """A variant's settings of one node (its controller's, or the `estimator:` mapping), validated
+    against that node's parameters."""
     if not isinstance(doc, dict):
-        msg = f'{_where(path, where)}.estimator must map estimator parameters to values'
+        msg = f'{_where(path, where)} must map {node} parameters to values'
         raise CampaignError(msg)
     out = {}
     for key, value in doc.items():
         if key not in specs:
-            msg = f'{_where(path, where)}.estimator: unknown estimator parameter {key!r}'
+            msg = f'{_where(path, where)}: unknown {node} parameter {key!r}'
             raise CampaignError(msg)
         try:
             out[key] = specs[key].validate(value)
         except ParameterError as exc:
-            msg = f'{_where(path, where)}.estimator: {exc}'
+            msg = f'{_where(path, where)}: {exc}'
             raise CampaignError(msg) from None
     return out
+
+
+def _choice(path, key: str, value, choices) -> Any:
+    """value if it is None or one of choices; CampaignError naming the key otherwise."""
+    if value is not None and value not in choices:
+        msg = f'{_where(path, key)} must be one of {", ".join(choices)}, got {value!r}'
+        raise CampaignError(msg)
+    return value
 
 
 def _variants(path, doc, samples) -> tuple[Variant, ...]:
     if not isinstance(doc, dict) or not doc:
         msg = f'{_where(path, "variants")} must map names to controller parameters, e.g. hinf: {{controller_type: hinf}}'
         raise CampaignError(msg)
-    specs = spec_table(CONTROLLER_PARAMETERS)
     out = []
     for name, settings in doc.items():
         where = f'variants.{name}'
         settings = dict(settings or {})
-        inputs = settings.pop('inputs', None)
-        if inputs is not None and inputs not in INPUT_CONVENTIONS:
-            msg = f'{_where(path, where)}.inputs must be one of {", ".join(INPUT_CONVENTIONS)}, got {inputs!r}'
-            raise CampaignError(msg)
+        inputs = _choice(path, f'{where}.inputs', settings.pop('inputs', None), INPUT_CONVENTIONS)
         count = _number(path, f'{where}.samples', settings.pop('samples', samples), integer=True, low=1)
-        sensors = settings.pop('sensor_suite', None)
-        if sensors is not None and sensors not in SUITES:
-            msg = f'{_where(path, where)}.sensor_suite must be one of {", ".join(SUITES)}, got {sensors!r}'
-            raise CampaignError(msg)
-        estimator = _estimator_settings(path, where, settings.pop('estimator', None) or {})
-        link = settings.pop('link', None)
-        if link is not None and link not in LINKS:
-            msg = f'{_where(path, where)}.link must be one of {", ".join(LINKS)}, got {link!r}'
-            raise CampaignError(msg)
-        controller = {}
-        for key, value in settings.items():
-            if key not in specs:
-                msg = f'{_where(path, where)}: unknown controller parameter {key!r}'
-                raise CampaignError(msg)
-            try:
-                controller[key] = specs[key].validate(value)
-            except ParameterError as exc:
-                msg = f'{_where(path, where)}: {exc}'
-                raise CampaignError(msg) from None
+        sensors = _choice(path, f'{where}.sensor_suite', settings.pop('sensor_suite', None), tuple(SUITES))
+        link = _choice(path, f'{where}.link', settings.pop('link', None), LINKS)
+        estimator = _node_settings(path, f'{where}.estimator', settings.pop('estimator', None) or {},
+                                   spec_table(ESTIMATOR_PARAMETERS), 'estimator')
+        controller = _node_settings(path, where, settings, spec_table(CONTROLLER_PARAMETERS), 'controller')
         out.append(Variant(str(name), controller, inputs, min(count, samples), sensors, link, estimator))
     return tuple(out)
