@@ -18,6 +18,8 @@ answer (documented in docs/tuning.md):
     100 (1 - success rate) + p95 peak swing / 0.25 rad + p95 steady error / 0.05 m
         + median final torque std / 0.05 N m + 10 max(0, p95 settling / max_settling_s - 1)
 
+(each term after the first capped at 50, so that a trial whose runs all fail ranks last, finitely)
+
 At the end: DIR/best_params.yaml (the campaign's params file with the best trial's settings), and
 the best and the starting settings flown on held-out samples, drawn with another seed
 (DIR/held_out.json).
@@ -139,8 +141,9 @@ def score(rows: dict[str, list], max_settling_s: float) -> Score:
     # a run that never settles counts as three times the bound (its failure is in the success rate)
     p95_settling = float(np.percentile(np.where(np.isfinite(settling), settling, 3.0 * max_settling_s), 95))
     swing, steady, torque = p('peak_swing_rad', 95), p('steady_error_m', 95), p('final_torque_std_nm', 50)
-    objective = (100.0 * (1.0 - success) + swing / 0.25 + min(steady, 10.0) / 0.05 + torque / 0.05
-                 + 10.0 * max(0.0, p95_settling / max_settling_s - 1.0))
+    # each term capped at 50: a trial whose runs all fail (a rho below rho*, say) ranks last, finitely
+    terms = (swing / 0.25, steady / 0.05, torque / 0.05, 10.0 * max(0.0, p95_settling / max_settling_s - 1.0))
+    objective = 100.0 * (1.0 - success) + sum(min(term, 50.0) for term in terms)
     return Score(objective, success, swing, steady, torque, p95_settling)
 
 
