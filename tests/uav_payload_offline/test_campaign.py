@@ -314,45 +314,31 @@ def test_a_results_folder_of_another_campaign_is_refused(tmp_path, capsys):
     assert 'another campaign' in capsys.readouterr().err
 
 
-def test_the_sensor_suite_is_a_variant_and_the_swing_estimate_a_metric(tmp_path):
-    path = tmp_path / 'sensors.yaml'
+def test_the_sensor_suite_and_the_link_are_variants_with_their_metrics(tmp_path):
+    path = tmp_path / 'variants.yaml'
     path.write_text(CAMPAIGN.replace('''  hinf: {{controller_type: hinf}}
   hinf+integral: {{controller_type: hinf, integral_action: true}}
   lqr: {{controller_type: lqr}}''', '''  paper: {{controller_type: hinf, integral_action: true}}
   gnss: {{controller_type: hinf, integral_action: true, sensor_suite: payload_gnss}}
-  imu: {{controller_type: hinf, integral_action: true, sensor_suite: vehicle_imu}}''').format(
+  imu: {{controller_type: hinf, integral_action: true, sensor_suite: vehicle_imu}}
+  cable: {{controller_type: hinf, integral_action: true, link: cable}}''').format(
         duration=3.0, samples=4, seed=5, sampler='sobol', batch=4))
     out = tmp_path / 'out'
     assert main([str(path), '--out', str(out), '--workers', '1']) == 0
     cols = pq.read_table(out / 'runs.parquet').to_pydict()
-    rms = {v: [e for w, e in zip(cols['variant'], cols['theta_estimate_rms_rad']) if w == v]
-           for v in ('paper', 'gnss', 'imu')}
+    by = {v: [i for i, w in enumerate(cols['variant']) if w == v] for v in ('paper', 'gnss', 'imu', 'cable')}
+    rms = {v: [cols['theta_estimate_rms_rad'][i] for i in rows] for v, rows in by.items()}
     assert all(len(r) == 4 and all(0.0 < e < 0.5 for e in r) for r in rms.values())
     # theta sensed, from the payload's position, from the accelerometer alone: the last one reads the
     # wind on the vehicle and a wrong payload mass as the cable's pull (README: sensor suites)
     assert max(rms['paper']) < 0.005 < min(rms['gnss']) and np.median(rms['gnss']) < np.median(rms['imu'])
-    bad = tmp_path / 'bad.yaml'
-    bad.write_text(path.read_text().replace('sensor_suite: payload_gnss', 'sensor_suite: sonar'))
-    with pytest.raises(CampaignError, match='sensor_suite must be one of'):
-        load_campaign(bad)
-
-
-def test_the_link_is_a_variant_and_the_cables_slack_a_metric(tmp_path):
-    path = tmp_path / 'cable.yaml'
-    path.write_text(CAMPAIGN.replace('''  hinf: {{controller_type: hinf}}
-  hinf+integral: {{controller_type: hinf, integral_action: true}}
-  lqr: {{controller_type: lqr}}''', '''  rigid: {{controller_type: hinf}}
-  cable: {{controller_type: hinf, link: cable}}''').format(duration=3.0, samples=4, seed=5, sampler='sobol', batch=4))
-    out = tmp_path / 'out'
-    assert main([str(path), '--out', str(out), '--workers', '1']) == 0
-    cols = pq.read_table(out / 'runs.parquet').to_pydict()
-    by = {v: [i for i, w in enumerate(cols['variant']) if w == v] for v in ('rigid', 'cable')}
-    # a short move never slackens the cable: both links fly the same, tension and all
-    for i, j in zip(by['rigid'], by['cable']):
+    # a short move never slackens the cable: it flies as the rigid link, tension and all
+    for i, j in zip(by['paper'], by['cable']):
         assert cols['min_tension_n'][i] == pytest.approx(cols['min_tension_n'][j], abs=1e-9)
-        assert cols['slack_fraction'][j] == 0.0 and cols['retightenings'][j] == 0
-        assert cols['min_tension_n'][j] > 0.5
-    bad = tmp_path / 'bad.yaml'
-    bad.write_text(path.read_text().replace('link: cable', 'link: rope'))
-    with pytest.raises(CampaignError, match='link must be one of'):
-        load_campaign(bad)
+        assert cols['slack_fraction'][j] == 0.0 and cols['retightenings'][j] == 0 and cols['min_tension_n'][j] > 0.5
+    for old, new, message in (('sensor_suite: payload_gnss', 'sensor_suite: sonar', 'sensor_suite must be one of'),
+                              ('link: cable', 'link: rope', 'link must be one of')):
+        bad = tmp_path / 'bad.yaml'
+        bad.write_text(path.read_text().replace(old, new))
+        with pytest.raises(CampaignError, match=message):
+            load_campaign(bad)

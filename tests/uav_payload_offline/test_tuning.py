@@ -31,7 +31,7 @@ def test_a_study_tunes_resumes_and_writes_params_the_suite_loads(tmp_path, capsy
     path = tmp_path / 'campaign.yaml'
     path.write_text(CAMPAIGN)
     out = tmp_path / 'tuned'
-    args = [str(path), '--out', str(out), '--law', 'hinf+integral', '--samples', '4', '--workers', '2']
+    args = [str(path), '--out', str(out), '--law', 'hinf+integral', '--samples', '3', '--workers', '2']
     assert main(['tune', *args, '--trials', '2']) == 0
     first = capsys.readouterr().out
     assert sum(line.startswith('trial ') for line in first.splitlines()) == 2 and 'held out (seed 8)' in first
@@ -62,5 +62,7 @@ def test_the_objective_puts_success_first_and_penalises_slow_settling():
     assert one_failure.objective - good.objective == pytest.approx(10.0)
     assert 0 < good.objective - no_swing.objective < one_failure.objective - good.objective
     assert slow.objective > good.objective
-    assert [w.name for w in search_space('swing_damper', {}, {'process_noise_diag': [1.0]})][-1] == \
+    values = {'position_bandwidth_rad_s': 1.5, 'position_damping': 1.0, 'attitude_bandwidth_rad_s': 25.0,
+              'swing_damping_gain': 0.6}
+    assert [w.name for w in search_space('swing_damper', values, {'process_noise_diag': [1.0]})][-1] == \
         'filter_process_noise_factor'

@@ -87,32 +87,38 @@ def _process_noise(estimator_base: dict) -> Callable[[dict, dict, float], None]:
 
 
 def search_space(kind: str, controller: dict, estimator: dict) -> list[Weight]:
-    """The weights searched for a controller_type. hinf and lqr: the state weights of Q by pairs (position
-    y and z, their rates, the swing, its rate, the roll, its rate), r, for hinf rho, with integral action
-    its two weights (one value), and the filter's process noise (a factor on process_noise_diag). The
-    cascaded baselines: their loops' bandwidths and dampings, and the swing damper's gain."""
+    """The weights searched for a controller_type, each log-uniform within a factor of its value in the
+    given settings (the variant's: the search is around the law as it is). hinf and lqr: the state
+    weights of Q by pairs (position y and z, their rates, the swing, its rate, the roll, its rate) and r,
+    within 30 times; for hinf rho, from its value to 20 times it (below, rho* fails the solve); with
+    integral action its two weights (one value), within 10 times. The cascaded baselines: their loops'
+    bandwidths and dampings within 3 times, the swing damper's gain within 5. Every law: the filter's
+    process noise, a factor 0.1-10 on process_noise_diag."""
+    def around(name, value, factor, apply, low=None, high=None):
+        value = float(value)
+        return Weight(name, value / factor if low is None else low, value * factor if high is None else high, apply)
+
     noise = Weight('filter_process_noise_factor', 0.1, 10.0, _process_noise(estimator))
     if kind in ('hinf', 'lqr'):
-        space = [Weight('q_position', 0.1, 100.0, _q(0, 2)), Weight('q_velocity', 0.01, 30.0, _q(1, 3)),
-                 Weight('q_swing', 0.01, 300.0, _q(4)), Weight('q_swing_rate', 0.01, 300.0, _q(5)),
-                 Weight('q_roll', 0.01, 30.0, _q(6)), Weight('q_roll_rate', 0.001, 30.0, _q(7)),
-                 Weight('r', 0.01, 30.0, _set('r'))]
+        q = controller['Q_diag']
+        space = [around('q_position', q[0], 30.0, _q(0, 2)), around('q_velocity', q[1], 30.0, _q(1, 3)),
+                 around('q_swing', q[4], 30.0, _q(4)), around('q_swing_rate', q[5], 30.0, _q(5)),
+                 around('q_roll', q[6], 30.0, _q(6)), around('q_roll_rate', q[7], 30.0, _q(7)),
+                 around('r', controller['r'], 30.0, _set('r'))]
         if kind == 'hinf':
-            space.append(Weight('rho', 2.0, 200.0, _set('rho')))
+            space.append(around('rho', controller['rho'], 20.0, _set('rho'), low=float(controller['rho'])))
         if controller.get('integral_action'):
-            space.append(Weight('integral_weight', 0.1, 100.0, _integral))
+            space.append(around('integral_weight', controller['integral_weight_diag'][0], 10.0, _integral))
         return space + [noise]
-    if kind == 'geometric':
-        return [Weight('position_bandwidth_rad_s', 0.5, 5.0, _set('position_bandwidth_rad_s')),
-                Weight('position_damping', 0.4, 2.0, _set('position_damping')),
-                Weight('link_bandwidth_rad_s', 2.0, 20.0, _set('link_bandwidth_rad_s')),
-                Weight('link_damping', 0.4, 2.0, _set('link_damping')),
-                Weight('attitude_bandwidth_rad_s', 10.0, 60.0, _set('attitude_bandwidth_rad_s')), noise]
-    if kind == 'swing_damper':
-        return [Weight('position_bandwidth_rad_s', 0.5, 5.0, _set('position_bandwidth_rad_s')),
-                Weight('position_damping', 0.4, 2.0, _set('position_damping')),
-                Weight('swing_damping_gain', 0.05, 3.0, _set('swing_damping_gain')),
-                Weight('attitude_bandwidth_rad_s', 10.0, 60.0, _set('attitude_bandwidth_rad_s')), noise]
+    loops = {'geometric': ('position_bandwidth_rad_s', 'position_damping', 'link_bandwidth_rad_s', 'link_damping',
+                           'attitude_bandwidth_rad_s'),
+             'swing_damper': ('position_bandwidth_rad_s', 'position_damping', 'attitude_bandwidth_rad_s')}
+    if kind in loops:
+        space = [around(name, controller[name], 3.0, _set(name)) for name in loops[kind]]
+        if kind == 'swing_damper':
+            space.append(around('swing_damping_gain', max(controller['swing_damping_gain'], 0.05), 5.0,
+                                _set('swing_damping_gain')))
+        return space + [noise]
     msg = f'no search space for controller_type {kind!r} (tunable: hinf, lqr, geometric, swing_damper)'
     raise CampaignError(msg)
 
@@ -211,7 +217,7 @@ def tune(campaign_path: Path, name: str, trials: int, out: Path, client, *, samp
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     storage = JournalStorage(JournalFileBackend(str(out / STUDY_FILE)))
     study = optuna.create_study(study_name=STUDY_NAME, storage=storage, direction='minimize', load_if_exists=True,
-                                sampler=optuna.samplers.TPESampler(seed=campaign.seed))
+                                sampler=optuna.samplers.TPESampler(seed=campaign.seed, n_startup_trials=5))
     if not study.trials:
         # the variant's own settings first: the study starts where the law is now
         start = {}
