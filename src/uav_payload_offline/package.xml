@@ -19,6 +19,7 @@
   <exec_depend>python3-pyarrow-pip</exec_depend>
   <exec_depend>python3-dask-pip</exec_depend>
   <exec_depend>python3-distributed-pip</exec_depend>
+  <exec_depend>python3-optuna-pip</exec_depend>
   <!-- *-pip keys: PyPI packages (requirements.txt pins them) -->
 
   <test_depend>python3-pytest</test_depend>
