@@ -311,10 +311,11 @@ def test_lockstep_the_cascaded_baselines_fly_in_the_controller_node(ros_node, st
     # a registered law is a controller_type in the node like the paper's: the geometric one flies a move
     suite = start_suite(lockstep=True, name='geometric',
                         extra={'controller_node': {'controller_type': 'geometric', 'initial_setpoint': [0.5, 1.5]}})
-    assert sim_time_reaches(ros_node, 8.0, 240.0), 'lockstep simulation stalled'
+    assert sim_time_reaches(ros_node, 10.0, 240.0), 'lockstep simulation stalled'
     topics = check_lockstep_bag(suite)
     state = topics['state']
     final = state.position[state.stamp_s > 7.0]
+    assert len(final) > 100
     assert np.abs(final[:, 0] - 0.5).max() < 0.02 and np.abs(final[:, 1] - 1.5).max() < 0.02
     controller = [d for d in topics['diagnostics'] if d.name.endswith('controller_node')]
     assert controller and controller[-1].values['controller_type'] == 'geometric'
