@@ -123,12 +123,14 @@ def _campaign(argv: list[str] | None) -> int:
     parser.add_argument('--params-file', type=Path, default=DEFAULT_PARAMS_FILE)
     parser.add_argument('--scenarios-file', type=Path, default=DEFAULT_SCENARIOS_FILE)
     parser.add_argument('--out', type=Path, default=Path('out/compare'))
-    parser.add_argument('--quick', action='store_true', help='scenarios 1 and 2 only, no NMPC (a smoke test)')
+    parser.add_argument('--quick', action='store_true',
+                        help='scenarios 1 and 2 only, the laws with a batched form only (hinf, lqr: a smoke test)')
     args = parser.parse_args(argv)
     base = load_yaml(args.params_file)
     scenarios = load_scenarios(args.scenarios_file)
     nominal = [1, 2] if args.quick else sorted(scenarios)
-    controllers = {k: v for k, v in compared_laws().items() if not (args.quick and v['controller_type'] == 'nmpc')}
+    controllers = {k: v for k, v in compared_laws().items()
+                   if not (args.quick and law(v['controller_type']).runs is None)}
     args.out.mkdir(parents=True, exist_ok=True)
     rows = []
     for name, overrides in controllers.items():
