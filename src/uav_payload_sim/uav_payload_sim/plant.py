@@ -428,6 +428,14 @@ class Plant(BatchPlant):
                 x = rk4_unchecked(x, applied[0].tolist(), self._single, h, self.inputs, 1, loads)
         return x
 
+    def link_tension_n(self) -> np.ndarray:
+        """BatchPlant.link_tension_n of the one run, on floats (the sim node's every step)."""
+        if self.cable is not None and self.cable.slack[0]:
+            return np.zeros(1)
+        felt = self._felt[0] if self.actuators is None else self.actuators.output[0]
+        return np.array([tension_n(self._x[:, 0].tolist(), felt.tolist(), self._single, self.inputs, self._loads,
+                                   math.sin, math.cos, math.sqrt)])
+
     def _integrate_cable(self, u, loads, switch):
         """Cable.substep_floats each substep (with motors or a switch, the cable's R-run equations)."""
         if self.actuators is not None or switch is not None:
