@@ -76,3 +76,91 @@ def test_a_node_with_the_suite_settings_and_one_with_the_defaults_find_each_othe
     # the suite's process maps no shared memory; the observer's does (so the check sees it)
     assert 'shared memory: []' in out_a
     assert 'shared memory: []' not in out_b and 'fastrtps' in out_b
+
+
+@pytest.mark.parametrize('profile', [LOCALHOST_PROFILE, NETWORK_PROFILE])
+def test_the_profiles_give_writers_a_fast_heartbeat_and_large_socket_buffers(profile):
+    ns = {'d': 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles'}
+    root = ET.parse(profile).getroot()
+    (writer,) = root.iter(f'{{{ns["d"]}}}data_writer')
+    assert writer.get('is_default_profile') == 'true'
+    period = writer.find('d:times/d:heartbeatPeriod', ns)
+    assert int(period.find('d:sec', ns).text) + int(period.find('d:nanosec', ns).text) * 1e-9 <= 0.1
+    (transport,) = root.iter(f'{{{ns["d"]}}}transport_descriptor')
+    assert int(transport.find('d:receiveBufferSize', ns).text) >= 1 << 20
+
+
+PROBE_READER = r'''
+import sys, time, rclpy
+from rclpy.node import Node
+from std_msgs.msg import UInt32
+rclpy.init()
+node = Node('repair_reader')
+got = set()
+node.create_subscription(UInt32, 'repair_probe', lambda m: got.add(m.data), 1000)
+print('ready', flush=True)
+end = time.monotonic() + 20
+while len(got) < int(sys.argv[1]) and time.monotonic() < end:
+    rclpy.spin_once(node, timeout_sec=0.01)
+print(len(got), time.monotonic(), flush=True)
+'''
+PROBE_WRITER = r'''
+import sys, time, rclpy
+from rclpy.node import Node
+from std_msgs.msg import UInt32
+rclpy.init()
+node = Node('repair_writer')
+pub = node.create_publisher(UInt32, 'repair_probe', 1000)
+while pub.get_subscription_count() == 0:
+    rclpy.spin_once(node, timeout_sec=0.05)
+time.sleep(0.5)
+print('matched', flush=True)
+sys.stdin.readline()
+for i in range(int(sys.argv[1])):
+    pub.publish(UInt32(data=i))
+    time.sleep(0.001)
+print(time.monotonic(), flush=True)
+sys.stdin.readline()
+'''
+
+
+def _repair_time_s(writer_profile, reader_profile, samples=400) -> float:
+    """A reliable reader stopped (SIGSTOP) while the writer sends samples at 1 kHz overflows its
+    socket and loses datagrams; s from the writer's last send until the reader has every sample."""
+    import os
+    import signal
+
+    env = {**os.environ, RANGE_VARIABLE: 'SYSTEM_DEFAULT'}
+    reader = subprocess.Popen([sys.executable, '-c', PROBE_READER, str(samples)], stdout=subprocess.PIPE, text=True,
+                              env={**env, PROFILES_VARIABLE: str(reader_profile)})
+    writer = subprocess.Popen([sys.executable, '-c', PROBE_WRITER, str(samples)], stdout=subprocess.PIPE,
+                              stdin=subprocess.PIPE, text=True, env={**env, PROFILES_VARIABLE: str(writer_profile)})
+    try:
+        assert reader.stdout.readline().strip() == 'ready'
+        assert writer.stdout.readline().strip() == 'matched'
+        reader.send_signal(signal.SIGSTOP)
+        writer.stdin.write('\n')
+        writer.stdin.flush()
+        sent = float(writer.stdout.readline())
+        reader.send_signal(signal.SIGCONT)
+        received, done = reader.stdout.readline().split()
+        assert int(received) == samples
+        return float(done) - sent
+    finally:
+        reader.send_signal(signal.SIGCONT)
+        for proc in (writer, reader):
+            proc.kill()
+            proc.wait()
+
+
+def test_a_reader_that_lost_datagrams_is_repaired_within_the_profiles_heartbeat(tmp_path):
+    # the reader's socket buffer at Fast DDS's minimum (64 KiB), so the burst overflows it for sure
+    text = LOCALHOST_PROFILE.read_text()
+    small = tmp_path / 'small_buffers.xml'
+    small.write_text(text.replace('<receiveBufferSize>1048576<', '<receiveBufferSize>65536<'))
+    # the same writer with Fast DDS's own heartbeat period (3 s): the loss is real, and it is the
+    # heartbeat that repairs it
+    slow = tmp_path / 'default_heartbeat.xml'
+    slow.write_text(text[:text.index('    <data_writer')] + text[text.index('</data_writer>') + len('</data_writer>'):])
+    assert _repair_time_s(LOCALHOST_PROFILE, small) < 0.6
+    assert _repair_time_s(slow, small) > 0.6

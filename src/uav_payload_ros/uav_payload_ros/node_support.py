@@ -23,6 +23,7 @@ import rclpy.executors
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -35,6 +36,8 @@ from uav_payload_core.contract import DIAGNOSTICS, MARKERS, TF, WORLD_FRAME, Top
 from uav_payload_core.layout import JOINT_NAMES, N_MEASUREMENTS
 from uav_payload_core.parameters import SHARED_PARAMETERS, ParameterError, ParamSpec
 from uav_payload_core.visual import MessageTypes, Shape, Transform, tf_message
+
+from .hard_exit import ExitTimer, HardExitUnavailable
 
 QOS_DEPTH = 10
 #: The history of each step's publishers (state, measurement, applied input, estimate, command,
@@ -51,9 +54,13 @@ LOOP_QOS = QoSProfile(depth=QOS_DEPTH, history=HistoryPolicy.KEEP_LAST, reliabil
 LATCHED_QOS = QoSProfile(depth=QOS_DEPTH, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 SHUTDOWN_REPORT_S = 5.0  # s: a node still cleaning up after this long dumps its threads' stacks
-#: s: after this long in rclpy's teardown (destroying the nodes), the process exits without it; the
-#: launcher waits 10 s for a node to stop, the executor's shutdown before it up to 2.5 s
-TEARDOWN_LIMIT_S = 4.0
+#: s: after this long in rclpy's teardown (destroying the nodes) a node dumps its stacks, and
+#: TEARDOWN_REPORT_S later exits without it. The launcher waits 10 s for a node to stop: before the
+#: teardown come the executor's shutdown (up to 2.5 s) and the acknowledgements (up to ACK_WAIT_S).
+TEARDOWN_LIMIT_S = 3.0
+TEARDOWN_REPORT_S = 0.5
+#: s: at a stop, how long the publishers may wait in all for their reliable readers' acknowledgements
+ACK_WAIT_S = 1.0
 WARN_THROTTLE_S = 1.0
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
@@ -458,13 +465,17 @@ def run_nodes(node_factories: list[Callable[[], Node]], args: list[str] | None =
                 executor.remove_node(node)
             executor.shutdown(timeout_sec=SHUTDOWN_REPORT_S / 2)
             del executor
+        deliver_published(nodes, ACK_WAIT_S)
         # Even so, rclpy's Node.destroy_node hung in Handle.destroy_when_not_in_use (its own comment names
-        # "a possible hang", ros2/build_cop#248) for an estimator once in about 500 stops, with everything
+        # "a possible hang", ros2/build_cop#248) for an estimator about once in 500 stops, with everything
         # of the node's own done: the bag closed, the executor shut down. A teardown that hangs that long
-        # ends the process, with the reason in the log, rather than leave it to be killed.
-        leave = threading.Timer(TEARDOWN_LIMIT_S, _exit_from_hung_teardown, args=(nodes[0].get_name() if nodes else '',))
-        leave.daemon = True
-        leave.start()
+        # ends the process (exit 0, its stacks in the log first) rather than leave it to be killed. It
+        # holds the GIL while it hangs, so the exit is a C timer's (hard_exit), not a Python thread's.
+        sys.stdout.flush()
+        sys.stderr.flush()
+        faulthandler.cancel_dump_traceback_later()
+        faulthandler.dump_traceback_later(TEARDOWN_LIMIT_S)
+        leave = _teardown_exit(TEARDOWN_LIMIT_S + TEARDOWN_REPORT_S, nodes[0].get_name() if nodes else '')
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
@@ -473,7 +484,34 @@ def run_nodes(node_factories: list[Callable[[], Node]], args: list[str] | None =
     return 0
 
 
-def _exit_from_hung_teardown(name: str) -> None:
-    print(f'[{name}] rclpy did not finish destroying the node within {TEARDOWN_LIMIT_S:g} s (everything of the '
-          "node's own was done): exiting without it", file=sys.stderr, flush=True)
-    os._exit(0)
+def deliver_published(nodes: list[Node], timeout_s: float) -> bool:
+    """Wait, up to timeout_s in all, until every reliable reader has acknowledged what the nodes'
+    publishers sent: a reader that lost a datagram (UDP) is repaired before the writer goes, so a
+    recorder stopped after the loop's nodes gets their last steps. True if all were acknowledged."""
+    deadline = time.monotonic() + timeout_s
+    for node in nodes:
+        for publisher in node.publishers:
+            left = deadline - time.monotonic()
+            try:
+                acknowledged = left > 0.0 and publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+            except RuntimeError:  # rclpy's InvalidHandle or RCLError: the context is shut down already
+                acknowledged = False
+            if not acknowledged:
+                return False
+    return True
+
+
+def _teardown_exit(seconds: float, name: str):
+    """The exit after a hung teardown: hard_exit's C timer; a Python timer where there is none."""
+    try:
+        return ExitTimer(seconds, status=0)
+    except HardExitUnavailable:
+        def leave() -> None:
+            print(f'[{name}] rclpy did not finish destroying the node within {seconds:g} s (everything of the '
+                  "node's own was done): exiting without it", file=sys.stderr, flush=True)
+            os._exit(0)
+
+        timer = threading.Timer(seconds, leave)
+        timer.daemon = True
+        timer.start()
+        return timer
