@@ -8,7 +8,6 @@ import pytest
 from PIL import Image
 
 from uav_payload_analysis.cli import main
-from uav_payload_core.bag import PARAMS_FILE_NAME
 from uav_payload_core.bagread import read_suite_topics
 
 from ..conftest import PARAMS_FILE

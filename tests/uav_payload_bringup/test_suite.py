@@ -3,7 +3,6 @@ executables resolved as `ros2 run` does, the stale-estimate failsafe."""
 
 import math
 import signal
-import subprocess
 import time
 
 import numpy as np
