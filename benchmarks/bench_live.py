@@ -137,7 +137,8 @@ def main() -> int:
             name: {'marker_rate_hz': 0.0} for name in (SIM_NODE, ESTIMATOR_NODE, CONTROLLER_NODE)})
         composed, cpu_composed, _, _ = live_run(tmp, 'composed', seconds, {}, composed=True)
         count = int(os.environ.get('BENCH_OBSERVERS', '20'))
-        observed = observers.fly_observed(tmp / 'observed', count)
+        # 0: none (the smoke test of make test; tests/.../test_observers.py flies them there)
+        observed = observers.fly_observed(tmp / 'observed', count) if count > 0 else None
         # the failsafe in a suite of its own, so that its hover tail stays out of the loop figures
         failsafe_suite = Suite(SuiteConfig(PARAMS, record=False), log_dir=tmp / 'logs_failsafe')
         failsafe_suite.start()
@@ -154,7 +155,10 @@ def main() -> int:
     print_loop('== the same without markers (marker_rate_hz 0) ==', off, cpu_off)
     print_loop('== composed: sim, estimator and controller in one process on one executor (recorder apart), '
                'markers at 30 Hz ==', composed, cpu_composed)
-    observers.print_observed(observed)
+    if observed is not None:
+        observers.print_observed(observed)
+    else:
+        print('== observers: none joined (BENCH_OBSERVERS=0) ==')
     print(f'== the floor: the same three hops with no work (benchmarks/bare_chain.py, {chain[0]} messages) ==\n'
           f'  p50 {chain[1]:.2f} ms, p99 {chain[2]:.2f} ms, max {chain[3]:.1f} ms')
     timeouts = load_suite_parameters(PARAMS)

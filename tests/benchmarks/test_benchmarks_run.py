@@ -12,9 +12,10 @@ from ..conftest import REPO
 @pytest.mark.parametrize('script, env, expected', [
     ('bench_core.py', {'BENCH_QUICK': '1'}, ['speed-up of the Schur solver', 'x real time', 'controller',
                                              'points (0.2 s apart)']),
-    ('bench_live.py', {'BENCH_LIVE_SECONDS': '3', 'BENCH_OBSERVERS': '2'},
+    # the observers fly in tests/uav_payload_bringup/test_observers.py: none here
+    ('bench_live.py', {'BENCH_LIVE_SECONDS': '3', 'BENCH_OBSERVERS': '0'},
      ['measurement-to-command latency', 'markers per second', 'without markers', 'composed', 'plant: its own failsafe',
-      'observers joined and left', 'observers that did their job: 2 of 2']),
+      'observers: none joined']),
     ('bench_analysis.py', {'BENCH_ANALYSIS_SECONDS': '20'}, ['metrics + figures + report', 'with the animation']),
     ('bench_campaign.py', {'BENCH_QUICK': '1'}, ['simulated s per CPU s', '2 workers', 'campaign of']),
 ])

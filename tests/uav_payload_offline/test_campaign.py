@@ -173,28 +173,29 @@ def test_a_worker_killed_mid_campaign_and_the_campaign_still_ends_with_every_run
 
 
 def test_ctrl_c_then_the_same_command_gives_the_table_of_an_uninterrupted_run(tmp_path):
-    # runs of 6 s: with 3 s the 48 runs took under 5 s, and on a loaded machine the campaign could end
-    # before the Ctrl-C sent after its 4th part landed (seen twice)
-    path = campaign_file(tmp_path, duration=6.0, samples=48, batch=2)  # 144 runs: long enough to interrupt
+    # 72 runs of 3 s in 36 parts of 2 runs, about 7 s of flying here: the Ctrl-C goes as soon as the
+    # first part has landed, so the campaign is always mid-way (waiting for the 4th part of 48 runs
+    # missed the end twice on a loaded machine)
+    path = campaign_file(tmp_path, duration=3.0, samples=24, batch=2)
     out = tmp_path / 'interrupted'
     proc = cli(path, '--out', out, '--workers', '2', start_new_session=True)
     end = time.monotonic() + 120.0
-    while time.monotonic() < end and len(list((out / 'runs').glob('*.parquet'))) < 4:
-        time.sleep(0.05)
+    while time.monotonic() < end and not any((out / 'runs').glob('*.parquet')):
+        time.sleep(0.02)
     os.killpg(proc.pid, signal.SIGINT)  # as Ctrl-C in a terminal: the whole process group
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     assert 'the same command resumes' in err and not (out / 'runs.parquet').exists()
     parts = len(list((out / 'runs').glob('*.parquet')))
-    assert 4 <= parts < 72
+    assert 1 <= parts < 36
     resumed = cli(path, '--out', out, '--workers', '2')
     stdout, err = resumed.communicate(timeout=300)
     assert resumed.returncode == 0, err
-    assert f'{3 * 48 - 2 * parts} runs flown now' in stdout  # only what was missing
+    assert f'{3 * 24 - 2 * parts} runs flown now' in stdout  # only what was missing
     whole = tmp_path / 'whole'
     assert main([str(path), '--out', str(whole), '--workers', '2']) == 0
     assert deterministic(read_table(out)) == deterministic(read_table(whole))
-    assert read_table(out).num_rows == 144
+    assert read_table(out).num_rows == 72
 
 
 def test_a_diverging_run_is_a_failure_with_its_reason_and_an_exception_is_kept_with_its_traceback(tmp_path):

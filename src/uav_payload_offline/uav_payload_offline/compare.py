@@ -60,6 +60,9 @@ CASES = {
     'side wind 0.5 N': (2, {'wind_force_n': [0.5, 0.0]}),
     'load picked up at 2 s': (1, {'payload_mass_step_kg': 0.45, 'payload_mass_step_time_s': 2.0}),
 }
+#: what --quick flies of CASES and SHAPED
+QUICK_CASES = ('side wind 0.5 N',)
+QUICK_SHAPED = ('1 m move',)
 
 
 def params_file(base: dict, controller: dict, sim: dict, path: Path) -> Path:
@@ -124,11 +127,14 @@ def _campaign(argv: list[str] | None) -> int:
     parser.add_argument('--scenarios-file', type=Path, default=DEFAULT_SCENARIOS_FILE)
     parser.add_argument('--out', type=Path, default=Path('out/compare'))
     parser.add_argument('--quick', action='store_true',
-                        help='scenarios 1 and 2 only, the laws with a batched form only (hinf, lqr: a smoke test)')
+                        help='a smoke test: scenario 1, the side wind and the 1 m shaped move only, for the laws '
+                             'with a batched form only (hinf, lqr)')
     args = parser.parse_args(argv)
     base = load_yaml(args.params_file)
     scenarios = load_scenarios(args.scenarios_file)
-    nominal = [1, 2] if args.quick else sorted(scenarios)
+    nominal = [1] if args.quick else sorted(scenarios)
+    cases = {k: v for k, v in CASES.items() if not args.quick or k in QUICK_CASES}
+    shaped_cases = {k: v for k, v in SHAPED.items() if not args.quick or k in QUICK_SHAPED}
     controllers = {k: v for k, v in compared_laws().items()
                    if not (args.quick and law(v['controller_type']).runs is None)}
     args.out.mkdir(parents=True, exist_ok=True)
@@ -162,7 +168,7 @@ def _campaign(argv: list[str] | None) -> int:
             if downs:
                 for key in ('settling s (max)', 'overshoot % (max)', 'steady error cm (max)'):
                     row[key] = 'TOUCH-DOWN'
-            for case, (number, sim) in CASES.items():
+            for case, (number, sim) in cases.items():
                 case_params = params_file(base, {**overrides, **STEP}, sim, folder / f'params_{number}_{len(sim)}.yaml')
                 bag = folder / ('case_' + case.split()[0] + case.split()[1])
                 r = fly(case_params, inputs, scenarios[number], bag)
@@ -170,7 +176,7 @@ def _campaign(argv: list[str] | None) -> int:
                     100 * _max(s['steady_state_error_m'] for s in r['segments'])
                 if r['touchdown']:
                     downs.append(f"{case}: {r['touchdown']['message']}")
-            for case, (scenario, shaped) in SHAPED.items():
+            for case, (scenario, shaped) in shaped_cases.items():
                 case_params = params_file(base, {**overrides, **shaped}, {}, folder / f'params_{scenario.name}.yaml')
                 suite = load_suite_parameters(case_params, inputs)
                 result = run_closed_loop(suite, scenario)
