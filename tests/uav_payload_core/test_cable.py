@@ -135,3 +135,24 @@ def test_the_one_run_float_path_is_the_batchs_cable_through_slack_and_retighteni
     for name in ('slack_substeps', 'retightenings', 'slack'):
         np.testing.assert_array_equal(getattr(one.cable, name), getattr(many.cable, name))
     assert one.cable.min_tension_n[0] == pytest.approx(many.cable.min_tension_n[0], abs=1e-9)
+
+
+@pytest.mark.parametrize('restitution', [0.0, 0.5])
+def test_the_one_run_float_path_is_the_batched_cable_through_slack_and_retightening(params, restitution):
+    # the UAV pushed down faster than gravity (a negative lift, for the test) leaves the swinging payload
+    # behind: the cable goes slack; then a strong lift takes the slack up and the cable re-tightens. Both
+    # paths switch on the same substeps and agree to 1e-12
+    x0 = [0.0, 0.0, 5.0, 0.0, 0.3, 1.0, 0.0, 0.0]
+    weight_n = (params.M + params.m) * params.g
+    batched, floats = Cable(restitution, 1), Cable(restitution, 1)
+    xb, xf = np.array(x0)[:, None], list(x0)
+    for k in range(600):
+        u = [-0.5 * weight_n if k < 150 else 2.0 * weight_n, 0.0]
+        xb = batched.substep(xb, np.array(u)[:, None], batch(params), 0.001, PHYSICAL, Loads(0.0, 0.0, 0.0, 0.0, 0.0))
+        xf = floats.substep_floats(xf, u, params, 0.001, PHYSICAL, Loads(0.0, 0.0, 0.0, 0.0, 0.0))
+        np.testing.assert_allclose(xf, xb[:, 0], rtol=1e-12, atol=1e-12)
+        assert floats.slack[0] == batched.slack[0]
+    assert batched.slack_substeps[0] > 10 and batched.retightenings[0] >= 1
+    assert floats.slack_substeps[0] == batched.slack_substeps[0]
+    assert floats.retightenings[0] == batched.retightenings[0]
+    assert floats.min_tension_n[0] == pytest.approx(batched.min_tension_n[0], rel=1e-12)

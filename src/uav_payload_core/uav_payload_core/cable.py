@@ -150,15 +150,14 @@ class Cable:
         x = np.where(self.slack, free, rigid)
         self.r = np.where(self.slack, r_new, self.r)
         self.rdot = np.where(self.slack, rdot_new, self.rdot)
-        out = self.slack & (self.r >= p.l - _TAUT_TOLERANCE_M) & (self.rdot >= 0.0)
+        out = self.slack & _reaches_length(self.r, self.rdot, p.l)
         if out.any():
             tight, rdot_after, _ = retighten(x, self.rdot, p, self.restitution)
             x = np.where(out, tight, x)
             self.retightenings += out
             self.r = np.where(out, p.l, self.r)
             self.rdot = np.where(out, rdot_after, self.rdot)
-            # taut again unless it bounces back (restitution > 0 and a speed to bounce with)
-            self.slack = self.slack & ~(out & (self.rdot >= 0.0))
+            self.slack = self.slack & ~(out & ~_stays_slack(self.rdot))
         return x
 
     def substep_floats(self, x: list, u: list, p, h: float, inputs: str, loads: Loads) -> list:
@@ -175,19 +174,29 @@ class Cable:
         self.slack_substeps[0] += 1
         state = rk4_step_floats(lambda s: slack_rates(s, u, p, inputs, loads), [*x, self.r[0], self.rdot[0]], h)
         x, self.r[0], self.rdot[0] = state[:8], state[8], state[9]
-        if self.r[0] >= p.l - _TAUT_TOLERANCE_M and self.rdot[0] >= 0.0:
+        if _reaches_length(self.r[0], self.rdot[0], p.l):
             tight, rdot_after, _ = retighten(np.array(x, dtype=float).reshape(-1, 1), self.rdot[:1], p,
                                              self.restitution[:1])
             x = tight[:, 0].tolist()
             self.retightenings[0] += 1
             self.r[0], self.rdot[0] = p.l, rdot_after[0]
-            self.slack[0] = self.rdot[0] < 0.0
+            self.slack[0] = _stays_slack(self.rdot[0])
         return x
 
     def keep(self, index: np.ndarray) -> None:
         for name in ('restitution', 'slack', 'r', 'rdot', 'min_tension_n', 'slack_substeps',
                      'retightenings'):
             setattr(self, name, getattr(self, name)[index])
+
+
+def _reaches_length(r, rdot, length_m):
+    """A slack cable whose payload is back at the cable's length and still moving out re-tightens."""
+    return (r >= length_m - _TAUT_TOLERANCE_M) & (rdot >= 0.0)
+
+
+def _stays_slack(rdot_after):
+    """After the re-tightening impulse: slack again if the payload bounces back in (restitution > 0)."""
+    return rdot_after < 0.0
 
 
 def _rk4_slack(x, r, rdot, u, p, h, inputs, loads):
