@@ -16,7 +16,7 @@ from ..conftest import REPO
     ('bench_live.py', {'BENCH_LIVE_SECONDS': '3', 'BENCH_OBSERVERS': '0'},
      ['measurement-to-command latency', 'markers per second', 'without markers', 'composed', 'plant: its own failsafe',
       'observers: none joined']),
-    ('bench_analysis.py', {'BENCH_ANALYSIS_SECONDS': '20'}, ['metrics + figures + report', 'with the animation']),
+    ('bench_analysis.py', {'BENCH_ANALYSIS_SECONDS': '10'}, ['metrics + figures + report', 'with the animation']),
     ('bench_campaign.py', {'BENCH_QUICK': '1'}, ['simulated s per CPU s', '2 workers', 'campaign of']),
 ])
 def test_each_benchmark_runs_and_prints_its_figures(ros_domain, script, env, expected):

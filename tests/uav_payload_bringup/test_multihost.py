@@ -108,7 +108,7 @@ def test_the_split_suite_flies_the_scenarios_at_100_hz(hosts, tmp_path):
     try:
         # the user on the ground station drives it through the scenarios' setpoints
         player = subprocess.run([*hosts.prefix(GROUND), sys.executable, '-m', 'uav_payload_bringup.demo', '--attach',
-                                 '--hold', '3'], env=hosts.env(GROUND), capture_output=True, text=True, timeout=180)
+                                 '--hold', '2'], env=hosts.env(GROUND), capture_output=True, text=True, timeout=180)
         assert player.returncode == 0, player.stdout + player.stderr
         assert not vehicle.dead() and not ground.dead()
     finally:

@@ -25,8 +25,9 @@ from ..conftest import PARAMS_FILE, Q_DEFAULT
 SCENARIOS = load_scenarios()
 
 
-def varied_runs(inputs, controller_changes, n=5, scenario=2, seed=3):
-    """n runs of one variant with different plants: mass, link, wind, force noise, drag, initial swing."""
+def varied_runs(inputs, controller_changes, n=5, scenario=2, seed=3, duration_s=None):
+    """n runs of one variant with different plants: mass, link, wind, force noise, drag, initial swing;
+    the scenario's own duration unless duration_s is given."""
     base = load_suite_parameters(PARAMS_FILE, inputs)
     controller = dict(base.controller, **controller_changes)
     rng = np.random.default_rng(seed)
@@ -38,7 +39,8 @@ def varied_runs(inputs, controller_changes, n=5, scenario=2, seed=3):
                    force_noise_std_n=[0.1, 0.05] if r % 2 else [0.0, 0.0], payload_drag_n_s2_m2=0.02 * (r % 3))
         x0 = list(sc.initial_state)
         x0[4] = rng.uniform(-0.3, 0.3)
-        runs.append((SuiteParameters(sim, base.estimator, controller), dataclasses.replace(sc, initial_state=tuple(x0))))
+        flown = dataclasses.replace(sc, initial_state=tuple(x0), duration_s=duration_s or sc.duration_s)
+        runs.append((SuiteParameters(sim, base.estimator, controller), flown))
     return runs
 
 
@@ -46,7 +48,7 @@ def varied_runs(inputs, controller_changes, n=5, scenario=2, seed=3):
 @pytest.mark.parametrize('law', [{'controller_type': 'hinf'}, {'controller_type': 'hinf', 'integral_action': True},
                                  {'controller_type': 'lqr'}], ids=['hinf', 'hinf+integral', 'lqr'])
 def test_the_batch_flies_what_the_plain_runner_flies(inputs, law):
-    runs = varied_runs(inputs, law)
+    runs = varied_runs(inputs, law, duration_s=14.0)  # the setpoint change at 12 s in it
     limits = FailureLimits()
     batch = fly_batch(runs, limits)
     for (suite, scenario), b in zip(runs, batch):

@@ -1,5 +1,7 @@
 """The offline closed loop, checked from the bags it writes: every scenario, both conventions."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 import yaml
@@ -138,9 +140,10 @@ def test_baselines_reach_every_nominal_setpoint(tmp_path, inputs, kind):
     path = tmp_path / f'{kind}.yaml'
     path.write_text(PARAMS_FILE.read_text().replace('controller_type: hinf', f'controller_type: {kind}'))
     suite = load_suite_parameters(path, inputs)
-    # NMPC flies the lateral move (physical) or the descent (virtual) here, 14 s each; `make compare` flies
-    # it through all six in both conventions
-    nmpc_scenarios = (SCENARIOS[2],) if inputs == 'physical' else (SCENARIOS[4],)
+    # NMPC (about 1 s of CPU a simulated second) flies the first 10 s of the lateral move (physical) or of
+    # the descent (virtual), its first setpoint; `make compare` flies it through all six in both conventions
+    first = SCENARIOS[2] if inputs == 'physical' else SCENARIOS[4]
+    nmpc_scenarios = (dataclasses.replace(first, duration_s=10.0, setpoints=first.setpoints[:1]),)
     for scenario in (SCENARIOS.values() if kind == 'lqr' else nmpc_scenarios):
         result = run_closed_loop(suite, scenario)
         assert result.riccati_failures == 0, f'scenario {scenario.number}: {result.riccati_failures} failed solves'
