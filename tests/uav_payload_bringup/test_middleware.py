@@ -1,6 +1,7 @@
 """The suite's middleware settings: UDP without shared memory for every discovery range, a
 user's own profile kept, and a Fast DDS participant that really runs with the profile (its process
-maps no shared memory) and still finds an observer with the defaults."""
+maps no shared memory) and still finds an observer with the defaults, and a reliable reader that lost
+datagrams repaired within the profiles' heartbeat."""
 
 import subprocess
 import sys
@@ -33,14 +34,19 @@ def test_an_unknown_discovery_range_is_one_clear_error():
 
 
 @pytest.mark.parametrize('profile', [LOCALHOST_PROFILE, NETWORK_PROFILE])
-def test_the_profiles_use_udp_only(profile):
+def test_the_profiles_use_udp_only_with_large_buffers_and_a_fast_heartbeat(profile):
     ns = {'d': 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles'}
     root = ET.parse(profile).getroot()
     (participant,) = root.iter(f'{{{ns["d"]}}}participant')
     assert participant.get('is_default_profile') == 'true'
     assert participant.find('d:rtps/d:useBuiltinTransports', ns).text == 'false'
-    kinds = [t.find('d:type', ns).text for t in root.iter(f'{{{ns["d"]}}}transport_descriptor')]
-    assert kinds == ['UDPv4']
+    (transport,) = root.iter(f'{{{ns["d"]}}}transport_descriptor')
+    assert transport.find('d:type', ns).text == 'UDPv4'
+    assert int(transport.find('d:receiveBufferSize', ns).text) >= 1 << 20
+    (writer,) = root.iter(f'{{{ns["d"]}}}data_writer')
+    assert writer.get('is_default_profile') == 'true'
+    period = writer.find('d:times/d:heartbeatPeriod', ns)
+    assert int(period.find('d:sec', ns).text) + int(period.find('d:nanosec', ns).text) * 1e-9 <= 0.1
 
 
 PEER = r'''
@@ -77,17 +83,6 @@ def test_a_node_with_the_suite_settings_and_one_with_the_defaults_find_each_othe
     assert 'shared memory: []' in out_a
     assert 'shared memory: []' not in out_b and 'fastrtps' in out_b
 
-
-@pytest.mark.parametrize('profile', [LOCALHOST_PROFILE, NETWORK_PROFILE])
-def test_the_profiles_give_writers_a_fast_heartbeat_and_large_socket_buffers(profile):
-    ns = {'d': 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles'}
-    root = ET.parse(profile).getroot()
-    (writer,) = root.iter(f'{{{ns["d"]}}}data_writer')
-    assert writer.get('is_default_profile') == 'true'
-    period = writer.find('d:times/d:heartbeatPeriod', ns)
-    assert int(period.find('d:sec', ns).text) + int(period.find('d:nanosec', ns).text) * 1e-9 <= 0.1
-    (transport,) = root.iter(f'{{{ns["d"]}}}transport_descriptor')
-    assert int(transport.find('d:receiveBufferSize', ns).text) >= 1 << 20
 
 
 PROBE_READER = r'''
