@@ -22,9 +22,10 @@ def test_lockstep_payload_gnss_flies_a_lateral_move_on_fixes_50_ms_late(ros_node
     samples = topics['measurement_samples']
     assert not topics['malformed']
     fixes = [s for s in samples if 'payload_y' in s.channels]
-    stamps = np.array([s.stamp_s for s in fixes])
+    # a step the sim re-sent while its command was late (lockstep) has its samples in the bag twice
+    stamps = np.unique([s.stamp_s for s in fixes])
     # 10 Hz fixes stamped on the sim's grid of 0.1 s; each one recorded after the vehicle's of its step
-    assert len(fixes) > 80 and np.allclose(np.round(stamps * 10) / 10, stamps, atol=1e-9)
+    assert len(stamps) > 80 and np.allclose(np.round(stamps * 10) / 10, stamps, atol=1e-9)
     assert set(np.round(np.diff(stamps), 6)) == {0.1}
     vehicle_stamps = np.array([s.stamp_s for s in samples if 'y' in s.channels])
     np.testing.assert_allclose(np.diff(np.unique(vehicle_stamps)), 0.01, atol=1e-9)
