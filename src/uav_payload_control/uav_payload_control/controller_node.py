@@ -8,8 +8,11 @@ takes over) or a blind hover (estimate_loss_action).
 from __future__ import annotations
 
 import math
-import sys
-from concurrent.futures import Future, ThreadPoolExecutor
+import multiprocessing
+import os
+import signal
+from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 
 import numpy as np
 
@@ -35,8 +38,8 @@ from .factory import controller_from_parameters, move_limits, reconfigure, refer
 from .prediction import DelayCompensation
 from .reference import TrajectoryError, TrajectoryPlan
 
-#: s: the interpreter's switch interval while a trajectory is fitted on the worker thread
-FIT_SWITCH_INTERVAL_S = 0.001
+#: the niceness of the fitting process: the loop's processes come first when the cores are busy
+FIT_PROCESS_NICENESS = 10
 
 
 class ControllerNode(SuiteNode):
@@ -64,19 +67,21 @@ class ControllerNode(SuiteNode):
         self.create_subscription(JointState, ESTIMATE.name, self._on_estimate, LOOP_QOS, raw=True)
         self.create_subscription(PointStamped, SETPOINT.name, self._on_setpoint, QOS_DEPTH)
         # raw: a trajectory of 1,000 points takes rclpy 7 ms to build as Python objects, on the loop's
-        # thread; the project's reader runs on the fitting thread instead
+        # thread; the project's reader runs in the fitting process instead
         self.create_subscription(JointTrajectory, TRAJECTORY.name, self._on_trajectory, QOS_DEPTH, raw=True)
         # what it acts on, for the recorder and anyone joining late (contract.ACCEPTED_SETPOINT)
         self.accepted_setpoint_pub = self.create_publisher(PointStamped, ACCEPTED_SETPOINT.name, LATCHED_QOS)
         self.accepted_trajectory_pub = self.create_publisher(JointTrajectory, ACCEPTED_TRAJECTORY.name, LATCHED_QOS)
         self.trajectories_accepted = 0
-        # a trajectory is fitted off the loop's thread (8-15 ms here), the running reference kept meanwhile;
-        # under simulated time in line, so that a lockstep run does not depend on the thread's timing
-        self.fitter = ThreadPoolExecutor(max_workers=1, thread_name_prefix='trajectory_fit')
-        # while a fit runs, the loop takes the interpreter back from the fitting thread within 1 ms, not
-        # the default 5; the rest of the time the loop does not pay for the more frequent switches
-        self.default_switch_interval_s = sys.getswitchinterval()
+        # a trajectory is fitted off the loop's process (24 ms for 1,150 points here), the running reference
+        # kept meanwhile. A thread of this process was not enough: on two busy cores a fitting thread
+        # descheduled while it held the GIL kept the loop's thread waiting, and a command went 20-25 ms
+        # late (2 live runs in 9). Under simulated time in line, so that a lockstep run does not depend
+        # on the fit's timing. The process starts now (spawn: nothing of rclpy's state is forked).
+        self.fitter = _fitting_pool()
         self.fit_inline = bool(self.get_parameter('use_sim_time').value)
+        if not self.fit_inline:
+            self.fitter.submit(os.getpid)  # the process up and its imports done before the first trajectory
         self.pending_fit: tuple[int, Future] | None = None
         self.reference_generation = 0  # a setpoint or a newer trajectory makes a pending fit obsolete
         # the setpoint and the reference: drawn here, where they are, on the suite's marker topic
@@ -145,28 +150,20 @@ class ControllerNode(SuiteNode):
         start = self._next_step_ns()
         current = self.reference.payload_derivatives(start).copy()
         envelope = (self.values['setpoint_y_range_m'], self.values['setpoint_z_range_m'])
-
-        def fit() -> tuple[TrajectoryPlan, bytes]:
-            t_ns, names, raw_points = cdr.read_joint_trajectory(data)
-            times, points, velocities, accelerations = _parse_trajectory(names, raw_points)
-            if t_ns > start + self.Ts_ns:
-                raise TrajectoryError('a start in the future is not supported: send it when it should start')
-            plan = self.reference.plan_trajectory(times, points, start, current=current, envelope=envelope,
-                                                  velocities=velocities, accelerations=accelerations)
-            # what the loop will say it flies, serialised here too: building 1,000 rclpy points there
-            # held the loop for about 10 ms
-            return plan.compute(), _accepted_trajectory(times, points, plan.t0_ns)
-
+        job = (self.reference, data, start, self.Ts_ns, current, envelope)
         self.reference_generation += 1
         if self.fit_inline:
             future: Future = Future()
             try:
-                future.set_result(fit())
+                future.set_result(fit_trajectory(*job))
             except (MessageError, TrajectoryError, ValueError) as exc:
                 future.set_exception(exc)
         else:
-            sys.setswitchinterval(FIT_SWITCH_INTERVAL_S)
-            future = self.fitter.submit(fit)
+            try:
+                future = self.fitter.submit(fit_trajectory, *job)
+            except BrokenProcessPool:  # the fitting process died since the last fit: a new one
+                self.fitter = _fitting_pool()
+                future = self.fitter.submit(fit_trajectory, *job)
         self.pending_fit = (self.reference_generation, future)
         self._install_fitted()
 
@@ -177,7 +174,6 @@ class ControllerNode(SuiteNode):
             return
         generation, future = self.pending_fit
         self.pending_fit = None
-        sys.setswitchinterval(self.default_switch_interval_s)
         if generation != self.reference_generation:
             return
         try:
@@ -187,6 +183,8 @@ class ControllerNode(SuiteNode):
             return
         except Exception as exc:  # noqa: BLE001 - a fault in the fit must not stop the loop: refused, logged
             self.get_logger().error(f'the trajectory fit failed: {type(exc).__name__}: {exc}')
+            if isinstance(exc, BrokenProcessPool):  # the fitting process died: a new one for the next
+                self.fitter = _fitting_pool()
             self.reject(TRAJECTORY.name, f'trajectory refused: the fit failed ({type(exc).__name__})')
             return
         self.reference.install(plan)
@@ -196,7 +194,7 @@ class ControllerNode(SuiteNode):
                                f'(the fit within {1e3 * plan.fit_miss_m:.2g} mm of every point)')
 
     def shutdown(self) -> None:
-        """Stop the fitting thread (a fit under way is dropped)."""
+        """Stop the fitting process (a fit under way is dropped)."""
         self.fitter.shutdown(wait=False, cancel_futures=True)
 
     def _on_estimate(self, data: bytes) -> None:
@@ -300,6 +298,35 @@ class ControllerNode(SuiteNode):
         if not st.riccati_ok:
             return WARN, f'Riccati solve failed, last good gain in use: {st.error}', values
         return OK, 'controlling', values
+
+
+def fit_trajectory(generator, data: bytes, start_ns: int, Ts_ns: int, current: np.ndarray,
+                   envelope) -> tuple[TrajectoryPlan, bytes]:
+    """A JointTrajectory's CDR to (the computed TrajectoryPlan, the accepted trajectory's CDR), planned on
+    generator (a copy of the node's ReferenceGenerator: in the fitting process it is one) from start_ns
+    with the running reference's derivatives `current`. MessageError, TrajectoryError or ValueError
+    (CDR that does not decode) with the reason it is refused."""
+    t_ns, names, raw_points = cdr.read_joint_trajectory(data)
+    times, points, velocities, accelerations = _parse_trajectory(names, raw_points)
+    if t_ns > start_ns + Ts_ns:
+        raise TrajectoryError('a start in the future is not supported: send it when it should start')
+    plan = generator.plan_trajectory(times, points, start_ns, current=current, envelope=envelope,
+                                     velocities=velocities, accelerations=accelerations)
+    # what the loop will say it flies, serialised here too: building 1,000 rclpy points in the loop
+    # held it for about 10 ms
+    return plan.compute(), _accepted_trajectory(times, points, plan.t0_ns)
+
+
+def _fitting_pool() -> ProcessPoolExecutor:
+    return ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context('spawn'),
+                               initializer=_fitting_process_setup)
+
+
+def _fitting_process_setup() -> None:
+    """The fitting process: below the loop in the scheduler; Ctrl-C (SIGINT to the whole group) is
+    the node's to handle, which then shuts the process down."""
+    os.nice(FIT_PROCESS_NICENESS)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _parse_trajectory(joint_names: list[str], raw_points: list[tuple]):

@@ -20,7 +20,7 @@ the dynamics admit, by the flat map (uav_payload_core.flatness; docs/flatness.md
   payload itself.
 
 Everything is tabulated on the control step grid when it is set (a few ms; a trajectory of 1,000
-points about 9 ms, on a worker thread in the node), so a control step only looks the reference up.
+points about 9 ms, in the node's fitting process), so a control step only looks the reference up.
 """
 
 from __future__ import annotations
@@ -337,7 +337,7 @@ class ReferenceGenerator:
 
 class TrajectoryPlan:
     """A trajectory to fit, with everything taken from the generator when it was planned: compute()
-    reads nothing the generator changes afterwards, so it may run on a worker thread."""
+    reads nothing the generator changes afterwards, so it may run on another thread or process."""
 
     def __init__(self, generator: ReferenceGenerator, t0_ns: int, times: np.ndarray, goal_pts: np.ndarray,
                  current: np.ndarray, envelope, checks: tuple) -> None:
