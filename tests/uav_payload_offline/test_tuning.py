@@ -66,3 +66,16 @@ def test_the_objective_puts_success_first_and_penalises_slow_settling():
               'swing_damping_gain': 0.6}
     assert [w.name for w in search_space('swing_damper', values, {'process_noise_diag': [1.0]})][-1] == \
         'filter_process_noise_factor'
+
+
+def test_the_clamp_is_searched_around_the_laws_own_and_stays_off_where_it_is_off():
+    values = {'Q_diag': [10.0, 1.0, 10.0, 1.0, 1.0, 1.0, 1.0, 1.0], 'r': 0.1, 'rho': 10.0,
+              'position_error_clamp_m': 0.5}
+    space = {w.name: w for w in search_space('hinf', values, {'process_noise_diag': [1.0]})}
+    assert (space['position_error_clamp_m'].low, space['position_error_clamp_m'].high) == pytest.approx((0.05, 5.0))
+    controller = dict(values)
+    space['position_error_clamp_m'].apply(controller, {}, 0.3)
+    assert controller['position_error_clamp_m'] == 0.3
+    assert (space['filter_process_noise_factor'].low, space['filter_process_noise_factor'].high) == (0.01, 10.0)
+    off = search_space('hinf', dict(values, position_error_clamp_m=0.0), {'process_noise_diag': [1.0]})
+    assert 'position_error_clamp_m' not in {w.name for w in off}

@@ -92,13 +92,18 @@ def search_space(kind: str, controller: dict, estimator: dict) -> list[Weight]:
     weights of Q by pairs (position y and z, their rates, the swing, its rate, the roll, its rate) and r,
     within 30 times; for hinf rho, from its value to 20 times it (below, rho* fails the solve); with
     integral action its two weights (one value), within 10 times. The cascaded baselines: their loops'
-    bandwidths and dampings within 3 times, the swing damper's gain within 5. Every law: the filter's
-    process noise, a factor 0.1-10 on process_noise_diag."""
+    bandwidths and dampings within 3 times, the swing damper's gain within 5. Every law: the position
+    error clamp within 10 times, when the law has one (it bounds a step's first acceleration, and so
+    the swing, whatever the step's size); the filter's process noise, a factor 0.01-10 on
+    process_noise_diag."""
     def around(name, value, factor, apply, low=None, high=None):
         value = float(value)
         return Weight(name, value / factor if low is None else low, value * factor if high is None else high, apply)
 
-    noise = Weight('filter_process_noise_factor', 0.1, 10.0, _process_noise(estimator))
+    every_law = [Weight('filter_process_noise_factor', 0.01, 10.0, _process_noise(estimator))]
+    clamp = float(controller.get('position_error_clamp_m', 0.0))
+    if clamp > 0.0:  # 0 is off: a law without the clamp keeps it off
+        every_law.insert(0, around('position_error_clamp_m', clamp, 10.0, _set('position_error_clamp_m')))
     if kind in ('hinf', 'lqr'):
         q = controller['Q_diag']
         space = [around('q_position', q[0], 30.0, _q(0, 2)), around('q_velocity', q[1], 30.0, _q(1, 3)),
@@ -109,7 +114,7 @@ def search_space(kind: str, controller: dict, estimator: dict) -> list[Weight]:
             space.append(around('rho', controller['rho'], 20.0, _set('rho'), low=float(controller['rho'])))
         if controller.get('integral_action'):
             space.append(around('integral_weight', controller['integral_weight_diag'][0], 10.0, _integral))
-        return space + [noise]
+        return space + every_law
     loops = {'geometric': ('position_bandwidth_rad_s', 'position_damping', 'link_bandwidth_rad_s', 'link_damping',
                            'attitude_bandwidth_rad_s'),
              'swing_damper': ('position_bandwidth_rad_s', 'position_damping', 'attitude_bandwidth_rad_s')}
@@ -118,7 +123,7 @@ def search_space(kind: str, controller: dict, estimator: dict) -> list[Weight]:
         if kind == 'swing_damper':
             space.append(around('swing_damping_gain', max(controller['swing_damping_gain'], 0.05), 5.0,
                                 _set('swing_damping_gain')))
-        return space + [noise]
+        return space + every_law
     msg = f'no search space for controller_type {kind!r} (tunable: hinf, lqr, geometric, swing_damper)'
     raise CampaignError(msg)
 
