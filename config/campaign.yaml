@@ -18,6 +18,17 @@ batch_size: 50
 variants:
   hinf: {controller_type: hinf, reference_mode: step}
   hinf+integral: {controller_type: hinf, integral_action: true, reference_mode: step}
+  # uav_payload_campaign tune ... --law hinf+integral --trials 130 --samples 120 (2026-12-17): trial 128, README
+  hinf+integral tuned:
+    controller_type: hinf
+    integral_action: true
+    reference_mode: step
+    Q_diag: [1.2910947723250448, 4.303396675728453, 1.2910947723250448, 4.303396675728453, 4.554888305184181, 1.5991156763540981, 0.05677740614713293, 1.9300612693482826]
+    r: 0.3976924652307186
+    rho: 25.659356458050183
+    integral_weight_diag: [4.0503749015300645, 4.0503749015300645]
+    position_error_clamp_m: 0.7312230372350473
+    estimator: {process_noise_diag: [1.8398376988777684e-07, 0.00018398376988777685, 1.8398376988777684e-07, 0.00018398376988777685, 1.8398376988777684e-07, 0.00018398376988777685, 1.8398376988777684e-07, 0.00018398376988777685]}
   lqr: {controller_type: lqr, reference_mode: step}
   nmpc: {controller_type: nmpc, reference_mode: step, samples: 40}   # 9 CPU seconds a run: the first 40
   geometric: {controller_type: geometric, reference_mode: step}

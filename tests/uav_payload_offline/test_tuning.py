@@ -41,6 +41,8 @@ def test_a_study_tunes_resumes_and_writes_params_the_suite_loads(tmp_path, capsy
     assert 'trial 2:' in again and 'trial 0:' not in again
     summary = json.loads((out / 'held_out.json').read_text())
     assert summary['trials'] == 3 and set(summary['held_out']) >= {'best', 'start', 'seed'}
+    # the held-out flight of the best is in a folder of its trial's own: a new best never meets an old one's
+    assert (out / f"held_out_best_{summary['best_trial']:04d}" / 'runs.parquet').exists()
     # trial 0 is the law as it was: its settings are the variant's own
     assert (out / 'trials' / '0000' / 'runs.parquet').exists()
     tuned = load_suite_parameters(out / 'best_params.yaml')

@@ -259,9 +259,10 @@ def tune(campaign_path: Path, name: str, trials: int, out: Path, client, *, samp
                                           **{k: best.user_attrs[k] for k in Score.__dataclass_fields__}}}
     seed = held_out_seed if held_out_seed is not None else campaign.seed + 1
     held = {}
-    for label, settings in (('best', best_settings), ('start', base)):
-        held[label] = _fly(campaign, name, settings, samples, seed, out / f'held_out_{label}', client,
-                           max_settling_s).__dict__
+    # the best trial's folder is named by its number: a resumed study with a new best flies it afresh
+    for label, settings, folder in (('best', best_settings, f'held_out_best_{best.number:04d}'),
+                                    ('start', base, 'held_out_start')):
+        held[label] = _fly(campaign, name, settings, samples, seed, out / folder, client, max_settling_s).__dict__
     summary['held_out'] = {'seed': seed, 'samples': samples, **held}
     (out / HELD_OUT).write_text(json.dumps(summary, indent=2, default=float))
     return summary
