@@ -11,6 +11,8 @@ import math
 import multiprocessing
 import os
 import signal
+import threading
+import time
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 
@@ -40,6 +42,8 @@ from .reference import TrajectoryError, TrajectoryPlan
 
 #: the niceness of the fitting process: the loop's processes come first when the cores are busy
 FIT_PROCESS_NICENESS = 10
+#: s between the fitting process's looks at whether its node is still alive
+ORPHAN_POLL_S = 0.5
 
 
 class ControllerNode(SuiteNode):
@@ -324,9 +328,19 @@ def _fitting_pool() -> ProcessPoolExecutor:
 
 def _fitting_process_setup() -> None:
     """The fitting process: below the loop in the scheduler; Ctrl-C (SIGINT to the whole group) is
-    the node's to handle, which then shuts the process down."""
+    the node's to handle, which then shuts the process down; it ends itself when the node dies."""
     os.nice(FIT_PROCESS_NICENESS)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_exit_when_orphaned, args=(os.getppid(),), name='parent-watch', daemon=True).start()
+
+
+def _exit_when_orphaned(parent_pid: int) -> None:
+    # a node that dies without shutting its pool down (SIGKILL, the hard exit of a hung teardown)
+    # never sends the worker its sentinel, and the worker holds its queue's write end itself, so it
+    # would wait on it for ever: it was found orphaned after live test runs
+    while os.getppid() == parent_pid:
+        time.sleep(ORPHAN_POLL_S)
+    os._exit(0)
 
 
 def _parse_trajectory(joint_names: list[str], raw_points: list[tuple]):
