@@ -1,7 +1,8 @@
 # The margin study of the README (delay): uav_payload_campaign config/margins_delay.yaml --out out/margins_delay
 # The command link's delay swept 0-200 ms (2 ms steps to 20 ms, 10 ms beyond), 40 samples a value and law,
 # over the plant's payload mass and a side wind; the report's margin table gives each law's largest delay
-# at which 95 % of the runs succeed, beside the hover linearisation's.
+# at which 95 % of the runs succeed, beside the hover linearisation's; each law with and without delay
+# compensation over the run's delay.
 scenarios:
   - number: 1
     name: lateral
@@ -20,6 +21,11 @@ variants:
   hinf+integral: {controller_type: hinf, integral_action: true, reference_mode: step}
   lqr: {controller_type: lqr, reference_mode: step}
   nmpc: {controller_type: nmpc, reference_mode: step, samples: 58}
+# the same laws with delay compensation over each run's delay (the link's delay is known, as a vehicle's is)
+  hinf compensated: {controller_type: hinf, reference_mode: step, compensate_delay: true}
+  hinf+integral compensated: {controller_type: hinf, integral_action: true, reference_mode: step, compensate_delay: true}
+  lqr compensated: {controller_type: lqr, reference_mode: step, compensate_delay: true}
+  nmpc compensated: {controller_type: nmpc, reference_mode: step, samples: 58, compensate_delay: true}
 uncertain:
   command_delay_s: {grid: [0.0, 0.002, 0.004, 0.006, 0.008, 0.01, 0.012, 0.014, 0.016, 0.018, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08, 0.09, 0.1, 0.11, 0.12, 0.13, 0.14, 0.15, 0.16, 0.17, 0.18, 0.19, 0.2]}
   payload_mass_ratio: {uniform: [0.75, 1.25]}

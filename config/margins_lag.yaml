@@ -19,6 +19,10 @@ variants:
   hinf+integral: {controller_type: hinf, integral_action: true, reference_mode: step}
   lqr: {controller_type: lqr, reference_mode: step}
   nmpc: {controller_type: nmpc, reference_mode: step, samples: 42}
+# the paper's law with the gains chosen for the lag (README: real vehicles): an input weight ten times the
+# default. Delay compensation is no remedy for a lag: it predicts over a transport delay, and a lead of the
+# motors' time constant limit-cycles where the law alone holds (README).
+  hinf r=1: {controller_type: hinf, reference_mode: step, r: 1.0}
 uncertain:
   motor_time_constant_s: {grid: [0.0, 0.005, 0.01, 0.015, 0.02, 0.025, 0.03, 0.035, 0.04, 0.045, 0.05, 0.06, 0.07, 0.08, 0.09, 0.1, 0.11, 0.12, 0.13, 0.14, 0.15]}
   payload_mass_ratio: {uniform: [0.75, 1.25]}

@@ -44,6 +44,35 @@ def test_a_delay_sweep_finds_the_margin_the_hover_linearisation_predicts(tmp_pat
     assert saturated.min() > 0.05 and cols['final_torque_std_nm'][cols['command_delay_s'] == 0.0].max() < 0.6
 
 
+def test_a_law_that_compensates_each_runs_delay_holds_past_its_margin(tmp_path):
+    path = tmp_path / 'sweep.yaml'
+    path.write_text(SWEEP.replace('  hinf: {controller_type: hinf}\n',
+                                  '  hinf compensated: {controller_type: hinf, compensate_delay: true}\n'))
+    campaign = load_campaign(path)
+    tasks = build_tasks(campaign)
+    # a batch shares the controller's values: a task for each delay
+    assert len(tasks) == 3 and len({t.key for t in tasks}) == 3
+    for task in tasks:
+        assert len({r.values['command_delay_s'] for r in task.runs}) == 1
+        for r in task.runs:
+            assert r.suite.controller['delay_compensation_s'] == r.suite.sim['command_delay_s'] == \
+                r.values['command_delay_s']
+    rows = [row for task in tasks for row in fly_task(task)]
+    cols = {name: np.array([r[name] for r in rows]) for name in rows[0]}
+    (compensated,) = margin_rows(cols, 'command_delay_s', campaign.uncertain['command_delay_s'].values)
+    # 12 ms, three times the uncompensated law's margin (the test above), is flown as if on time
+    assert compensated['margin'] == 0.012
+    assert cols['final_torque_std_nm'].max() < 0.6
+    assert np.isnan(theory_margin(campaign, 'hinf compensated', 'command_delay_s'))
+    path.write_text(SWEEP.replace('{controller_type: hinf}', '{controller_type: hinf, compensate_delay: 1}'))
+    with pytest.raises(CampaignError, match='compensate_delay must be true or false'):
+        load_campaign(path)
+    path.write_text(SWEEP.replace('{controller_type: hinf}',
+                                  '{controller_type: hinf, compensate_delay: true, delay_compensation_s: 0.01}'))
+    with pytest.raises(CampaignError, match='give one or the other'):
+        load_campaign(path)
+
+
 def test_a_grid_must_increase_and_a_bound_must_be_known(tmp_path):
     path = tmp_path / 'bad.yaml'
     path.write_text(SWEEP.replace('[0.0, 0.004, 0.012]', '[0.0, 0.012, 0.004]'))

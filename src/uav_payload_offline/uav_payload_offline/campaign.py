@@ -14,6 +14,7 @@ inputs (`refly` flies it alone); a worker lost mid-task is retried by Dask.
 
 from __future__ import annotations
 
+import json
 import math
 import traceback
 from dataclasses import dataclass
@@ -80,10 +81,24 @@ def build_tasks(campaign: Campaign) -> list[Task]:
             # a law flown run by run gets small tasks, so that the workers share its slow runs evenly
             batched = law(specs[0].suite.controller['controller_type']).runs is not None
             size = campaign.batch_size if batched else max(1, min(campaign.batch_size, 4))
-            for start in range(0, len(specs), size):
-                key = f'{_slug(variant.name)}-s{scenario.number}-{start // size:05d}'
-                tasks.append(Task(key, tuple(specs[start:start + size]), campaign.limits, campaign.success, batched))
+            groups = _by_node_settings(specs)
+            for number, group in enumerate(groups):
+                # one group (a variant's nodes alike in every run) keeps the plain key: old folders resume
+                prefix = f'{_slug(variant.name)}-s{scenario.number}' + ('' if len(groups) == 1 else f'-g{number:03d}')
+                for start in range(0, len(group), size):
+                    tasks.append(Task(f'{prefix}-{start // size:05d}', tuple(group[start:start + size]),
+                                      campaign.limits, campaign.success, batched))
     return tasks
+
+
+def _by_node_settings(specs: list[RunSpec]) -> list[list[RunSpec]]:
+    """The runs grouped by their estimator's and controller's values (a batch shares them: fly_runs),
+    in the order of their first run; a variant with compensate_delay has a group for each delay."""
+    groups: dict[str, list[RunSpec]] = {}
+    for spec in specs:
+        key = json.dumps([spec.suite.estimator, spec.suite.controller], sort_keys=True, default=str)
+        groups.setdefault(key, []).append(spec)
+    return list(groups.values())
 
 
 def run_id(variant: Variant, scenario: Scenario, sample: int) -> str:

@@ -127,10 +127,11 @@ def margin_rows(cols: dict[str, np.ndarray], quantity: str, grid: tuple[float, .
 
 
 def theory_margin(campaign: Campaign, variant_name: str, quantity: str) -> float:
-    """The theory's margin of a variant for a swept quantity (nan if the theory has none for it)."""
-    if quantity not in THEORY_MARGINS:
-        return math.nan
+    """The theory's margin of a variant for a swept quantity (nan if the theory has none for it: a law
+    that compensates the delay it is flown with has, in its nominal loop, no delay left)."""
     variant = next(v for v in campaign.variants if v.name == variant_name)
+    if quantity not in THEORY_MARGINS or (variant.compensate_delay and quantity == 'command_delay_s'):
+        return math.nan
     suite, _ = campaign.run(variant, campaign.scenarios[0], 0, {})
     return getattr(margins, THEORY_MARGINS[quantity])(margins.hover_loop(suite.controller))
 

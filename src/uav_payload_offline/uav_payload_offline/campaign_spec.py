@@ -8,8 +8,9 @@
     sampler: sobol                  # random, sobol or lhs (scipy.stats.qmc)
     batch_size: 50                  # runs one task flies side by side
     variants:                       # name -> controller parameters, and optionally inputs, samples, sensor_suite,
-                                    # link, estimator (a mapping of estimator parameters)
+                                    # link, estimator (a mapping of estimator parameters), compensate_delay
       hinf: {controller_type: hinf}
+      hinf compensated: {controller_type: hinf, compensate_delay: true}  # delay_compensation_s = each run's delay
       hinf+integral: {controller_type: hinf, integral_action: true}
       nmpc: {controller_type: nmpc, samples: 20}   # the first 20 samples only
     uncertain:                      # quantity -> distribution: {uniform: [lo, hi]}, {normal: [mean, std]},
@@ -206,6 +207,9 @@ class Variant:
     sensor_suite: str | None = None  # what the vehicle senses (None: the params file's)
     link: str | None = None  # the plant's payload link, rigid or cable (None: the params file's)
     estimator: dict[str, Any] = field(default_factory=dict)  # the filter's settings (a tuned law's weights)
+    #: the law compensates each run's command delay (its delay_compensation_s is the run's command_delay_s:
+    #: the delay is known, its jitter is not)
+    compensate_delay: bool = False
 
 
 @dataclass(frozen=True)
@@ -278,8 +282,19 @@ class Campaign:
                 v['sensor_suite'] = variant.sensor_suite
         if variant.link is not None:
             sim['link'] = variant.link
+        if variant.compensate_delay:
+            controller['delay_compensation_s'] = _compensation(self.path, sample, sim['command_delay_s'])
         return SuiteParameters(sim, estimator, controller), replace(scenario, initial_state=tuple(x0))
 
+
+
+def _compensation(path: Path, sample: int, delay_s: float) -> float:
+    """The controller's delay_compensation_s for a run's command delay, validated by its spec."""
+    try:
+        return spec_table(CONTROLLER_PARAMETERS)['delay_compensation_s'].validate(float(delay_s))
+    except ParameterError as exc:
+        msg = f'{path}: sample {sample}: a command delay of {delay_s} s cannot be compensated: {exc}'
+        raise CampaignError(msg) from None
 
 
 def _where(path: Path, key: str) -> str:
@@ -492,8 +507,16 @@ def _variants(path, doc, samples) -> tuple[Variant, ...]:
         count = _number(path, f'{where}.samples', settings.pop('samples', samples), integer=True, low=1)
         sensors = _choice(path, f'{where}.sensor_suite', settings.pop('sensor_suite', None), tuple(SUITES))
         link = _choice(path, f'{where}.link', settings.pop('link', None), LINKS)
+        compensate = settings.pop('compensate_delay', False)
+        if not isinstance(compensate, bool):
+            msg = f'{_where(path, where)}.compensate_delay must be true or false, got {compensate!r}'
+            raise CampaignError(msg)
+        if compensate and 'delay_compensation_s' in settings:
+            msg = (f'{_where(path, where)}: compensate_delay sets delay_compensation_s to each run\'s command delay; '
+                   'give one or the other')
+            raise CampaignError(msg)
         estimator = _node_settings(path, f'{where}.estimator', settings.pop('estimator', None) or {},
                                    spec_table(ESTIMATOR_PARAMETERS), 'estimator')
         controller = _node_settings(path, where, settings, spec_table(CONTROLLER_PARAMETERS), 'controller')
-        out.append(Variant(str(name), controller, inputs, min(count, samples), sensors, link, estimator))
+        out.append(Variant(str(name), controller, inputs, min(count, samples), sensors, link, estimator, compensate))
     return tuple(out)
