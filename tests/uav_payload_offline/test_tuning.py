@@ -66,8 +66,21 @@ def test_the_objective_puts_success_first_and_penalises_slow_settling():
     assert slow.objective > good.objective
     values = {'position_bandwidth_rad_s': 1.5, 'position_damping': 1.0, 'attitude_bandwidth_rad_s': 25.0,
               'swing_damping_gain': 0.6}
-    assert [w.name for w in search_space('swing_damper', values, {'process_noise_diag': [1.0]})][-1] == \
-        'filter_process_noise_factor'
+    assert [w.name for w in search_space('swing_damper', values, {'process_noise_diag': [1.0]})][-2:] == \
+        ['filter_process_noise_factor', 'filter_rotation_noise_factor']
+
+
+def test_the_filter_noise_factors_scale_all_of_it_then_the_swing_and_roll_part():
+    values = {'Q_diag': [10.0, 1.0, 10.0, 1.0, 1.0, 1.0, 1.0, 1.0], 'r': 0.1, 'rho': 10.0}
+    base = [1e-6, 1e-3] * 4  # positions, rates: y, z, theta, phi
+    space = search_space('hinf', values, {'process_noise_diag': base})
+    controller, estimator = dict(values), {'process_noise_diag': list(base)}
+    for name, value in (('filter_process_noise_factor', 0.5), ('filter_rotation_noise_factor', 0.1)):
+        next(w for w in space if w.name == name).apply(controller, estimator, value)
+    # y, ydot, z, zdot halved; theta, thetadot, phi, phidot halved and then a tenth of that
+    assert estimator['process_noise_diag'] == pytest.approx([5e-7, 5e-4, 5e-7, 5e-4, 5e-8, 5e-5, 5e-8, 5e-5])
+    assert [w.name for w in space].index('filter_rotation_noise_factor') > \
+        [w.name for w in space].index('filter_process_noise_factor')
 
 
 def test_the_clamp_is_searched_around_the_laws_own_and_stays_off_where_it_is_off():

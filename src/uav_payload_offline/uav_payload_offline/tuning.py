@@ -39,6 +39,7 @@ import yaml
 
 from uav_payload_core.config import merge_node_overrides
 from uav_payload_core.contract import CONTROLLER_NODE, ESTIMATOR_NODE
+from uav_payload_core.layout import PHI, PHIDOT, THETA, THETADOT
 
 from .campaign import run_campaign
 from .campaign_spec import Campaign, CampaignError, Variant, load_campaign
@@ -86,6 +87,17 @@ def _process_noise(estimator_base: dict) -> Callable[[dict, dict, float], None]:
     return apply
 
 
+def _rotation_noise(controller: dict, estimator: dict, value: float) -> None:
+    """A factor on the swing's and the roll's process noise (after the factor on all of it)."""
+    estimator['process_noise_diag'] = [v * value if i in ROTATION_INDEX else v
+                                       for i, v in enumerate(estimator['process_noise_diag'])]
+
+
+#: the swing's and the roll's states: the wind pushes the bodies along y and z, so the filter can trust
+#: the model of these more than of the translation without following the wind more slowly
+ROTATION_INDEX = (THETA, THETADOT, PHI, PHIDOT)
+
+
 def search_space(kind: str, controller: dict, estimator: dict) -> list[Weight]:
     """The weights searched for a controller_type, each log-uniform within a factor of its value in the
     given settings (the variant's: the search is around the law as it is). hinf and lqr: the state
@@ -95,12 +107,14 @@ def search_space(kind: str, controller: dict, estimator: dict) -> list[Weight]:
     bandwidths and dampings within 3 times, the swing damper's gain within 5. Every law: the position
     error clamp within 10 times, when the law has one (it bounds a step's first acceleration, and so
     the swing, whatever the step's size); the filter's process noise, a factor 0.01-10 on
-    process_noise_diag."""
+    process_noise_diag, and a second one, 0.01-10, on the swing's and the roll's part of it
+    (ROTATION_INDEX)."""
     def around(name, value, factor, apply, low=None, high=None):
         value = float(value)
         return Weight(name, value / factor if low is None else low, value * factor if high is None else high, apply)
 
-    every_law = [Weight('filter_process_noise_factor', 0.01, 10.0, _process_noise(estimator))]
+    every_law = [Weight('filter_process_noise_factor', 0.01, 10.0, _process_noise(estimator)),
+                 Weight('filter_rotation_noise_factor', 0.01, 10.0, _rotation_noise)]
     clamp = float(controller.get('position_error_clamp_m', 0.0))
     if clamp > 0.0:  # 0 is off: a law without the clamp keeps it off
         every_law.insert(0, around('position_error_clamp_m', clamp, 10.0, _set('position_error_clamp_m')))
@@ -277,7 +291,7 @@ def _current(weight: Weight, controller: dict, estimator: dict) -> float:
         return float(controller['Q_diag'][index])
     if weight.name == 'integral_weight':
         return float(controller['integral_weight_diag'][0])
-    if weight.name == 'filter_process_noise_factor':
+    if weight.name in ('filter_process_noise_factor', 'filter_rotation_noise_factor'):
         return 1.0
     return float(controller[weight.name])
 
