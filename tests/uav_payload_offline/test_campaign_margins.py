@@ -64,6 +64,10 @@ def test_a_law_that_compensates_each_runs_delay_holds_past_its_margin(tmp_path):
     assert compensated['margin'] == 0.012
     assert cols['final_torque_std_nm'].max() < 0.6
     assert np.isnan(theory_margin(campaign, 'hinf compensated', 'command_delay_s'))
+    # with jitter the law compensates the mean delay: the jitter's half is as likely to come as not
+    (variant,) = campaign.variants
+    suite, _ = campaign.run(variant, campaign.scenarios[0], 0, {'command_delay_s': 0.05, 'command_delay_jitter_s': 0.004})
+    assert suite.controller['delay_compensation_s'] == pytest.approx(0.052, abs=1e-15)
     path.write_text(SWEEP.replace('{controller_type: hinf}', '{controller_type: hinf, compensate_delay: 1}'))
     with pytest.raises(CampaignError, match='compensate_delay must be true or false'):
         load_campaign(path)

@@ -314,8 +314,9 @@ CONTROLLER_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('setpoint_z_range_m', [-100.0, 100.0], 'm', 'accepted setpoints: [z_min, z_max]',
               kind='float_array', length=2, low=-1e4, high=1e4),
     ParamSpec('delay_compensation_s', 0.0, 's',
-              'the command delay the law compensates: it acts on the estimate predicted this far ahead through '
-              'its model with the commands already sent, and on the reference there; 0: off',
+              'the command delay the law compensates (with jitter, the mean delay): it acts on the estimate '
+              'predicted this far ahead through its model with the commands already sent, and on the reference '
+              'there; 0: off',
               low=0.0, high=1.0, read_only=True),
     ParamSpec('integral_action', False, '',
               "add integral states on the y and z errors (10-state Riccati equation); false: the paper's law",

@@ -10,7 +10,7 @@
     variants:                       # name -> controller parameters, and optionally inputs, samples, sensor_suite,
                                     # link, estimator (a mapping of estimator parameters), compensate_delay
       hinf: {controller_type: hinf}
-      hinf compensated: {controller_type: hinf, compensate_delay: true}  # delay_compensation_s = each run's delay
+      hinf compensated: {controller_type: hinf, compensate_delay: true}  # delay_compensation_s: each run's mean delay
       hinf+integral: {controller_type: hinf, integral_action: true}
       nmpc: {controller_type: nmpc, samples: 20}   # the first 20 samples only
     uncertain:                      # quantity -> distribution: {uniform: [lo, hi]}, {normal: [mean, std]},
@@ -207,8 +207,10 @@ class Variant:
     sensor_suite: str | None = None  # what the vehicle senses (None: the params file's)
     link: str | None = None  # the plant's payload link, rigid or cable (None: the params file's)
     estimator: dict[str, Any] = field(default_factory=dict)  # the filter's settings (a tuned law's weights)
-    #: the law compensates each run's command delay (its delay_compensation_s is the run's command_delay_s:
-    #: the delay is known, its jitter is not)
+    #: the law compensates each run's command delay: its delay_compensation_s is the run's mean delay,
+    #: command_delay_s + command_delay_jitter_s / 2 (the delay is known, each command's jitter is not; a
+    #: prediction over the shortest delay leaves the rest of the last step's command out, which a stiff
+    #: roll loop feeds back as a difference of commands: the LQR failed at 2 ms of jitter on a 50 ms link)
     compensate_delay: bool = False
 
 
@@ -283,7 +285,8 @@ class Campaign:
         if variant.link is not None:
             sim['link'] = variant.link
         if variant.compensate_delay:
-            controller['delay_compensation_s'] = _compensation(self.path, sample, sim['command_delay_s'])
+            controller['delay_compensation_s'] = _compensation(
+                self.path, sample, sim['command_delay_s'] + 0.5 * sim['command_delay_jitter_s'])
         return SuiteParameters(sim, estimator, controller), replace(scenario, initial_state=tuple(x0))
 
 
