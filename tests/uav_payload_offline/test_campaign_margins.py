@@ -103,3 +103,21 @@ def test_the_maps_default_to_the_quantities_that_decide_failure():
     assert deciding_factors(cols, ['link_length_ratio', 'payload_mass_ratio', 'wind_y_n']) == \
         ('wind_y_n', 'payload_mass_ratio')
     assert deciding_factors(cols, ['wind_y_n']) is None
+
+
+def test_every_campaign_file_of_the_project_loads_and_its_batches_share_their_nodes():
+    from pathlib import Path
+
+    import yaml
+
+    config = Path(__file__).resolve().parents[2] / 'config'
+    files = [p for p in sorted(config.glob('*.yaml')) if 'variants' in (yaml.safe_load(p.read_text()) or {})]
+    assert {'campaign.yaml', 'margins_delay.yaml', 'margins_jitter.yaml', 'margins_lag.yaml'} <= {p.name for p in files}
+    for path in files:
+        campaign = load_campaign(path)
+        tasks = build_tasks(campaign)
+        assert sum(len(t.runs) for t in tasks) == sum(v.samples for v in campaign.variants) * len(campaign.scenarios)
+        for task in tasks:
+            first = task.runs[0].suite
+            assert all(r.suite.controller == first.controller and r.suite.estimator == first.estimator
+                       for r in task.runs), (path.name, task.key)
