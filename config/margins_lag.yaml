@@ -23,6 +23,12 @@ variants:
 # default. Delay compensation is no remedy for a lag: it predicts over a transport delay, and a lead of the
 # motors' time constant limit-cycles where the law alone holds (README).
   hinf r=1: {controller_type: hinf, reference_mode: step, r: 1.0}
+# the same laws with a filter that models the motors (model_motors: the estimator's filter_*_time_constant_s
+# are the run's): the loop the theory describes, state feedback on the plant with its motors
+  hinf, filter models motors: {controller_type: hinf, reference_mode: step, model_motors: true}
+  hinf+integral, filter models motors: {controller_type: hinf, integral_action: true, reference_mode: step, model_motors: true}
+  lqr, filter models motors: {controller_type: lqr, reference_mode: step, model_motors: true}
+  nmpc, filter models motors: {controller_type: nmpc, reference_mode: step, samples: 42, model_motors: true}
 uncertain:
   motor_time_constant_s: {grid: [0.0, 0.005, 0.01, 0.015, 0.02, 0.025, 0.03, 0.035, 0.04, 0.045, 0.05, 0.06, 0.07, 0.08, 0.09, 0.1, 0.11, 0.12, 0.13, 0.14, 0.15]}
   payload_mass_ratio: {uniform: [0.75, 1.25]}

@@ -52,6 +52,8 @@
     max_prediction_steps: 10        # steps predicted through missing measurements, then the estimate is withheld
     warmup_steps: 20                # real time: a fresh or restarted filter publishes after this many measurements
     input_source: applied           # applied: what the plant applied (its failsafe's too); command: the commands
+    filter_lift_time_constant_s: 0.0    # s, the filter's model of the motors (the sim's lift_time_constant_s); 0: at once
+    filter_torque_time_constant_s: 0.0  # s, likewise for the roll torque
 
 /**/controller_node:
   ros__parameters:

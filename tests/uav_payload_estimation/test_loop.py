@@ -1,6 +1,8 @@
 """The estimator's sequencing without processes: which command, how many predictions, repeated,
 late, waiting and missing measurements, restarts. Checked against the filter driven by hand."""
 
+import copy
+
 import numpy as np
 import pytest
 
@@ -265,3 +267,52 @@ def test_the_paper_suite_through_on_sample_is_on_measurement(values):
         EstimatorLoop(dict(values, sensor_suite='camera'), wait_for_command=True, runs=3)
     with pytest.raises(ValueError, match='multi-rate'):
         paper.on_sample(('y',), [0.0], 40 * TS_NS)
+
+
+def test_a_filter_that_models_the_motors_predicts_with_their_output_and_a_resent_step_starts_again(values, rng):
+    from uav_payload_core.motors import Motors
+
+    T = (0.06, 0.03)  # lift, torque
+    modelled = dict(values, filter_lift_time_constant_s=T[0], filter_torque_time_constant_s=T[1])
+    loop = EstimatorLoop(modelled, wait_for_command=True)
+    u_eq = equilibrium_input(physical_params(values), values['inputs'])
+    motors = Motors([list(T)], [[0.0, 0.0]], [u_eq])  # the sim's own motors, by hand
+    ys, us = measurements(rng, 20), [np.array([16.0, 0.2])] * 20  # a step in both inputs
+    told = []
+    for k, (y, u) in enumerate(zip(ys, us)):
+        loop.on_measurement(y, k * TS_NS)
+        loop.on_command(u, k * TS_NS)
+        if k == 5:
+            loop.on_command(u, k * TS_NS)  # a lockstep re-send of step 5: the motors do not move twice
+        told.append(np.array(loop.u))
+    expected = [motors.substep(u[None, :], values['Ts'])[0] for u in us]
+    np.testing.assert_allclose(told, expected, rtol=0, atol=1e-12)
+    # the output's mean over the first step: the first-order lag's exact mean, not the command
+    h = values['Ts']
+    first = us[0] + (u_eq - us[0]) * np.array(T) / h * (1.0 - np.exp(-h / np.array(T)))
+    np.testing.assert_allclose(told[0], first, rtol=1e-12)
+    assert abs(told[-1][0] - 16.0) < abs(told[0][0] - 16.0)
+    # and without the model the filter is told the command itself
+    plain = EstimatorLoop(values, wait_for_command=True)
+    plain.on_measurement(ys[0], 0)
+    plain.on_command(us[0], 0)
+    assert plain.motors is None and plain.u == us[0].tolist()
+
+
+def test_with_the_motors_modelled_the_filter_follows_a_lagging_plant_more_closely(values):
+    from uav_payload_core.scenarios import load_scenarios
+    from uav_payload_offline.closed_loop import run_closed_loop
+
+    suite = load_suite_parameters(PARAMS_FILE)
+    lateral = load_scenarios()[2]
+    errors = {}
+    for modelled in (False, True):
+        s = copy.deepcopy(suite)
+        s.sim.update(lift_time_constant_s=0.03, torque_time_constant_s=0.03)
+        if modelled:
+            s.estimator.update(filter_lift_time_constant_s=0.03, filter_torque_time_constant_s=0.03)
+        result = run_closed_loop(s, lateral)
+        assert not result.failure_reason
+        # the roll rate: where a torque that acts late shows first
+        errors[modelled] = np.sqrt(np.mean((result.estimate[:, PHIDOT] - result.state[:, PHIDOT]) ** 2))
+    assert errors[True] < 0.8 * errors[False]

@@ -121,3 +121,22 @@ def test_every_campaign_file_of_the_project_loads_and_its_batches_share_their_no
             first = task.runs[0].suite
             assert all(r.suite.controller == first.controller and r.suite.estimator == first.estimator
                        for r in task.runs), (path.name, task.key)
+
+
+def test_a_variant_whose_filter_models_the_motors_gets_each_runs(tmp_path):
+    path = tmp_path / 'lag.yaml'
+    path.write_text(SWEEP.replace('{controller_type: hinf}', '{controller_type: hinf, model_motors: true}')
+                    .replace('command_delay_s: {grid: [0.0, 0.004, 0.012]}', 'command_delay_s: 0.0')
+                    .replace('motor_time_constant_s: 0.0', 'motor_time_constant_s: {grid: [0.0, 0.03]}'))
+    campaign = load_campaign(path)
+    tasks = build_tasks(campaign)
+    assert len(tasks) == 2
+    for task in tasks:
+        for r in task.runs:
+            T = r.values['motor_time_constant_s']
+            assert r.suite.estimator['filter_lift_time_constant_s'] == r.suite.estimator['filter_torque_time_constant_s'] \
+                == r.suite.sim['lift_time_constant_s'] == r.suite.sim['torque_time_constant_s'] == T
+    path.write_text(SWEEP.replace('{controller_type: hinf}', '{controller_type: hinf, model_motors: true, '
+                                  'estimator: {filter_lift_time_constant_s: 0.01}}'))
+    with pytest.raises(CampaignError, match='give one or the other'):
+        load_campaign(path)

@@ -11,7 +11,7 @@ import numpy as np
 from .layout import PHYSICAL, n_inputs
 
 
-def _per_input(inputs: str, lift, torque) -> list:
+def per_input(inputs: str, lift, torque) -> list:
     """A setting per input component: the lift's for each force component (f; v1, v2), the torque's for tau."""
     return [lift] * (n_inputs(inputs) - 1) + [torque]
 
@@ -43,8 +43,8 @@ class Motors:
     def from_parameters(cls, values: list[dict[str, Any]], start) -> Motors | None:
         """The actuators of R runs from their validated sim values; None if every run's act at once."""
         inputs = values[0]['inputs']
-        T = [_per_input(inputs, v['lift_time_constant_s'], v['torque_time_constant_s']) for v in values]
-        rate = [_per_input(inputs, v['lift_rate_limit_n_s'], v['torque_rate_limit_nm_s']) for v in values]
+        T = [per_input(inputs, v['lift_time_constant_s'], v['torque_time_constant_s']) for v in values]
+        rate = [per_input(inputs, v['lift_rate_limit_n_s'], v['torque_rate_limit_nm_s']) for v in values]
         if not np.any(T) and not np.any(rate):
             return None
         return cls(T, rate, start)

@@ -259,6 +259,13 @@ ESTIMATOR_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('warmup_steps', 20, 'steps',
               'real time: measurements a fresh or restarted filter takes in before its estimates go out '
               '(its velocities start from their prior)', kind='int', low=0, high=10000),
+    ParamSpec('filter_lift_time_constant_s', 0.0, 's',
+              "the filter's model of the motors: the lift force's first-order lag behind the input it is told "
+              "(the sim's lift_time_constant_s on the plant); 0: at once, the paper's", low=0.0, high=10.0,
+              read_only=True),
+    ParamSpec('filter_torque_time_constant_s', 0.0, 's',
+              "the filter's model of the motors: the roll torque's first-order lag behind the input it is told; "
+              '0: at once', low=0.0, high=10.0, read_only=True),
     ParamSpec('input_source', 'applied', '',
               "the input the filter predicts with: applied, what the plant applied (uav_payload/applied_command: "
               "the command, or the vehicle's failsafe); command, the controller's commands (a plant that does "

@@ -19,6 +19,7 @@ from uav_payload_core.checks import as_vector
 from uav_payload_core.config import physical_params
 from uav_payload_core.layout import JOINT_NAMES, N_MEASUREMENTS, N_STATES, n_inputs
 from uav_payload_core.model import equilibrium_input
+from uav_payload_core.motors import Motors, per_input
 from uav_payload_core.sensor_suites import DEFAULT_NOISE_STD, history_steps, noise_std
 
 from .factory import filter_from_parameters
@@ -27,6 +28,16 @@ from .hinf_filter import BatchHinfFilter, FilterStatus, HinfKalmanFilter
 
 #: steps a multi-rate filter keeps beyond its suite's longest latency (a sample that real time delays more)
 HISTORY_MARGIN_STEPS = 3
+
+
+def _modelled_motors(values: dict[str, Any], start: np.ndarray) -> Motors | None:
+    """The filter's model of the motors (filter_lift_time_constant_s, filter_torque_time_constant_s) for
+    runs starting at start (R, m); None if it takes the input as acting at once."""
+    lift, torque = values['filter_lift_time_constant_s'], values['filter_torque_time_constant_s']
+    if lift == 0.0 and torque == 0.0:
+        return None
+    T = np.tile(per_input(values['inputs'], lift, torque), (len(start), 1))
+    return Motors(T, np.zeros_like(T), start)
 
 
 class StampError(ValueError):
@@ -81,6 +92,8 @@ class EstimatorLoop:
         self._posterior: tuple[np.ndarray, np.ndarray] | None = None
         self.fusion: MultiRateFilter | None = None  # the multi-rate path's filter (self.filter is its own)
         self.refused_samples = 0  # multi-rate: samples older than the history
+        self.motors = _modelled_motors(values, np.tile(u_eq, (runs or 1, 1)))  # None: they act at once
+        self._motors_before: tuple[int, np.ndarray] | None = None  # (stamp, outputs before that step)
 
     @property
     def withheld(self) -> bool:
@@ -105,7 +118,7 @@ class EstimatorLoop:
     def on_command(self, u, stamp_ns: int) -> list[Estimate]:
         """The input (n_inputs,) the plant applies from the step stamp_ns on; returns the estimates
         a waiting measurement releases."""
-        self.u = self._input(u)
+        self.u = self._input(u) if self.motors is None else self._through_motors(self._input(u), int(stamp_ns))
         self.u_stamp_ns = int(stamp_ns)
         if self._pending is not None and self.u_stamp_ns >= self.last_measurement_stamp_ns:
             (y, t_ns), self._pending = self._pending, None
@@ -123,6 +136,17 @@ class EstimatorLoop:
         self.u_sent = self._input(u)
         self.u_sent_stamp_ns = int(stamp_ns)
 
+    def _through_motors(self, u, stamp_ns: int):
+        """The motors' mean output over the step stamp_ns on which the input u acts (the filter's input with
+        modelled motors). A re-sent step starts again from the outputs before it; the outputs move one step
+        a command (a command lost in real time is a step they do not see)."""
+        if self._motors_before is not None and stamp_ns == self._motors_before[0]:
+            self.motors.output = self._motors_before[1]
+        else:
+            self._motors_before = (stamp_ns, self.motors.output)
+        mean = self.motors.substep(np.atleast_2d(np.asarray(u, dtype=float)), self.values['Ts'])
+        return mean[0].tolist() if self.runs is None else mean
+
     def _input(self, u):
         if self.runs is None:
             return as_vector('u', u, self.n_inputs).tolist()
@@ -136,6 +160,10 @@ class EstimatorLoop:
         """R runs: go on with these only (indices into the current runs)."""
         self.runs = len(index)
         self.u = self.u[index]
+        if self.motors is not None:
+            self.motors.keep(index)
+            if self._motors_before is not None:
+                self._motors_before = (self._motors_before[0], self._motors_before[1][index])
         if self.u_sent is not None:
             self.u_sent = self.u_sent[index]
         if self.filter is not None:

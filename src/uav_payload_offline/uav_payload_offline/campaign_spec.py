@@ -8,7 +8,8 @@
     sampler: sobol                  # random, sobol or lhs (scipy.stats.qmc)
     batch_size: 50                  # runs one task flies side by side
     variants:                       # name -> controller parameters, and optionally inputs, samples, sensor_suite,
-                                    # link, estimator (a mapping of estimator parameters), compensate_delay
+                                    # link, estimator (a mapping of estimator parameters), compensate_delay,
+                                    # model_motors (the filter models each run's motors)
       hinf: {controller_type: hinf}
       hinf compensated: {controller_type: hinf, compensate_delay: true}  # delay_compensation_s: each run's mean delay
       hinf+integral: {controller_type: hinf, integral_action: true}
@@ -212,6 +213,8 @@ class Variant:
     #: prediction over the shortest delay leaves the rest of the last step's command out, which a stiff
     #: roll loop feeds back as a difference of commands: the LQR failed at 2 ms of jitter on a 50 ms link)
     compensate_delay: bool = False
+    #: the filter models each run's motors (its filter_*_time_constant_s are the run's *_time_constant_s)
+    model_motors: bool = False
 
 
 @dataclass(frozen=True)
@@ -284,6 +287,9 @@ class Campaign:
                 v['sensor_suite'] = variant.sensor_suite
         if variant.link is not None:
             sim['link'] = variant.link
+        if variant.model_motors:
+            estimator['filter_lift_time_constant_s'] = sim['lift_time_constant_s']
+            estimator['filter_torque_time_constant_s'] = sim['torque_time_constant_s']
         if variant.compensate_delay:
             controller['delay_compensation_s'] = _compensation(
                 self.path, sample, sim['command_delay_s'] + 0.5 * sim['command_delay_jitter_s'])
@@ -298,6 +304,15 @@ def _compensation(path: Path, sample: int, delay_s: float) -> float:
     except ParameterError as exc:
         msg = f'{path}: sample {sample}: a command delay of {delay_s} s cannot be compensated: {exc}'
         raise CampaignError(msg) from None
+
+
+def _flag(path: Path, where: str, settings: dict, key: str) -> bool:
+    """A variant's true/false key, taken out of settings (False if absent)."""
+    value = settings.pop(key, False)
+    if not isinstance(value, bool):
+        msg = f'{_where(path, where)}.{key} must be true or false, got {value!r}'
+        raise CampaignError(msg)
+    return value
 
 
 def _where(path: Path, key: str) -> str:
@@ -510,16 +525,18 @@ def _variants(path, doc, samples) -> tuple[Variant, ...]:
         count = _number(path, f'{where}.samples', settings.pop('samples', samples), integer=True, low=1)
         sensors = _choice(path, f'{where}.sensor_suite', settings.pop('sensor_suite', None), tuple(SUITES))
         link = _choice(path, f'{where}.link', settings.pop('link', None), LINKS)
-        compensate = settings.pop('compensate_delay', False)
-        if not isinstance(compensate, bool):
-            msg = f'{_where(path, where)}.compensate_delay must be true or false, got {compensate!r}'
-            raise CampaignError(msg)
+        compensate, motors = (_flag(path, where, settings, key) for key in ('compensate_delay', 'model_motors'))
         if compensate and 'delay_compensation_s' in settings:
             msg = (f'{_where(path, where)}: compensate_delay sets delay_compensation_s to each run\'s command delay; '
                    'give one or the other')
             raise CampaignError(msg)
         estimator = _node_settings(path, f'{where}.estimator', settings.pop('estimator', None) or {},
                                    spec_table(ESTIMATOR_PARAMETERS), 'estimator')
+        if motors and {'filter_lift_time_constant_s', 'filter_torque_time_constant_s'} & set(estimator):
+            msg = (f"{_where(path, where)}: model_motors sets the filter's motors to each run's; give one or the "
+                   'other')
+            raise CampaignError(msg)
         controller = _node_settings(path, where, settings, spec_table(CONTROLLER_PARAMETERS), 'controller')
-        out.append(Variant(str(name), controller, inputs, min(count, samples), sensors, link, estimator, compensate))
+        out.append(Variant(str(name), controller, inputs, min(count, samples), sensors, link, estimator, compensate,
+                           motors))
     return tuple(out)
