@@ -94,3 +94,21 @@ def test_the_clamp_is_searched_around_the_laws_own_and_stays_off_where_it_is_off
     assert (space['filter_process_noise_factor'].low, space['filter_process_noise_factor'].high) == (0.01, 10.0)
     off = search_space('hinf', dict(values, position_error_clamp_m=0.0), {'process_noise_diag': [1.0]})
     assert 'position_error_clamp_m' not in {w.name for w in off}
+
+
+def test_a_study_whose_every_trial_the_campaign_refuses_stops_and_says_why(tmp_path, monkeypatch):
+    from uav_payload_offline import tuning
+    from uav_payload_offline.campaign_spec import CampaignError
+
+    path = tmp_path / 'campaign.yaml'
+    path.write_text(CAMPAIGN)
+    flown = []
+
+    def refused(*args, **kwargs):
+        flown.append(1)
+        raise CampaignError('params_file: unknown parameter(s) for estimator_node: a_new_one')
+
+    monkeypatch.setattr(tuning, '_fly', refused)
+    with pytest.raises(CampaignError, match='5 trials in a row failed; the last: .*a_new_one'):
+        tuning.tune(path, 'hinf+integral', 3, tmp_path / 'out', client=None, progress=lambda line: None)
+    assert len(flown) == tuning.MAX_FAILED_IN_A_ROW  # not for ever

@@ -50,6 +50,8 @@ STUDY_NAME = 'uav_payload_tuning'
 TRIALS_DIR = 'trials'
 BEST_PARAMS = 'best_params.yaml'
 HELD_OUT = 'held_out.json'
+#: trials in a row the campaign refuses before the study stops (the fault is then not the trials' values)
+MAX_FAILED_IN_A_ROW = 5
 
 
 @dataclass(frozen=True)
@@ -260,9 +262,18 @@ def tune(campaign_path: Path, name: str, trials: int, out: Path, client, *, samp
         return figures.objective
 
     finished = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    failed_in_a_row = 0
     while len(finished) < trials:
         # a trial left RUNNING by an interrupted command is abandoned (its folder resumes on the next ask)
-        study.optimize(objective, n_trials=1, catch=(CampaignError,))
+        try:
+            study.optimize(objective, n_trials=1)
+            failed_in_a_row = 0
+        except CampaignError as exc:  # a trial's values the campaign refuses: that trial fails, the study goes on
+            failed_in_a_row += 1
+            if failed_in_a_row >= MAX_FAILED_IN_A_ROW:
+                # not the trials' values but the campaign itself (its params file, say): stop and say why
+                msg = f'{failed_in_a_row} trials in a row failed; the last: {exc}'
+                raise CampaignError(msg) from None
         finished = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
     best = study.best_trial
     best_settings = best.user_attrs['settings']
