@@ -166,7 +166,7 @@ class ControllerNode(SuiteNode):
             try:
                 future = self.fitter.submit(fit_trajectory, *job)
             except BrokenProcessPool:  # the fitting process died since the last fit: a new one
-                self.fitter = _fitting_pool()
+                self._replace_fitter()
                 future = self.fitter.submit(fit_trajectory, *job)
         self.pending_fit = (self.reference_generation, future)
         self._install_fitted()
@@ -188,7 +188,7 @@ class ControllerNode(SuiteNode):
         except Exception as exc:  # noqa: BLE001 - a fault in the fit must not stop the loop: refused, logged
             self.get_logger().error(f'the trajectory fit failed: {type(exc).__name__}: {exc}')
             if isinstance(exc, BrokenProcessPool):  # the fitting process died: a new one for the next
-                self.fitter = _fitting_pool()
+                self._replace_fitter()
             self.reject(TRAJECTORY.name, f'trajectory refused: the fit failed ({type(exc).__name__})')
             return
         self.reference.install(plan)
@@ -200,6 +200,11 @@ class ControllerNode(SuiteNode):
     def shutdown(self) -> None:
         """Stop the fitting process (a fit under way is dropped)."""
         self.fitter.shutdown(wait=False, cancel_futures=True)
+
+    def _replace_fitter(self) -> None:
+        """A new fitting process for one that died (the broken pool's threads let go first)."""
+        self.shutdown()
+        self.fitter = _fitting_pool()
 
     def _on_estimate(self, data: bytes) -> None:
         try:
