@@ -89,15 +89,17 @@ def _process_noise(estimator_base: dict) -> Callable[[dict, dict, float], None]:
     return apply
 
 
+#: the swing's and the roll's states: the wind pushes the bodies along y and z, so the filter can trust
+#: the model of these more than of the translation without following the wind more slowly
+ROTATION_INDEX = (THETA, THETADOT, PHI, PHIDOT)
+#: the filter's weights, factors on its process noise (1 in the variant's own settings)
+NOISE_FACTORS = ('filter_process_noise_factor', 'filter_rotation_noise_factor')
+
+
 def _rotation_noise(controller: dict, estimator: dict, value: float) -> None:
     """A factor on the swing's and the roll's process noise (after the factor on all of it)."""
     estimator['process_noise_diag'] = [v * value if i in ROTATION_INDEX else v
                                        for i, v in enumerate(estimator['process_noise_diag'])]
-
-
-#: the swing's and the roll's states: the wind pushes the bodies along y and z, so the filter can trust
-#: the model of these more than of the translation without following the wind more slowly
-ROTATION_INDEX = (THETA, THETADOT, PHI, PHIDOT)
 
 
 def search_space(kind: str, controller: dict, estimator: dict) -> list[Weight]:
@@ -115,8 +117,8 @@ def search_space(kind: str, controller: dict, estimator: dict) -> list[Weight]:
         value = float(value)
         return Weight(name, value / factor if low is None else low, value * factor if high is None else high, apply)
 
-    every_law = [Weight('filter_process_noise_factor', 0.01, 10.0, _process_noise(estimator)),
-                 Weight('filter_rotation_noise_factor', 0.01, 10.0, _rotation_noise)]
+    every_law = [Weight(name, 0.01, 10.0, apply) for name, apply in zip(NOISE_FACTORS, (_process_noise(estimator),
+                                                                                     _rotation_noise))]
     clamp = float(controller.get('position_error_clamp_m', 0.0))
     if clamp > 0.0:  # 0 is off: a law without the clamp keeps it off
         every_law.insert(0, around('position_error_clamp_m', clamp, 10.0, _set('position_error_clamp_m')))
@@ -302,7 +304,7 @@ def _current(weight: Weight, controller: dict, estimator: dict) -> float:
         return float(controller['Q_diag'][index])
     if weight.name == 'integral_weight':
         return float(controller['integral_weight_diag'][0])
-    if weight.name in ('filter_process_noise_factor', 'filter_rotation_noise_factor'):
+    if weight.name in NOISE_FACTORS:
         return 1.0
     return float(controller[weight.name])
 
