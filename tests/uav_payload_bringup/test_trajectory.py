@@ -2,13 +2,14 @@
 a bad one is refused, counted in /diagnostics, and the running reference is kept."""
 
 import numpy as np
+import pytest
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from uav_payload_core.bag import TYPESTORE
 from uav_payload_core.bagread import iter_messages, read_suite_topics
-from uav_payload_core.contract import ACCEPTED_TRAJECTORY, TRAJECTORY
+from uav_payload_core.contract import ACCEPTED_TRAJECTORY, SETPOINT, TRAJECTORY
 from uav_payload_core.scenarios import lemniscate
 
 from .test_suite import current_stamp, publish_setpoint, sim_time_reaches, wait_for_commands
@@ -73,7 +74,9 @@ from geometry_msgs.msg import PointStamped
 rclpy.init()
 node = rclpy.create_node('one_shot')
 pub = node.create_publisher(PointStamped, 'uav_payload/setpoint', 10)
-while pub.get_subscription_count() < 1:  # the first match only, as `ros2 topic pub --once -w 1` waits
+# as `ros2 topic pub --once -w N` waits: for N matches (the first alone may be the recorder's, and the
+# controller then never hears it: seen once in a fresh clone's make test)
+while pub.get_subscription_count() < int(sys.argv[3]):
     rclpy.spin_once(node, timeout_sec=0.01)
 msg = PointStamped()
 msg.point.y, msg.point.z = float(sys.argv[1]), float(sys.argv[2])
@@ -106,10 +109,13 @@ def test_a_dense_trajectory_flies_live_without_a_gap_and_a_one_shot_setpoint_is_
     acting = {}
     ros_node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: acting.update(
         {s.name: {kv.key: kv.value for kv in s.values} for s in m.status if s.name.endswith('controller_node')}), 50)
+    subscribers = str(ros_node.count_subscribers(SETPOINT.name))  # the suite's: the controller and the recorder
     for _ in range(5):
-        subprocess.run([sys.executable, '-c', ONE_SHOT, '0.5', '1.2'], check=True, timeout=60)  # a user's defaults
+        subprocess.run([sys.executable, '-c', ONE_SHOT, '0.5', '1.2', subscribers], check=True, timeout=60)
         if ros_node.spin_until(lambda: any(v.get('setpoint_y_m') == '0.5' for v in acting.values()), 3.0):
             break
+    else:
+        pytest.fail(f'the controller never acted on the one-shot setpoint in 5 tries ({subscribers} subscribers)')
     ros_node.spin_for(1.0)
     codes = suite.stop()
     assert all(c == 0 for c in codes.values()), codes
