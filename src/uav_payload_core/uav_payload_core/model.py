@@ -180,16 +180,20 @@ _JACOBIAN_FLAT = {inputs: (np.array([r * N_STATES + c for r, c in a]), np.array(
                   for inputs, (a, b) in _JACOBIAN_ENTRIES.items()}
 
 
-def _jacobian_entries(x, u, p: Params, inputs: str, sin, cos) -> tuple[tuple, tuple]:
-    """The nonzero entries of A and B (in _JACOBIAN_ENTRIES order) at (x, u): floats, or arrays of
-    runs side by side with sin, cos from numpy."""
+def _jacobian_entries(x, u, p: Params, inputs: str, sin, cos, uav_y_n=0.0, uav_z_n=0.0) -> tuple[tuple, tuple]:
+    """The nonzero entries of A and B (in _JACOBIAN_ENTRIES order) at (x, u) with the world force
+    (uav_y_n, uav_z_n) on the UAV besides the input's: floats, or arrays of runs side by side with
+    sin, cos from numpy."""
     th, thd, phi = x[4], x[5], x[6]
     s, c = sin(th), cos(th)
     M, m, l = p.M, p.m, p.l
     mt = M + m
     fy, fz, _ = world_force(u, phi, p, inputs, sin, cos)
-    sigma = fy * c + fz * s
-    nu = fz * c - fy * s
+    # the rotation of the thrust (the phi column) sees the thrust alone; the link's angle sees every force
+    sigma_thrust = fy * c + fz * s
+    nu_thrust = fz * c - fy * s
+    sigma = sigma_thrust + uav_y_n * c + uav_z_n * s
+    nu = nu_thrust + uav_z_n * c - uav_y_n * s
     a = (1.0, 1.0, 1.0, 1.0,
          m * (nu * c - sigma * s) / (M * mt) + m * l * thd * thd * c / mt,
          2.0 * m * l * thd * s / mt,
@@ -197,18 +201,50 @@ def _jacobian_entries(x, u, p: Params, inputs: str, sin, cos) -> tuple[tuple, tu
          -2.0 * m * l * thd * c / mt,
          -nu / (M * l))
     if inputs == PHYSICAL:
-        a += (-nu * c / M - sigma * s / mt, -nu * s / M + sigma * c / mt, nu / (M * l))
+        a += (-nu_thrust * c / M - sigma_thrust * s / mt, -nu_thrust * s / M + sigma_thrust * c / mt,
+              nu_thrust / (M * l))
         sd, cd = sin(th - phi), cos(th - phi)
         b = (sd * c / M - cd * s / mt, sd * s / M + cd * c / mt, -sd / (M * l), 1.0 / p.J)
     else:
-        b = ((M + m * c * c) / (M * mt), m * s * c / (M * mt), m * s * c / (M * mt), (M + m * s * s) / (M * mt),
-             -c / (M * l), -s / (M * l), 1.0 / p.J)
+        b = _uav_force_entries(s, c, p) + (1.0 / p.J,)
     return a, b
 
 
-def jacobians_unchecked(x, u, p: Params, inputs: str) -> tuple[np.ndarray, np.ndarray]:
-    """jacobians() without input checks, for the control loop; x, u are float sequences."""
-    a, b = _jacobian_entries(x, u, p, inputs, math.sin, math.cos)
+#: (row, column) of each value _uav_force_entries gives: d(ydot, zdot, thetadot)/d(force on the UAV y, z)
+_UAV_FORCE_ENTRIES = ((1, 0), (1, 1), (3, 0), (3, 1), (5, 0), (5, 1))
+_UAV_FORCE_FLAT = np.array([r * 2 + c for r, c in _UAV_FORCE_ENTRIES])
+
+
+def _uav_force_entries(s, c, p: Params) -> tuple:
+    """The nonzero entries of d(dx/dt)/d(world force on the UAV) at sin, cos of theta (floats or arrays)."""
+    M, m, l = p.M, p.m, p.l
+    mt = M + m
+    return ((M + m * c * c) / (M * mt), m * s * c / (M * mt), m * s * c / (M * mt), (M + m * s * s) / (M * mt),
+            -c / (M * l), -s / (M * l))
+
+
+def uav_force_jacobian(x, params: Params) -> np.ndarray:
+    """d(dx/dt)/d(Fy, Fz) (8x2, 1/kg and 1/(kg m)): how a world force on the UAV (a wind, N) moves the
+    state's rates at x (8,). It does not depend on the input or on the force."""
+    xv = as_vector('x', x, N_STATES)
+    G = np.zeros(N_STATES * 2)
+    G[_UAV_FORCE_FLAT] = _uav_force_entries(math.sin(xv[4]), math.cos(xv[4]), params)
+    return G.reshape(N_STATES, 2)
+
+
+def uav_force_jacobian_batch(theta: np.ndarray, p) -> np.ndarray:
+    """uav_force_jacobian of many runs at once from their link angles theta (R,): (R, 8, 2). Unchecked."""
+    G = np.zeros((len(theta), N_STATES * 2))
+    G[:, _UAV_FORCE_FLAT] = np.column_stack(np.broadcast_arrays(*_uav_force_entries(np.sin(theta), np.cos(theta), p),
+                                                                 theta))[:, :-1]
+    return G.reshape(len(theta), N_STATES, 2)
+
+
+def jacobians_unchecked(x, u, p: Params, inputs: str, uav_y_n: float = 0.0,
+                        uav_z_n: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """jacobians() without input checks, for the control loop; x, u are float sequences; (uav_y_n,
+    uav_z_n) a world force on the UAV (N) besides the input's (Loads' uav_y_n, uav_z_n)."""
+    a, b = _jacobian_entries(x, u, p, inputs, math.sin, math.cos, uav_y_n, uav_z_n)
     a_index, b_index = _JACOBIAN_FLAT[inputs]
     A = np.zeros(N_STATES * N_STATES)
     A[a_index] = a
@@ -222,9 +258,11 @@ def hover_jacobians(params: Params, inputs: str = PHYSICAL) -> tuple[np.ndarray,
     return jacobians_unchecked([0.0] * N_STATES, equilibrium_input(params, inputs).tolist(), params, check_inputs(inputs))
 
 
-def jacobians_batch(x: np.ndarray, u: np.ndarray, p: Params, inputs: str) -> tuple[np.ndarray, np.ndarray]:
-    """The Jacobians of many runs at once: x (8, R), u (m, R) -> A (R, 8, 8), B (R, 8, m). Unchecked."""
-    a, b = _jacobian_entries(x, u, p, inputs, np.sin, np.cos)
+def jacobians_batch(x: np.ndarray, u: np.ndarray, p: Params, inputs: str, uav_y_n=0.0,
+                    uav_z_n=0.0) -> tuple[np.ndarray, np.ndarray]:
+    """The Jacobians of many runs at once: x (8, R), u (m, R), the force on the UAV (R,) or floats ->
+    A (R, 8, 8), B (R, 8, m). Unchecked."""
+    a, b = _jacobian_entries(x, u, p, inputs, np.sin, np.cos, uav_y_n, uav_z_n)
     a_index, b_index = _JACOBIAN_FLAT[inputs]
     runs = x.shape[1]
     A = np.zeros((runs, N_STATES * N_STATES))

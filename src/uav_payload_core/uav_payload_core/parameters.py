@@ -266,6 +266,13 @@ ESTIMATOR_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('filter_torque_time_constant_s', 0.0, 's',
               "the filter's model of the motors: the roll torque's first-order lag behind the input it is told; "
               '0: at once', low=0.0, high=10.0, read_only=True),
+    ParamSpec('wind_force_noise_n2_s', 0.0, 'N^2/s',
+              "the filter's model of a force on the UAV it is not told of (a wind, a wrong payload mass's "
+              'weight): two more states, the world force along y and z, a random walk of this spectral density; '
+              "0: no such states, the paper's 8", low=0.0, high=1e6, read_only=True),
+    ParamSpec('wind_force_initial_std_n', 1.0, 'N',
+              'prior standard deviation of that force at the first measurement', low=0.0, high=1e4,
+              exclusive_low=True, read_only=True),
     ParamSpec('input_source', 'applied', '',
               "the input the filter predicts with: applied, what the plant applied (uav_payload/applied_command: "
               "the command, or the vehicle's failsafe); command, the controller's commands (a plant that does "

@@ -22,9 +22,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .layout import PHI, THETA, YDOT, Z, ZDOT, Y
+from .layout import N_STATES, PHI, THETA, YDOT, Z, ZDOT, Y
 from .model import NO_LOADS, Loads, Params, _derivative, check_inputs, jacobians_unchecked, payload_position, \
-    state_derivative_batch
+    state_derivative_batch, uav_force_jacobian
 
 #: Every channel a measurement can carry, and its unit.
 CHANNELS: tuple[str, ...] = ('y', 'z', 'theta', 'phi', 'payload_y', 'payload_z', 'accel_y', 'accel_z')
@@ -70,13 +70,17 @@ class MeasurementModel:
         accel = self._specific_force_body(x, u, loads) if self.needs_input else None
         return np.array(_pick(self.channels, x, payload, accel), dtype=float)
 
-    def H(self, x, u=None) -> np.ndarray:
-        """dh/dx (k, 8) at (x, u), without loads (the filter's model)."""
+    def H(self, x, u=None, uav_y_n: float = 0.0, uav_z_n: float = 0.0,
+          uav_force_columns: bool = False) -> np.ndarray:
+        """dh/dx (k, 8) at (x (8,), u) with the world force (uav_y_n, uav_z_n) on the UAV (the filter's
+        model: none, or its estimate of it). uav_force_columns: (k, 10), with dh/d(that force) after."""
         p = self.params
-        H = np.zeros((len(self.channels), len(x)))
+        H = np.zeros((len(self.channels), N_STATES + (2 if uav_force_columns else 0)))
         if self.needs_input:
-            A, _ = jacobians_unchecked(list(x), list(u), p, self.inputs)
-            a_by, a_bz = self._specific_force_body(x, u, NO_LOADS)
+            A, _ = jacobians_unchecked(list(x), list(u), p, self.inputs, uav_y_n, uav_z_n)
+            if uav_force_columns:
+                A = np.hstack([A, uav_force_jacobian(x, p)])
+            a_by, a_bz = self._specific_force_body(x, u, Loads(uav_y_n=uav_y_n, uav_z_n=uav_z_n))
             sp, cp = math.sin(x[PHI]), math.cos(x[PHI])
             # a_b = R(phi)' s with s = (yddot, zddot + g): ds/dx are A's rows of yddot and zddot
             d_by = cp * A[YDOT] + sp * A[ZDOT]

@@ -12,6 +12,12 @@ P-(k+1) = A(k) P-(k) D(k) A(k)' + Q with A(k) the discrete-time Jacobian at xhat
 P-(k) D(k) = (P-(k)^-1 - theta W + C' R^-1 C)^-1, which must be positive definite at
 every step. theta = 0 is the ordinary (extended) Kalman filter; this is the
 game-theory H-infinity filter of D. Simon, Optimal State Estimation (2006), ch. 11.
+
+With uav_force_states the filter's state has two more entries, the world force on the UAV (Fy, Fz,
+N) that its model lacks (a wind, a wrong mass's weight), a random walk with the last two entries of
+Q as its variance per step: x = [the 8 states, Fy, Fz]. The model's dynamics then carry that force,
+so a constant wind shows in the force estimate instead of biasing the velocities, and the process
+noise of the 8 states can stay small.
 """
 
 from __future__ import annotations
@@ -22,8 +28,9 @@ import numpy as np
 import scipy.linalg
 
 from uav_payload_core.checks import as_vector, nonnegative_scalar, positive_scalar, symmetric_psd
-from uav_payload_core.layout import MEASURED_INDEX, N_MEASUREMENTS, N_STATES, PHYSICAL, n_inputs
-from uav_payload_core.model import Params, check_inputs, jacobians_batch, jacobians_unchecked, rk4_batch, rk4_unchecked
+from uav_payload_core.layout import MEASURED_INDEX, N_MEASUREMENTS, N_STATES, PHYSICAL, THETA, n_inputs
+from uav_payload_core.model import Loads, Params, check_inputs, jacobians_batch, jacobians_unchecked, rk4_batch, \
+    rk4_unchecked, uav_force_jacobian_batch
 from uav_payload_core.sensing import MeasurementModel
 
 
@@ -31,9 +38,13 @@ class FilterConditionError(ArithmeticError):
     """P-^-1 - theta W + C' R^-1 C is not positive definite: theta is too large."""
 
 
-def measurement_matrix() -> np.ndarray:
-    """C (4x8): picks y, z, theta, phi out of the state."""
-    C = np.zeros((N_MEASUREMENTS, N_STATES))
+#: the filter's extra states with uav_force_states: the world force on the UAV, y and z (N)
+N_FORCE_STATES = 2
+
+
+def measurement_matrix(n_states: int = N_STATES) -> np.ndarray:
+    """C (4 x n_states): picks y, z, theta, phi out of the state (8, or 10 with the UAV force)."""
+    C = np.zeros((N_MEASUREMENTS, n_states))
     for row, index in enumerate(MEASURED_INDEX):
         C[row, index] = 1.0
     return C
@@ -62,9 +73,10 @@ class FilterStatus(NamedTuple):
 class HinfKalmanFilter:
     """Estimates the 8 states from measurements of y, z, theta, phi.
 
-    params: the filter's model. Q (8x8 process noise, SPD), R (4x4 measurement noise, SPD),
-    theta >= 0 (0: Kalman filter), W (8x8 weight, symmetric PSD; default C'C, the measured states),
-    Ts (s) the sampling period, x0 (8,) and P0 (8x8, SPD) the prior of the first measurement.
+    params: the filter's model. n is the filter's state size: 8, or 10 with uav_force_states (the
+    module's doc). Q (n x n process noise per step, SPD), R (4x4 measurement noise, SPD), theta >= 0
+    (0: Kalman filter), W (n x n weight, symmetric PSD; default C'C, the measured states), Ts (s) the
+    sampling period, x0 (n,) and P0 (n x n, SPD) the prior of the first measurement.
     strict: raise FilterConditionError on a violated condition instead of falling back to theta = 0.
     """
 
@@ -82,21 +94,24 @@ class HinfKalmanFilter:
         inputs: str = PHYSICAL,
         substeps: int = 1,
         strict: bool = False,
+        uav_force_states: bool = False,
     ) -> None:
         self.params = params
         self.inputs = check_inputs(inputs)
         self.Ts = positive_scalar('Ts', Ts)
         self.substeps = int(substeps)
         self.strict = strict
-        self.C = measurement_matrix()
+        self.uav_force_states = bool(uav_force_states)
+        self.n = N_STATES + (N_FORCE_STATES if self.uav_force_states else 0)
+        self.C = measurement_matrix(self.n)
         self.set_noise(Q, R)
         self.set_theta(theta, W)
         self.reset(x0, P0)
         self.violations = 0
 
     def set_noise(self, Q, R) -> None:
-        """Process (8x8) and measurement (4x4) noise covariances, both SPD."""
-        self.Q = symmetric_psd('Q', Q, N_STATES, definite=True)
+        """Process (n x n) and measurement (4x4) noise covariances, both SPD."""
+        self.Q = symmetric_psd('Q', Q, self.n, definite=True)
         self.R = symmetric_psd('R', R, N_MEASUREMENTS, definite=True)
         self._Ct_Rinv_C = self.C.T @ np.linalg.solve(self.R, self.C)
         self._Ct_Rinv = self.C.T @ np.linalg.inv(self.R)
@@ -104,14 +119,14 @@ class HinfKalmanFilter:
     def set_theta(self, theta: float, W=None) -> None:
         """The H-infinity level theta >= 0 and the weight W (default C'C)."""
         theta = nonnegative_scalar('theta', theta)
-        W = self.C.T @ self.C if W is None else symmetric_psd('W', W, N_STATES, definite=False)
+        W = self.C.T @ self.C if W is None else symmetric_psd('W', W, self.n, definite=False)
         self.theta, self.W = theta, W
         self._theta_W = theta * W
 
     def reset(self, x0, P0) -> None:
-        """Restart from the prior x0 (8,), P0 (8x8) for the next measurement."""
-        self.x_prior = as_vector('x0', x0, N_STATES).copy()
-        self.P_prior = symmetric_psd('P0', P0, N_STATES, definite=True)
+        """Restart from the prior x0 (n,), P0 (n x n) for the next measurement."""
+        self.x_prior = as_vector('x0', x0, self.n).copy()
+        self.P_prior = symmetric_psd('P0', P0, self.n, definite=True)
         self.x = self.x_prior.copy()
         self.P = self.P_prior.copy()
 
@@ -127,9 +142,13 @@ class HinfKalmanFilter:
         k = len(model.channels)
         yv = as_vector('measurement', y, k)
         R = symmetric_psd('R', R, k, definite=True)
-        x_list = self.x_prior.tolist()
-        C = model.H(x_list, u)
-        return self._update(yv - model.h(x_list, u), C.T @ np.linalg.solve(R, C), C.T @ np.linalg.inv(R))
+        x_list, force = self.x_prior[:N_STATES].tolist(), self.x_prior[N_STATES:].tolist()
+        if force:
+            C = model.H(x_list, u, *force, uav_force_columns=True)
+            h = model.h(x_list, u, Loads(uav_y_n=force[0], uav_z_n=force[1]))
+        else:
+            C, h = model.H(x_list, u), model.h(x_list, u)
+        return self._update(yv - h, C.T @ np.linalg.solve(R, C), C.T @ np.linalg.inv(R))
 
     def _update(self, innovation, Ct_Rinv_C, Ct_Rinv) -> FilterStatus:
         x, P, ok, innovation = _measurement_update(self.x_prior, self.P_prior, innovation, Ct_Rinv_C, Ct_Rinv,
@@ -150,9 +169,17 @@ class HinfKalmanFilter:
 
     def predict_unchecked(self, u: list[float], dt: float) -> None:
         """predict() for a checked input (a float list) and step: the estimator loop's entry."""
-        x_list = self.x.tolist()
-        A, _ = jacobians_unchecked(x_list, u, self.params, self.inputs)
-        self.x_prior = np.array(rk4_unchecked(x_list, u, self.params, dt, self.inputs, self.substeps))
+        if self.uav_force_states:
+            x_list, (fy, fz) = self.x[:N_STATES].tolist(), self.x[N_STATES:].tolist()
+            A, _ = jacobians_unchecked(x_list, u, self.params, self.inputs, fy, fz)
+            A = _with_force_columns(A[None], np.array([self.x[THETA]]), self.params)[0]
+            moved = rk4_unchecked(x_list, u, self.params, dt, self.inputs, self.substeps,
+                                  Loads(uav_y_n=fy, uav_z_n=fz))
+            self.x_prior = np.array(moved + [fy, fz])  # a random walk: its best guess is where it is
+        else:
+            x_list = self.x.tolist()
+            A, _ = jacobians_unchecked(x_list, u, self.params, self.inputs)
+            self.x_prior = np.array(rk4_unchecked(x_list, u, self.params, dt, self.inputs, self.substeps))
         self.P_prior = _propagate(discretise(A, dt), self.P, self.Q)
         # With no measurement the prior is the best estimate. (Every step assigns new arrays and
         # none is changed in place, so x and x_prior may be the same array.)
@@ -166,15 +193,26 @@ class HinfKalmanFilter:
 
 _dposv = scipy.linalg.lapack.dposv
 _MEASURED = np.array(MEASURED_INDEX)
-_IDENTITY = np.eye(N_STATES)
-_IDENTITY.setflags(write=False)
+_IDENTITY = {n: np.eye(n) for n in (N_STATES, N_STATES + N_FORCE_STATES)}
+for _eye in _IDENTITY.values():
+    _eye.setflags(write=False)
+
+
+def _with_force_columns(A: np.ndarray, theta: np.ndarray, params) -> np.ndarray:
+    """The Jacobians (R, 10, 10) of the state with the UAV force from those of the 8 states A (R, 8, 8)
+    at the link angles theta (R,): the force moves the rates, and it is a random walk."""
+    runs = len(A)
+    full = np.zeros((runs, N_STATES + N_FORCE_STATES, N_STATES + N_FORCE_STATES))
+    full[:, :N_STATES, :N_STATES] = A
+    full[:, :N_STATES, N_STATES:] = uav_force_jacobian_batch(theta, params)
+    return full
 
 
 def _spd_inverse(M: np.ndarray) -> tuple[np.ndarray, bool]:
-    """(inverse, positive definite) of a symmetric matrix (8x8); where it is not positive definite the
+    """(inverse, positive definite) of a symmetric matrix (n x n); where it is not positive definite the
     inverse is not to be used."""
     # LAPACK's Cholesky solve directly: numpy.linalg's wrappers cost more than the 8x8 work.
-    _, X, info = _dposv(M, _IDENTITY)
+    _, X, info = _dposv(M, _IDENTITY[len(M)])
     return 0.5 * (X + X.T), bool(info == 0)
 
 
@@ -196,8 +234,8 @@ def _all(ok) -> bool:
 
 def _measurement_update(x_prior, P_prior, innovation, Ct_Rinv_C, Ct_Rinv, theta_W, spd_inverse):
     """The measurement update (the module's D, K, xhat) for an innovation y - h(x-) with the
-    linearisation C = dh/dx, given as C' R^-1 C and C' R^-1; once for one run (x_prior (8,), P_prior
-    (8, 8), innovation (k,)) and for R runs ((R, 8), (R, 8, 8), (R, k)); spd_inverse is _spd_inverse
+    linearisation C = dh/dx, given as C' R^-1 C and C' R^-1; once for one run (x_prior (n,), P_prior
+    (n, n), innovation (k,)) and for R runs ((R, n), (R, n, n), (R, k)); spd_inverse is _spd_inverse
     or its batch form. Returns (x, P, condition held (bool or (R,)), innovation). Where the
     H-infinity condition fails, that run's update is the theta = 0 one."""
     prior_inverse, ok = spd_inverse(P_prior)
@@ -215,7 +253,7 @@ def _measurement_update(x_prior, P_prior, innovation, Ct_Rinv_C, Ct_Rinv, theta_
 
 
 def _propagate(Ad: np.ndarray, P: np.ndarray, Q: np.ndarray) -> np.ndarray:
-    """P- of the next step, Ad P Ad' + Q (symmetrised): (8, 8), or (R, 8, 8) for R runs."""
+    """P- of the next step, Ad P Ad' + Q (symmetrised): (n, n), or (R, n, n) for R runs."""
     if P.ndim == 2:  # one run: .T is a view without the general transpose's cost
         P = Ad @ P @ Ad.T + Q
         return 0.5 * (P + P.T)
@@ -263,8 +301,15 @@ class BatchHinfFilter:
     def predict(self, u: np.ndarray) -> None:
         """Time update of every run with its input u (R, m), over Ts."""
         f = self.template
-        A, _ = jacobians_batch(self.x.T, u.T, f.params, f.inputs)
-        self.x_prior = rk4_batch(self.x.T, u.T, f.params, f.Ts, f.inputs, f.substeps).T
+        if f.uav_force_states:
+            x, fy, fz = self.x[:, :N_STATES].T, self.x[:, N_STATES], self.x[:, N_STATES + 1]
+            A, _ = jacobians_batch(x, u.T, f.params, f.inputs, fy, fz)
+            A = _with_force_columns(A, self.x[:, THETA], f.params)
+            moved = rk4_batch(x, u.T, f.params, f.Ts, f.inputs, f.substeps, Loads(uav_y_n=fy, uav_z_n=fz)).T
+            self.x_prior = np.column_stack([moved, self.x[:, N_STATES:]])
+        else:
+            A, _ = jacobians_batch(self.x.T, u.T, f.params, f.inputs)
+            self.x_prior = rk4_batch(self.x.T, u.T, f.params, f.Ts, f.inputs, f.substeps).T
         self.P_prior = _propagate(discretise(A, f.Ts), self.P, f.Q)
         self.x, self.P = self.x_prior, self.P_prior
 

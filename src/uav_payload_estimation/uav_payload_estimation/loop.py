@@ -331,10 +331,10 @@ class EstimatorLoop:
         if self.filter is None or self.multirate:
             msg = "resync needs a running filter (after the first measurement) of the paper's suite"
             raise ValueError(msg)
-        x = as_vector('x', x, N_STATES).copy()
+        x = np.concatenate([as_vector('x', x, N_STATES), self.filter.x[N_STATES:]])  # and the force estimate
         self.filter.x = x
         self._posterior = (x, self._posterior[1])
         self.filter_stamp_ns = self.last_measurement_stamp_ns = int(stamp_ns)
 
     def _current(self) -> Estimate:
-        return Estimate(self.filter_stamp_ns, self.filter.x)
+        return Estimate(self.filter_stamp_ns, self.filter.x[..., :N_STATES])
