@@ -54,6 +54,8 @@
     input_source: applied           # applied: what the plant applied (its failsafe's too); command: the commands
     filter_lift_time_constant_s: 0.0    # s, the filter's model of the motors (the sim's lift_time_constant_s); 0: at once
     filter_torque_time_constant_s: 0.0  # s, likewise for the roll torque
+    wind_force_noise_n2_s: 0.0          # N^2/s, > 0: the wind on the UAV in the filter's state (a random walk); 0: the paper's 8 states
+    wind_force_initial_std_n: 1.0       # N, that force's prior std
 
 /**/controller_node:
   ros__parameters:

@@ -13,7 +13,10 @@ def suite_overrides(name, **sim):
 
 
 def test_lockstep_payload_gnss_flies_a_lateral_move_on_fixes_50_ms_late(ros_node, start_suite):
-    suite = start_suite(lockstep=True, name='gnss', extra=suite_overrides('payload_gnss'))
+    # the filter carries the wind states too: the node runs them live and reports the force it finds
+    extra = suite_overrides('payload_gnss')
+    extra['estimator_node']['wind_force_noise_n2_s'] = 0.01
+    suite = start_suite(lockstep=True, name='gnss', extra=extra)
     wait_for_commands(ros_node)
     publish_setpoint(ros_node, 1.0, 1.0)
     t_set = current_stamp(ros_node)
@@ -34,6 +37,9 @@ def test_lockstep_payload_gnss_flies_a_lateral_move_on_fixes_50_ms_late(ros_node
     assert np.abs(final[:, 0] - 1.0).max() < 0.02 and np.abs(final[:, 1] - 1.0).max() < 0.02
     estimator = [d for d in topics['diagnostics'] if d.name.endswith('estimator_node')]
     assert estimator[-1].values['sensor_suite'] == 'payload_gnss' and estimator[-1].values['refused_samples'] == '0'
+    # no wind in this sim, and the filter's model is the plant's: the force it finds is small
+    assert abs(float(estimator[-1].values['wind_force_estimate_y_n'])) < 0.1
+    assert abs(float(estimator[-1].values['wind_force_estimate_z_n'])) < 0.1
 
 
 def test_realtime_vehicle_imu_holds_and_moves_on_its_own_sensors(ros_node, start_suite):

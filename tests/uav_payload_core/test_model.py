@@ -7,7 +7,8 @@ import pytest
 
 from uav_payload_core.layout import PHIDOT, PHYSICAL, THETA, VIRTUAL, Z
 from uav_payload_core.model import (
-    Loads, Params, energy, equilibrium_input, jacobians, mass_matrix, payload_velocity, state_derivative, step,
+    Loads, Params, energy, equilibrium_input, jacobians, jacobians_batch, jacobians_unchecked, mass_matrix,
+    payload_velocity, state_derivative, step, uav_force_jacobian, uav_force_jacobian_batch,
 )
 
 
@@ -172,3 +173,29 @@ def test_unknown_input_convention_and_bad_dt_are_rejected(params):
         step(np.zeros(8), [12.0, 0.0], params, -0.01)
     with pytest.raises(ValueError, match='substeps'):
         step(np.zeros(8), [12.0, 0.0], params, 0.01, substeps=0)
+
+
+@pytest.mark.parametrize('inputs', [PHYSICAL, VIRTUAL])
+def test_jacobians_under_a_force_on_the_uav_match_central_differences(params, rng, inputs):
+    # the filter's wind states: A at (x, u) with a world force on the UAV, and d(dx/dt)/d(force)
+    h = 1e-6
+    for _ in range(20):
+        x, u = random_state(rng), random_input(rng, params, inputs)
+        force = rng.normal(scale=1.0, size=2)
+
+        def f(x_, force_=force):
+            return state_derivative(x_, u, params, inputs, Loads(uav_y_n=force_[0], uav_z_n=force_[1]))
+
+        A, _ = jacobians_unchecked(x.tolist(), u.tolist(), params, inputs, *force)
+        A_fd = np.column_stack([(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(8)])
+        G_fd = np.column_stack([(f(x, force + h * e) - f(x, force - h * e)) / (2 * h) for e in np.eye(2)])
+        np.testing.assert_allclose(A, A_fd, rtol=1e-6, atol=1e-7)
+        np.testing.assert_allclose(uav_force_jacobian(x, params), G_fd, rtol=1e-6, atol=1e-7)
+        A_batch, _ = jacobians_batch(np.tile(x, (3, 1)).T, np.tile(u, (3, 1)).T, params, inputs,
+                                     np.full(3, force[0]), np.full(3, force[1]))
+        np.testing.assert_array_equal(A_batch, np.broadcast_to(A, (3, 8, 8)))
+        np.testing.assert_array_equal(uav_force_jacobian_batch(np.full(3, x[4]), params),
+                                      np.broadcast_to(uav_force_jacobian(x, params), (3, 8, 2)))
+    # without the force they are the Jacobians of before
+    np.testing.assert_array_equal(jacobians_unchecked(x.tolist(), u.tolist(), params, inputs, 0.0, 0.0)[0],
+                                  jacobians(x, u, params, inputs)[0])

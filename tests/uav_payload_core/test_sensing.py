@@ -62,3 +62,22 @@ def test_unknown_or_repeated_channels_and_a_missing_input_are_clear_errors(param
         MeasurementModel(('y', 'y'), params, PHYSICAL)
     with pytest.raises(ValueError, match='need the input'):
         MeasurementModel(('accel_y',), params, PHYSICAL).h(np.zeros(8))
+
+
+@pytest.mark.parametrize('inputs', [PHYSICAL, VIRTUAL])
+def test_the_jacobian_with_a_force_on_the_uav_matches_finite_differences(params, rng, inputs):
+    # the filter with wind states: h and dh/d(x, force) at its estimate of the force
+    model = MeasurementModel(CHANNELS, params, inputs)
+    eps = 1e-6
+    for _ in range(5):
+        x, u = random_point(rng, params, inputs)
+        force = rng.normal(scale=1.0, size=2)
+        H = model.H(x, u, *force, uav_force_columns=True)
+        xa = np.concatenate([x, force])
+
+        def h(xa_):
+            return model.h(xa_[:8], u, Loads(uav_y_n=xa_[8], uav_z_n=xa_[9]))
+
+        numeric = np.column_stack([(h(xa + eps * e) - h(xa - eps * e)) / (2 * eps) for e in np.eye(10)])
+        np.testing.assert_allclose(H, numeric, rtol=1e-6, atol=1e-6)
+        assert np.abs(H[:6, 8:]).max() == 0.0  # only the accelerometer feels the force

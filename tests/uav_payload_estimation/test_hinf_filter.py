@@ -5,7 +5,7 @@ import pytest
 
 from uav_payload_estimation.hinf_filter import FilterConditionError, HinfKalmanFilter, discretise, measurement_matrix
 from uav_payload_core.layout import MEASURED_INDEX, PHYSICAL, VIRTUAL
-from uav_payload_core.model import equilibrium_input, jacobians, step
+from uav_payload_core.model import Loads, equilibrium_input, jacobians, state_derivative, step
 
 NOISE_STD = np.array([0.01, 0.01, 0.005, 0.005])
 Q_PROCESS = np.diag([1e-6, 1e-3] * 4)
@@ -108,3 +108,63 @@ def test_bad_input_gives_a_clear_error(params):
         flt.set_theta(-1.0)
     with pytest.raises(ValueError, match='R must be positive definite'):
         flt.set_noise(Q_PROCESS, np.zeros((4, 4)))
+
+
+def make_with_wind(params, inputs=PHYSICAL, q_force=1e-4, process=Q_PROCESS, x0=None):
+    """A filter with the wind states: the 8 states' Q, then the force's random walk."""
+    Q = np.diag(np.r_[np.diag(process), q_force, q_force])
+    return HinfKalmanFilter(params, Q=Q, R=np.diag(NOISE_STD**2), theta=1e-3, Ts=0.01,
+                            x0=np.zeros(10) if x0 is None else x0, P0=np.diag([0.1] * 8 + [1.0, 1.0]),
+                            inputs=inputs, uav_force_states=True)
+
+
+@pytest.mark.parametrize('inputs', [PHYSICAL, VIRTUAL])
+def test_the_wind_states_predict_the_model_under_that_force(params, rng, inputs):
+    # the time update against the model flown with the force and its Jacobian by central differences
+    flt = make_with_wind(params, inputs)
+    u = equilibrium_input(params, inputs) + rng.normal(scale=0.2, size=len(equilibrium_input(params, inputs)))
+    h = 1e-6
+    for _ in range(5):
+        flt.update(rng.normal(scale=0.2, size=4) + [0.0, 1.0, 0.0, 0.0])
+        x, P = flt.x.copy(), flt.P.copy()
+
+        def f(xa):
+            return np.r_[state_derivative(xa[:8], u, params, inputs, Loads(uav_y_n=xa[8], uav_z_n=xa[9])), 0.0, 0.0]
+
+        A = np.column_stack([(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(10)])
+        Ad = discretise(A, 0.01)
+        flt.predict(u)
+        np.testing.assert_allclose(flt.x_prior[:8], step(x[:8], u, params, 0.01, inputs,
+                                                         loads=Loads(uav_y_n=x[8], uav_z_n=x[9])), atol=1e-12)
+        np.testing.assert_array_equal(flt.x_prior[8:], x[8:])
+        np.testing.assert_allclose(flt.P_prior, Ad @ P @ Ad.T + flt.Q, rtol=0, atol=1e-9)
+    assert np.abs(flt.x[8:]).max() > 0.0  # the updates moved the force estimate (through P's coupling)
+
+
+def test_a_constant_wind_shows_in_the_force_estimate_not_in_the_velocities(params, rng):
+    # a plant in a wind, told the hover input: the 8-state filter with a small process noise lags the
+    # drift it cannot explain; with the wind states it finds the force and follows the velocities
+    wind = np.array([0.6, -0.3])
+    u = equilibrium_input(params)
+    x = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    small = Q_PROCESS * 0.01
+    x0 = np.r_[x, 0.0, 0.0]
+    plain = HinfKalmanFilter(params, Q=small, R=np.diag(NOISE_STD**2), theta=1e-3, Ts=0.01, x0=x,
+                             P0=np.eye(8) * 0.1)
+    windy = make_with_wind(params, q_force=1e-4, process=small, x0=x0)
+    errors = {'plain': [], 'windy': []}
+    forces = []
+    for k in range(400):
+        y = x[list(MEASURED_INDEX)] + NOISE_STD * rng.standard_normal(4)
+        for name, flt in (('plain', plain), ('windy', windy)):
+            flt.update(y)
+            if k >= 200:
+                errors[name].append(flt.x[:8] - x)
+            flt.predict(u)
+        if k >= 200:
+            forces.append(windy.x[8:])
+        x = step(x, u, params, 0.01, loads=Loads(uav_y_n=wind[0], uav_z_n=wind[1]))
+    rms = {name: np.sqrt(np.mean(np.square(e), axis=0)) for name, e in errors.items()}
+    np.testing.assert_allclose(np.mean(forces[-100:], axis=0), wind, atol=0.05)
+    assert rms['windy'][[1, 3]].max() < 0.02  # the velocities, m/s
+    assert rms['plain'][[1, 3]].max() > 5 * rms['windy'][[1, 3]].max()  # 0.15 against 0.012 m/s

@@ -316,3 +316,50 @@ def test_with_the_motors_modelled_the_filter_follows_a_lagging_plant_more_closel
         # the roll rate: where a torque that acts late shows first
         errors[modelled] = np.sqrt(np.mean((result.estimate[:, PHIDOT] - result.state[:, PHIDOT]) ** 2))
     assert errors[True] < 0.8 * errors[False]
+
+
+@pytest.mark.parametrize('sensor_suite', ['paper', 'vehicle_imu'])
+def test_with_wind_states_a_smooth_filter_follows_the_velocities_in_a_wind(values, sensor_suite):
+    # a 0.8 N wind on the UAV the filter is not told of, through the paper's sensors and through the
+    # accelerometer's multi-rate path (its reading carries the force). A filter that trusts its model
+    # (a thirtieth of the default process noise) lags the drift the wind makes, unless the wind is in
+    # its state; the default filter follows it by trusting the model less, so it is noisier.
+    from uav_payload_core.layout import YDOT
+    from uav_payload_core.scenarios import load_scenarios
+    from uav_payload_offline.closed_loop import run_closed_loop
+
+    suite = load_suite_parameters(PARAMS_FILE)
+    suite = type(suite)(*(dict(v, sensor_suite=sensor_suite) for v in (suite.sim, suite.estimator, suite.controller)))
+    lateral = load_scenarios()[2]
+    smooth = [v / 30.0 for v in suite.estimator['process_noise_diag']]
+    errors = {}
+    for name, estimator in (('default', {}), ('smooth', {'process_noise_diag': smooth}),
+                            ('smooth with wind', {'process_noise_diag': smooth, 'wind_force_noise_n2_s': 0.01})):
+        s = copy.deepcopy(suite)
+        s.sim.update(wind_force_n=[0.8, 0.0])
+        s.controller.update(integral_action=True)
+        s.estimator.update(estimator)
+        result = run_closed_loop(s, lateral)
+        assert not result.failure_reason
+        assert result.estimate.shape[1] == 8  # the force stays in the filter: the estimate is the 8 states
+        half = len(result.t) // 2
+        errors[name] = np.sqrt(np.mean((result.estimate[half:, YDOT] - result.state[half:, YDOT]) ** 2))
+    # ydot RMS (m/s): paper 0.076, 0.146, 0.014; vehicle_imu 0.064, 0.050, 0.019
+    assert errors['smooth with wind'] < 0.5 * min(errors['default'], errors['smooth'])
+
+
+def test_resync_keeps_the_force_estimate(values, rng):
+    values = dict(values, wind_force_noise_n2_s=0.01)
+    ys, us = measurements(rng, 3), commands(3)
+    loop = EstimatorLoop(values, wait_for_command=True)
+    for k in range(2):
+        loop.on_measurement(ys[k], k * TS_NS)
+        loop.on_command(us[k], k * TS_NS)
+    force = loop.wind_force_estimate_n.copy()
+    assert loop.filter.x.shape == (10,) and np.abs(force).max() > 0.0
+    assert EstimatorLoop(dict(values, wind_force_noise_n2_s=0.0), wait_for_command=True).wind_force_estimate_n is None
+    (est,) = loop.on_measurement(ys[2], 2 * TS_NS)
+    assert est.x.shape == (8,)
+    loop.resync(est.x + 0.01, 2 * TS_NS)
+    np.testing.assert_array_equal(loop.filter.x, np.r_[est.x + 0.01, loop.filter.x[8:]])
+    np.testing.assert_array_equal(loop.filter.x[8:], loop._posterior[0][8:])

@@ -115,9 +115,10 @@ def test_the_batch_plant_draws_the_same_noise_and_moves_as_each_plant():
         np.testing.assert_allclose(batch.x.T, [p.x for p in plants], rtol=0, atol=1e-13)
 
 
+@pytest.mark.parametrize('wind_force_noise_n2_s', [0.0, 0.01])
 @pytest.mark.parametrize('inputs', INPUT_CONVENTIONS)
-def test_the_batch_filter_estimates_as_each_filter(inputs, rng):
-    values = load_suite_parameters(PARAMS_FILE, inputs).estimator
+def test_the_batch_filter_estimates_as_each_filter(inputs, wind_force_noise_n2_s, rng):
+    values = dict(load_suite_parameters(PARAMS_FILE, inputs).estimator, wind_force_noise_n2_s=wind_force_noise_n2_s)
     y0 = rng.normal(scale=0.1, size=(4, 4)) + [0.0, 1.0, 0.0, 0.0]
     filters = [filter_from_parameters(values, y) for y in y0]
     batch = BatchHinfFilter(filter_from_parameters(values, np.zeros(4)), y0)
@@ -133,6 +134,7 @@ def test_the_batch_filter_estimates_as_each_filter(inputs, rng):
             f.update(yi)
         np.testing.assert_allclose(batch.x, [f.x for f in filters], rtol=0, atol=1e-12)
         np.testing.assert_allclose(batch.P, [f.P for f in filters], rtol=1e-10, atol=1e-16)
+    assert batch.x.shape == (4, 10 if wind_force_noise_n2_s else 8)
 
 
 def shaped_by_hand(params, inputs, limits, clamp, gain, x, x_d, u_d, integral, Ts=0.01, integral_limit=2.0):

@@ -112,3 +112,16 @@ def test_a_study_whose_every_trial_the_campaign_refuses_stops_and_says_why(tmp_p
     with pytest.raises(CampaignError, match='5 trials in a row failed; the last: .*a_new_one'):
         tuning.tune(path, 'hinf+integral', 3, tmp_path / 'out', client=None, progress=lambda line: None)
     assert len(flown) == tuning.MAX_FAILED_IN_A_ROW  # not for ever
+
+
+def test_the_wind_states_noise_is_searched_where_the_filter_has_them():
+    values = {'Q_diag': [10.0, 1.0, 10.0, 1.0, 1.0, 1.0, 1.0, 1.0], 'r': 0.1, 'rho': 10.0}
+    space = {w.name: w for w in search_space('hinf', values, {'process_noise_diag': [1.0],
+                                                              'wind_force_noise_n2_s': 0.01})}
+    weight = space['wind_force_noise_n2_s']
+    assert (weight.low, weight.high) == pytest.approx((0.01 / 30, 0.3))
+    estimator = {'wind_force_noise_n2_s': 0.01}
+    weight.apply(dict(values), estimator, 0.05)
+    assert estimator['wind_force_noise_n2_s'] == 0.05
+    off = search_space('hinf', values, {'process_noise_diag': [1.0], 'wind_force_noise_n2_s': 0.0})
+    assert 'wind_force_noise_n2_s' not in {w.name for w in off}

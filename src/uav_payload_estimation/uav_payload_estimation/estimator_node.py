@@ -130,6 +130,9 @@ class EstimatorNode(SuiteNode):
         }
         if loop.multirate:
             values['refused_samples'] = loop.refused_samples
+        force = loop.wind_force_estimate_n
+        if force is not None:
+            values['wind_force_estimate_y_n'], values['wind_force_estimate_z_n'] = float(force[0]), float(force[1])
         if loop.filter is None:
             return WARN, 'waiting for the first measurement', values
         if loop.warmup_left:

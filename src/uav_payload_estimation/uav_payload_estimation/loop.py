@@ -101,6 +101,14 @@ class EstimatorLoop:
         return self.predicted_without_measurement >= self.values['max_prediction_steps']
 
     @property
+    def wind_force_estimate_n(self) -> np.ndarray | None:
+        """The filter's estimate of the world force on the UAV it is not told of, (Fy, Fz) in N ((R, 2) for
+        R runs); None without those states (wind_force_noise_n2_s 0) or before the first measurement."""
+        if self.filter is None or self.filter.x.shape[-1] == N_STATES:
+            return None
+        return self.filter.x[..., N_STATES:]
+
+    @property
     def waiting(self) -> bool:
         """True while a measurement waits for the command of the step before it."""
         return self._pending is not None

@@ -102,6 +102,16 @@ def _rotation_noise(controller: dict, estimator: dict, value: float) -> None:
                                        for i, v in enumerate(estimator['process_noise_diag'])]
 
 
+def _set_estimator(key: str) -> Callable[[dict, dict, float], None]:
+    def apply(controller: dict, estimator: dict, value: float) -> None:
+        estimator[key] = value
+    return apply
+
+
+#: the filter's settings searched within a factor of their value where that is > 0 (0 is off)
+FILTER_SETTINGS = ('wind_force_noise_n2_s',)
+
+
 def search_space(kind: str, controller: dict, estimator: dict) -> list[Weight]:
     """The weights searched for a controller_type, each log-uniform within a factor of its value in the
     given settings (the variant's: the search is around the law as it is). hinf and lqr: the state
@@ -112,13 +122,15 @@ def search_space(kind: str, controller: dict, estimator: dict) -> list[Weight]:
     error clamp within 10 times, when the law has one (it bounds a step's first acceleration, and so
     the swing, whatever the step's size); the filter's process noise, a factor 0.01-10 on
     process_noise_diag, and a second one, 0.01-10, on the swing's and the roll's part of it
-    (ROTATION_INDEX)."""
+    (ROTATION_INDEX); with a wind force in the filter's state, its noise within 30 times."""
     def around(name, value, factor, apply, low=None, high=None):
         value = float(value)
         return Weight(name, value / factor if low is None else low, value * factor if high is None else high, apply)
 
     every_law = [Weight(name, 0.01, 10.0, apply) for name, apply in zip(NOISE_FACTORS, (_process_noise(estimator),
                                                                                      _rotation_noise))]
+    every_law += [around(key, estimator[key], 30.0, _set_estimator(key)) for key in FILTER_SETTINGS
+                  if float(estimator.get(key, 0.0)) > 0.0]
     clamp = float(controller.get('position_error_clamp_m', 0.0))
     if clamp > 0.0:  # 0 is off: a law without the clamp keeps it off
         every_law.insert(0, around('position_error_clamp_m', clamp, 10.0, _set('position_error_clamp_m')))
@@ -306,6 +318,8 @@ def _current(weight: Weight, controller: dict, estimator: dict) -> float:
         return float(controller['integral_weight_diag'][0])
     if weight.name in NOISE_FACTORS:
         return 1.0
+    if weight.name in FILTER_SETTINGS:
+        return float(estimator[weight.name])
     return float(controller[weight.name])
 
 
