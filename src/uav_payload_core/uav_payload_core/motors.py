@@ -40,11 +40,16 @@ class Motors:
             raise ValueError(msg)
 
     @classmethod
-    def from_parameters(cls, values: list[dict[str, Any]], start) -> Motors | None:
-        """The actuators of R runs from their validated sim values; None if every run's act at once."""
+    def from_parameters(cls, values: list[dict[str, Any]], start, *, model_of: str = 'sim') -> Motors | None:
+        """The actuators of R runs from their validated values; None if every run's act at once. model_of:
+        'sim', the plant's (lift_time_constant_s, ..., the rate limits); 'filter', the estimator's model of
+        them (filter_lift_time_constant_s, filter_torque_time_constant_s; no rate limits)."""
         inputs = values[0]['inputs']
-        T = [per_input(inputs, v['lift_time_constant_s'], v['torque_time_constant_s']) for v in values]
-        rate = [per_input(inputs, v['lift_rate_limit_n_s'], v['torque_rate_limit_nm_s']) for v in values]
+        prefix = {'sim': '', 'filter': 'filter_'}[model_of]
+        T = [per_input(inputs, v[f'{prefix}lift_time_constant_s'], v[f'{prefix}torque_time_constant_s'])
+             for v in values]
+        rate = ([per_input(inputs, v['lift_rate_limit_n_s'], v['torque_rate_limit_nm_s']) for v in values]
+                if model_of == 'sim' else np.zeros_like(T))
         if not np.any(T) and not np.any(rate):
             return None
         return cls(T, rate, start)

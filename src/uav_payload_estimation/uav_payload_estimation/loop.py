@@ -19,7 +19,7 @@ from uav_payload_core.checks import as_vector
 from uav_payload_core.config import physical_params
 from uav_payload_core.layout import JOINT_NAMES, N_MEASUREMENTS, N_STATES, n_inputs
 from uav_payload_core.model import equilibrium_input
-from uav_payload_core.motors import Motors, per_input
+from uav_payload_core.motors import Motors
 from uav_payload_core.sensor_suites import DEFAULT_NOISE_STD, history_steps, noise_std
 
 from .factory import filter_from_parameters
@@ -31,13 +31,9 @@ HISTORY_MARGIN_STEPS = 3
 
 
 def _modelled_motors(values: dict[str, Any], start: np.ndarray) -> Motors | None:
-    """The filter's model of the motors (filter_lift_time_constant_s, filter_torque_time_constant_s) for
-    runs starting at start (R, m); None if it takes the input as acting at once."""
-    lift, torque = values['filter_lift_time_constant_s'], values['filter_torque_time_constant_s']
-    if lift == 0.0 and torque == 0.0:
-        return None
-    T = np.tile(per_input(values['inputs'], lift, torque), (len(start), 1))
-    return Motors(T, np.zeros_like(T), start)
+    """The filter's model of the motors for runs starting at start (R, m); None if it takes the input as
+    acting at once."""
+    return Motors.from_parameters([values] * len(start), start, model_of='filter')
 
 
 class StampError(ValueError):
