@@ -363,3 +363,38 @@ def test_resync_keeps_the_force_estimate(values, rng):
     loop.resync(est.x + 0.01, 2 * TS_NS)
     np.testing.assert_array_equal(loop.filter.x, np.r_[est.x + 0.01, loop.filter.x[8:]])
     np.testing.assert_array_equal(loop.filter.x[8:], loop._posterior[0][8:])
+
+
+def test_predictions_fly_the_controllers_commands_through_the_modelled_motors(values, rng):
+    # real time with the motors modelled: a predicted step flies the newer command through the motors,
+    # on from where the applied inputs left them
+    from uav_payload_core.motors import Motors
+
+    T = (0.06, 0.03)
+    modelled = dict(values, filter_lift_time_constant_s=T[0], filter_torque_time_constant_s=T[1])
+    ys = measurements(rng, 1)
+    u_eq = equilibrium_input(physical_params(values), values['inputs'])
+    applied, sent = np.array([14.0, 0.1]), [np.array([12.75, -0.2 * k]) for k in range(1, 4)]
+    loop = EstimatorLoop(modelled, wait_for_command=False)
+    loop.on_measurement(ys[0], 0, clock_ns=0)
+    loop.on_command(applied, 0)
+    motors = Motors([list(T)], [[0.0, 0.0]], [u_eq])
+    f = filter_from_parameters(modelled, ys[0])
+    f.update(ys[0])
+    told = motors.substep(applied[None, :], values['Ts'])[0]
+    np.testing.assert_allclose(loop.u, told, rtol=0, atol=1e-12)
+    first = loop.tick(clock_ns=20_000_000)  # nothing newer: the applied step's output again
+    f.predict(told)
+    np.testing.assert_array_equal(first.x, f.x)
+    for k, u in enumerate(sent, start=1):
+        loop.on_command_sent(u, k * TS_NS)
+        estimate = loop.tick(clock_ns=(k + 1) * 20_000_000)
+        mean = motors.substep(u[None, :], values['Ts'])[0]
+        assert np.abs(mean - u).max() > 0.01  # the motors lag the command
+        f.predict(mean)
+        np.testing.assert_allclose(estimate.x, f.x, rtol=0, atol=1e-12)
+    # the next applied input starts from the applied motors again, not the predicted ones
+    loop.on_command(applied, TS_NS)
+    motors_applied = Motors([list(T)], [[0.0, 0.0]], [u_eq])
+    motors_applied.substep(applied[None, :], values['Ts'])
+    np.testing.assert_allclose(loop.u, motors_applied.substep(applied[None, :], values['Ts'])[0], rtol=0, atol=1e-12)

@@ -90,6 +90,7 @@ class EstimatorLoop:
         self.refused_samples = 0  # multi-rate: samples older than the history
         self.motors = _modelled_motors(values, np.tile(u_eq, (runs or 1, 1)))  # None: they act at once
         self._motors_before: tuple[int, np.ndarray] | None = None  # (stamp, outputs before that step)
+        self._motors_ahead: Motors | None = None  # the motors flying the controller's newer commands (tick)
 
     @property
     def withheld(self) -> bool:
@@ -124,6 +125,7 @@ class EstimatorLoop:
         a waiting measurement releases."""
         self.u = self._input(u) if self.motors is None else self._through_motors(self._input(u), int(stamp_ns))
         self.u_stamp_ns = int(stamp_ns)
+        self._motors_ahead = None
         if self._pending is not None and self.u_stamp_ns >= self.last_measurement_stamp_ns:
             (y, t_ns), self._pending = self._pending, None
             if self.multirate:
@@ -150,6 +152,15 @@ class EstimatorLoop:
             self._motors_before = (stamp_ns, self.motors.output)
         mean = self.motors.substep(np.atleast_2d(np.asarray(u, dtype=float)), self.values['Ts'])
         return mean[0].tolist() if self.runs is None else mean
+
+    def _motors_ahead_output(self, u_sent: list[float]) -> list[float]:
+        """The modelled motors' mean output over a predicted step flying the controller's command u_sent:
+        from where the applied inputs left them, on through each predicted step, and forgotten when the
+        next applied input comes (it says what the plant flew)."""
+        if self._motors_ahead is None:
+            m = self.motors
+            self._motors_ahead = Motors(m.T, m.rate, m.output.copy())
+        return self._motors_ahead.substep(np.atleast_2d(np.asarray(u_sent, dtype=float)), self.values['Ts'])[0].tolist()
 
     def _input(self, u):
         if self.runs is None:
@@ -320,7 +331,9 @@ class EstimatorLoop:
         # the first prediction 1.5 Ts after the last measurement, then one every Ts: estimates keep time
         if behind_ns < self.Ts_ns * (self.predicted_without_measurement + 1.5) or self.withheld:
             return None
-        u = self.u_sent if self.u_sent is not None and self.u_sent_stamp_ns > self.u_stamp_ns else self.u
+        u = self.u
+        if self.u_sent is not None and self.u_sent_stamp_ns > self.u_stamp_ns:
+            u = self.u_sent if self.motors is None else self._motors_ahead_output(self.u_sent)
         if self.fusion is not None:
             self.fusion.predict(u)  # into its history: the step's sample, if it comes, is fused there
         else:
