@@ -99,3 +99,25 @@ def test_more_points_than_the_controller_takes_is_refused_before_any_fit(params)
     times = 0.01 * np.arange(1, n + 1)
     with pytest.raises(TrajectoryError, match=f'has {n} points, more than the {MAX_TRAJECTORY_POINTS}'):
         g.plan_trajectory(times, np.zeros((n, 2)), 0)
+
+
+def test_a_fit_sent_without_the_running_table_plans_the_same_and_pickles_small(params):
+    # the controller sends its fitting process the generator without its table: after a long trajectory
+    # that table is megabytes, and the plan does not need it
+    import pickle
+
+    g = ReferenceGenerator(params, 'physical', 0.01, MoveLimits(1.0, 1.0, 12.0), target='payload')
+    g.start((0.0, 1.8), 0)
+    times, points = lemniscate(2.0, 1.0, 10.0, 6, (0.0, 1.0), 3.0, spacing_s=0.02)
+    g.set_trajectory(times, points, 0)  # a minute of reference in its table
+    t_ns = 70_000_000_000  # at rest at the figure's centre again, where the next one starts
+    current = g.payload_derivatives(t_ns).copy()
+    again = lemniscate(2.0, 1.0, 10.0, 1, (0.0, 1.0), 3.0, spacing_s=0.02)
+    full = g.plan_trajectory(*again, t_ns, current=current).compute()
+    light = pickle.loads(pickle.dumps(g.without_table()))
+    plan = light.plan_trajectory(*again, t_ns, current=current).compute()
+    np.testing.assert_array_equal(plan.x, full.x)
+    np.testing.assert_array_equal(plan.p, full.p)
+    assert len(pickle.dumps(g.without_table())) < 0.01 * len(pickle.dumps(g))
+    g.install(plan)  # the node's own generator flies it
+    assert g.moving(t_ns)

@@ -154,7 +154,7 @@ class ControllerNode(SuiteNode):
         start = self._next_step_ns()
         current = self.reference.payload_derivatives(start).copy()
         envelope = (self.values['setpoint_y_range_m'], self.values['setpoint_z_range_m'])
-        job = (self.reference, data, start, self.Ts_ns, current, envelope)
+        job = (self.reference.without_table(), data, start, self.Ts_ns, current, envelope)
         self.reference_generation += 1
         if self.fit_inline:
             future: Future = Future()
@@ -312,7 +312,7 @@ class ControllerNode(SuiteNode):
 def fit_trajectory(generator, data: bytes, start_ns: int, Ts_ns: int, current: np.ndarray,
                    envelope) -> tuple[TrajectoryPlan, bytes]:
     """A JointTrajectory's CDR to (the computed TrajectoryPlan, the accepted trajectory's CDR), planned on
-    generator (a copy of the node's ReferenceGenerator: in the fitting process it is one) from start_ns
+    generator (the node's ReferenceGenerator.without_table(), pickled to the fitting process) from start_ns
     with the running reference's derivatives `current`. MessageError, TrajectoryError or ValueError
     (CDR that does not decode) with the reason it is refused."""
     t_ns, names, raw_points = cdr.read_joint_trajectory(data)

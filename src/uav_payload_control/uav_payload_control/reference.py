@@ -25,6 +25,7 @@ points about 9 ms, in the node's fitting process), so a control step only looks 
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 
@@ -328,6 +329,14 @@ class ReferenceGenerator:
                 raise TrajectoryError(f'{name} must be finite, one (y, z) a point')
             checks.append((name, given, order, limit))
         return TrajectoryPlan(self, int(t_ns), times, goal_pts, current.copy(), envelope, tuple(checks))
+
+    def without_table(self) -> ReferenceGenerator:
+        """A copy that plans trajectories as this one does, without the running reference's table (what a
+        fit in another process is sent: after a long trajectory the table is megabytes). It needs the
+        running reference's derivatives passed in (plan_trajectory's current) and cannot fly."""
+        planner = copy.copy(self)
+        planner._t0_ns = planner._p = planner._x = planner._u = None
+        return planner
 
     def install(self, plan: TrajectoryPlan) -> None:
         """Fly a computed plan from its start step on (the steps since then flew the old reference,
