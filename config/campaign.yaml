@@ -18,8 +18,22 @@ batch_size: 50
 variants:
   hinf: {controller_type: hinf, reference_mode: step}
   hinf+integral: {controller_type: hinf, integral_action: true, reference_mode: step}
-  # uav_payload_campaign tune ... --law hinf+integral --trials 130 --samples 120 (2026-12-17): trial 128, README
+  # uav_payload_campaign tune ... --trials 60 --samples 120 (2026-12-18), started from `hinf+integral tuned
+  # 8-state` below with the wind in the filter's state (estimator wind_force_noise_n2_s: 0.01, its
+  # process_noise_diag times 0.03) and position_error_clamp_m: 0.6: trial 45, README
   hinf+integral tuned:
+    controller_type: hinf
+    integral_action: true
+    reference_mode: step
+    Q_diag: [0.8511309611953187, 0.9852420054220781, 0.8511309611953187, 0.9852420054220781, 1.4675609642810081, 0.2814643182378694, 0.003234807220566471, 0.27946135125673893]
+    r: 0.04199321635339564
+    rho: 28.075873314351266
+    integral_weight_diag: [1.2146929180205626, 1.2146929180205626]
+    position_error_clamp_m: 0.4713157222186192
+    estimator: {wind_force_noise_n2_s: 0.016808102765415178, process_noise_diag: [6.0725359492569934e-09, 6.072535949256994e-06, 6.0725359492569934e-09, 6.072535949256994e-06, 6.73293095983578e-10, 6.732930959835781e-07, 6.73293095983578e-10, 6.732930959835781e-07]}
+  # the first study, on the paper's 8-state filter: tune ... --law hinf+integral --trials 130 --samples 120
+  # (2026-12-17): trial 128, README
+  hinf+integral tuned 8-state:
     controller_type: hinf
     integral_action: true
     reference_mode: step

@@ -11,7 +11,7 @@ from ..conftest import REPO
 
 @pytest.mark.parametrize('script, env, expected', [
     ('bench_core.py', {'BENCH_QUICK': '1'}, ['speed-up of the Schur solver', 'x real time', 'controller',
-                                             'points (0.2 s apart)']),
+                                             'points (0.2 s apart)', 'wind states']),
     # the observers fly in tests/uav_payload_bringup/test_observers.py: none here
     ('bench_live.py', {'BENCH_LIVE_SECONDS': '3', 'BENCH_OBSERVERS': '0'},
      ['measurement-to-command latency', 'markers per second', 'without markers', 'composed', 'plant: its own failsafe',

@@ -226,9 +226,13 @@ def _uav_force_entries(s, c, p: Params) -> tuple:
 def uav_force_jacobian(x, params: Params) -> np.ndarray:
     """d(dx/dt)/d(Fy, Fz) (8x2, 1/kg and 1/(kg m)): how a world force on the UAV (a wind, N) moves the
     state's rates at x (8,). It does not depend on the input or on the force."""
-    xv = as_vector('x', x, N_STATES)
+    return uav_force_jacobian_unchecked(float(as_vector('x', x, N_STATES)[4]), params)
+
+
+def uav_force_jacobian_unchecked(theta: float, p: Params) -> np.ndarray:
+    """uav_force_jacobian at the link angle theta (a float), without checks: the filter's step."""
     G = np.zeros(N_STATES * 2)
-    G[_UAV_FORCE_FLAT] = _uav_force_entries(math.sin(xv[4]), math.cos(xv[4]), params)
+    G[_UAV_FORCE_FLAT] = _uav_force_entries(math.sin(theta), math.cos(theta), p)
     return G.reshape(N_STATES, 2)
 
 

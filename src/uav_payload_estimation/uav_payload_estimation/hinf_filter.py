@@ -30,7 +30,7 @@ import scipy.linalg
 from uav_payload_core.checks import as_vector, nonnegative_scalar, positive_scalar, symmetric_psd
 from uav_payload_core.layout import MEASURED_INDEX, N_MEASUREMENTS, N_STATES, PHYSICAL, THETA, n_inputs
 from uav_payload_core.model import Loads, Params, check_inputs, jacobians_batch, jacobians_unchecked, rk4_batch, \
-    rk4_unchecked, uav_force_jacobian_batch
+    rk4_unchecked, uav_force_jacobian_batch, uav_force_jacobian_unchecked
 from uav_payload_core.sensing import MeasurementModel
 
 
@@ -171,8 +171,10 @@ class HinfKalmanFilter:
         """predict() for a checked input (a float list) and step: the estimator loop's entry."""
         if self.uav_force_states:
             x_list, (fy, fz) = self.x[:N_STATES].tolist(), self.x[N_STATES:].tolist()
-            A, _ = jacobians_unchecked(x_list, u, self.params, self.inputs, fy, fz)
-            A = _with_force_columns(A[None], np.array([self.x[THETA]]), self.params)[0]
+            A8, _ = jacobians_unchecked(x_list, u, self.params, self.inputs, fy, fz)
+            A = np.zeros((self.n, self.n))
+            A[:N_STATES, :N_STATES] = A8
+            A[:N_STATES, N_STATES:] = uav_force_jacobian_unchecked(x_list[THETA], self.params)
             moved = rk4_unchecked(x_list, u, self.params, dt, self.inputs, self.substeps,
                                   Loads(uav_y_n=fy, uav_z_n=fz))
             self.x_prior = np.array(moved + [fy, fz])  # a random walk: its best guess is where it is
