@@ -72,3 +72,12 @@ def test_a_bag_without_commands_gives_no_replay(tmp_path):
                                 wrench=np.zeros((0, 3)))
     assert filter_consistency(topics['state'], topics['measurement'], topics['state_estimate'], empty,
                               suite.estimator) is None
+
+
+def test_a_filter_with_the_wind_states_replays_exactly_and_its_nees_is_of_the_8_states(tmp_path):
+    # the force is not in the bag: the replay estimates it again, by the same recursion
+    path, _ = fly(tmp_path, 'windy', {'wind_force_noise_n2_s': 0.01})
+    result = analyse_bag(path)['estimation']['nees_nis']
+    assert result['replay_max_abs_diff'] < 1e-9 and result['replay_mismatch_steps'] == 0
+    assert 3.4 < result['nis']['mean'] < 4.6
+    assert result['nees']['mean'] < 8.0

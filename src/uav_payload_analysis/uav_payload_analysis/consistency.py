@@ -109,11 +109,11 @@ def filter_consistency(
         filt = loop.filter
         innovation = loop.last_status.innovation
         S = C @ filt.P_prior @ C.T + R
-        P = filt.P
+        P = filt.P[:N_STATES, :N_STATES]  # of the published 8 states (the filter may carry the wind too)
         if k <= warmup_steps:
             continue
         nis.append(float(innovation @ np.linalg.solve(S, innovation)))
-        replay_diff.append(float(np.abs(filt.x - est_x[k]).max()))
+        replay_diff.append(float(np.abs(filt.x[:N_STATES] - est_x[k]).max()))
         x_true = true.get(t)
         if x_true is not None:
             e = est_x[k] - x_true
