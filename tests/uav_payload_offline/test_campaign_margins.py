@@ -123,6 +123,21 @@ def test_every_campaign_file_of_the_project_loads_and_its_batches_share_their_no
                        for r in task.runs), (path.name, task.key)
 
 
+def test_the_tuned_law_in_other_campaign_files_is_campaign_yamls():
+    # a campaign file cannot include another: the copies of the tuned weights must not drift from it
+    from pathlib import Path
+
+    config = Path(__file__).resolve().parents[2] / 'config'
+    tuned = next(v for v in load_campaign(config / 'campaign.yaml').variants if v.name == 'hinf+integral tuned')
+    copies = [v for v in load_campaign(config / 'campaign_sensors_laws.yaml').variants
+              if v.name.startswith('hinf+integral tuned/')]
+    assert len(copies) == 5
+    for copy in copies:
+        assert copy.estimator == tuned.estimator, copy.name
+        assert {k: v for k, v in copy.controller.items() if k != 'sensor_suite'} == \
+            {k: v for k, v in tuned.controller.items() if k != 'sensor_suite'}, copy.name
+
+
 def test_a_variant_whose_filter_models_the_motors_gets_each_runs(tmp_path):
     path = tmp_path / 'lag.yaml'
     path.write_text(SWEEP.replace('{controller_type: hinf}', '{controller_type: hinf, model_motors: true}')
