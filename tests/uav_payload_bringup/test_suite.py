@@ -318,3 +318,25 @@ def test_lockstep_the_cascaded_baselines_fly_in_the_controller_node(ros_node, st
     assert np.abs(final[:, 0] - 0.5).max() < 0.02 and np.abs(final[:, 1] - 1.5).max() < 0.02
     controller = [d for d in topics['diagnostics'] if d.name.endswith('controller_node')]
     assert controller and controller[-1].values['controller_type'] == 'geometric'
+
+
+def test_lockstep_the_tuned_law_flies_a_step_in_a_wind_on_its_wind_states(ros_node, start_suite):
+    # the tuned law of config/campaign.yaml as node parameters: a 1 m step in a 0.6 N side wind
+    from uav_payload_offline.campaign_spec import load_campaign
+
+    tuned = next(v for v in load_campaign(PARAMS_FILE.parent / 'campaign.yaml').variants
+                 if v.name == 'hinf+integral tuned')
+    suite = start_suite(lockstep=True, name='tuned', extra={
+        'controller_node': dict(tuned.controller, initial_setpoint=[1.0, 1.0]),
+        'estimator_node': dict(tuned.estimator), 'sim_node': {'wind_force_n': [0.6, 0.0]}})
+    assert sim_time_reaches(ros_node, 12.0, 240.0), 'lockstep simulation stalled'
+    topics = check_lockstep_bag(suite)
+    state, cmd = topics['state'], topics['command']
+    final = state.position[state.stamp_s > 10.0]
+    assert np.abs(final[:, 0] - 1.0).max() < 0.02 and np.abs(final[:, 1] - 1.0).max() < 0.02
+    assert np.abs(state.position[:, 2]).max() < 0.25  # the swing target, on a 1 m step
+    torque = cmd.wrench[cmd.stamp_s > 10.5, 2]
+    assert len(torque) > 100 and torque.std() < 0.05  # the torque target at rest
+    estimator = [d for d in topics['diagnostics'] if d.name.endswith('estimator_node')]
+    assert abs(float(estimator[-1].values['wind_force_estimate_y_n']) - 0.6) < 0.1
+    # 2026-12-18: a peak swing of 0.18 rad, a torque std of 0.039 N m, the wind found as 0.56 N
