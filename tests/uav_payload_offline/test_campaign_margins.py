@@ -155,3 +155,20 @@ def test_a_variant_whose_filter_models_the_motors_gets_each_runs(tmp_path):
                                   'estimator: {filter_lift_time_constant_s: 0.01}}'))
     with pytest.raises(CampaignError, match='give one or the other'):
         load_campaign(path)
+
+
+def test_the_tuned_law_keeps_at_least_the_default_laws_margins():
+    # its quiet torque is not bought with margin: the sampled hover loop's delay and lag margins
+    from pathlib import Path
+
+    from uav_payload_analysis.margins import hover_loop, sampled_delay_margin, sampled_lag_margin
+
+    campaign = load_campaign(Path(__file__).resolve().parents[2] / 'config' / 'campaign.yaml')
+    margins = {}
+    for name in ('hinf+integral', 'hinf+integral tuned'):
+        variant = next(v for v in campaign.variants if v.name == name)
+        loop = hover_loop(dict(campaign.base.controller, **variant.controller))
+        margins[name] = (sampled_delay_margin(loop), sampled_lag_margin(loop))
+    # 2026-12-18: 8.0 ms and 41 ms, tuned 9.8 ms and 50 ms
+    assert margins['hinf+integral tuned'][0] >= margins['hinf+integral'][0]
+    assert margins['hinf+integral tuned'][1] >= margins['hinf+integral'][1]
