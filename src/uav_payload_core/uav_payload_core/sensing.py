@@ -24,7 +24,7 @@ import numpy as np
 
 from .layout import N_STATES, PHI, THETA, YDOT, Z, ZDOT, Y
 from .model import NO_LOADS, Loads, Params, _derivative, check_inputs, jacobians_unchecked, payload_position, \
-    state_derivative_batch, uav_force_jacobian
+    state_derivative_batch, uav_force_jacobian_unchecked
 
 #: Every channel a measurement can carry, and its unit.
 CHANNELS: tuple[str, ...] = ('y', 'z', 'theta', 'phi', 'payload_y', 'payload_z', 'accel_y', 'accel_z')
@@ -79,7 +79,7 @@ class MeasurementModel:
         if self.needs_input:
             A, _ = jacobians_unchecked(list(x), list(u), p, self.inputs, uav_y_n, uav_z_n)
             if uav_force_columns:
-                A = np.hstack([A, uav_force_jacobian(x, p)])
+                A = np.hstack([A, uav_force_jacobian_unchecked(x[THETA], p)])
             a_by, a_bz = self._specific_force_body(x, u, Loads(uav_y_n=uav_y_n, uav_z_n=uav_z_n))
             sp, cp = math.sin(x[PHI]), math.cos(x[PHI])
             # a_b = R(phi)' s with s = (yddot, zddot + g): ds/dx are A's rows of yddot and zddot

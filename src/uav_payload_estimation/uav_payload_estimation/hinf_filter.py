@@ -172,9 +172,7 @@ class HinfKalmanFilter:
         if self.uav_force_states:
             x_list, (fy, fz) = self.x[:N_STATES].tolist(), self.x[N_STATES:].tolist()
             A8, _ = jacobians_unchecked(x_list, u, self.params, self.inputs, fy, fz)
-            A = np.zeros((self.n, self.n))
-            A[:N_STATES, :N_STATES] = A8
-            A[:N_STATES, N_STATES:] = uav_force_jacobian_unchecked(x_list[THETA], self.params)
+            A = _with_force_columns(A8, uav_force_jacobian_unchecked(x_list[THETA], self.params))
             moved = rk4_unchecked(x_list, u, self.params, dt, self.inputs, self.substeps,
                                   Loads(uav_y_n=fy, uav_z_n=fz))
             self.x_prior = np.array(moved + [fy, fz])  # a random walk: its best guess is where it is
@@ -200,13 +198,14 @@ for _eye in _IDENTITY.values():
     _eye.setflags(write=False)
 
 
-def _with_force_columns(A: np.ndarray, theta: np.ndarray, params) -> np.ndarray:
-    """The Jacobians (R, 10, 10) of the state with the UAV force from those of the 8 states A (R, 8, 8)
-    at the link angles theta (R,): the force moves the rates, and it is a random walk."""
-    runs = len(A)
-    full = np.zeros((runs, N_STATES + N_FORCE_STATES, N_STATES + N_FORCE_STATES))
-    full[:, :N_STATES, :N_STATES] = A
-    full[:, :N_STATES, N_STATES:] = uav_force_jacobian_batch(theta, params)
+def _with_force_columns(A: np.ndarray, G: np.ndarray) -> np.ndarray:
+    """The Jacobian (10, 10) of the state with the UAV force from that of the 8 states A (8, 8) and the
+    force's columns G (8, 2) (uav_force_jacobian): the force moves the rates, and it is a random walk.
+    Or of R runs: (R, 8, 8) and (R, 8, 2) -> (R, 10, 10)."""
+    n = N_STATES + N_FORCE_STATES
+    full = np.zeros(A.shape[:-2] + (n, n))
+    full[..., :N_STATES, :N_STATES] = A
+    full[..., :N_STATES, N_STATES:] = G
     return full
 
 
@@ -306,7 +305,7 @@ class BatchHinfFilter:
         if f.uav_force_states:
             x, fy, fz = self.x[:, :N_STATES].T, self.x[:, N_STATES], self.x[:, N_STATES + 1]
             A, _ = jacobians_batch(x, u.T, f.params, f.inputs, fy, fz)
-            A = _with_force_columns(A, self.x[:, THETA], f.params)
+            A = _with_force_columns(A, uav_force_jacobian_batch(self.x[:, THETA], f.params))
             moved = rk4_batch(x, u.T, f.params, f.Ts, f.inputs, f.substeps, Loads(uav_y_n=fy, uav_z_n=fz)).T
             self.x_prior = np.column_stack([moved, self.x[:, N_STATES:]])
         else:

@@ -30,12 +30,6 @@ from .hinf_filter import BatchHinfFilter, FilterStatus, HinfKalmanFilter
 HISTORY_MARGIN_STEPS = 3
 
 
-def _modelled_motors(values: dict[str, Any], start: np.ndarray) -> Motors | None:
-    """The filter's model of the motors for runs starting at start (R, m); None if it takes the input as
-    acting at once."""
-    return Motors.from_parameters([values] * len(start), start, model_of='filter')
-
-
 class StampError(ValueError):
     """A measurement older than the last one: time does not go back, so it is dropped."""
 
@@ -88,7 +82,8 @@ class EstimatorLoop:
         self._posterior: tuple[np.ndarray, np.ndarray] | None = None
         self.fusion: MultiRateFilter | None = None  # the multi-rate path's filter (self.filter is its own)
         self.refused_samples = 0  # multi-rate: samples older than the history
-        self.motors = _modelled_motors(values, np.tile(u_eq, (runs or 1, 1)))  # None: they act at once
+        # the filter's model of the motors (None: the input acts at once)
+        self.motors = Motors.from_parameters([values] * (runs or 1), np.tile(u_eq, (runs or 1, 1)), model_of='filter')
         self._motors_before: tuple[int, np.ndarray] | None = None  # (stamp, outputs before that step)
         self._motors_ahead: Motors | None = None  # the motors flying the controller's newer commands (tick)
 

@@ -73,9 +73,10 @@ def _q(*indices: int) -> Callable[[dict, dict, float], None]:
     return apply
 
 
-def _set(key: str) -> Callable[[dict, dict, float], None]:
+def _set(key: str, node: str = 'controller') -> Callable[[dict, dict, float], None]:
+    """A setting of the controller's (or, node='estimator', of the filter's) put to the trial's value."""
     def apply(controller: dict, estimator: dict, value: float) -> None:
-        controller[key] = value
+        (estimator if node == 'estimator' else controller)[key] = value
     return apply
 
 
@@ -102,12 +103,6 @@ def _rotation_noise(controller: dict, estimator: dict, value: float) -> None:
                                        for i, v in enumerate(estimator['process_noise_diag'])]
 
 
-def _set_estimator(key: str) -> Callable[[dict, dict, float], None]:
-    def apply(controller: dict, estimator: dict, value: float) -> None:
-        estimator[key] = value
-    return apply
-
-
 #: the filter's settings searched within a factor of their value where that is > 0 (0 is off)
 FILTER_SETTINGS = ('wind_force_noise_n2_s',)
 
@@ -129,7 +124,7 @@ def search_space(kind: str, controller: dict, estimator: dict) -> list[Weight]:
 
     every_law = [Weight(name, 0.01, 10.0, apply) for name, apply in zip(NOISE_FACTORS, (_process_noise(estimator),
                                                                                      _rotation_noise))]
-    every_law += [around(key, estimator[key], 30.0, _set_estimator(key)) for key in FILTER_SETTINGS
+    every_law += [around(key, estimator[key], 30.0, _set(key, node='estimator')) for key in FILTER_SETTINGS
                   if float(estimator.get(key, 0.0)) > 0.0]
     clamp = float(controller.get('position_error_clamp_m', 0.0))
     if clamp > 0.0:  # 0 is off: a law without the clamp keeps it off
