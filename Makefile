@@ -8,7 +8,7 @@ EDITABLE_STAMP := $(VENV)/.editable
 WS := ros2_ws
 BUILD_STAMP := $(WS)/install/.built
 PACKAGES := uav_payload_core uav_payload_ros uav_payload_sim uav_payload_estimation uav_payload_control uav_payload_analysis uav_payload_offline uav_payload_bringup
-PKG_SOURCES := $(shell find src -name setup.py -o -name package.xml -o -name setup.cfg -o -name '*.launch.py' 2>/dev/null) $(wildcard config/*.yaml config/*.json config/*.xml)
+PKG_SOURCES := $(shell find src -name setup.py -o -name package.xml -o -name setup.cfg -o -name '*.launch.py' 2>/dev/null) $(wildcard config/*.yaml config/*.json config/*.xml config/*.rviz)
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export PYTHONDONTWRITEBYTECODE := 1
 
@@ -30,9 +30,11 @@ $(EDITABLE_STAMP): $(VENV_STAMP) $(wildcard src/*/setup.py)
 
 build: $(BUILD_STAMP)
 
-# colcon runs with the venv's interpreter, so the installed executables' shebangs point at it.
-$(BUILD_STAMP): $(EDITABLE_STAMP) $(PKG_SOURCES)
-	cd $(WS) && PATH=$(CURDIR)/$(VENV)/bin:$$PATH ../$(VENV)/bin/colcon --log-base log build \
+# colcon runs with the venv's interpreter, so the installed executables' shebangs point at it. The venv
+# is the prefix of the ROS wheels' CMake packages (ament_cmake, the rosidl generators) for tf2_msgs.
+$(BUILD_STAMP): $(EDITABLE_STAMP) $(PKG_SOURCES) $(wildcard src/*/msg/*.msg src/*/CMakeLists.txt)
+	cd $(WS) && PATH=$(CURDIR)/$(VENV)/bin:$$PATH AMENT_PREFIX_PATH=$(CURDIR)/$(VENV) CMAKE_PREFIX_PATH=$(CURDIR)/$(VENV) \
+	  ../$(VENV)/bin/colcon --log-base log build \
 	  --base-paths src --symlink-install --executor sequential --event-handlers console_direct-
 	touch $@
 
@@ -49,8 +51,9 @@ demo: build
 	  --hold $(HOLD) --duration $(DURATION) $(DEMO_ARGS)
 
 bench: build
+	@echo "== make bench: commit $$(git rev-parse --short HEAD 2>/dev/null || echo unknown), $$(nproc) cores, $$(date -u '+%Y-%m-%d %H:%M') UTC =="
 	source $(WS)/install/setup.bash && $(PY) benchmarks/bench_core.py && $(PY) benchmarks/bench_live.py && $(PY) benchmarks/bench_analysis.py \
-	  && $(PY) benchmarks/bench_campaign.py
+	  && $(PY) benchmarks/bench_campaign.py && $(PY) benchmarks/bench_user.py
 
 compare: build
 	source $(WS)/install/setup.bash && $(VENV)/bin/uav_payload_compare --out out/compare

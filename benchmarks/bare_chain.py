@@ -64,7 +64,7 @@ def role(name: str, seconds: float) -> int:
 
 def measure(seconds: float = 20.0) -> tuple[int, float, float, float]:
     """(messages, p50 ms, p99 ms, max ms) of the three-hop chain, each role in its own process."""
-    from uav_payload_bringup.middleware import suite_environment
+    from uav_payload_ros.middleware import suite_environment
 
     here = os.path.abspath(__file__)
     env = {**os.environ, **suite_environment(os.environ)}  # the suite's transport, as the launcher sets it

@@ -144,7 +144,7 @@ def main() -> int:
         failsafe_suite.start()
         user = User('')
         try:
-            ready = user.wait_ready(60.0, lambda: not failsafe_suite.dead(), setpoint_listeners=1)
+            ready = user.wait_ready(60.0, lambda: not failsafe_suite.dead())
             last_command_ms, failsafe_ms = failsafe_reaction_ms(failsafe_suite, user) if ready else (None, None)
         finally:
             user.close()

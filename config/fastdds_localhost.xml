@@ -45,6 +45,17 @@
           <initialPeersList>
             <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
           </initialPeersList>
+          <!-- A tool that joins with the defaults (`ros2 topic echo`, `ros2 node list`, the ros2 daemon)
+               announces itself by multicast, which this participant does not listen to: it learns of
+               the suite from the suite's own announcements to the loopback ports. Every 0.5 s instead
+               of Fast DDS's 3 s, so that a command-line call finds the suite within its own wait
+               (`topic echo` gave up with "does not appear to be published yet" with 3 s). -->
+          <discovery_config>
+            <leaseAnnouncement>
+              <sec>0</sec>
+              <nanosec>500000000</nanosec>
+            </leaseAnnouncement>
+          </discovery_config>
         </builtin>
       </rtps>
     </participant>

@@ -2,6 +2,8 @@
 
 import os
 import random
+import signal
+import time
 from pathlib import Path
 
 import numpy as np
@@ -11,8 +13,70 @@ from uav_payload_core.model import Params
 
 REPO = Path(__file__).resolve().parents[1]
 PARAMS_FILE = REPO / 'config' / 'uav_payload.yaml'
+
+
+def params_file_with(path: Path, node: str, **values) -> Path:
+    """The project's parameters file written to path with values set in node's section (at its top)."""
+    section = f'/**/{node}:\n  ros__parameters:\n'
+    text = PARAMS_FILE.read_text()
+    if section not in text:
+        raise KeyError(f'no section {node} in {PARAMS_FILE}')
+    path.write_text(text.replace(section, section + ''.join(f'    {k}: {v}\n' for k, v in values.items())))
+    return path
 SCENARIOS_FILE = REPO / 'config' / 'scenarios.yaml'
 Q_DEFAULT = np.diag([10.0, 1.0, 10.0, 1.0, 1.0, 1.0, 1.0, 1.0])
+
+
+#: Every process the tests start inherits this variable, with this session's value: one still running after
+#: the session (a node, a fitting process, a Dask worker left behind) is found by it, and fails make test.
+LEFTOVER_VARIABLE = 'UAV_PAYLOAD_TEST_SESSION'
+os.environ[LEFTOVER_VARIABLE] = f'{os.getpid()}-{time.time_ns()}'
+
+
+def tagged_processes(value: str) -> dict[int, str]:
+    """pid -> command line of every other process whose environment has LEFTOVER_VARIABLE=value."""
+    needle = f'{LEFTOVER_VARIABLE}={value}'.encode()
+    found = {}
+    for entry in Path('/proc').iterdir():
+        if not entry.name.isdigit() or int(entry.name) == os.getpid():
+            continue
+        try:
+            if needle not in (entry / 'environ').read_bytes().split(b'\0'):
+                continue
+            state, parent = (entry / 'stat').read_text().rsplit(')', 1)[1].split()[:2]
+            if state == 'Z':
+                continue  # ended, not yet reaped by its parent
+            command = (entry / 'cmdline').read_bytes().replace(b'\0', b' ').decode(errors='replace')
+            if int(parent) == os.getpid() and 'multiprocessing.resource_tracker' in command:
+                continue  # this process's own (a campaign run in the test process): it ends with this process
+            found[int(entry.name)] = command
+        except OSError:  # it ended meanwhile, or is not ours to read
+            continue
+    return found
+
+
+def leftovers(value: str, grace_s: float = 5.0) -> dict[int, str]:
+    """tagged_processes(value) once they had grace_s to end (an orphaned fitting process notices its node's
+    end within a second)."""
+    end = time.monotonic() + grace_s
+    while True:
+        found = tagged_processes(value)
+        if not found or time.monotonic() > end:
+            return found
+        time.sleep(0.2)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    found = leftovers(os.environ[LEFTOVER_VARIABLE], 15.0)
+    if found:
+        print('\nprocesses left behind by the tests (killed now):')
+        for pid, command in sorted(found.items()):
+            print(f'  {pid}: {command[:200]}')
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
 
 
 @pytest.fixture

@@ -9,6 +9,7 @@
 
   <exec_depend>uav_payload_core</exec_depend>
   <exec_depend>uav_payload_ros</exec_depend>
+  <exec_depend>rclpy</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-casadi-pip</exec_depend>

@@ -8,6 +8,7 @@ import pytest
 import rclpy
 
 from uav_payload_bringup.launcher import Suite, SuiteConfig
+from uav_payload_ros.stalls import StallWatch
 
 from ..conftest import PARAMS_FILE
 
@@ -60,3 +61,19 @@ def start_suite(tmp_path):
     for suite in suites:
         if not suite.stopping:
             suite.stop()
+
+
+@pytest.fixture
+def machine():
+    """The machine's own stalls, watched over the test (uav_payload_ros.stalls): machine.stop() -> Stalls."""
+    watch = StallWatch().start()
+    yield watch
+    if watch.stalls is None:
+        watch.stop()
+
+
+def unexplained_failures(windows: list[tuple[str, float, float]], stalls) -> list[tuple[str, float, float]]:
+    """Of the loop's failures (analysis.loop_failure_windows), those without a stall of the machine to explain
+    them: on this shared VM the hypervisor stops both cores at times (tens of ms, up to seconds), which no
+    scheduling inside it helps. A failure while the machine ran is the suite's."""
+    return [w for w in windows if not stalls.explains(w[1], w[2])]

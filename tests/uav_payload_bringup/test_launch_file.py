@@ -12,7 +12,7 @@ import pytest
 from ament_index_python.packages import get_package_share_directory
 
 from uav_payload_bringup.launcher import NODES, Suite, SuiteConfig, executable_path
-from uav_payload_bringup.middleware import LOCALHOST_PROFILE, PROFILES_VARIABLE
+from uav_payload_ros.middleware import LOCALHOST_PROFILE, PROFILES_VARIABLE
 from uav_payload_bringup.overrides import selected_nodes
 from uav_payload_core.contract import RECORDER_NODE
 

@@ -11,15 +11,16 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, WrenchStamped
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import SetParameters
+from rcl_interfaces.srv import GetParameters, SetParameters
 from sensor_msgs.msg import JointState
 
 from uav_payload_bringup.launcher import executable_path
-from uav_payload_analysis.analysis import analyse_bag
+from uav_payload_analysis.analysis import analyse_bag, loop_failure_windows
 from uav_payload_core.bagread import iter_messages, read_suite_topics
 from uav_payload_core.contract import APPLIED_COMMAND, COMMAND, ESTIMATE, MEASUREMENT, SETPOINT, STATE
 
 from ..conftest import PARAMS_FILE
+from .conftest import unexplained_failures
 from .test_suite import publish_setpoint, wait_for_commands
 
 NAN, INF = float('nan'), float('inf')
@@ -237,3 +238,57 @@ def test_a_recorder_killed_with_sigkill_leaves_a_readable_bag(ros_node, tmp_path
     # everything up to at most the last second before the kill is there, in order and complete
     assert stamps[-1] > killed_at_stamp - 1.0
     np.testing.assert_allclose(np.diff(stamps), 0.01, atol=1e-6)
+
+
+def set_parameters(node, client, values: dict):
+    """Several parameters in one call (strings and floats): the results."""
+    params = [Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=v)
+                        if isinstance(v, str) else ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=v))
+              for name, v in values.items()]
+    future = client.call_async(SetParameters.Request(parameters=params))
+    assert node.spin_until(future.done, 10.0)
+    return future.result().results
+
+
+def test_another_law_is_built_off_the_loop_and_one_that_cannot_be_built_is_set_back(ros_node, start_suite,
+                                                                                     machine):
+    """controller_type nmpc at run time compiles its problem (0.1-0.2 s): built off the loop's thread, so
+    the commands keep their 10 ms and nothing fails safe; a law that cannot be built (hinf with rho below
+    rho*, asked together with the switch) is refused after the fact, and the parameters go back."""
+    from uav_payload_core.contract import CONTROLLER_NODE
+
+    # switched once the vehicle is up and settled: a law that takes over in the start's transient 0.2 m
+    # above the ground (the payload's height at the initial state) may set the payload down
+    suite = start_suite(record=True, name='law', extra={'controller_node': {'controller_type': 'lqr',
+                                                                           'initial_setpoint': [0.0, 2.0]}})
+    wait_for_commands(ros_node)
+    ctl = ros_node.create_client(SetParameters, 'controller_node/set_parameters')
+    assert ctl.wait_for_service(timeout_sec=10.0)
+    ros_node.spin_for(6.0)
+    diagnostics = {}
+    ros_node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: diagnostics.update(
+        {s.name: {kv.key: kv.value for kv in s.values} for s in m.status if s.name.endswith(CONTROLLER_NODE)}), 10)
+    assert all(r.successful for r in set_parameters(ros_node, ctl, {'controller_type': 'nmpc'}))
+    assert ros_node.spin_until(lambda: any(d.get('controller_type') == 'nmpc' for d in diagnostics.values()), 10.0)
+    ros_node.spin_for(1.5)
+    assert all(r.successful for r in set_parameters(ros_node, ctl, {'controller_type': 'hinf', 'rho': 1.0}))
+    assert ros_node.spin_until(lambda: any(d.get('law_build_failures') == '1' for d in diagnostics.values()), 10.0)
+    ros_node.spin_for(1.5)
+    (status,) = diagnostics.values()
+    assert status['controller_type'] == 'nmpc' and status['rho'] == '10'
+    get = ros_node.create_client(GetParameters, 'controller_node/get_parameters')
+    assert get.wait_for_service(timeout_sec=10.0)
+    future = get.call_async(GetParameters.Request(names=['controller_type', 'rho']))
+    assert ros_node.spin_until(future.done, 10.0)
+    assert [future.result().values[0].string_value, future.result().values[1].double_value] == ['nmpc', 10.0]
+    codes = suite.stop()
+    stalls = machine.stop()
+    assert all(c == 0 for c in codes.values()), codes
+    topics = read_suite_topics(suite.bag_path)
+    cmd = topics['command']
+    # a command for every step throughout, and nothing failed safe, but where the whole machine stalled
+    steps = np.round(cmd.stamp_s / 0.01)
+    skipped = [(float(t), int(n) - 1) for t, n in zip(cmd.log_s[1:], np.diff(steps)) if n != 1]
+    assert not [s for s in skipped if not stalls.explains(s[0], s[0])], (skipped, stalls.describe())
+    failures = loop_failure_windows(topics['diagnostics'], topics['state'])
+    assert not unexplained_failures(failures, stalls), (failures, stalls.describe())

@@ -3,8 +3,10 @@ named by its channels; the estimator fuses the late ones at their step, and the 
 
 import numpy as np
 
+from uav_payload_analysis.analysis import loop_failure_windows
 from uav_payload_core.bagread import read_suite_topics
 
+from .conftest import unexplained_failures
 from .test_suite import check_lockstep_bag, current_stamp, publish_setpoint, sim_time_reaches, wait_for_commands
 
 
@@ -42,7 +44,7 @@ def test_lockstep_payload_gnss_flies_a_lateral_move_on_fixes_50_ms_late(ros_node
     assert abs(float(estimator[-1].values['wind_force_estimate_z_n'])) < 0.1
 
 
-def test_realtime_vehicle_imu_holds_and_moves_on_its_own_sensors(ros_node, start_suite):
+def test_realtime_vehicle_imu_holds_and_moves_on_its_own_sensors(ros_node, start_suite, machine):
     suite = start_suite(name='imu', extra=suite_overrides('vehicle_imu'))
     wait_for_commands(ros_node)
     publish_setpoint(ros_node, 0.5, 1.2)
@@ -58,5 +60,5 @@ def test_realtime_vehicle_imu_holds_and_moves_on_its_own_sensors(ros_node, start
     assert len(common) > 500
     theta_error = est.position[i_e, 2] - state.position[i_s, 2]
     assert np.sqrt(np.mean(theta_error ** 2)) < 0.03
-    sim = [d for d in topics['diagnostics'] if d.name.endswith('sim_node')]
-    assert sim[-1].values['failsafe_entries'] == '0'
+    failures = loop_failure_windows(topics['diagnostics'], state)
+    assert not unexplained_failures(failures, machine.stop()), (failures, machine.stalls.describe())

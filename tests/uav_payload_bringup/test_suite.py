@@ -34,8 +34,8 @@ def wait_for_commands(node, timeout=60.0):
     node.destroy_subscription(sub)
 
 
-def publish_setpoint(node, y, z, subscribers=2):
-    """Publish once the controller (and the recorder) listen."""
+def publish_setpoint(node, y, z, subscribers=1):
+    """Publish once the controller listens (the setpoint topic's only subscriber)."""
     pub = node.create_publisher(PointStamped, SETPOINT.name, 10)
     assert node.spin_until(lambda: pub.get_subscription_count() >= subscribers, 30.0)
     msg = PointStamped()
@@ -98,7 +98,10 @@ def test_lockstep_run_reaches_a_setpoint_published_on_the_topic(ros_node, start_
     assert sim_time_reaches(ros_node, t_set + 9.0, 240.0), 'lockstep simulation stalled'
     topics = check_lockstep_bag(suite)
     state = topics['state']
-    assert [tuple(v) for v in topics['setpoint'].yz] == [(0.5, 1.5)]
+    # the bag has what the controller accepted (its initial setpoint, then the one sent); the setpoint
+    # topic itself is the controller's alone, so a one-shot publisher's one match is the controller
+    assert [tuple(v) for v in topics['accepted_setpoint'].yz][-1] == (0.5, 1.5)
+    assert 'setpoint' not in topics
     final = state.position[state.stamp_s > t_set + 8.0]
     assert np.abs(final[:, 0] - 0.5).max() < 0.02 and np.abs(final[:, 1] - 1.5).max() < 0.02
     assert np.abs(final[:, 2]).max() < 0.02
@@ -110,10 +113,11 @@ def test_lockstep_run_reaches_a_setpoint_published_on_the_topic(ros_node, start_
     assert 0.0 < float(sim[-1].values['min_tension_n']) < params.m * params.g
 
 
-def test_a_delayed_command_link_flies_each_command_three_steps_late(ros_node, start_suite):
-    # command_delay_s 30 ms: the plant applies at step k the command that answered step k - 3 (the
-    # onboard hold flies the first three), read back from the bag's command and applied_command
-    suite = start_suite(lockstep=True, name='delay', extra={'sim_node': {'command_delay_s': 0.03},
+def test_a_delayed_command_link_flies_each_command_five_steps_late(ros_node, start_suite):
+    # command_delay_s 50 ms: the plant applies at step k the command that answered step k - 5, to the bit
+    # (the onboard hold flies the first five), read back from the bag's command and applied_command
+    # (tests/uav_payload_offline: the offline runner's bag says the same)
+    suite = start_suite(lockstep=True, name='delay', extra={'sim_node': {'command_delay_s': 0.05},
                                                            'controller_node': {'initial_setpoint': [0.3, 2.0]}})
     assert sim_time_reaches(ros_node, 2.0, 240.0), 'lockstep simulation stalled'
     topics = check_lockstep_bag(suite)
@@ -123,7 +127,7 @@ def test_a_delayed_command_link_flies_each_command_three_steps_late(ros_node, st
     late = [t for t in sorted(flown) if 0.05 < t < 1.5]
     assert len(late) > 100
     for t in late:
-        np.testing.assert_array_equal(flown[t], sent[round(t - 0.03, 6)])
+        np.testing.assert_array_equal(flown[t], sent[round(t - 0.05, 6)])
     assert not np.array_equal(flown[late[0]], sent[late[0]])  # not the step's own command
 
 
@@ -182,7 +186,7 @@ def test_lockstep_step_0_waits_for_its_first_command_however_long_it_takes(ros_n
     assert suite.processes['sim_node'].poll() is None
 
 
-def test_killing_the_estimator_brings_a_hover_command_and_holds_it(ros_node, start_suite):
+def test_killing_the_estimator_brings_a_hover_command_and_holds_it(ros_node, start_suite, machine):
     # estimate_loss_action hover: for a plant with no failsafe of its own, a blind hover every Ts
     suite = start_suite(record=False, name='failsafe', extra={'controller_node': {'estimate_loss_action': 'hover'}})
     wait_for_commands(ros_node)
@@ -193,12 +197,14 @@ def test_killing_the_estimator_brings_a_hover_command_and_holds_it(ros_node, sta
                                  lambda m: commands.append((time.monotonic(), m)), 10)
     ros_node.spin_for(0.3)
     suite.processes['estimator_node'].send_signal(signal.SIGKILL)
-    killed_at = time.monotonic()
+    killed_at, killed_wall = time.monotonic(), time.time()
     hover = 1.3 * 9.81
     assert ros_node.spin_until(lambda: any(t > killed_at and m.wrench.force.z == pytest.approx(hover)
                                            and m.wrench.torque.x == 0.0 for t, m in commands), 5.0)
     first_hover = min(t for t, m in commands if t > killed_at and m.wrench.force.z == pytest.approx(hover))
-    assert first_hover - killed_at < 0.3  # estimate_timeout_s 0.05 plus a noisy machine: make bench measures it
+    # estimate_timeout_s 0.05 plus a noisy machine (make bench measures it), or the machine stalled
+    took_s = first_hover - killed_at
+    assert took_s < 0.3 or machine.stop().explains(killed_wall, killed_wall + took_s), took_s
     ros_node.spin_for(0.5)
     late = [m for t, m in commands if t > first_hover + 0.05]
     assert late and all(m.wrench.force.z == pytest.approx(hover) for m in late)  # it keeps holding
@@ -214,7 +220,7 @@ def settled_suite(ros_node, start_suite, name):
     return suite
 
 
-def test_killing_the_estimator_hands_the_vehicle_to_its_own_failsafe(ros_node, start_suite):
+def test_killing_the_estimator_hands_the_vehicle_to_its_own_failsafe(ros_node, start_suite, machine):
     # the default, estimate_loss_action release: the controller stops, the plant's onboard hold flies it
     suite = settled_suite(ros_node, start_suite, 'release')
     commands, applied, states, modes = [], [], [], []
@@ -228,11 +234,13 @@ def test_killing_the_estimator_hands_the_vehicle_to_its_own_failsafe(ros_node, s
         if s.name.endswith('sim_node')), 10)
     ros_node.spin_for(0.3)
     suite.processes['estimator_node'].send_signal(signal.SIGKILL)
-    killed_at = time.monotonic()
+    killed_at, killed_wall = time.monotonic(), time.time()
     assert ros_node.spin_until(lambda: any(t > killed_at and mode == 'hold' for t, mode in modes), 5.0)
     entered = min(t for t, mode in modes if t > killed_at and mode == 'hold')
     # the estimator's last estimate, then estimate_timeout_s in the controller and command_timeout_s in the plant
-    assert entered - killed_at < 0.05 + 0.1 + 0.2  # plus a noisy machine
+    # plus a noisy machine, or the machine stalled
+    took_s = entered - killed_at
+    assert took_s < 0.05 + 0.1 + 0.2 or machine.stop().explains(killed_wall, killed_wall + took_s)
     ros_node.spin_for(2.0)
     assert not [t for t in commands if t > entered]  # the controller is silent
     flown = [(f, tau) for t, f, tau in applied if t > entered]
@@ -244,7 +252,7 @@ def test_killing_the_estimator_hands_the_vehicle_to_its_own_failsafe(ros_node, s
     assert suite.processes['controller_node'].poll() is None and suite.processes['sim_node'].poll() is None
 
 
-def test_a_stalled_plant_process_is_simulated_through_on_the_vehicles_failsafe(ros_node, start_suite):
+def test_a_stalled_plant_process_is_simulated_through_on_the_vehicles_failsafe(ros_node, start_suite, machine):
     # SIGSTOP the sim for 0.5 s: on SIGCONT it simulates the plant through the stall; the last command
     # counts for command_timeout_s of plant time, then the onboard hold flies the rest, and the loop
     # comes back (the estimator restarts from the next measurement) with a handover. The counts are
@@ -262,6 +270,7 @@ def test_a_stalled_plant_process_is_simulated_through_on_the_vehicles_failsafe(r
     assert ros_node.spin_until(lambda: reports and reports[-1]['mode'] == 'external', 5.0), reports
     before_report, before = reports[-1], states[-1]
     sim = suite.processes['sim_node']
+    stopped_wall = time.time()
     sim.send_signal(signal.SIGSTOP)
     time.sleep(0.5)
     sim.send_signal(signal.SIGCONT)
@@ -276,7 +285,10 @@ def test_a_stalled_plant_process_is_simulated_through_on_the_vehicles_failsafe(r
     assert ros_node.spin_until(handed_back, 10.0), reports[stalled_from:]
     after_report = reports[-1]
     assert int(after_report['skipped_steps']) - int(before_report['skipped_steps']) >= 30
-    assert int(after_report['failsafe_entries']) - int(before_report['failsafe_entries']) == 1
+    # one entry, the stall's; another only where the whole machine stalled too
+    entries = int(after_report["failsafe_entries"]) - int(before_report["failsafe_entries"])
+    assert entries == 1 or (entries > 1 and machine.stop().explains(stopped_wall, time.time())), \
+        reports[stalled_from:]
     # through the stall and the handover the vehicle stayed near where it was (the last command flew
     # command_timeout_s of plant time, then the hold), and the controller, back, flies it home on a
     # shaped (swing-free) move, which takes its time

@@ -2,7 +2,6 @@
 a bad one is refused, counted in /diagnostics, and the running reference is kept."""
 
 import numpy as np
-import pytest
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -37,7 +36,7 @@ def test_a_trajectory_by_topic_is_tracked_and_a_bad_one_refused(ros_node, start_
     ros_node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: diagnostics.update(
         {s.name: {kv.key: kv.value for kv in s.values} for s in m.status}), 50)
     pub = ros_node.create_publisher(JointTrajectory, TRAJECTORY.name, 10)
-    assert ros_node.spin_until(lambda: pub.get_subscription_count() >= 2, 30.0)  # the controller, the recorder
+    assert ros_node.spin_until(lambda: pub.get_subscription_count() >= 1, 30.0)  # the controller
     # refused: a point 30 m away in 1 s (over the limits); the joint names z, y in any order are fine
     pub.publish(trajectory([1.0], [(30.0, 1.0)], names=('z', 'y')))
     times, points = lemniscate(2.0, 1.0, 10.0, 1, (0.0, 1.0), 3.0)  # 0.84 m/s^2 at most
@@ -74,8 +73,7 @@ from geometry_msgs.msg import PointStamped
 rclpy.init()
 node = rclpy.create_node('one_shot')
 pub = node.create_publisher(PointStamped, 'uav_payload/setpoint', 10)
-# as `ros2 topic pub --once -w N` waits: for N matches (the first alone may be the recorder's, and the
-# controller then never hears it: seen once in a fresh clone's make test)
+# as `ros2 topic pub --once -w N` waits: for N matches
 while pub.get_subscription_count() < int(sys.argv[3]):
     rclpy.spin_once(node, timeout_sec=0.01)
 msg = PointStamped()
@@ -99,23 +97,21 @@ def test_a_dense_trajectory_flies_live_without_a_gap_and_a_one_shot_setpoint_is_
     publish_setpoint(ros_node, 0.0, 1.0)
     ros_node.spin_for(3.0)
     pub = ros_node.create_publisher(JointTrajectory, TRAJECTORY.name, 10)
-    assert ros_node.spin_until(lambda: pub.get_subscription_count() >= 2, 30.0)
+    assert ros_node.spin_until(lambda: pub.get_subscription_count() >= 1, 30.0)
     times, points = lemniscate(2.0, 1.0, 10.0, 2, (0.0, 1.0), 3.0, spacing_s=0.02)
     sent_s = current_stamp(ros_node)
     pub.publish(trajectory(times, points))
     ros_node.spin_for(times[-1] + 3.0)
-    # a one-shot publisher exits at once: the controller may not have had it either (then it did not
-    # act on it, and it is rightly not in the bag); send again until the controller reports it
+    # a one-shot publisher that waits for one match (`ros2 topic pub --once -w 1`) and exits at once:
+    # the controller is the setpoint's only subscriber, so that match is the controller, which acts on it
     acting = {}
     ros_node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: acting.update(
         {s.name: {kv.key: kv.value for kv in s.values} for s in m.status if s.name.endswith('controller_node')}), 50)
-    subscribers = str(ros_node.count_subscribers(SETPOINT.name))  # the suite's: the controller and the recorder
-    for _ in range(5):
-        subprocess.run([sys.executable, '-c', ONE_SHOT, '0.5', '1.2', subscribers], check=True, timeout=60)
-        if ros_node.spin_until(lambda: any(v.get('setpoint_y_m') == '0.5' for v in acting.values()), 3.0):
-            break
-    else:
-        pytest.fail(f'the controller never acted on the one-shot setpoint in 5 tries ({subscribers} subscribers)')
+    assert {i.node_name for i in ros_node.get_subscriptions_info_by_topic(SETPOINT.name)} == {'controller_node'}
+    for waits, (y, z) in ((1, (0.5, 1.2)), (2, (0.4, 1.2)), (1, (0.5, 1.2))):  # -w 2 too: the controller's twin
+        subprocess.run([sys.executable, '-c', ONE_SHOT, str(y), str(z), str(waits)], check=True, timeout=60)
+        assert ros_node.spin_until(lambda: any(v.get('setpoint_y_m') == str(y) for v in acting.values()), 5.0), \
+            f'the controller never acted on the one-shot setpoint ({y}, {z}) with -w {waits}'
     ros_node.spin_for(1.0)
     codes = suite.stop()
     assert all(c == 0 for c in codes.values()), codes

@@ -117,6 +117,23 @@ def test_silence_during_the_handover_goes_back_to_the_failsafe(params):
     assert modes.failsafe_entries == 2
 
 
+def test_commands_about_the_timeout_late_do_not_start_and_abort_a_handover_every_step(params):
+    # a controller catching up after a stall: each step a command stamped 95 or 105 ms before it
+    plant = plant_at(params, [0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    modes = FlightModes(params, PHYSICAL, FailsafeSettings(command_timeout_s=0.1, handover_s=0.5), 0.0)
+    hover = equilibrium_input(params)
+    fly(plant, modes, 30, lambda k: hover if k < 10 else None)
+    assert modes.mode == Mode.HOLD and modes.failsafe_entries == 1
+    for k in range(40):
+        now = plant.t
+        modes.command(hover, now - (0.095 if k % 2 else 0.105))
+        plant.advance(modes.input(plant.x, now))
+    assert modes.mode == Mode.HOLD and modes.failsafe_entries == 1, modes.transitions
+    fly(plant, modes, 80, lambda k: hover, start_s=0.0)  # fresh again: the handover, then the commands
+    assert [new for _, _, new, _ in modes.transitions][-2:] == [Mode.HANDOVER, Mode.EXTERNAL]
+    assert modes.failsafe_entries == 1
+
+
 def test_land_descends_at_its_speed_and_lands_softly(params):
     plant = plant_at(params, [0.5, 0.0, 3.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     modes = FlightModes(params, PHYSICAL, FailsafeSettings(command_timeout_s=0.1, loss_action='land',

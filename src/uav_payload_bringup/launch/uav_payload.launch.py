@@ -16,7 +16,7 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from uav_payload_bringup.middleware import suite_environment
+from uav_payload_ros.middleware import suite_environment
 from uav_payload_bringup.overrides import SUITE_NODES, node_overrides, selected_nodes
 from uav_payload_core.contract import RECORDER_NODE
 

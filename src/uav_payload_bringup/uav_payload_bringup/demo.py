@@ -8,6 +8,7 @@ publishing on the setpoint topic (as a user would), recorded to a bag, then anal
 from __future__ import annotations
 
 import argparse
+import json
 import signal
 import sys
 import time
@@ -18,6 +19,7 @@ from uav_payload_core.config import DEFAULT_PARAMS_FILE, DEFAULT_SCENARIOS_FILE,
 from uav_payload_core.contract import COMMAND, CONTROLLER_NODE, SETPOINT, STATE, WORLD_FRAME
 from uav_payload_core.layout import Y, Z
 from uav_payload_core.scenarios import load_scenarios
+from uav_payload_ros.stalls import Stalls, StallWatch
 
 from .launcher import LaunchError, SideNode, Suite, SuiteConfig, add_settings_argument
 from .overrides import parse_settings
@@ -63,12 +65,12 @@ class User(SideNode):
     def _on_command(self, msg) -> None:
         self.commands += 1
 
-    def wait_ready(self, timeout_s: float, alive, setpoint_listeners: int = 2) -> bool:
-        """Until commands flow and the controller (and the recorder: setpoint_listeners 2) listen to setpoints."""
+    def wait_ready(self, timeout_s: float, alive) -> bool:
+        """Until commands flow and the controller (the setpoint topic's only subscriber) listens to setpoints."""
         end = time.monotonic() + timeout_s
         while time.monotonic() < end and alive():
             self.spin_for(0.1)
-            if (self.commands > 5 and self.pub.get_subscription_count() >= setpoint_listeners
+            if (self.commands > 5 and self.pub.get_subscription_count() >= 1
                     and self.stamp_s is not None):
                 return True
         return False
@@ -119,9 +121,7 @@ def _fly(args, schedule, suite: Suite, interrupt: _Interrupt) -> dict[str, int]:
     failed: dict[str, int] = {}
     t0 = time.monotonic()
     try:
-        # attached, the recorder may be anywhere: only the controller must listen to setpoints
-        if not user.wait_ready(READY_TIMEOUT_S, lambda: not suite.dead() and not interrupt.asked,
-                               setpoint_listeners=1 if args.attach else 2):
+        if not user.wait_ready(READY_TIMEOUT_S, lambda: not suite.dead() and not interrupt.asked):
             failed = suite.dead() or {'suite': -1}
             print(f'error: the suite did not come up ({failed})', file=sys.stderr)
         for i, (y, z) in enumerate(schedule):
@@ -172,16 +172,19 @@ def main(argv: list[str] | None = None) -> int:
             "shaped references: swing-free moves with feedforward (--step: the paper's step setpoints)")
     print(f"demo: {len(schedule)} setpoints, {args.hold:g} s each ({'lockstep' if args.lockstep else 'real time'}), "
           f'{mode}; node logs in {args.out / "logs"}')
+    machine = StallWatch().start()  # whether a failure was the machine's own (a VM's stall), not the suite's
     try:
         if not args.attach:
             suite.start()
     except LaunchError as exc:
+        machine.stop()
         print(f'error: {exc}', file=sys.stderr)
         return 2
     try:
         failed = _fly(args, schedule, suite, interrupt)
     finally:
         codes = suite.stop()
+        stalls = machine.stop()
     if args.attach:
         return 1 if failed else 0
     if failed:
@@ -189,7 +192,43 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     print(f'bag: {suite.bag_path}')
     print('analysing the bag (metrics, figures, animation, report) ...', flush=True)
-    return analyze_main([str(suite.bag_path), '--out', str(args.out)])
+    code = analyze_main([str(suite.bag_path), '--out', str(args.out)])
+    if code:
+        return code
+    result = json.loads((args.out / 'metrics.json').read_text())
+    return 0 if _loop_held(result, schedule, interrupt.asked, stalls) else 1
+
+
+#: m: a setpoint counts as reached when its segment ends this close to it
+REACHED_M = 0.05
+
+
+def _loop_held(result: dict, schedule: list[tuple[float, float]], cut_short: bool, stalls: Stalls | None = None) -> bool:
+    """Print whether the loop held: no failsafe entry, no filter restart (but where the whole machine
+    stalled: stalls, from uav_payload_ros.stalls), every setpoint of the schedule acted on by the controller
+    (a segment of the bag, from what it accepted) and reached within REACHED_M (cut short: those flown,
+    the last one left out); False if not."""
+    failures = result['loop']['failures']
+    windows = result['loop'].get('failure_windows', [])
+    machines = [w for w in windows if stalls is not None
+                and stalls.explains(w['after_log_s'], w['by_log_s'])]
+    segments = [((round(s['setpoint_y_m'], 6), round(s['setpoint_z_m'], 6)), s['final_error_m'])
+                for s in result['segments']]
+    acted = iter(yz for yz, _ in segments)
+    unheard = [] if cut_short else [yz for yz in ((round(y, 6), round(z, 6)) for y, z in schedule)
+                                    if yz not in acted]  # in order: each one after the one before
+    missed = [yz for yz, error in segments[:-1 if cut_short else None] if not error < REACHED_M]
+    print(f"loop: failsafe entries vehicle {failures['plant_failsafe_entries']}, controller "
+          f"{failures['controller_failsafe_entries']}; filter restarts {failures['filter_restarts']}; "
+          f"{len(segments)} setpoints acted on, {len(segments) - len(missed)} reached within {100 * REACHED_M:g} cm")
+    if stalls is not None:
+        print(f'{stalls.describe()}; of the loop\'s {len(windows)} failures, {len(machines)} in a stall of the '
+              'machine itself (not the suite\'s: no scheduling inside a VM helps when the hypervisor stops it)')
+    if len(windows) > len(machines) or (not windows and any(failures.values())) or unheard or missed:
+        print(f'error: the loop did not hold: {failures}, setpoints never acted on {unheard}, not reached {missed}',
+              file=sys.stderr)
+        return False
+    return True
 
 
 if __name__ == '__main__':

@@ -24,9 +24,9 @@ import yaml
 from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 
 from uav_payload_core.config import DEFAULT_PARAMS_FILE, merge_node_overrides
-from uav_payload_core.contract import CONTROLLER_NODE, ESTIMATOR_NODE, RECORDER_NODE, SETPOINT, SIM_NODE, STATE
+from uav_payload_core.contract import ACCEPTED_SETPOINT, CONTROLLER_NODE, ESTIMATOR_NODE, RECORDER_NODE, SIM_NODE, STATE
 
-from .middleware import PROFILES_VARIABLE, RANGE_VARIABLE, suite_environment
+from uav_payload_ros.middleware import PROFILES_VARIABLE, RANGE_VARIABLE, suite_environment
 from .overrides import SUITE_NODES, node_overrides, parse_settings, selected_nodes
 
 NODES = SUITE_NODES
@@ -260,12 +260,15 @@ class Progress(SideNode):
         from geometry_msgs.msg import PointStamped
         from sensor_msgs.msg import JointState
 
+        from uav_payload_ros.node_support import LATCHED_QOS
+
         super().__init__('suite_progress', namespace)
         self.state = None
         self.setpoint = None
         self.count = 0
         self.node.create_subscription(JointState, STATE.name, self._on_state, 10)
-        self.node.create_subscription(PointStamped, SETPOINT.name, self._on_setpoint, 10)
+        # what the controller accepted: the setpoint topic is the controller's alone (contract.REQUEST_TOPICS)
+        self.node.create_subscription(PointStamped, ACCEPTED_SETPOINT.name, self._on_setpoint, LATCHED_QOS)
 
     def _on_state(self, msg) -> None:
         self.state = msg
@@ -292,8 +295,7 @@ def add_settings_argument(parser: argparse.ArgumentParser) -> None:
                              '(repeatable; the value in YAML)')
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Command line entry point."""
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='launch_suite', description=__doc__.split('\n\n')[0])
     parser.add_argument('--params-file', type=Path, default=DEFAULT_PARAMS_FILE)
     parser.add_argument('--namespace', default='', help='namespace of every node, e.g. /drone1')
@@ -309,7 +311,12 @@ def main(argv: list[str] | None = None) -> int:
                         help='comma-separated: start only these, e.g. estimator_node,controller_node on the vehicle '
                              'and sim_node,recorder_node on the ground (README: several hosts)')
     add_settings_argument(parser)
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line entry point: 0 stopped cleanly, 1 a node died or failed, 2 bad arguments."""
+    args = _parser().parse_args(argv)
     if not args.params_file.is_file():
         print(f'error: no parameters file {args.params_file}', file=sys.stderr)
         return 2
@@ -340,22 +347,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f'error: {exc}', file=sys.stderr)
         suite.stop()
         return 2
-    progress = Progress(args.namespace)
-    t0 = time.monotonic()
-    failed = {}
     try:
-        while not interrupted:
-            progress.spin_for(1.0)
-            elapsed = time.monotonic() - t0
-            print(progress.line(elapsed), flush=True)
-            failed = suite.dead()
-            if failed:
-                print(f'error: node(s) died: {failed}', file=sys.stderr)
-                break
-            if args.duration and elapsed >= args.duration:
-                break
+        failed = _watch(suite, args.namespace, args.duration, lambda: interrupted)
     finally:
-        progress.close()
         codes = suite.stop()
     if suite.bag_path is not None:
         print(f'bag: {suite.bag_path}')
@@ -364,6 +358,28 @@ def main(argv: list[str] | None = None) -> int:
         print(f'error: exit codes {codes}', file=sys.stderr)
         return 1
     return 0
+
+
+def _watch(suite: Suite, namespace: str, duration_s: float, interrupted) -> dict[str, int]:
+    """The progress line every second until interrupted(), duration_s (0: no end) or a node dies; the
+    nodes that died, with their exit codes."""
+    progress = Progress(namespace)
+    t0 = time.monotonic()
+    failed: dict[str, int] = {}
+    try:
+        while not interrupted():
+            progress.spin_for(1.0)
+            elapsed = time.monotonic() - t0
+            print(progress.line(elapsed), flush=True)
+            failed = suite.dead()
+            if failed:
+                print(f'error: node(s) died: {failed}', file=sys.stderr)
+                break
+            if duration_s and elapsed >= duration_s:
+                break
+    finally:
+        progress.close()
+    return failed
 
 
 if __name__ == '__main__':

@@ -38,6 +38,9 @@ READY_TIMEOUT_S = 30.0
 class RecorderNode(SuiteNode):
     """Writes what it receives, serialised as received (raw CDR), to the bag."""
 
+    #: not in the loop: its threads run at half the loop's realtime_priority (node_support)
+    OFF_LOOP = True
+
     def __init__(self) -> None:
         super().__init__(RECORDER_NODE, RECORDER_PARAMETERS)
         v = self.values
@@ -49,7 +52,7 @@ class RecorderNode(SuiteNode):
                 params_text = Path(v['params_file']).read_text()
             except OSError as exc:
                 raise ParameterError(f"{RECORDER_NODE}: parameter 'params_file': {exc}") from None
-        # what this install can subscribe to (tf2_msgs has no PyPI wheel: /tf where it is installed)
+        # what this install can subscribe to (tf2_msgs is built in the workspace: src/tf2_msgs)
         self.topics = [t for t in RECORDED_TOPICS if message_available(t)]
         for missing in sorted(set(RECORDED_TOPICS) - set(self.topics), key=lambda t: t.name):
             self.get_logger().info(f'{missing.msgtype} is not installed: {missing.name} is not recorded')

@@ -7,18 +7,20 @@ takes over) or a blind hover (estimate_loss_action).
 
 from __future__ import annotations
 
+import functools
 import math
 import multiprocessing
 import os
 import signal
 import threading
 import time
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 
 import numpy as np
 
 from geometry_msgs.msg import PointStamped, WrenchStamped
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -33,6 +35,7 @@ from uav_payload_ros.node_support import (
     ERROR, LATCHED_QOS, LOOP_QOS, OK, QOS_DEPTH, STEP_HISTORY_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError,
     ParameterError, SuiteNode, Watchdog, read_joint_state, run, set_stamp_ns,
 )
+from uav_payload_ros.realtime import set_realtime_priority
 
 from .base import Controller
 from .factory import controller_from_parameters, move_limits, reconfigure, reference_from_parameters, \
@@ -44,6 +47,10 @@ from .reference import TrajectoryError, TrajectoryPlan
 FIT_PROCESS_NICENESS = 10
 #: s between the fitting process's looks at whether its node is still alive
 ORPHAN_POLL_S = 0.5
+#: The controller's subscriptions to the setpoint topic, and how soon after a message its twin on the
+#: other one comes (s): the two are read from the same writer's sample, microseconds apart
+SETPOINT_SUBSCRIPTIONS = 2
+SETPOINT_TWIN_S = 0.5
 
 
 class ControllerNode(SuiteNode):
@@ -65,17 +72,7 @@ class ControllerNode(SuiteNode):
         self.inputs = v['inputs']
         self.hover = equilibrium_input(self.controller.params, self.inputs)
         self.Ts_ns = int(round(v['Ts'] * 1e9))
-        self.pub = self.create_publisher(WrenchStamped, COMMAND.name, STEP_HISTORY_DEPTH)
-        self.reference_pub = self.create_publisher(JointState, REFERENCE.name, STEP_HISTORY_DEPTH)
-        # raw: decoded by the project's CDR reader, not into a Python message
-        self.create_subscription(JointState, ESTIMATE.name, self._on_estimate, LOOP_QOS, raw=True)
-        self.create_subscription(PointStamped, SETPOINT.name, self._on_setpoint, QOS_DEPTH)
-        # raw: a trajectory of 1,000 points takes rclpy 7 ms to build as Python objects, on the loop's
-        # thread; the project's reader runs in the fitting process instead
-        self.create_subscription(JointTrajectory, TRAJECTORY.name, self._on_trajectory, QOS_DEPTH, raw=True)
-        # what it acts on, for the recorder and anyone joining late (contract.ACCEPTED_SETPOINT)
-        self.accepted_setpoint_pub = self.create_publisher(PointStamped, ACCEPTED_SETPOINT.name, LATCHED_QOS)
-        self.accepted_trajectory_pub = self.create_publisher(JointTrajectory, ACCEPTED_TRAJECTORY.name, LATCHED_QOS)
+        self._connect()
         self.trajectories_accepted = 0
         # a trajectory is fitted off the loop's process (24 ms for 1,150 points here), the running reference
         # kept meanwhile. A thread of this process was not enough: on two busy cores a fitting thread
@@ -90,6 +87,12 @@ class ControllerNode(SuiteNode):
         self.reference_generation = 0  # a setpoint or a newer trajectory makes a pending fit obsolete
         # the setpoint and the reference: drawn here, where they are, on the suite's marker topic
         self.markers = MarkerPublisher(self, v['marker_rate_hz'])
+        # the values the running law was built or configured with, and a law being built off the loop
+        self.law_values = dict(v)
+        self.law_builder = ThreadPoolExecutor(max_workers=1, thread_name_prefix='law-build',
+                                              initializer=_below_the_loop)
+        self.pending_law: tuple[dict, Future] | None = None
+        self.law_build_failures = 0
         self.on_parameters_change(self._apply)
         self.stats = LoopStats(v['Ts'])
         self.last_estimate_stamp_ns = None
@@ -106,20 +109,83 @@ class ControllerNode(SuiteNode):
         self.get_logger().info(f"{self.controller.describe()}, {self.inputs} inputs, "
                                f"{v['reference_mode']} references of the {v['reference_target']}, setpoint {self.setpoint}")
 
+    def _connect(self) -> None:
+        """The node's publishers and subscriptions."""
+        self.pub = self.create_publisher(WrenchStamped, COMMAND.name, STEP_HISTORY_DEPTH)
+        self.reference_pub = self.create_publisher(JointState, REFERENCE.name, STEP_HISTORY_DEPTH)
+        # raw: decoded by the project's CDR reader, not into a Python message
+        self.create_subscription(JointState, ESTIMATE.name, self._on_estimate, LOOP_QOS, raw=True)
+        self._subscribe_setpoints()
+        # raw: a trajectory of 1,000 points takes rclpy 7 ms to build as Python objects, on the loop's
+        # thread; the project's reader runs in the fitting process instead
+        self.create_subscription(JointTrajectory, TRAJECTORY.name, self._on_trajectory, QOS_DEPTH, raw=True)
+        # what it acts on, for the recorder and anyone joining late (contract.ACCEPTED_SETPOINT)
+        self.accepted_setpoint_pub = self.create_publisher(PointStamped, ACCEPTED_SETPOINT.name, LATCHED_QOS)
+        self.accepted_trajectory_pub = self.create_publisher(JointTrajectory, ACCEPTED_TRAJECTORY.name, LATCHED_QOS)
+
+    def _subscribe_setpoints(self) -> None:
+        """The setpoint topic's only subscriber, twice: `ros2 topic pub --once -w 1` (which waits for one
+        match, then publishes and leaves) then matches the controller whichever it sees first, and `-w 2`,
+        what earlier versions advised while the recorder subscribed too, still finds two matches. Each
+        message comes on both; the twin is dropped (_on_setpoint)."""
+        self.setpoint_twins: dict[tuple, tuple[int, float]] = {}
+        for copy in range(SETPOINT_SUBSCRIPTIONS):
+            self.create_subscription(PointStamped, SETPOINT.name, functools.partial(self._on_setpoint, copy=copy),
+                                     QOS_DEPTH)
+
     def _apply(self, new: dict) -> None:
         if not setpoint_in_envelope(new, self.setpoint):
             raise ValueError('the current setpoint would be outside the new envelope')
-        previous = self.controller.kind
         limits = move_limits(new)  # ValueError rejects the change before anything changed
-        self.controller = reconfigure(self.controller, new)  # ValueError (e.g. rho < rho*) rejects the change
+        if self.pending_law is not None or self._rebuilds(new):
+            # another law, or NMPC's problem compiled anew (0.1-0.2 s): built off the loop's thread and
+            # swapped in whole at the step after it is ready; the running law flies meanwhile. A newer
+            # change while one builds builds again, from all the values.
+            self.pending_law = (dict(new), self.law_builder.submit(controller_from_parameters, dict(new)))
+        else:
+            self.controller = reconfigure(self.controller, new)  # ValueError (e.g. rho < rho*) rejects the change
+            self.law_values = dict(new)
         self.reference.configure(limits, new['reference_mode'], new['reference_target'])
         self.markers.set_rate(new['marker_rate_hz'])
         if new['estimate_timeout_s'] != self.values['estimate_timeout_s']:
             self.watchdog.set_timeout(new['estimate_timeout_s'])
-        if self.controller.kind != previous:
-            self.get_logger().info(f'now {self.controller.describe()}')
 
-    def _on_setpoint(self, msg: PointStamped) -> None:
+    def _rebuilds(self, new: dict) -> bool:
+        """True if new values need a new law object: another controller_type, or a value the running law
+        names as rebuilding it (REBUILT_BY, e.g. NMPC's horizon)."""
+        return (new['controller_type'] != self.controller.kind
+                or any(new[k] != self.law_values[k] for k in getattr(self.controller, 'REBUILT_BY', ())))
+
+    def _swap_in_built_law(self) -> None:
+        """At a step: the law built off the loop replaces the running one once it is ready. One that could
+        not be built is refused after the fact: the parameters go back to the running law's values."""
+        if self.pending_law is None or not self.pending_law[1].done():
+            return
+        values, future = self.pending_law
+        self.pending_law = None
+        try:
+            self.controller = future.result()
+        except ValueError as exc:
+            self.law_build_failures += 1
+            self.get_logger().error(f'the new law could not be built ({exc}); flying {self.controller.describe()} '
+                                    'on, its parameters set back')
+            back = [Parameter(k, value=self.law_values[k]) for k in values if values[k] != self.law_values[k]
+                    and k in self.law_values]
+            self.set_parameters(back)
+            return
+        self.law_values = values
+        self.get_logger().info(f'now {self.controller.describe()}')
+
+    def _on_setpoint(self, msg: PointStamped, copy: int = 0) -> None:
+        # by text: a NaN is unequal to itself, and a bad message's twin must be known too (counted once)
+        key = (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id, repr(msg.point.y),
+               repr(msg.point.z))
+        now = time.monotonic()
+        twin = self.setpoint_twins.pop(key, None)
+        if twin is not None and twin[0] != copy and now - twin[1] < SETPOINT_TWIN_S:
+            return  # the same message through the other subscription
+        self.setpoint_twins = {k: v for k, v in self.setpoint_twins.items() if now - v[1] < SETPOINT_TWIN_S}
+        self.setpoint_twins[key] = (copy, now)
         sp = (msg.point.y, msg.point.z)
         if not setpoint_in_envelope(self.values, sp):
             self.reject(SETPOINT.name, f'setpoint {sp} is not finite or outside the envelope '
@@ -198,12 +264,13 @@ class ControllerNode(SuiteNode):
                                f'(the fit within {1e3 * plan.fit_miss_m:.2g} mm of every point)')
 
     def shutdown(self) -> None:
-        """Stop the fitting process (a fit under way is dropped)."""
+        """Stop the fitting process (a fit under way is dropped) and the law builder."""
         self.fitter.shutdown(wait=False, cancel_futures=True)
+        self.law_builder.shutdown(wait=False, cancel_futures=True)
 
     def _replace_fitter(self) -> None:
         """A new fitting process for one that died (the broken pool's threads let go first)."""
-        self.shutdown()
+        self.fitter.shutdown(wait=False, cancel_futures=True)
         self.fitter = _fitting_pool()
 
     def _on_estimate(self, data: bytes) -> None:
@@ -228,6 +295,8 @@ class ControllerNode(SuiteNode):
             self._go_to_setpoint(t_ns)
         elif self.pending_fit is not None:
             self._install_fitted()
+        if self.pending_law is not None:
+            self._swap_in_built_law()
         self.failsafe_active = False
         # with delay compensation the law acts where the vehicle will be when this command arrives
         acts_ns = t_ns + self.compensation_lead_ns
@@ -286,7 +355,8 @@ class ControllerNode(SuiteNode):
             'loop_rate_hz': self.stats.rate_hz(), 'target_rate_hz': 1.0 / self.values['Ts'],
             'deadline_misses': self.stats.deadline_misses, 'max_period_ms': 1e3 * self.stats.max_period_s,
             'controller_type': self.controller.kind, 'rho': self.values['rho'], 'riccati_ok': st.riccati_ok if st else 'n/a',
-            'riccati_failures': self.controller.failures,
+            'riccati_failures': self.controller.failures, 'law_build_failures': self.law_build_failures,
+            'law_building': self.pending_law is not None,
             'last_solve_ms': 1e3 * st.solve_time_s if st else math.nan,
             'saturated_steps': self.saturated_steps, 'steps': self.steps,
             'failsafe_commands': self.failsafe_commands, 'failsafe_entries': self.failsafe_entries,
@@ -326,17 +396,26 @@ def fit_trajectory(generator, data: bytes, start_ns: int, Ts_ns: int, current: n
     return plan.compute(), _accepted_trajectory(times, points, plan.t0_ns)
 
 
+def _below_the_loop() -> None:
+    """The calling thread under the default scheduler, below the loop's SCHED_FIFO: at the same FIFO
+    priority a thread compiling NMPC's problem held the loop's thread off for over 50 ms (its failsafe)."""
+    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+
+
 def _fitting_pool() -> ProcessPoolExecutor:
     return ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context('spawn'),
-                               initializer=_fitting_process_setup)
+                               initializer=_fitting_process_setup, initargs=(os.getpid(),))
 
 
-def _fitting_process_setup() -> None:
-    """The fitting process: below the loop in the scheduler; Ctrl-C (SIGINT to the whole group) is
-    the node's to handle, which then shuts the process down; it ends itself when the node dies."""
+def _fitting_process_setup(node_pid: int) -> None:
+    """The fitting process: below the loop in the scheduler (out of the node's SCHED_FIFO, which a
+    process started from its threads inherits); Ctrl-C (SIGINT to the whole group) is the node's to
+    handle, which then shuts the process down; it ends itself when the node dies, also when the node
+    died before this ran (its pid is given: the parent of an orphan is 1 already)."""
+    set_realtime_priority(0)
     os.nice(FIT_PROCESS_NICENESS)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    threading.Thread(target=_exit_when_orphaned, args=(os.getppid(),), name='parent-watch', daemon=True).start()
+    threading.Thread(target=_exit_when_orphaned, args=(node_pid,), name='parent-watch', daemon=True).start()
 
 
 def _exit_when_orphaned(parent_pid: int) -> None:

@@ -60,6 +60,9 @@ class NmpcController:
                    horizon_steps=values['nmpc_horizon_steps'], step_s=values['nmpc_step_s'],
                    max_iterations=values['nmpc_max_iterations'])
 
+    #: what compiles the problem anew (0.1-0.2 s): the controller node builds a new law off its loop for it
+    REBUILT_BY = ('nmpc_horizon_steps', 'nmpc_step_s', 'nmpc_max_iterations')
+
     def configure(self, values: dict[str, Any]) -> None:
         shaping = self.shaping.reconfigured(values, integral=False)
         Q = np.diag(values['Q_diag'])

@@ -38,6 +38,8 @@ from uav_payload_core.parameters import SHARED_PARAMETERS, ParameterError, Param
 from uav_payload_core.visual import MessageTypes, Shape, Transform, tf_message
 
 from .hard_exit import ExitTimer, HardExitUnavailable
+from .middleware import MiddlewareError, suite_environment
+from .realtime import PriorityError, set_realtime_priority
 
 QOS_DEPTH = 10
 #: The history of each step's publishers (state, measurement, applied input, estimate, command,
@@ -72,7 +74,7 @@ class MessageError(ValueError):
 
 def message_class(topic: Topic) -> type:
     """The rclpy message class of a contract topic ('sensor_msgs/msg/JointState' -> JointState);
-    ImportError if its package is not installed (tf2_msgs has no wheel on PyPI)."""
+    ImportError if its package is not installed (tf2_msgs: built in the workspace, importable once sourced)."""
     return _message_class(topic.msgtype)
 
 
@@ -108,7 +110,8 @@ class MarkerPublisher:
             if message_available(TF):
                 self.tf_pub = node.create_publisher(message_class(TF), TF.name, QOS_DEPTH)
             else:
-                node.get_logger().info('tf2_msgs is not installed (no wheel on PyPI): no /tf, the markers are drawn')
+                node.get_logger().info('tf2_msgs is not importable (built in ros2_ws: source '
+                                       'ros2_ws/install/setup.bash): no /tf, the markers are drawn')
 
     def set_rate(self, rate_hz: float) -> None:
         period = 1.0 / rate_hz if rate_hz > 0.0 else math.inf
@@ -428,6 +431,13 @@ class StopRequest:
 
 def run_nodes(node_factories: list[Callable[[], Node]], args: list[str] | None = None) -> int:
     """run() for several nodes in one process on one executor (the composed suite)."""
+    # the middleware settings before the process joins the graph, however it was started (ros2 run,
+    # ros2 launch, the project's launcher, composed): nothing for a user to export
+    try:
+        os.environ.update(suite_environment(os.environ))
+    except MiddlewareError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
     rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopRequest()
     # A node that hangs shows where in its log: on SIGUSR1 (`kill -USR1`; the launcher sends it to a
@@ -441,6 +451,7 @@ def run_nodes(node_factories: list[Callable[[], Node]], args: list[str] | None =
         executor = make_executor(getattr(nodes[0], 'values', {}).get('executor', 'events'))
         for node in nodes:
             executor.add_node(node)
+        _take_realtime_priority(nodes[0])
         context = nodes[0].context
         while context.ok() and stop.signal is None:
             executor.spin_once(timeout_sec=0.2)
@@ -454,34 +465,62 @@ def run_nodes(node_factories: list[Callable[[], Node]], args: list[str] | None =
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        faulthandler.dump_traceback_later(SHUTDOWN_REPORT_S)
-        for node in nodes:
-            shutdown_hook = getattr(node, 'shutdown', None)
-            if shutdown_hook is not None:
-                shutdown_hook()
-        if executor is not None:
-            # the executor lets go of the nodes' entities before they are destroyed (rclpy's own order)
-            for node in nodes:
-                executor.remove_node(node)
-            executor.shutdown(timeout_sec=SHUTDOWN_REPORT_S / 2)
-            del executor
-        deliver_published(nodes, ACK_WAIT_S)
-        # Even so, rclpy's Node.destroy_node hung in Handle.destroy_when_not_in_use (its own comment names
-        # "a possible hang", ros2/build_cop#248) for an estimator about once in 500 stops, with everything
-        # of the node's own done: the bag closed, the executor shut down. A teardown that hangs that long
-        # ends the process (exit 0, its stacks in the log first) rather than leave it to be killed. It
-        # holds the GIL while it hangs, so the exit is a C timer's (hard_exit), not a Python thread's.
-        sys.stdout.flush()
-        sys.stderr.flush()
-        faulthandler.cancel_dump_traceback_later()
-        faulthandler.dump_traceback_later(TEARDOWN_LIMIT_S)
-        leave = _teardown_exit(TEARDOWN_LIMIT_S + TEARDOWN_REPORT_S, nodes[0].get_name() if nodes else '')
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown()
-        leave.cancel()
-        faulthandler.cancel_dump_traceback_later()
+        held, executor = [executor], None  # _tear_down holds the only reference: it lets go before destroy_node
+        _tear_down(nodes, held)
     return 0
+
+
+def _tear_down(nodes: list[Node], held: list) -> None:
+    """Each node's shutdown hook, the executor (held: [it], or [None]) shut down and let go of, the last
+    samples delivered, then the nodes destroyed and rclpy shut down, within TEARDOWN_LIMIT_S or the
+    process ends (below)."""
+    faulthandler.dump_traceback_later(SHUTDOWN_REPORT_S)
+    executor = held.pop()
+    for node in nodes:
+        shutdown_hook = getattr(node, 'shutdown', None)
+        if shutdown_hook is not None:
+            shutdown_hook()
+    if executor is not None:
+        # the executor lets go of the nodes' entities before they are destroyed (rclpy's own order)
+        for node in nodes:
+            executor.remove_node(node)
+        executor.shutdown(timeout_sec=SHUTDOWN_REPORT_S / 2)
+        del executor
+    deliver_published(nodes, ACK_WAIT_S)
+    # Even so, rclpy's Node.destroy_node hung in Handle.destroy_when_not_in_use (its own comment names
+    # "a possible hang", ros2/build_cop#248) for an estimator about once in 500 stops, with everything
+    # of the node's own done: the bag closed, the executor shut down. A teardown that hangs that long
+    # ends the process (exit 0, its stacks in the log first) rather than leave it to be killed. It
+    # holds the GIL while it hangs, so the exit is a C timer's (hard_exit), not a Python thread's.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    faulthandler.cancel_dump_traceback_later()
+    faulthandler.dump_traceback_later(TEARDOWN_LIMIT_S)
+    leave = _teardown_exit(TEARDOWN_LIMIT_S + TEARDOWN_REPORT_S, nodes[0].get_name() if nodes else '')
+    for node in nodes:
+        node.destroy_node()
+    rclpy.try_shutdown()
+    leave.cancel()
+    faulthandler.cancel_dump_traceback_later()
+
+
+def _take_realtime_priority(node: Node) -> None:
+    """The process's threads (the executor's and the middleware's) under SCHED_FIFO at the node's
+    realtime_priority (0: left as they are); refused, one warning and the node runs on as it is."""
+    priority = getattr(node, 'values', {}).get('realtime_priority', 0)
+    if priority <= 0:
+        return
+    if getattr(node, 'OFF_LOOP', False):
+        # below the loop's nodes, which then always preempt it (its bag writes come in bursts), and
+        # still above every ordinary process
+        priority = max(1, priority // 2)
+    try:
+        threads = set_realtime_priority(priority)
+    except PriorityError as exc:
+        node.get_logger().warn(f'{exc}; running under the default scheduler, where CPU load beside the suite '
+                               'delays its steps')
+        return
+    node.get_logger().info(f'SCHED_FIFO priority {priority} for its {threads} threads')
 
 
 def deliver_published(nodes: list[Node], timeout_s: float) -> bool:

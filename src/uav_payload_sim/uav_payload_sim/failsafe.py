@@ -34,6 +34,12 @@ HOLD_INPUT_WEIGHT = spec_table(CONTROLLER_PARAMETERS)['r'].default
 TRANSITIONS_KEPT = 100
 
 
+#: commands must be this fresh (a share of command_timeout_s) to begin a handover: commands that come
+#: about command_timeout_s late (a controller catching up) would otherwise start and abort a handover
+#: every step, each abort a failsafe entry of its own
+HANDOVER_FRESHNESS = 0.5
+
+
 class Mode(str, Enum):
     """What the plant applies."""
 
@@ -178,7 +184,7 @@ class FlightModes:
             return self.external
         if mode in (Mode.EXTERNAL, Mode.HANDOVER) and silent_s > s.command_timeout_s:
             self._enter_failsafe(x, now_s, silent_s)
-        elif mode.failsafe and silent_s <= s.command_timeout_s:
+        elif mode.failsafe and silent_s <= HANDOVER_FRESHNESS * s.command_timeout_s:
             self._enter(Mode.HANDOVER, now_s, f'commands again after {now_s - self.failsafe_since_s:.2f} s')
         mode = self.mode
         if mode == Mode.EXTERNAL:

@@ -9,7 +9,7 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from uav_payload_bringup.middleware import (
+from uav_payload_ros.middleware import (
     LOCALHOST_PROFILE, NETWORK_PROFILE, PROFILES_VARIABLE, RANGE_VARIABLE, MiddlewareError, suite_environment,
 )
 
@@ -159,3 +159,66 @@ def test_a_reader_that_lost_datagrams_is_repaired_within_the_profiles_heartbeat(
     slow.write_text(text[:text.index('    <data_writer')] + text[text.index('</data_writer>') + len('</data_writer>'):])
     assert _repair_time_s(LOCALHOST_PROFILE, small) < 0.6
     assert _repair_time_s(slow, small) > 0.6
+
+
+def test_a_node_started_with_nothing_exported_sets_its_middleware_and_scheduler_itself(ros_domain, tmp_path):
+    """`ros2 run` in a fresh shell: no ROS variable set. The node still runs UDP without shared memory
+    (its process maps none) and its threads under SCHED_FIFO at realtime_priority."""
+    import os
+    import signal
+    import time
+    from pathlib import Path
+
+    from uav_payload_bringup.launcher import executable_path
+
+    from ..conftest import PARAMS_FILE
+
+    env = {k: v for k, v in os.environ.items()
+           if k not in (RANGE_VARIABLE, PROFILES_VARIABLE, 'FASTDDS_DEFAULT_PROFILES_FILE', 'UAV_PAYLOAD_FASTDDS_PROFILE')}
+    log = tmp_path / 'estimator.log'
+    with log.open('w') as out:
+        proc = subprocess.Popen([str(executable_path('uav_payload_estimation', 'estimator_node')), '--ros-args',
+                                 '--params-file', str(PARAMS_FILE)], stdout=out, stderr=subprocess.STDOUT, env=env)
+    try:
+        end = time.monotonic() + 30.0
+        while 'SCHED_FIFO priority 20' not in log.read_text() and time.monotonic() < end and proc.poll() is None:
+            time.sleep(0.1)
+        assert 'SCHED_FIFO priority 20' in log.read_text(), log.read_text()
+        maps = Path(f'/proc/{proc.pid}/maps').read_text()
+        assert '/dev/shm/fastrtps' not in maps and 'libfastrtps' in maps
+        threads = [int(t.name) for t in Path(f'/proc/{proc.pid}/task').iterdir()]
+        assert len(threads) > 3
+        assert all(os.sched_getscheduler(t) == os.SCHED_FIFO and os.sched_getparam(t).sched_priority == 20
+                   for t in threads)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=20) == 0
+
+
+def test_realtime_priority_applies_to_every_thread_and_goes_back(tmp_path):
+    """set_realtime_priority: every thread of the process, a thread started later inherits it, 0 undoes
+    it; out of range is a clear error."""
+    import os
+    import threading
+
+    from uav_payload_ros.realtime import realtime_priority, set_realtime_priority, thread_ids
+
+    started = threading.Event()
+    stop = threading.Event()
+    worker = threading.Thread(target=lambda: (started.set(), stop.wait()), daemon=True)
+    worker.start()
+    started.wait()
+    try:
+        assert set_realtime_priority(7) == len(thread_ids())
+        assert all(os.sched_getscheduler(t) == os.SCHED_FIFO for t in thread_ids())
+        seen = []
+        later = threading.Thread(target=lambda: seen.append(realtime_priority()))
+        later.start()
+        later.join()
+        assert seen == [7]
+    finally:
+        set_realtime_priority(0)
+        stop.set()
+    assert realtime_priority() == 0 and all(os.sched_getscheduler(t) == os.SCHED_OTHER for t in thread_ids())
+    with pytest.raises(ValueError, match='not within 0 to 99'):
+        set_realtime_priority(100)
