@@ -5,6 +5,7 @@ do not import each other):
 
     0 uav_payload_core        ROS-free: layout, model, checks, parameter specs, config, commands,
                               scenarios, the interface contract, the bag format
+      tf2_msgs                ROS 2's /tf messages, built from their .msg files (no wheel on PyPI)
     1 uav_payload_ros         the ROS side every node shares
     2 uav_payload_sim, uav_payload_estimation, uav_payload_control
                               each role: its ROS-free core modules and its node (*_node.py)
@@ -30,7 +31,7 @@ import pytest
 from .conftest import REPO
 
 LAYERS = {
-    'uav_payload_core': 0,
+    'uav_payload_core': 0, 'tf2_msgs': 0,
     'uav_payload_ros': 1,
     'uav_payload_sim': 2, 'uav_payload_estimation': 2, 'uav_payload_control': 2,
     'uav_payload_analysis': 3,
@@ -219,3 +220,18 @@ def test_reading_and_analysing_a_bag_imports_no_ros_and_no_controller_unless_it_
     # flies (the laws' registry loads a law when it is asked for)
     expected = "['uav_payload_control']" if module.startswith('uav_payload_offline') else '[]'
     assert out == expected
+
+
+#: lines: a function longer than this is split into named steps
+MAX_FUNCTION_LINES = 60
+
+
+def test_no_function_of_the_project_is_longer_than_60_lines():
+    long = []
+    for path in sorted([*(REPO / 'src').rglob('*.py'), *(REPO / 'benchmarks').glob('*.py')]):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                lines = node.end_lineno - node.lineno + 1
+                if lines > MAX_FUNCTION_LINES:
+                    long.append(f'{path.relative_to(REPO)}:{node.lineno} {node.name} ({lines} lines)')
+    assert not long, long

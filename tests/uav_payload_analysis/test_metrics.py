@@ -120,3 +120,10 @@ def test_before_the_first_setpoint_message_the_initial_setpoint_of_the_params_fi
     # without the params file there is nothing to say where the controller was flying at first
     (only,) = analyse_bag(write_run(tmp_path / 'c', t, pos, setpoints=((4.0, 0.0, 2.0),)))['segments']
     assert only['start_s'] == 4.0
+
+
+def test_at_limit_is_one_definition_for_the_report_and_the_campaign():
+    limits = {'lift_force_min_n': 3.0, 'lift_force_max_n': 30.0, 'roll_torque_max_nm': 2.0}
+    lift = np.array([3.0, 3.0 + 2e-6, 15.0, 30.0 - 5e-7, 15.0, 15.0, np.hypot(18.0, 24.0)])
+    torque = np.array([0.0, 0.0, 0.0, 0.0, -2.0, 1.999, 0.0])
+    assert metrics.at_limit(lift, torque, limits).tolist() == [True, False, False, True, True, False, True]

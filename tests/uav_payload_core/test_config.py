@@ -8,7 +8,7 @@ from uav_payload_core.config import load_suite_parameters
 from uav_payload_core.parameters import SHARED_PARAMETERS, SIM_PARAMETERS, ParameterError, ParamSpec
 from uav_payload_core.scenarios import load_scenarios
 
-from ..conftest import PARAMS_FILE, SCENARIOS_FILE
+from ..conftest import PARAMS_FILE, SCENARIOS_FILE, params_file_with
 
 
 def test_the_shipped_files_load_for_every_node():
@@ -28,10 +28,7 @@ def test_every_parameter_in_the_file_is_declared_and_every_default_is_valid():
 
 
 def test_a_node_section_overrides_a_shared_value(tmp_path):
-    text = PARAMS_FILE.read_text().replace('# m: 0.45', 'm: 0.45')
-    path = tmp_path / 'p.yaml'
-    path.write_text(text)
-    suite = load_suite_parameters(path)
+    suite = load_suite_parameters(params_file_with(tmp_path / 'p.yaml', 'controller_node', m=0.45))
     assert suite.controller['m'] == 0.45 and suite.sim['m'] == 0.3 and suite.estimator['m'] == 0.3
 
 

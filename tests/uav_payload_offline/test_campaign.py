@@ -20,7 +20,7 @@ from uav_payload_offline.campaign_table import TIMING_COLUMNS, read_table
 from uav_payload_offline.campaign_cli import main
 from uav_payload_offline.campaign_report import wilson_interval
 from uav_payload_offline.campaign_spec import CampaignError, SuccessBounds, load_campaign
-from ..conftest import decode_every_channel
+from ..conftest import LEFTOVER_VARIABLE, decode_every_channel, leftovers
 
 VENV_BIN = Path(sys.executable).parent
 
@@ -178,13 +178,16 @@ def test_ctrl_c_then_the_same_command_gives_the_table_of_an_uninterrupted_run(tm
     # missed the end twice on a loaded machine)
     path = campaign_file(tmp_path, duration=3.0, samples=16, batch=2)
     out = tmp_path / 'interrupted'
-    proc = cli(path, '--out', out, '--workers', '2', start_new_session=True)
+    tag = f'campaign-{time.time_ns()}'
+    proc = cli(path, '--out', out, '--workers', '2', start_new_session=True, env={**os.environ, LEFTOVER_VARIABLE: tag})
     end = time.monotonic() + 120.0
     while time.monotonic() < end and not any((out / 'runs').glob('*.parquet')):
         time.sleep(0.02)
+    assert len(leftovers(tag, 0.0)) >= 3  # the campaign and its two workers at least
     os.killpg(proc.pid, signal.SIGINT)  # as Ctrl-C in a terminal: the whole process group
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
+    assert leftovers(tag, 10.0) == {}  # no worker, nanny or spawned process left behind
     assert 'the same command resumes' in err and not (out / 'runs.parquet').exists()
     parts = len(list((out / 'runs').glob('*.parquet')))
     assert 1 <= parts < 24
@@ -343,3 +346,35 @@ def test_the_sensor_suite_and_the_link_are_variants_with_their_metrics(tmp_path)
         bad.write_text(path.read_text().replace(old, new))
         with pytest.raises(CampaignError, match=message):
             load_campaign(bad)
+
+
+def test_the_reflight_params_file_flies_every_variant_of_the_projects_campaign_as_the_campaign_did(tmp_path):
+    """Written back to YAML, a run's settings are the campaign's: every node's values (the filter's too:
+    a tuned variant's process noise and wind state), and the run flies the same to 1e-9."""
+    import dataclasses
+
+    from uav_payload_core.config import load_suite_parameters
+    from uav_payload_offline.campaign_report import reflight_params_text
+    from uav_payload_offline.closed_loop import run_closed_loop
+
+    from ..conftest import REPO
+
+    campaign = load_campaign(REPO / 'config' / 'campaign.yaml')
+    values = dict(zip(campaign.uncertain, map(float, campaign.draws()[3])))
+    tuned = [v for v in campaign.variants if v.estimator]
+    assert tuned, 'the campaign has a variant with filter settings of its own'
+    for variant in campaign.variants:
+        suite, scenario = campaign.run(variant, campaign.scenarios[0], 3, values)
+        path = tmp_path / f'{variant.name.replace("+", "_")}.yaml'
+        path.write_text(reflight_params_text(campaign, suite, scenario, variant.name))
+        again = load_suite_parameters(path)
+        # the sim starts where the scenario does (the offline runner takes its initial state from it)
+        assert again.sim == dict(suite.sim, initial_state=list(scenario.initial_state)), variant.name
+        assert again.estimator == suite.estimator and again.controller == suite.controller, variant.name
+    suite, scenario = campaign.run(tuned[0], campaign.scenarios[0], 3, values)
+    path = tmp_path / 'tuned.yaml'
+    path.write_text(reflight_params_text(campaign, suite, scenario, 'tuned'))
+    short = dataclasses.replace(scenario, duration_s=3.0)
+    flown, reflown = run_closed_loop(suite, short), run_closed_loop(load_suite_parameters(path), short)
+    np.testing.assert_allclose(reflown.state, flown.state, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(reflown.estimate, flown.estimate, rtol=0, atol=1e-9)

@@ -17,7 +17,7 @@ from uav_payload_core.scenarios import load_scenarios
 from uav_payload_offline.cli import main
 from uav_payload_offline.closed_loop import run_closed_loop, segment_table, write_run_bag
 
-from ..conftest import PARAMS_FILE, SCENARIOS_FILE
+from ..conftest import PARAMS_FILE, SCENARIOS_FILE, params_file_with
 
 SCENARIOS = load_scenarios(SCENARIOS_FILE)
 CASES = [(n, inputs) for inputs in INPUT_CONVENTIONS for n in sorted(SCENARIOS)]
@@ -43,7 +43,7 @@ def test_every_setpoint_is_reached_and_the_estimate_tracks(bags, number, inputs)
     scenario = SCENARIOS[number]
     t = state.stamp_s
     assert len(t) == int(round(scenario.duration_s / 0.01)) + 1
-    sp_changes = topics['setpoint']
+    sp_changes = topics['accepted_setpoint']  # as live: what the controller acted on
     assert [tuple(v) for v in sp_changes.yz] == [(c.y_m, c.z_m) for c in scenario.setpoints]
     for i, change in enumerate(scenario.setpoints):
         end = scenario.setpoints[i + 1].t_s if i + 1 < len(scenario.setpoints) else scenario.duration_s
@@ -85,10 +85,7 @@ def test_virtual_bag_uses_the_world_frame(bags):
 
 
 def test_a_wrong_payload_mass_in_the_controller_is_applied(tmp_path):
-    text = PARAMS_FILE.read_text().replace('# m: 0.45', 'm: 0.45')
-    path = tmp_path / 'p.yaml'
-    path.write_text(text)
-    suite = load_suite_parameters(path)
+    suite = load_suite_parameters(params_file_with(tmp_path / 'p.yaml', 'controller_node', m=0.45))
     result = run_closed_loop(suite, SCENARIOS[1])
     # without integral action the heavier model over-lifts: the UAV settles above the setpoint
     final_z = result.state[-1, 2]
@@ -219,3 +216,21 @@ def test_a_touch_down_offline_is_reported_in_the_summary_the_bag_and_the_report(
     state = read_suite_topics(tmp_path / 'bag')['state']
     after = state.stamp_s > down['sim_time_s'] + 0.05
     assert np.ptp(state.position[after], axis=0).max() == 0.0
+
+
+def test_behind_a_50_ms_link_the_bag_applies_at_each_step_the_command_of_five_steps_before(tmp_path):
+    """applied_command is what reached the plant: under a 50 ms link with no jitter, step k flies
+    the command of step k - 5, to the bit (the first five steps fly the hover hold the link starts with)."""
+    params = tmp_path / 'params.yaml'
+    params.write_text(yaml.safe_dump(merge_node_overrides(yaml.safe_load(PARAMS_FILE.read_text()),
+                                                          {'sim_node': {'command_delay_s': 0.05}})))
+    suite = load_suite_parameters(params)
+    result = run_closed_loop(suite, SCENARIOS[1])
+    write_run_bag(result, tmp_path / 'bag')
+    topics = read_suite_topics(tmp_path / 'bag')
+    command, applied = topics['command'], topics['applied_command']
+    np.testing.assert_array_equal(applied.stamp_s, command.stamp_s)
+    np.testing.assert_array_equal(applied.wrench[5:], command.wrench[:-5])
+    assert not np.array_equal(applied.wrench[5:], command.wrench[5:])  # not the step's own command
+    # the run's own record says the same
+    np.testing.assert_array_equal(result.applied_wrench[5:], result.wrench[:-5])

@@ -18,7 +18,7 @@ import numpy as np
 from uav_payload_core.bag import PARAMS_FILE_NAME
 from uav_payload_core.bagread import CommandSeries, JointSeries, SetpointSeries, read_suite_topics
 from uav_payload_core.config import ConfigError, load_suite_parameters, physical_params
-from uav_payload_core.contract import BODY_FRAME, SIM_NODE
+from uav_payload_core.contract import BODY_FRAME, CONTROLLER_NODE, ESTIMATOR_NODE, SIM_NODE
 from uav_payload_core.layout import JOINT_NAMES, STATE_NAMES, STATE_UNITS
 from uav_payload_core.model import Params
 
@@ -64,12 +64,8 @@ def controller_hover_force_n(suite) -> float | None:
 
 
 def saturated_mask(cmd: CommandSeries, limits: dict) -> np.ndarray:
-    """Commands at an actuator limit (lift force range or torque bound), within 1e-6."""
-    f = lift_force(cmd)
-    tau = np.abs(cmd.wrench[:, 2])
-    tol = 1e-6
-    return (f <= limits['lift_force_min_n'] + tol) | (f >= limits['lift_force_max_n'] - tol) | \
-        (tau >= limits['roll_torque_max_nm'] - tol)
+    """Commands at an actuator limit (metrics.at_limit)."""
+    return metrics.at_limit(lift_force(cmd), cmd.wrench[:, 2], limits)
 
 
 def state_matrix(series: JointSeries) -> np.ndarray:
@@ -99,6 +95,15 @@ def _stamps_on_log_time(stamps_s: np.ndarray, state) -> np.ndarray:
     """The log time of the state step each stamp names (the first step at or after it)."""
     k = np.searchsorted(state.stamp_s, np.asarray(stamps_s) - 1e-6)
     return state.log_s[np.minimum(k, len(state.log_s) - 1)]
+
+
+def setpoints_in_force(topics: dict) -> SetpointSeries | None:
+    """The setpoints the controller flew to, on the bag's log time: accepted_setpoint at the log time of
+    the step each took effect at, else (an older bag) the setpoint messages as received; None if neither."""
+    accepted, state = topics.get('accepted_setpoint'), topics.get('state')
+    if accepted is not None and state is not None and len(accepted.stamp_s) and len(state.log_s):
+        return SetpointSeries(accepted.stamp_s, _stamps_on_log_time(accepted.stamp_s, state), accepted.yz)
+    return topics.get('setpoint')
 
 
 def analyse_topics(topics: dict, period_s: float = 0.01, suite=None) -> dict:
@@ -143,13 +148,10 @@ def _segments(topics: dict, period_s: float, suite, out: dict, missing: list) ->
     accepted where the bag has it, else from the setpoint messages (and the params file's initial one)."""
     state: JointSeries | None = topics.get('state')
     cmd: CommandSeries | None = topics.get('command')
-    sp: SetpointSeries | None = topics.get('setpoint')
+    # what the controller acted on, from the step it took effect at, whoever sent it
+    sp = setpoints_in_force(topics)
     sp_t, sp_yz = (sp.log_s, sp.yz) if sp is not None else (np.empty(0), np.empty((0, 2)))
-    accepted: SetpointSeries | None = topics.get('accepted_setpoint')
-    if accepted is not None and state is not None:
-        # what the controller acted on, from the step it took effect at (its stamp), whoever sent it
-        # and whether or not the recorder heard the sender
-        sp_t, sp_yz = _stamps_on_log_time(accepted.stamp_s, state), accepted.yz
+    if sp is not None and sp is not topics.get('setpoint'):
         out['segments_from'] = 'accepted_setpoint'
     if state is not None and suite is not None and (len(sp_t) == 0 or sp_t[0] > state.log_s[0]):
         # the controller flies to its initial_setpoint until the first message: a segment too
@@ -263,7 +265,45 @@ def _loop(topics: dict, diag: list, period_s: float) -> dict:
         worst[rec.name] = max(worst.get(rec.name, 0), rec.level)
     loop['diagnostics_last'] = latest
     loop['diagnostics_worst_level'] = worst
+    loop['failures'] = loop_failures(diag, topics.get('state'))
+    state = topics.get('state')
+    t0_s = float(state.log_s[0]) if state is not None and len(state.log_s) else 0.0
+    # log times (s), and from the first state (t_s); a count already up at the node's first record: from t0
+    loop['failure_windows'] = [{'failure': key, 'after_log_s': max(after, t0_s), 'by_log_s': by,
+                                'after_t_s': max(after - t0_s, 0.0), 'by_t_s': by - t0_s}
+                               for key, after, by in loop_failure_windows(diag, state)]
     return loop
+
+
+#: The counts that say the loop broke: (key in loop_failures, node, diagnostics value).
+LOOP_FAILURES = (('plant_failsafe_entries', SIM_NODE, 'failsafe_entries'),
+                 ('controller_failsafe_entries', CONTROLLER_NODE, 'failsafe_entries'),
+                 ('filter_restarts', ESTIMATOR_NODE, 'filter_restarts'))
+
+
+def loop_failures(diag: list, state) -> dict[str, int]:
+    """How often the loop failed while the plant stepped: the vehicle's failsafe entries, the controller's
+    and the filter's restarts, as the rises of each node's counts in its diagnostics (loop_failure_windows)
+    up to the last recorded state (when the suite is stopped the sim goes first, and the controller's
+    failsafe on the estimates that then stop is not a failure of the run)."""
+    windows = loop_failure_windows(diag, state)
+    return {key: sum(1 for w in windows if w[0] == key) for key, _, _ in LOOP_FAILURES}
+
+
+def loop_failure_windows(diag: list, state) -> list[tuple[str, float, float]]:
+    """When each failure counted by loop_failures happened: (key, after_s, by_s), the log times (s) of the
+    node's two diagnostics records (1 Hz) between which its count rose, one tuple per failure."""
+    end_s = float(state.log_s[-1]) if state is not None and len(state.log_s) else math.inf
+    windows = []
+    for key, node, value in LOOP_FAILURES:
+        count, since_s = 0, -math.inf
+        for rec in diag:
+            if rec.log_s > end_s or not rec.name.endswith(node) or value not in rec.values:
+                continue
+            now = int(float(rec.values[value]))
+            windows += [(key, since_s, rec.log_s)] * max(0, now - count)
+            count, since_s = now, rec.log_s
+    return sorted(windows, key=lambda w: w[2])
 
 
 def touchdown(diagnostics: list, t0_s: float | None) -> dict | None:
@@ -351,6 +391,12 @@ def _link(state, suite, period_s: float, missing: list) -> dict | None:
 
 def format_tables(result: dict) -> str:
     """The per-setpoint table and the loop figures as text."""
+    return '\n'.join(_segment_lines(result) + _move_lines(result) + _loop_lines(result) + _plant_lines(result)
+                     + _estimation_and_note_lines(result))
+
+
+def _segment_lines(result: dict) -> list[str]:
+    """The setpoint segments: settling, final error, peak swing and inputs."""
     lines = []
     segs = result.get('segments', [])
     if segs:
@@ -363,6 +409,12 @@ def format_tables(result: dict) -> str:
             lines.append(f"{sp:>18} {_f(s['settling_time_s']):>9} {_f(s['final_error_m'], 100):>13} "
                          f"{_f(s['peak_theta_rad'], 1, '.3f'):>15} {_f(s.get(force_key)):>13} "
                          f"{_f(s.get('peak_roll_torque_nm'), 1, '.3f'):>15}")
+    return lines
+
+
+def _move_lines(result: dict) -> list[str]:
+    """The moves of the reference: arrival, swing, tracking."""
+    lines = []
     moves = result.get('moves', [])
     if moves:
         lines.append('')
@@ -373,6 +425,12 @@ def format_tables(result: dict) -> str:
             lines.append(f"{mv['start_s']:12.2f} {to:>16} {_f(mv['arrival_s']):>10} {_f(mv['peak_swing_rad'], 1, '.4f'):>11} "
                          f"{_f(mv['residual_swing_rad'], 1, '.4f'):>15} {_f(mv['tracking_rms_uav_m'], 100):>11} "
                          f"{_f(mv['tracking_rms_payload_m'], 100):>15}")
+    return lines
+
+
+def _loop_lines(result: dict) -> list[str]:
+    """The loop's topics, latency, failures and each node's diagnostics."""
+    lines = []
     loop = result.get('loop', {})
     if loop.get('topics'):
         lines.append('')
@@ -385,11 +443,20 @@ def format_tables(result: dict) -> str:
     if lat:
         lines.append(f"measurement-to-command latency: p50 {_f(lat['p50'])} ms, p99 {_f(lat['p99'])} ms, "
                      f"max {_f(lat['max'])} ms")
+    failures = loop.get('failures')
+    if failures is not None:
+        lines.append('loop failures: ' + ', '.join(f"{k.replace('_', ' ')} {v}" for k, v in failures.items()))
     for name, d in sorted(loop.get('diagnostics_last', {}).items()):
         keys = [k for k in ('deadline_misses', 'rejected_messages', 'riccati_failures', 'failsafe_commands',
                             'lockstep_timeouts', 'condition_violations', 'failsafe_entries',
                             'command_latency_p50_ms', 'command_latency_p99_ms') if k in d]
         lines.append(f'{name}: ' + ', '.join(f'{k} {d[k]}' for k in keys))
+    return lines
+
+
+def _plant_lines(result: dict) -> list[str]:
+    """The plant: a touch-down, its modes, the link's tension."""
+    lines = []
     down = result.get('touchdown')
     if down:
         lines.append(f"{'CRASHED' if down['crashed'] else 'LANDED'}: the {down['body']} touched the ground at "
@@ -405,6 +472,12 @@ def format_tables(result: dict) -> str:
         if 'time_slack_s' in link:
             line += f", slack {_f(link['time_slack_s'])} s, {link['retightenings']} re-tightenings"
         lines.append(line)
+    return lines
+
+
+def _estimation_and_note_lines(result: dict) -> list[str]:
+    """The estimation errors and consistency, parameters set at run time, what the bag lacked."""
+    lines = []
     if result.get('estimation'):
         rms = result['estimation']['rms_error']
         lines.append('estimation RMS error: ' + ', '.join(
@@ -424,7 +497,7 @@ def format_tables(result: dict) -> str:
         lines.append('note: the bag is truncated (recorder killed?); analysed what was written')
     if result.get('missing_topics'):
         lines.append('note: missing topics: ' + ', '.join(result['missing_topics']))
-    return '\n'.join(lines)
+    return lines
 
 
 __all__ = ['JOINT_NAMES', 'analyse_bag', 'analyse_topics', 'format_tables']

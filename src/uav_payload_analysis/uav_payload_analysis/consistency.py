@@ -63,9 +63,31 @@ def filter_consistency(
     first warmup_steps while the replayed covariance forgets its start (it starts as the estimator
     does, which is only exact when the bag holds the estimator's first step). None if the bag has too
     few steps with state, measurement, estimate and command."""
-    Ts_ns = int(round(estimator_values['Ts'] * 1e9))
-    inputs = estimator_values['inputs']
-    params = physical_params(estimator_values)
+    aligned = _aligned(state, measurement, estimate, command, window_s)
+    if aligned is None:
+        return None
+    est_ns = aligned[0]
+    nees, nis, replay_diff, skipped = _replay(aligned, command, estimator_values, warmup_steps)
+    if not nees or not nis:
+        return None
+    replay_diff = np.array(replay_diff)
+    return {
+        'window_s': float((est_ns[-1] - est_ns[0]) * 1e-9),
+        'warmup_steps': warmup_steps,
+        'steps': len(nis),
+        'skipped_steps': skipped,
+        'replay_mismatch_steps': int(np.count_nonzero(replay_diff > REPLAY_TOLERANCE)),
+        'nees': _summary(np.array(nees), N_STATES),
+        'nis': _summary(np.array(nis), N_MEASUREMENTS),
+        'replay_max_abs_diff': float(max(replay_diff)),
+        'replay_p99_abs_diff': float(np.percentile(replay_diff, 99)),
+    }
+
+
+def _aligned(state, measurement, estimate, command, window_s: float):
+    """The estimates within window_s of the first, in stamp order, with the measurements and true
+    states by stamp and the commands' stamps in order: (est_ns, est_x, meas, true, cmd_ns, cmd_order),
+    or None if there is too little to replay."""
     est_ns = _ns(estimate.stamp_s)
     order = np.argsort(est_ns, kind='stable')
     est_ns = est_ns[order]
@@ -81,7 +103,17 @@ def filter_consistency(
     cmd_ns = cmd_ns[cmd_order]
     if len(cmd_ns) == 0 or est_ns[0] not in meas:
         return None
+    return est_ns, est_x, meas, true, cmd_ns, cmd_order
 
+
+def _replay(aligned, command, estimator_values: dict, warmup_steps: int):
+    """The filter replayed from each recorded estimate with the command it predicted with and the next
+    measurement: (NEES, NIS, the replayed posterior's largest difference from the recorded one, steps
+    skipped), the lists from warmup_steps on."""
+    est_ns, est_x, meas, true, cmd_ns, cmd_order = aligned
+    Ts_ns = int(round(estimator_values['Ts'] * 1e9))
+    inputs = estimator_values['inputs']
+    params = physical_params(estimator_values)
     # as the estimator starts: prior at the first measurement, then its update
     loop = EstimatorLoop(estimator_values, wait_for_command=False)
     loop.on_measurement(meas[int(est_ns[0])], int(est_ns[0]))
@@ -118,17 +150,4 @@ def filter_consistency(
         if x_true is not None:
             e = est_x[k] - x_true
             nees.append(float(e @ np.linalg.solve(P, e)))
-    if not nees or not nis:
-        return None
-    replay_diff = np.array(replay_diff)
-    return {
-        'window_s': float((est_ns[-1] - est_ns[0]) * 1e-9),
-        'warmup_steps': warmup_steps,
-        'steps': len(nis),
-        'skipped_steps': skipped,
-        'replay_mismatch_steps': int(np.count_nonzero(replay_diff > REPLAY_TOLERANCE)),
-        'nees': _summary(np.array(nees), N_STATES),
-        'nis': _summary(np.array(nis), N_MEASUREMENTS),
-        'replay_max_abs_diff': float(max(replay_diff)),
-        'replay_p99_abs_diff': float(np.percentile(replay_diff, 99)),
-    }
+    return nees, nis, replay_diff, skipped

@@ -10,7 +10,7 @@ import numpy as np
 from uav_payload_core.bagread import CommandSeries, JointSeries, SetpointSeries
 from uav_payload_core.layout import STATE_NAMES
 
-from .analysis import state_matrix
+from .analysis import setpoints_in_force, state_matrix
 
 
 def topic_tables(topics: dict) -> dict[str, tuple[list[str], np.ndarray]]:
@@ -62,7 +62,7 @@ def aligned_table(topics: dict) -> tuple[list[str], np.ndarray] | None:
     cmd = topics.get('command')
     if cmd is not None:
         by_stamp(cmd, cmd.wrench, ['cmd_force_y_n', 'cmd_force_z_n', 'cmd_torque_x_nm'])
-    sp = topics.get('setpoint')
+    sp = setpoints_in_force(topics)
     if sp is not None and len(sp.log_s):
         idx = np.searchsorted(sp.log_s, state.log_s, side='right') - 1
         yz = np.where(idx[:, None] >= 0, sp.yz[np.clip(idx, 0, None)], np.nan)

@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 
 from uav_payload_core.layout import STATE_NAMES, STATE_UNITS  # noqa: E402
 
-from .analysis import command_inputs, lift_force, state_matrix  # noqa: E402
+from .analysis import command_inputs, lift_force, setpoints_in_force, state_matrix  # noqa: E402
 from .metrics import SWING_THRESHOLD_RAD  # noqa: E402
 
 LABELS = {'y': 'y (x1)', 'ydot': 'dy/dt (x2)', 'z': 'z (x3)', 'zdot': 'dz/dt (x4)', 'theta': 'theta (x5)',
@@ -42,7 +42,7 @@ def _plot(ax, t, y, *args, **kwargs):
 
 
 def _setpoint_at(topics: dict, t: np.ndarray) -> np.ndarray | None:
-    sp = topics.get('setpoint')
+    sp = setpoints_in_force(topics)
     if sp is None or not len(sp.log_s):
         return None
     idx = np.searchsorted(sp.log_s, t, side='right') - 1

@@ -138,6 +138,19 @@ def missed_steps(stamp_s: np.ndarray, period_s: float) -> int:
     return int(np.sum(np.clip(steps - 1, 0, None)))
 
 
+#: N, N m: an input this close to an actuator limit is at it (the laws clip to the limit exactly; the
+#: virtual convention's lift is a norm, which rounds)
+AT_LIMIT_TOLERANCE = 1e-6
+
+
+def at_limit(lift_n: np.ndarray, torque_nm: np.ndarray, limits: dict) -> np.ndarray:
+    """Which inputs are at an actuator limit (bool, per row): the lift force at the bottom or the top of
+    its range (limits' lift_force_min_n, lift_force_max_n) or the roll torque at roll_torque_max_nm."""
+    tol = AT_LIMIT_TOLERANCE
+    return ((lift_n <= limits['lift_force_min_n'] + tol) | (lift_n >= limits['lift_force_max_n'] - tol)
+            | (np.abs(torque_nm) >= limits['roll_torque_max_nm'] - tol))
+
+
 def control_metrics(t: np.ndarray, u: np.ndarray, names: tuple[str, ...], saturated: np.ndarray | None = None) -> dict:
     """Peak, RMS and total variation of each input column, control energy (integral u'u dt)."""
     out: dict = {}

@@ -93,8 +93,31 @@ SEGMENT_COLUMNS = [
 
 
 def add_run_sections(report: Report, result: dict) -> None:
-    """The metric tables of one analysed run."""
+    """The metric tables of one analysed run, the loop's failures first."""
+    for note in _run_notes(result):
+        report.text(note)
+    _add_segments_and_moves(report, result)
+    _add_control_and_estimation(report, result)
+    changes = result.get('parameter_changes')
+    if changes:
+        report.heading('Parameters set at run time')
+        report.table(['t s (from the first state)', 'node', 'parameter', 'value'],
+                     [[c['t_s'], c['node'], c['name'], str(c['value'])] for c in changes])
+    _add_loop_health(report, result.get('loop', {}))
+
+
+def _run_notes(result: dict) -> list[str]:
+    """What the reader must know first: the loop's failures, a touch-down, what the bag lacked."""
     notes = []
+    failures = result.get('loop', {}).get('failures')
+    if failures is not None:
+        entries = failures['plant_failsafe_entries'] + failures['controller_failsafe_entries']
+        line = (f"Failsafe entries: {entries} (vehicle {failures['plant_failsafe_entries']}, controller "
+                f"{failures['controller_failsafe_entries']}); filter restarts: {failures['filter_restarts']}.")
+        when = [f"{w['failure'].replace('_', ' ').replace(' entries', '').replace('restarts', 'restart')} "
+                f"by t = {w['by_t_s']:.1f} s" for w in result.get('loop', {}).get('failure_windows', [])]
+        line += f" When (diagnostics at 1 Hz): {'; '.join(when)}." if when else ''
+        notes.append(f'**The loop failed.** {line}' if entries or failures['filter_restarts'] else line)
     down = result.get('touchdown')
     if down:
         notes.append(f"**{'CRASHED' if down['crashed'] else 'LANDED'}**: the {down['body']} touched the ground at "
@@ -111,8 +134,10 @@ def add_run_sections(report: Report, result: dict) -> None:
     for key, n in sorted(result.get('non_finite_messages', {}).items()):
         if n:
             notes.append(f'{n} message(s) with non-finite values on {key} left out of the metrics.')
-    for note in notes:
-        report.text(note)
+    return notes
+
+
+def _add_segments_and_moves(report: Report, result: dict) -> None:
     if result.get('segments'):
         report.heading('Setpoint segments')
         rows = []
@@ -130,6 +155,9 @@ def add_run_sections(report: Report, result: dict) -> None:
                      [[m['start_s'], f"({m['end_yz_m'][0]:.3g}, {m['end_yz_m'][1]:.3g})", m['duration_s'],
                        m['arrival_s'], m['peak_swing_rad'], m['residual_swing_rad'], m['tracking_rms_uav_m'],
                        m['tracking_rms_payload_m']] for m in result['moves']])
+
+
+def _add_control_and_estimation(report: Report, result: dict) -> None:
     control = result.get('control')
     if control:
         report.heading('Control')
@@ -157,12 +185,9 @@ def add_run_sections(report: Report, result: dict) -> None:
             report.text(f"Covariance replayed over {_fmt(replay['window_s'])} s ({replay['steps']} steps); "
                         f"largest difference of the replayed posterior from the recorded estimate "
                         f"{replay['replay_max_abs_diff']:.3g} ({replay['replay_mismatch_steps']} steps above 1e-9).")
-    changes = result.get('parameter_changes')
-    if changes:
-        report.heading('Parameters set at run time')
-        report.table(['t s (from the first state)', 'node', 'parameter', 'value'],
-                     [[c['t_s'], c['node'], c['name'], str(c['value'])] for c in changes])
-    loop = result.get('loop', {})
+
+
+def _add_loop_health(report: Report, loop: dict) -> None:
     if loop.get('topics'):
         report.heading('Loop health')
         report.table(['topic', 'messages', 'rate Hz', 'period p50 ms', 'jitter p50 ms', 'jitter p99 ms',

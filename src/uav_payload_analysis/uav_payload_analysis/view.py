@@ -20,6 +20,8 @@ from uav_payload_core.bagread import iter_messages, read_suite_topics
 from uav_payload_core.contract import MARKERS, TF
 from uav_payload_core.model import Params, payload_position
 
+from .analysis import setpoints_in_force
+
 VIEW_RATE_HZ = 30.0
 ROSBAGS_TYPES = visual.MessageTypes(lambda name: TYPESTORE.types[name], lambda: np.zeros(0, dtype=np.uint8))
 #: The model drawn when the bag has no params file.
@@ -42,7 +44,7 @@ def view_messages(topics: dict, plant: Params, model: Params, rate_hz: float = V
     if state is None or len(state.log_s) == 0:
         return
     x_all = state.states()
-    estimate, reference, setpoint = topics.get('state_estimate'), topics.get('reference'), topics.get('setpoint')
+    estimate, reference, setpoint = topics.get('state_estimate'), topics.get('reference'), setpoints_in_force(topics)
     x_est = estimate.states() if estimate is not None else None
     x_ref = reference.states() if reference is not None else None
     trail = visual.TrailBuffer()

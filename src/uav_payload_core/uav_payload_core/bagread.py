@@ -227,14 +227,9 @@ def read_suite_topics(path: str | Path) -> dict[str, object]:
     other than the paper's: measurements of any channels) and 'malformed' -> {topic key: messages skipped
     for bad CDR, wrong joint names or lengths}. Topics are found by name suffix and type, so any
     namespace works. Non-finite values are kept (the analysis counts them)."""
-    joints: dict[str, tuple[list, list, list, list]] = {}
-    commands: dict[str, tuple[list, list, list, list]] = {}  # command, applied_command
-    setpoints: dict[str, tuple[list, list, list]] = {}  # setpoint, accepted_setpoint
+    got = _Collected()
     diagnostics: list[DiagnosticRecord] = []
-    samples: list[Sample] = []  # measurements of channels other than the paper's four
-    tensions: list[float] = []  # the state's, where it carries effort
     parameter_changes: list[ParameterChange] = []
-    malformed: dict[str, int] = {}
     keys: dict[tuple[str, str], str | None] = {}
     topic_names: dict[str, str] = {}
     truncated, messages = iter_messages(path)
@@ -250,41 +245,57 @@ def read_suite_topics(path: str | Path) -> dict[str, object]:
             keys[tk] = _topic_key(raw.topic, raw.msgtype)
             if keys[tk] is not None:
                 topic_names.setdefault(keys[tk], raw.topic)
-        key = keys[tk]
-        if key is None:
-            continue
+        if keys[tk] is not None:
+            got.add(keys[tk], raw)
+    out: dict[str, object] = {'truncated': truncated, 'diagnostics': diagnostics, 'malformed': got.malformed,
+                              'parameter_changes': parameter_changes, 'topic_names': topic_names}
+    out.update(_series(got.joints, got.commands, got.setpoints, got.malformed))
+    state = out.get('state')
+    if state is not None and len(got.tensions) == len(state.stamp_s) and not np.isnan(got.tensions).all():
+        state.tension_n = np.array(got.tensions)
+    if got.samples:
+        out['measurement_samples'] = got.samples
+    return out
+
+
+class _Collected:
+    """read_suite_topics' columns as the messages come, by topic key."""
+
+    def __init__(self) -> None:
+        self.joints: dict[str, tuple[list, list, list, list]] = {}
+        self.commands: dict[str, tuple[list, list, list, list]] = {}  # command, applied_command
+        self.setpoints: dict[str, tuple[list, list, list]] = {}  # setpoint, accepted_setpoint
+        self.samples: list[Sample] = []  # measurements of channels other than the paper's four
+        self.tensions: list[float] = []  # the state's, where it carries effort
+        self.malformed: dict[str, int] = {}
+
+    def add(self, key: str, raw) -> None:
         decoded = _decode(raw.msgtype, raw.data)
         if decoded is None:
-            malformed[key] = malformed.get(key, 0) + 1
-            continue
+            self.malformed[key] = self.malformed.get(key, 0) + 1
+            return
         if raw.msgtype == WRENCH_STAMPED:
-            for column, value in zip(commands.setdefault(key, ([], [], [], [])),
+            for column, value in zip(self.commands.setdefault(key, ([], [], [], [])),
                                      (decoded[0], raw.log_ns, decoded[1], decoded[2][1:4])):
                 column.append(value)
-        elif raw.msgtype == POINT_STAMPED:
-            for column, value in zip(setpoints.setdefault(key, ([], [], [])), (decoded[0], raw.log_ns, decoded[2][1:3])):
+            return
+        if raw.msgtype == POINT_STAMPED:
+            for column, value in zip(self.setpoints.setdefault(key, ([], [], [])),
+                                     (decoded[0], raw.log_ns, decoded[2][1:3])):
                 column.append(value)
-        else:
-            row = _joint_row(*decoded)
-            if row is None and key == 'measurement' and _is_sample(decoded[1], decoded[2]):
-                samples.append(Sample(decoded[0] * 1e-9, raw.log_ns * 1e-9, tuple(decoded[1]), tuple(decoded[2])))
-                continue
-            if row is None:
-                malformed[key] = malformed.get(key, 0) + 1
-                continue
-            for column, value in zip(joints.setdefault(key, ([], [], [], [])), (row[0], raw.log_ns, row[1], row[2])):
-                column.append(value)
-            if key == 'state':
-                tensions.append(_tension(decoded[1], raw.data))
-    out: dict[str, object] = {'truncated': truncated, 'diagnostics': diagnostics, 'malformed': malformed,
-                              'parameter_changes': parameter_changes, 'topic_names': topic_names}
-    out.update(_series(joints, commands, setpoints, malformed))
-    state = out.get('state')
-    if state is not None and len(tensions) == len(state.stamp_s) and not np.isnan(tensions).all():
-        state.tension_n = np.array(tensions)
-    if samples:
-        out['measurement_samples'] = samples
-    return out
+            return
+        row = _joint_row(*decoded)
+        if row is None and key == 'measurement' and _is_sample(decoded[1], decoded[2]):
+            self.samples.append(Sample(decoded[0] * 1e-9, raw.log_ns * 1e-9, tuple(decoded[1]), tuple(decoded[2])))
+            return
+        if row is None:
+            self.malformed[key] = self.malformed.get(key, 0) + 1
+            return
+        for column, value in zip(self.joints.setdefault(key, ([], [], [], [])),
+                                 (row[0], raw.log_ns, row[1], row[2])):
+            column.append(value)
+        if key == 'state':
+            self.tensions.append(_tension(decoded[1], raw.data))
 
 
 def _tension(names: list, data: bytes) -> float:

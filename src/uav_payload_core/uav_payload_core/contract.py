@@ -69,8 +69,15 @@ SUITE_TOPICS: tuple[Topic, ...] = (STATE, MEASUREMENT, ESTIMATE, COMMAND, APPLIE
                                    TRAJECTORY, MARKERS, ACCEPTED_SETPOINT, ACCEPTED_TRAJECTORY)
 #: The joint names of a trajectory.
 TRAJECTORY_JOINTS: tuple[str, ...] = ('y', 'z')
-#: What the recorder writes: the suite's topics, every node's health, parameter changes and the clock.
-RECORDED_TOPICS: tuple[Topic, ...] = SUITE_TOPICS + (DIAGNOSTICS, CLOCK, PARAMETER_EVENTS, TF)
+#: The users' requests, which only the controller subscribes to: a one-shot publisher (`ros2 topic pub
+#: --once -w 1`) leaves after its first match, so a second subscriber that matched first (a recorder)
+#: would take the one message and the controller never hear it. The bag has what the controller
+#: accepted instead (ACCEPTED_SETPOINT, ACCEPTED_TRAJECTORY), stamped with the step it acts at.
+REQUEST_TOPICS: tuple[Topic, ...] = (SETPOINT, TRAJECTORY)
+#: What the recorder writes: the suite's topics but the requests, every node's health, parameter
+#: changes and the clock.
+RECORDED_TOPICS: tuple[Topic, ...] = tuple(t for t in SUITE_TOPICS if t not in REQUEST_TOPICS) + (
+    DIAGNOSTICS, CLOCK, PARAMETER_EVENTS, TF)
 
 #: The world frame (z up, REP 103) and the UAV body frame of a physical command.
 def diagnostic_name(node: str) -> str:

@@ -44,9 +44,12 @@ class ParamSpec:
 
     def full_description(self) -> str:
         """Description with unit and range, as shown by `ros2 param describe`."""
-        parts = [self.description]
-        if self.unit:
-            parts.append(f'[{self.unit}]')
+        unit, *limits = self.limits()
+        return ' '.join([self.description] + ([f'[{unit}]'] if unit else []) + limits)
+
+    def limits(self) -> list[str]:
+        """[the unit ('' if none), then the range, the length and the choices, those that apply]."""
+        parts = [self.unit]
         if self.low is not None or self.high is not None:
             lo = '-inf' if self.low is None else f'{self.low:g}'
             hi = 'inf' if self.high is None else f'{self.high:g}'
@@ -55,7 +58,7 @@ class ParamSpec:
             parts.append(f'length {self.length}')
         if self.choices:
             parts.append('one of ' + ', '.join(self.choices))
-        return ' '.join(parts)
+        return parts
 
     def _number(self, value: Any) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -145,6 +148,11 @@ SHARED_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('executor', 'events', '',
               "the node's executor: events, rclpy's EventsExecutor (less CPU a callback), or single, the "
               'SingleThreadedExecutor', kind='str', choices=('events', 'single'), read_only=True),
+    ParamSpec('realtime_priority', 20, '',
+              "SCHED_FIFO priority of the node process's threads (1-99), so that CPU load beside the suite "
+              '(ros2cli calls, other programs) does not delay its steps (the recorder, off the loop, at half of it); '
+              '0: the default scheduler. Needs root or '
+              'an rtprio limit; refused, the node warns and runs on', kind='int', low=0, high=99, read_only=True),
     ParamSpec('marker_rate_hz', 30.0, 'Hz',
               'rate of the markers on uav_payload/markers (and /tf from the sim), published just after a step '
               'has gone out; 0: none', low=0.0, high=100.0),

@@ -24,9 +24,9 @@ import numpy as np
 import pyarrow as pa
 import yaml
 
+from uav_payload_analysis import metrics
 from uav_payload_control.factory import law
 from uav_payload_core.config import SuiteParameters, physical_params
-from uav_payload_core.feedback import ActuatorLimits
 from uav_payload_core.layout import PHYSICAL, THETA
 from uav_payload_core.scenarios import Scenario, scenario_document
 
@@ -168,10 +168,8 @@ def run_metrics(result: RunResult, suite: SuiteParameters, bounds: SuccessBounds
     else:
         lift = np.hypot(result.command[:, 0], result.command[:, 1] + hover)
     last = t >= t[-1] - 1.0 if len(t) else np.zeros(0, dtype=bool)
-    limits = ActuatorLimits.from_parameters(suite.controller)
     torque = result.command[:, -1]
-    at_limit = (np.abs(torque) >= limits.roll_torque_max_nm * (1 - 1e-9)) | (lift >= limits.lift_force_max_n * (1 - 1e-9)) \
-        | (lift <= limits.lift_force_min_n * (1 + 1e-9))
+    at_limit = metrics.at_limit(lift, torque, suite.controller)
     steady = worst('steady_state_error_m')
     final_swing = float(theta[last].max()) if len(t) else math.nan
     saturated = float(at_limit[last].mean()) if last.any() else math.nan

@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import argparse
 import math
+import shutil
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -227,18 +229,24 @@ def refly(campaign: Campaign, run: str, bag: Path) -> dict:
     values = dict(zip(campaign.uncertain, map(float, draws[sample])))
     suite, sc = campaign.run(variant, scenario, sample, values)
     result = run_closed_loop(suite, sc, campaign.limits)
-    overrides = {SIM_NODE: {k: v for k, v in suite.sim.items() if campaign.base.sim.get(k) != v},
-                 ESTIMATOR_NODE: {'inputs': suite.estimator['inputs']},
-                 CONTROLLER_NODE: {k: v for k, v in suite.controller.items() if campaign.base.controller.get(k) != v}}
-    overrides[SIM_NODE]['initial_state'] = list(sc.initial_state)
-    for node in overrides.values():
-        node['inputs'] = suite.sim['inputs']
-    params_text = (f'# run {run} of {campaign.path} ({values})\n'
-                   + yaml.safe_dump(merge_node_overrides(campaign.base_document, overrides), sort_keys=False))
-    write_run_bag(result, bag, params_text)
+    write_run_bag(result, bag, reflight_params_text(campaign, suite, sc, f'run {run} of {campaign.path} ({values})'))
     (bag / 'scenario.yaml').write_text(yaml.safe_dump({'scenarios': [scenario_document(sc)]}, sort_keys=False))
     return {'run_id': run, 'bag': str(bag), **values,
             **run_metrics(result, suite, campaign.success)}
+
+
+def reflight_params_text(campaign: Campaign, suite, scenario, title: str) -> str:
+    """The parameters file that flies a run of the campaign again: the campaign's base file with every
+    value of each node that differs from it (the sim's draws, the variant's law and filter settings),
+    and the scenario's initial state."""
+    base = {SIM_NODE: campaign.base.sim, ESTIMATOR_NODE: campaign.base.estimator,
+            CONTROLLER_NODE: campaign.base.controller}
+    own = {SIM_NODE: suite.sim, ESTIMATOR_NODE: suite.estimator, CONTROLLER_NODE: suite.controller}
+    overrides = {node: {k: v for k, v in values.items() if base[node].get(k) != v} for node, values in own.items()}
+    overrides[SIM_NODE]['initial_state'] = list(scenario.initial_state)
+    for node in overrides.values():
+        node['inputs'] = suite.sim['inputs']
+    return f'# {title}\n' + yaml.safe_dump(merge_node_overrides(campaign.base_document, overrides), sort_keys=False)
 
 
 def _fmt(value) -> str:
@@ -247,8 +255,24 @@ def _fmt(value) -> str:
     return str(value)
 
 
-def write_report(results: Path, out: Path, factors: tuple[str, str] | None, worst: int) -> list[Path]:
-    """The report of a results folder into out/; returns [report.md, report.html]."""
+@dataclass
+class CampaignFindings:
+    """What a campaign's results say, computed (campaign_findings) and then only formatted (write_report):
+    the success rates, the metrics' percentiles, each swept quantity's margin beside the theory's, the
+    robustness maps drawn, and the worst runs re-flown to bags."""
+    campaign: Campaign
+    runs: int
+    rates: list[dict]
+    percentiles: list[dict]
+    margins: list[tuple[str, list[dict]]]  # (quantity, rows with 'theory')
+    factors: tuple[str, str] | None
+    maps: list[Path]
+    worst: int
+    worst_runs: list[list]
+
+
+def campaign_findings(results: Path, out: Path, factors: tuple[str, str] | None, worst: int) -> CampaignFindings:
+    """Everything the report shows, from a results folder; the maps and the worst runs' bags go into out/."""
     campaign = load_campaign(results / CAMPAIGN_COPY)
     cols = columns(read_table(results))
     quantities = list(campaign.uncertain)
@@ -257,54 +281,64 @@ def write_report(results: Path, out: Path, factors: tuple[str, str] | None, wors
     elif any(f not in cols for f in factors):
         msg = f'--factors must name two of the uncertain quantities {quantities}, got {list(factors)}'
         raise CampaignError(msg)
+    rates = success_rates(cols)
+    swept = []
+    for quantity, dist in campaign.uncertain.items():
+        if dist.kind == 'grid':
+            rows = margin_rows(cols, quantity, dist.values)
+            for row in rows:
+                row['theory'] = theory_margin(campaign, row['variant'], quantity)
+            swept.append((quantity, rows))
+    maps = []
+    if factors is not None:
+        bins = int(np.clip(round(math.sqrt(campaign.samples / 8)), 3, 12))
+        maps = robustness_maps(cols, factors, out / 'maps', bins)
+    reflown = []
+    for rate in rates if worst else []:
+        for run in worst_runs(cols, rate['variant'], worst):
+            bag = out / 'worst' / run.replace('/', '_')
+            if bag.exists():
+                shutil.rmtree(bag)  # this report's own bag of an earlier run: fly it again
+            bag.parent.mkdir(parents=True, exist_ok=True)
+            m = refly(campaign, run, bag)
+            reflown.append([run, m['failure_reason'] or 'flown', m['steady_error_m'], m['peak_swing_rad'], str(bag)])
+    return CampaignFindings(campaign, len(cols['run_id']), rates, percentile_rows(cols), swept, factors, maps,
+                            worst, reflown)
+
+
+def write_report(findings: CampaignFindings, out: Path) -> list[Path]:
+    """The findings as out/report.md and out/report.html (returned); nothing is computed here."""
+    campaign = findings.campaign
     report = Report(f'uav-payload robustness campaign: {campaign.path.name}')
-    report.text(f'{len(cols["run_id"])} runs: {campaign.samples} samples ({campaign.sampler}, seed {campaign.seed}) '
+    report.text(f'{findings.runs} runs: {campaign.samples} samples ({campaign.sampler}, seed {campaign.seed}) '
                 f'over {", ".join(f"{n} ~ {d.describe()}" for n, d in campaign.uncertain.items())}; '
                 f'scenarios {", ".join(str(s.number) for s in campaign.scenarios)}. A run succeeds when it flies to '
                 f'the end, {campaign.success.describe()}.')
     report.heading('Success rate')
-    rates = success_rates(cols)
     report.table(['variant', 'runs', 'successes', 'rate', '95 % interval', 'failures by reason'],
                  [[r['variant'], r['runs'], r['successes'], r['rate'], f"{r['ci_low']:.3f} - {r['ci_high']:.3f}",
-                   ', '.join(f'{k}: {v}' for k, v in r['failures'].items()) or 'none'] for r in rates])
+                   ', '.join(f'{k}: {v}' for k, v in r['failures'].items()) or 'none'] for r in findings.rates])
     report.heading('Percentiles of the metrics')
-    pct = percentile_rows(cols)
     report.table(['variant', 'metric', 'runs'] + [f'p{q}' for q in PERCENTILES] + ['max'],
                  [[r['variant'], r['metric'], r['defined']] + [r[f'p{q}'] for q in PERCENTILES] + [r['max']]
-                  for r in pct])
-    for quantity, dist in campaign.uncertain.items():
-        if dist.kind != 'grid':
-            continue
+                  for r in findings.percentiles])
+    for quantity, rows in findings.margins:
         unit = quantity.rsplit('_', 1)[-1]
         report.heading(f'Margin: {quantity}')
         report.text(f'The largest {quantity} up to which at least {MARGIN_RATE:.0%} of the runs succeed (over the '
                     f'other quantities), the interval of the 95 % Wilson bounds, and the margin of the hover '
                     f'linearisation (analysis.margins, sampled at Ts; nan where it has none).')
-        rows = margin_rows(cols, quantity, dist.values)
         report.table(['variant', f'margin [{unit}]', '95 % interval', f'theory [{unit}]', 'rate at each value'],
-                     [[r['variant'], r['margin'], f"{_fmt(r['low'])} - {_fmt(r['high'])}",
-                       theory_margin(campaign, r['variant'], quantity),
+                     [[r['variant'], r['margin'], f"{_fmt(r['low'])} - {_fmt(r['high'])}", r['theory'],
                        ', '.join(f'{v:g}: {rate:.2f}' for v, _, _, rate, _, _ in r['rates'])] for r in rows])
-    if factors is not None:
-        report.heading(f'Robustness maps: {factors[0]} x {factors[1]}')
-        bins = int(np.clip(round(math.sqrt(campaign.samples / 8)), 3, 12))
-        for path in robustness_maps(cols, factors, out / 'maps', bins):
+    if findings.factors is not None:
+        report.heading(f'Robustness maps: {findings.factors[0]} x {findings.factors[1]}')
+        for path in findings.maps:
             report.image(path, path.stem.replace('map_', '').replace('_', ' '))
-    if worst:
-        report.heading(f'The {worst} worst runs of each variant, re-flown to bags')
-        rows = []
-        for rate in rates:
-            for run in worst_runs(cols, rate['variant'], worst):
-                bag = out / 'worst' / run.replace('/', '_')
-                if bag.exists():
-                    import shutil
-
-                    shutil.rmtree(bag)  # this report's own bag of an earlier run: fly it again
-                bag.parent.mkdir(parents=True, exist_ok=True)
-                m = refly(campaign, run, bag)
-                rows.append([run, m['failure_reason'] or 'flown', m['steady_error_m'], m['peak_swing_rad'],
-                             str(bag)])
-        report.table(['run', 'outcome', 'steady error [m]', 'peak swing [rad]', 'bag (uav_payload_analyze BAG)'], rows)
+    if findings.worst:
+        report.heading(f'The {findings.worst} worst runs of each variant, re-flown to bags')
+        report.table(['run', 'outcome', 'steady error [m]', 'peak swing [rad]', 'bag (uav_payload_analyze BAG)'],
+                     findings.worst_runs)
     return report.write(out)
 
 
@@ -323,7 +357,8 @@ def report_command(args: argparse.Namespace) -> int:
         print('error: --factors takes two names, comma-separated', file=sys.stderr)
         return 2
     try:
-        md, page = write_report(args.results, args.out or args.results / 'report', factors, args.worst)
+        out = args.out or args.results / 'report'
+        md, page = write_report(campaign_findings(args.results, out, factors, args.worst), out)
     except (CampaignError, BagWriteError, OSError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2

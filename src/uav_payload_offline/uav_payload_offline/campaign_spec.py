@@ -400,7 +400,20 @@ def load_campaign(path: str | Path) -> Campaign:
         raise CampaignError(msg)
     batch_size = _number(path, 'batch_size', doc.get('batch_size', 50), integer=True, low=1)
     variants = _variants(path, doc.get('variants'), samples)
-    uncertain_doc = doc.get('uncertain') or {}
+    uncertain = _uncertain(path, doc.get('uncertain') or {})
+    bounds, limits = _success_and_limits(path, doc.get('success') or {}, doc.get('limits') or {})
+    campaign = Campaign(path, text, base, base_document, params_file, scenarios, samples, seed, sampler, batch_size,
+                        variants, uncertain, bounds, limits)
+    # every draw must make a valid plant: find out now, not in a worker
+    draws = campaign.draws()
+    names = list(uncertain)
+    for sample in range(samples):
+        campaign.run(variants[0], scenarios[0], sample, dict(zip(names, draws[sample])))
+    return campaign
+
+
+def _uncertain(path: Path, uncertain_doc) -> dict:
+    """The file's `uncertain` section: quantity -> its distribution."""
     if not isinstance(uncertain_doc, dict):
         msg = f'{_where(path, "uncertain")} must map quantities to distributions'
         raise CampaignError(msg)
@@ -411,8 +424,11 @@ def load_campaign(path: str | Path) -> Campaign:
                    f'{", ".join(quantity_names())}')
             raise CampaignError(msg)
         uncertain[name] = _distribution(path, f'uncertain.{name}', spec)
-    success = doc.get('success') or {}
-    limits_doc = doc.get('limits') or {}
+    return uncertain
+
+
+def _success_and_limits(path: Path, success, limits_doc) -> tuple[SuccessBounds, FailureLimits]:
+    """The file's `success` and `limits` sections, checked."""
     for key, section, known in (('success', success, set(SuccessBounds.__dataclass_fields__)),
                                 ('limits', limits_doc, {'y_range_m', 'z_range_m', 'max_theta_rad',
                                                         'solver_failure_storm'})):
@@ -432,14 +448,7 @@ def load_campaign(path: str | Path) -> Campaign:
     bounds = SuccessBounds(**{name: _number(path, f'success.{name}', success.get(name, default.default), low=0.0)
                               for name, default in SuccessBounds.__dataclass_fields__.items()
                               if name != 'require_settled'}, require_settled=settled)
-    campaign = Campaign(path, text, base, base_document, params_file, scenarios, samples, seed, sampler, batch_size,
-                        variants, uncertain, bounds, limits)
-    # every draw must make a valid plant: find out now, not in a worker
-    draws = campaign.draws()
-    names = list(uncertain)
-    for sample in range(samples):
-        campaign.run(variants[0], scenarios[0], sample, dict(zip(names, draws[sample])))
-    return campaign
+    return bounds, limits
 
 
 def _range(path, key, value) -> tuple[float, float]:

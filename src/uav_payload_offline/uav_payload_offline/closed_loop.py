@@ -71,6 +71,9 @@ class RunResult:
     estimate: np.ndarray  # (N, 8)
     command: np.ndarray  # (N, n_inputs) in the controller's convention
     wrench: np.ndarray  # (N, 3) the command's fields force_y, force_z, torque_x (frame: commands.COMMAND_FRAME)
+    # (N, 3) the same fields of what the plant applied over each step (uav_payload/applied_command): behind a
+    # late link the command that had arrived by then (a step's mean where one arrives within it)
+    applied_wrench: np.ndarray
     setpoint: np.ndarray  # (N, 2)
     riccati_failures: int
     filter_violations: int
@@ -126,7 +129,7 @@ class _Runs:
 
     def __init__(self, n_steps: int, runs: int, m: int) -> None:
         widths = {'state': N_STATES, 'measurement': N_MEASUREMENTS, 'estimate': N_STATES, 'command': m,
-                  'wrench': 3, 'reference': N_STATES, 'tension_n': 1, 'slack': 1}
+                  'wrench': 3, 'applied_wrench': 3, 'reference': N_STATES, 'tension_n': 1, 'slack': 1}
         # one wide row per step and run (one store a step), split into the named arrays at the end
         self.names = tuple(widths)
         self.edges = np.cumsum([0, *widths.values()])
@@ -145,8 +148,8 @@ class _Runs:
         self.retightenings = np.zeros(runs, dtype=int)
 
     def record(self, k: int, active, *values) -> None:
-        """Step k of the active runs: state, measurement, estimate, command, wrench, reference, tension,
-        slack ((R, .) each)."""
+        """Step k of the active runs: state, measurement, estimate, command, wrench, applied wrench,
+        reference, tension, slack ((R, .) each)."""
         self.rows[k, active] = np.concatenate(values, axis=1)
 
     @property
@@ -210,105 +213,146 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
     samples go to the estimator as they arrive (EstimatorLoop.on_sample), late ones first.
     """
     _check_batch(runs)
-    first, scenario = runs[0]
+    first, _ = runs[0]
     suites = {s.sim['sensor_suite'] for s, _ in runs} | {first.estimator['sensor_suite']}
     if len(suites) > 1:
         msg = f"the sim and the estimator of a batch sense one suite, got {sorted(suites)}"
         raise ValueError(msg)
     if first.estimator['sensor_suite'] != 'paper' and len(runs) > 1:
         return [fly_runs([run], limits, newton=newton)[0] for run in runs]
-    inputs, Ts = first.sim['inputs'], first.sim['Ts']
-    Ts_ns = int(round(Ts * 1e9))
-    n_steps = int(round(scenario.duration_s / Ts)) + 1
-    single = len(runs) == 1
-    plant = plant_from_parameters(first.sim, physical_params(first.sim), x0=scenario.initial_state) if single else \
-        BatchPlant.from_parameters([s.sim for s, _ in runs], np.array([sc.initial_state for _, sc in runs], dtype=float))
-    law = law_for_runs(first.controller, len(runs), newton=newton)
-    estimator = EstimatorLoop(first.estimator, wait_for_command=True, runs=None if single else len(runs))
-    estimator_hover = physical_params(first.estimator).hover_force_n
-    controller_hover = physical_params(first.controller).hover_force_n
-    references = [reference_from_parameters(first.controller) for _ in runs]
-    links = RunLinks.from_parameters([s.sim for s, _ in runs])  # None: the commands fly at their stamps
-    compensation = DelayCompensation.from_parameters(first.controller, len(runs))  # None: off
-    lead_ns = int(round(first.controller['delay_compensation_s'] * 1e9))
-    record = _Runs(n_steps, len(runs), n_inputs(inputs))
-    samples = None if plant.sampler is None else []
-    no_slack = np.full((len(runs), 1), np.nan)
-    active = np.arange(len(runs))  # the runs still flying, as indices into runs
-    rows = slice(None)  # active as an index into the records: all of them while none has ended
-    trajectories = list(scenario.trajectories)
-    clock = time.perf_counter
-    sp = None
-    zeros = np.zeros(len(runs))  # force_y of the physical inputs' commands
-    for k in range(n_steps):
-        t_ns = k * Ts_ns
+    flight = _Flight(runs, newton)
+    for k in range(flight.n_steps):
+        broken = flight.step(k)
+        if limits is None:
+            if broken.any():
+                msg = f'plant state became non-finite at t = {k * flight.Ts:.2f} s'
+                raise FloatingPointError(msg)
+            continue
+        if not flight.retire(k, limits, broken):
+            break
+    return flight.results()
+
+
+class _Flight:
+    """fly_runs' runs in flight: the parts (plant, estimator, law, references, link, compensation), the
+    record, and which runs still fly. step(k) is one sampling period of all of them."""
+
+    def __init__(self, runs: list[tuple[SuiteParameters, Scenario]], newton: bool):
+        first, scenario = runs[0]
+        self.runs, self.scenario = runs, scenario
+        self.inputs, self.Ts = first.sim['inputs'], first.sim['Ts']
+        self.Ts_ns = int(round(self.Ts * 1e9))
+        self.n_steps = int(round(scenario.duration_s / self.Ts)) + 1
+        self.single = single = len(runs) == 1
+        self.plant = plant_from_parameters(first.sim, physical_params(first.sim), x0=scenario.initial_state) \
+            if single else BatchPlant.from_parameters([s.sim for s, _ in runs],
+                                                      np.array([sc.initial_state for _, sc in runs], dtype=float))
+        self.law = law_for_runs(first.controller, len(runs), newton=newton)
+        self.estimator = EstimatorLoop(first.estimator, wait_for_command=True, runs=None if single else len(runs))
+        self.estimator_hover = physical_params(first.estimator).hover_force_n
+        self.controller_hover = physical_params(first.controller).hover_force_n
+        self.references = [reference_from_parameters(first.controller) for _ in runs]
+        self.links = RunLinks.from_parameters([s.sim for s, _ in runs])  # None: the commands fly at their stamps
+        self.compensation = DelayCompensation.from_parameters(first.controller, len(runs))  # None: off
+        self.lead_ns = int(round(first.controller['delay_compensation_s'] * 1e9))
+        self.record = _Runs(self.n_steps, len(runs), n_inputs(self.inputs))
+        self.samples = None if self.plant.sampler is None else []
+        self.no_slack = np.full((len(runs), 1), np.nan)
+        self.active = np.arange(len(runs))  # the runs still flying, as indices into runs
+        self.rows = slice(None)  # active as an index into the records: all of them while none has ended
+        self.trajectories = list(scenario.trajectories)
+        self.last_setpoint = None
+        self.zeros = np.zeros(len(runs))  # force_y of the physical inputs' commands
+
+    def step(self, k: int) -> np.ndarray:
+        """Sense, estimate, control, command and advance the plant by one step; which runs broke (R,)."""
+        clock = time.perf_counter
+        plant, record, active = self.plant, self.record, self.active
+        t_ns = k * self.Ts_ns
         t0 = clock()
         x = plant.states  # a view: the step replaces the plant's array, it does not change it
         tension = plant.link_tension_n()[:, None]
-        slack = no_slack[:len(active)] if plant.cable is None else plant.cable.slack[:, None].astype(float)
-        if samples is None:
+        slack = self.no_slack[:len(active)] if plant.cable is None else plant.cable.slack[:, None].astype(float)
+        if self.samples is None:
             y = plant.measure_runs()
             t1 = clock()
-            (estimate,) = estimator.on_measurement(y[0] if single else y, t_ns)
+            (estimate,) = self.estimator.on_measurement(y[0] if self.single else y, t_ns)
         else:
-            y, estimate = _sense(plant.arrivals(), estimator, k, Ts_ns, samples)
+            y, estimate = _sense(plant.arrivals(), self.estimator, k, self.Ts_ns, self.samples)
             t1 = clock()
-        xhat = estimate.x[None, :] if single else estimate.x
+        xhat = estimate.x[None, :] if self.single else estimate.x
         t2 = clock()
-        setpoint = scenario.setpoint_at(k * Ts)
-        _steer(references, active, k, Ts, t_ns, xhat, setpoint, sp, trajectories)
-        sp = record.setpoint[k] = setpoint
+        u, saturated, seconds, x_d = self._control(k, t_ns, xhat)
+        wrench, told, flown, switch = self._command(t_ns, u)
+        t3 = clock()
+        u_plant = np.array(input_columns(*flown, self.inputs, plant.hover_forces_n)).T
+        if switch is not None:
+            switch = (switch[0], np.array(input_columns(*switch[1].T, self.inputs, plant.hover_forces_n)).T)
+        broken = plant.advance_runs(u_plant, switch)
+        t4 = clock()
+        record.step_seconds[k] = (t1 - t0) + (t4 - t3), t2 - t1, t3 - t2
+        record.flying[k] = len(active)
+        record.solve_time_s[k, self.rows] = seconds
+        record.saturated[k, self.rows] = saturated
+        record.record(k, self.rows, x, y, xhat, u, wrench, np.array(told).T, x_d, tension, slack)
+        return broken
+
+    def _control(self, k: int, t_ns: int, xhat: np.ndarray):
+        """The law's input for each active run: (u, saturated, solve seconds, x_d)."""
+        setpoint = self.scenario.setpoint_at(k * self.Ts)
+        _steer(self.references, self.active, k, self.Ts, t_ns, xhat, setpoint, self.last_setpoint,
+               self.trajectories)
+        self.last_setpoint = self.record.setpoint[k] = setpoint
         # with delay compensation the law acts where the vehicle will be when this command arrives
-        acts_ns = t_ns + lead_ns
-        x_d, u_d = _sample(references, active, acts_ns)
-        x_law = xhat if compensation is None else compensation.predict(xhat)
-        u, saturated, seconds = law.compute(x_law, x_d, u_d, lambda i: _preview(references[active[i]], acts_ns))
-        if compensation is not None:
-            compensation.sent(u)
-        # the command's way to the filter and the plant: its fields, then each one's model of the input
-        fields = wrench_columns(u.T, inputs, controller_hover, zeros[:len(active)])
+        acts_ns = t_ns + self.lead_ns
+        x_d, u_d = _sample(self.references, self.active, acts_ns)
+        x_law = xhat if self.compensation is None else self.compensation.predict(xhat)
+        references, active = self.references, self.active
+        u, saturated, seconds = self.law.compute(x_law, x_d, u_d, lambda i: _preview(references[active[i]], acts_ns))
+        if self.compensation is not None:
+            self.compensation.sent(u)
+        return u, saturated, seconds, x_d
+
+    def _command(self, t_ns: int, u: np.ndarray):
+        """The command's way to the filter and the plant: its fields, then each one's model of the input.
+        Returns (the wrench's fields (R, 3), what the filter is told, what the plant flies, the link's
+        switch within the step or None); the filter has been given its input."""
+        fields = wrench_columns(u.T, self.inputs, self.controller_hover, self.zeros[:len(self.active)])
         wrench = np.array(fields).T
         # what the link delivers (the command's fields): the filter gets the input the plant flies from
         # the step's start, as the sim node's applied_command tells it live
-        flown, switch = (fields, None) if links is None else links.deliver(t_ns, wrench, Ts_ns)
-        if links is not None:
-            told = tuple(step_mean(flown, switch, Ts).T)  # a command that arrives within the step: the mean
+        flown, switch = (fields, None) if self.links is None else self.links.deliver(t_ns, wrench, self.Ts_ns)
+        if self.links is not None:
+            told = tuple(step_mean(flown, switch, self.Ts).T)  # a command that arrives within the step: the mean
             flown = tuple(flown.T)
         else:
             told = fields
-        u_filter = np.array(input_columns(*told, inputs, estimator_hover)).T
-        estimator.on_command(u_filter[0] if single else u_filter, t_ns)
-        t3 = clock()
-        u_plant = np.array(input_columns(*flown, inputs, plant.hover_forces_n)).T
-        if switch is not None:
-            switch = (switch[0], np.array(input_columns(*switch[1].T, inputs, plant.hover_forces_n)).T)
-        broken = plant.advance_runs(u_plant, switch)
-        t4 = clock()
-        if limits is None and broken.any():
-            msg = f'plant state became non-finite at t = {k * Ts:.2f} s'
-            raise FloatingPointError(msg)
-        record.step_seconds[k] = (t1 - t0) + (t4 - t3), t2 - t1, t3 - t2
-        record.flying[k] = len(active)
-        record.solve_time_s[k, rows] = seconds
-        record.saturated[k, rows] = saturated
-        record.record(k, rows, x, y, xhat, u, wrench, x_d, tension, slack)
-        if limits is None:
-            continue
-        keep = _retire(record, k, active, limits, broken, plant, estimator, law)
-        if keep is not None:
-            active = rows = active[keep]
-            if len(active) == 0:
-                break
-            for part in (plant, estimator, law, links, compensation):
-                if part is not None:
-                    part.keep(keep)
-    for i, r in enumerate(active):
-        record.end(r, record.flown[r], '', plant.touchdown_of(i), law.failures[i],
-                   np.atleast_1d(estimator.filter.violations)[i], _retightenings(plant, i))
-    results = record.results(runs, inputs, Ts)
-    if samples is not None:
-        results[0].samples = [s for s in samples if s[0] < len(results[0].t)]
-    return results
+        u_filter = np.array(input_columns(*told, self.inputs, self.estimator_hover)).T
+        self.estimator.on_command(u_filter[0] if self.single else u_filter, t_ns)
+        return wrench, told, flown, switch
+
+    def retire(self, k: int, limits: FailureLimits, broken: np.ndarray) -> bool:
+        """End the runs that failed at step k; False once none flies."""
+        keep = _retire(self.record, k, self.active, limits, broken, self.plant, self.estimator, self.law)
+        if keep is None:
+            return True
+        self.active = self.rows = self.active[keep]
+        if len(self.active) == 0:
+            return False
+        for part in (self.plant, self.estimator, self.law, self.links, self.compensation):
+            if part is not None:
+                part.keep(keep)
+        return True
+
+    def results(self) -> list[RunResult]:
+        record, plant = self.record, self.plant
+        for i, r in enumerate(self.active):
+            record.end(r, record.flown[r], '', plant.touchdown_of(i), self.law.failures[i],
+                       np.atleast_1d(self.estimator.filter.violations)[i], _retightenings(plant, i))
+        results = record.results(self.runs, self.inputs, self.Ts)
+        if self.samples is not None:
+            results[0].samples = [s for s in self.samples if s[0] < len(results[0].t)]
+        return results
 
 
 def _retightenings(plant, i: int) -> int:
@@ -396,8 +440,8 @@ def write_run_bag(result: RunResult, path: str | Path, params_file_text: str | N
             x = result.state[k]
             sp = tuple(result.setpoint[k])
             if sp != last_sp:
-                bag.write_setpoint(ns, ns, *sp)
-                bag.write_setpoint(ns, ns, *sp, topic=ACCEPTED_SETPOINT)  # the controller acts on it at once
+                # as the live recorder: what the controller accepted (at once), not the request
+                bag.write_setpoint(ns, ns, *sp, topic=ACCEPTED_SETPOINT)
                 last_sp = sp
             while modes and modes[0][0] <= t + 1e-9:
                 _write_sim_status(bag, ns, modes.pop(0), result.touchdown)
@@ -411,9 +455,8 @@ def write_run_bag(result: RunResult, path: str | Path, params_file_text: str | N
                 bag.write_joint_state(MEASUREMENT, ns, int(round(taken * result.Ts * 1e9)), values, names=channels)
             xh = result.estimate[k]
             bag.write_joint_state(ESTIMATE, ns, ns, xh[position], xh[velocity])
-            wrench = (frame, *map(float, result.wrench[k]))
-            bag.write_command(ns, ns, *wrench)
-            bag.write_command(ns, ns, *wrench, topic=APPLIED_COMMAND)  # no link offline: as commanded
+            bag.write_command(ns, ns, frame, *map(float, result.wrench[k]))
+            bag.write_command(ns, ns, frame, *map(float, result.applied_wrench[k]), topic=APPLIED_COMMAND)
             if result.reference is not None:
                 xd = result.reference[k]
                 bag.write_joint_state(REFERENCE, ns, ns, xd[position], xd[velocity])

@@ -146,63 +146,80 @@ def _campaign(argv: list[str] | None) -> int:
             if folder.exists():
                 shutil.rmtree(folder)  # this campaign's own bags from an earlier run: fly them again
             folder.mkdir()
-            nominal_params = params_file(base, {**overrides, **STEP}, {}, folder / 'params.yaml')
-            runs = [fly(nominal_params, inputs, scenarios[n], folder / f'scenario{n}') for n in nominal]
-            # a run that touched the ground stopped there: a failure, whatever its errors in cm say
-            downs = [f"scenario {n}: {r['touchdown']['message']}" for n, r in zip(nominal, runs) if r['touchdown']]
-            segs = [s for r in runs for s in r['segments']]
-            row = {
-                'controller': label,
-                'settling s (max)': _max(s['settling_time_s'] for s in segs),
-                'overshoot % (max)': _max(s['overshoot_percent'] for s in segs),
-                'steady error cm (max)': 100 * _max(s['steady_state_error_m'] for s in segs),
-                'peak swing rad': _max(s['peak_theta_rad'] for s in segs),
-                'control energy': sum(r['control']['control_energy'] for r in runs),
-                'peak f N': _max(r['control']['lift_force_n']['peak'] for r in runs),
-                'peak tau N m': _max(r['control']['roll_torque_nm']['peak'] for r in runs),
-                'saturated s': sum(r['control'].get('time_saturated_s', 0.0) for r in runs),
-                'compute ms p50': float(np.median([r['solve_ms']['p50'] for r in runs])),
-                'compute ms p99': _max(r['solve_ms']['p99'] for r in runs),
-                'failed solves': sum(r['failed_solves'] for r in runs),
-            }
-            if downs:
-                for key in ('settling s (max)', 'overshoot % (max)', 'steady error cm (max)'):
-                    row[key] = 'TOUCH-DOWN'
-            for case, (number, sim) in cases.items():
-                case_params = params_file(base, {**overrides, **STEP}, sim, folder / f'params_{number}_{len(sim)}.yaml')
-                bag = folder / ('case_' + case.split()[0] + case.split()[1])
-                r = fly(case_params, inputs, scenarios[number], bag)
-                row[f'{case}: steady error cm'] = 'TOUCH-DOWN' if r['touchdown'] else \
-                    100 * _max(s['steady_state_error_m'] for s in r['segments'])
-                if r['touchdown']:
-                    downs.append(f"{case}: {r['touchdown']['message']}")
-            for case, (scenario, shaped) in shaped_cases.items():
-                case_params = params_file(base, {**overrides, **shaped}, {}, folder / f'params_{scenario.name}.yaml')
-                suite = load_suite_parameters(case_params, inputs)
-                result = run_closed_loop(suite, scenario)
-                write_run_bag(result, folder / f'shaped_{scenario.name}', suite_params_text(case_params, inputs))
-                prefix = f'shaped {case}'
-                for key, value in shaped_metrics(result, scenario, suite).items():
-                    row[f'{prefix}: {key}'] = 'TOUCH-DOWN' if result.touchdown else value
-                if result.touchdown:
-                    downs.append(f'shaped {case}: {result.touchdown.describe()}')
-            row['touch-downs'] = '; '.join(downs)
+            row = _law_row(label, folder, base, overrides, inputs, scenarios, nominal, cases, shaped_cases)
             rows.append(row)
             print(f"{label:24s} " + '  '.join(f'{k} {_cell(v)}' for k, v in row.items() if k != 'controller'),
                   flush=True)
-    keys = list(rows[0])
-    lines = ['| ' + ' | '.join(keys) + ' |', '|' + '---|' * len(keys)]
-    lines += ['| ' + ' | '.join(_cell(r[k]) for k in keys) + ' |' for r in rows]
-    (args.out / 'table.md').write_text('\n'.join(lines) + '\n')
-    (args.out / 'table.json').write_text(json.dumps(rows, indent=2))
-    print('\n'.join(lines))
-    print(f"table: {args.out / 'table.md'}")
+    _write_table(rows, args.out)
     crashed = [r['controller'] for r in rows if r['touch-downs']]
     if crashed:
         print(f'touched the ground: {crashed}', file=sys.stderr)
         return 1
     return 0
 
+
+def _law_row(label: str, folder: Path, base: dict, overrides: dict, inputs: str, scenarios: dict,
+             nominal: list[int], cases: dict, shaped_cases: dict) -> dict:
+    """One law in one input convention: the nominal scenarios, the disturbance cases and the shaped moves
+    flown into folder, and the table's row."""
+    nominal_params = params_file(base, {**overrides, **STEP}, {}, folder / 'params.yaml')
+    runs = [fly(nominal_params, inputs, scenarios[n], folder / f'scenario{n}') for n in nominal]
+    # a run that touched the ground stopped there: a failure, whatever its errors in cm say
+    downs = [f"scenario {n}: {r['touchdown']['message']}" for n, r in zip(nominal, runs) if r['touchdown']]
+    row = _nominal_row(label, runs, touched=bool(downs))
+    for case, (number, sim) in cases.items():
+        case_params = params_file(base, {**overrides, **STEP}, sim, folder / f'params_{number}_{len(sim)}.yaml')
+        bag = folder / ('case_' + case.split()[0] + case.split()[1])
+        r = fly(case_params, inputs, scenarios[number], bag)
+        row[f'{case}: steady error cm'] = 'TOUCH-DOWN' if r['touchdown'] else \
+            100 * _max(s['steady_state_error_m'] for s in r['segments'])
+        if r['touchdown']:
+            downs.append(f"{case}: {r['touchdown']['message']}")
+    for case, (scenario, shaped) in shaped_cases.items():
+        case_params = params_file(base, {**overrides, **shaped}, {}, folder / f'params_{scenario.name}.yaml')
+        suite = load_suite_parameters(case_params, inputs)
+        result = run_closed_loop(suite, scenario)
+        write_run_bag(result, folder / f'shaped_{scenario.name}', suite_params_text(case_params, inputs))
+        prefix = f'shaped {case}'
+        for key, value in shaped_metrics(result, scenario, suite).items():
+            row[f'{prefix}: {key}'] = 'TOUCH-DOWN' if result.touchdown else value
+        if result.touchdown:
+            downs.append(f'shaped {case}: {result.touchdown.describe()}')
+    row['touch-downs'] = '; '.join(downs)
+    return row
+
+
+def _nominal_row(label: str, runs: list[dict], touched: bool) -> dict:
+    """The nominal scenarios' columns of a law's row (the worst over the scenarios, or their sum)."""
+    segs = [s for r in runs for s in r['segments']]
+    row = {
+        'controller': label,
+        'settling s (max)': _max(s['settling_time_s'] for s in segs),
+        'overshoot % (max)': _max(s['overshoot_percent'] for s in segs),
+        'steady error cm (max)': 100 * _max(s['steady_state_error_m'] for s in segs),
+        'peak swing rad': _max(s['peak_theta_rad'] for s in segs),
+        'control energy': sum(r['control']['control_energy'] for r in runs),
+        'peak f N': _max(r['control']['lift_force_n']['peak'] for r in runs),
+        'peak tau N m': _max(r['control']['roll_torque_nm']['peak'] for r in runs),
+        'saturated s': sum(r['control'].get('time_saturated_s', 0.0) for r in runs),
+        'compute ms p50': float(np.median([r['solve_ms']['p50'] for r in runs])),
+        'compute ms p99': _max(r['solve_ms']['p99'] for r in runs),
+        'failed solves': sum(r['failed_solves'] for r in runs),
+    }
+    if touched:
+        for key in ('settling s (max)', 'overshoot % (max)', 'steady error cm (max)'):
+            row[key] = 'TOUCH-DOWN'
+    return row
+
+
+def _write_table(rows: list[dict], out: Path) -> None:
+    keys = list(rows[0])
+    lines = ['| ' + ' | '.join(keys) + ' |', '|' + '---|' * len(keys)]
+    lines += ['| ' + ' | '.join(_cell(r[k]) for k in keys) + ' |' for r in rows]
+    (out / 'table.md').write_text('\n'.join(lines) + '\n')
+    (out / 'table.json').write_text(json.dumps(rows, indent=2))
+    print('\n'.join(lines))
+    print(f"table: {out / 'table.md'}")
 
 if __name__ == '__main__':
     sys.exit(main())

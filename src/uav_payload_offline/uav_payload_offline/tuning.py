@@ -250,12 +250,9 @@ def tune(campaign_path: Path, name: str, trials: int, out: Path, client, *, samp
                                 sampler=optuna.samplers.TPESampler(seed=campaign.seed, n_startup_trials=5))
     if not study.trials:
         # the variant's own settings first: the study starts where the law is now
-        start = {}
-        for weight in space:
-            probe_c = dict(campaign.base.controller, **variant.controller)
-            probe_e = dict(campaign.base.estimator, **variant.estimator)
-            start[weight.name] = _current(weight, probe_c, probe_e)
-        study.enqueue_trial({k: min(max(v, w.low), w.high) for (k, v), w in zip(start.items(), space)})
+        probe_c = dict(campaign.base.controller, **variant.controller)
+        probe_e = dict(campaign.base.estimator, **variant.estimator)
+        study.enqueue_trial({w.name: min(max(_current(w, probe_c, probe_e), w.low), w.high) for w in space})
 
     def objective(trial) -> float:
         values = {w.name: trial.suggest_float(w.name, w.low, w.high, log=True) for w in space}
@@ -270,20 +267,7 @@ def tune(campaign_path: Path, name: str, trials: int, out: Path, client, *, samp
                  f'torque std {figures.median_final_torque_std_nm:.3f} N m, p95 settling {figures.p95_settling_s:.1f} s)')
         return figures.objective
 
-    finished = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
-    failed_in_a_row = 0
-    while len(finished) < trials:
-        # a trial left RUNNING by an interrupted command is abandoned (its folder resumes on the next ask)
-        try:
-            study.optimize(objective, n_trials=1)
-            failed_in_a_row = 0
-        except CampaignError as exc:  # a trial's values the campaign refuses: that trial fails, the study goes on
-            failed_in_a_row += 1
-            if failed_in_a_row >= MAX_FAILED_IN_A_ROW:
-                # not the trials' values but the campaign itself (its params file, say): stop and say why
-                msg = f'{failed_in_a_row} trials in a row failed; the last: {exc}'
-                raise CampaignError(msg) from None
-        finished = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    finished = _optimize(study, objective, trials)
     best = study.best_trial
     best_settings = best.user_attrs['settings']
     _write_params(campaign, best_settings, out / BEST_PARAMS)
@@ -300,6 +284,30 @@ def tune(campaign_path: Path, name: str, trials: int, out: Path, client, *, samp
     summary['held_out'] = {'seed': seed, 'samples': samples, **held}
     (out / HELD_OUT).write_text(json.dumps(summary, indent=2, default=float))
     return summary
+
+
+def _optimize(study, objective, trials: int) -> list:
+    """Trials one by one until `trials` have finished; the finished trials."""
+    import optuna
+
+    def complete():
+        return [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+
+    finished = complete()
+    failed_in_a_row = 0
+    while len(finished) < trials:
+        # a trial left RUNNING by an interrupted command is abandoned (its folder resumes on the next ask)
+        try:
+            study.optimize(objective, n_trials=1)
+            failed_in_a_row = 0
+        except CampaignError as exc:  # a trial's values the campaign refuses: that trial fails, the study goes on
+            failed_in_a_row += 1
+            if failed_in_a_row >= MAX_FAILED_IN_A_ROW:
+                # not the trials' values but the campaign itself (its params file, say): stop and say why
+                msg = f'{failed_in_a_row} trials in a row failed; the last: {exc}'
+                raise CampaignError(msg) from None
+        finished = complete()
+    return finished
 
 
 def _current(weight: Weight, controller: dict, estimator: dict) -> float:
