@@ -203,14 +203,24 @@ def test_realtime_priority_applies_to_every_thread_and_goes_back(tmp_path):
 
     from uav_payload_ros.realtime import realtime_priority, set_realtime_priority, thread_ids
 
+    def policies() -> set[int]:
+        """The scheduling policies of this process's threads that still exist (others come and go)."""
+        seen = set()
+        for tid in thread_ids():
+            try:
+                seen.add(os.sched_getscheduler(tid))
+            except ProcessLookupError:
+                continue
+        return seen
+
     started = threading.Event()
     stop = threading.Event()
     worker = threading.Thread(target=lambda: (started.set(), stop.wait()), daemon=True)
     worker.start()
     started.wait()
     try:
-        assert set_realtime_priority(7) == len(thread_ids())
-        assert all(os.sched_getscheduler(t) == os.SCHED_FIFO for t in thread_ids())
+        assert set_realtime_priority(7) >= 2  # this thread and the worker at least
+        assert policies() == {os.SCHED_FIFO}
         seen = []
         later = threading.Thread(target=lambda: seen.append(realtime_priority()))
         later.start()
@@ -219,6 +229,7 @@ def test_realtime_priority_applies_to_every_thread_and_goes_back(tmp_path):
     finally:
         set_realtime_priority(0)
         stop.set()
-    assert realtime_priority() == 0 and all(os.sched_getscheduler(t) == os.SCHED_OTHER for t in thread_ids())
+        worker.join()
+    assert realtime_priority() == 0 and policies() == {os.SCHED_OTHER}
     with pytest.raises(ValueError, match='not within 0 to 99'):
         set_realtime_priority(100)
