@@ -86,13 +86,13 @@ def main() -> int:
         fly_batch(runs, FailureLimits())
         extras_cpu = cpu_s() - c0
         print(f'== campaign runs, hinf physical, {samples} runs of {duration:g} s in one batch, one core ==')
-        print(f'  batched (Newton-Kleinman): {simulated / batch_cpu:6.1f} simulated s per CPU s '
-              f'({1e6 * batch_cpu / (simulated / 0.01):.0f} us a run-step; wall {batch_wall:.1f} s)')
+        print(f'  batched (chord + Newton):   {simulated / batch_cpu:6.1f} simulated s per CPU s '
+              f'({1e6 * batch_cpu / (simulated / 0.01):.0f} us a run-step; wall {batch_wall:.1f} s; goal >= 300)')
         print(f'  batched, Schur every step: {simulated / schur_cpu:6.1f} simulated s per CPU s')
         print(f'  batched, delayed link and motors: {simulated / extras_cpu:6.1f} simulated s per CPU s '
               f'({extras_cpu / batch_cpu:.2f}x the CPU of the paper\'s plant; target <= 1.2x)')
         print(f'  offline runner with bag:   {plain_rate:6.1f} simulated s per CPU s ({len(plain_runs)} runs)')
-        print(f'  campaign / offline runner: {simulated / batch_cpu / plain_rate:.1f}x (targets: >= 100 s/s, >= 3x)')
+        print(f'  campaign / offline runner: {simulated / batch_cpu / plain_rate:.1f}x (target >= 3x)')
 
         # 2. 2 workers against 1, the same campaign
         samples = 8 if quick else 240

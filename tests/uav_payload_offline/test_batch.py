@@ -190,11 +190,13 @@ def test_the_shaping_clamps_integrates_and_saturates_each_run_as_written_out_by_
     assert saturated.any() and not saturated.all()
 
 
+@pytest.mark.parametrize('chord', [False, True])
 @pytest.mark.parametrize('inputs', INPUT_CONVENTIONS)
 @pytest.mark.parametrize('scenario', [5, 6])
-def test_newton_from_the_last_solution_gives_the_schur_solution(inputs, scenario):
+def test_newton_from_the_last_solution_gives_the_schur_solution(inputs, scenario, chord):
     """Along a closed-loop trajectory (the re-linearisations the controller makes), warm-started
-    Newton-Kleinman agrees with the ordered Schur solve to 1e-9 relative at every step."""
+    Newton-Kleinman agrees with the ordered Schur solve to 1e-9 relative at every step; with the chord
+    steps (an earlier step's inverted Lyapunov system) too, and then most steps invert nothing."""
     suite = load_suite_parameters(PARAMS_FILE, inputs)
     run = run_closed_loop(suite, SCENARIOS[scenario])
     p = Params(1.0, 0.3, 0.8, 0.02)
@@ -204,11 +206,14 @@ def test_newton_from_the_last_solution_gives_the_schur_solution(inputs, scenario
     S = (2.0 / 0.1) * B @ np.swapaxes(B, 1, 2) - np.eye(8) / 100.0
     schur = np.array([schur_solve(a, s, Q_DEFAULT) for a, s in zip(A, S)])
     operator = LyapunovOperator(8)
+    inverse = np.full((1, operator.size, operator.size), np.nan) if chord else None
     P = schur[:1]
     worst = 0.0
-    converged_steps = 0
+    converged_steps = inverted_steps = 0
     for k in range(1, len(A)):
-        P, converged, _ = newton_kleinman_batch(A[k:k + 1], S[k:k + 1], Q_DEFAULT, P, operator)
+        last = None if inverse is None else inverse.copy()
+        P, converged, _ = newton_kleinman_batch(A[k:k + 1], S[k:k + 1], Q_DEFAULT, P, operator, inverse=inverse)
+        inverted_steps += last is not None and not np.array_equal(last, inverse, equal_nan=True)
         if not converged[0]:
             P = schur[k:k + 1]  # what the batch law does: the Schur solve
             continue
@@ -216,6 +221,8 @@ def test_newton_from_the_last_solution_gives_the_schur_solution(inputs, scenario
         worst = max(worst, float(np.abs(P[0] - schur[k]).max() / np.abs(schur[k]).max()))
     assert worst < 1e-9
     assert converged_steps > 0.95 * (len(A) - 1)
+    if chord:
+        assert 0 < inverted_steps < 0.5 * (len(A) - 1), inverted_steps
 
 
 def test_newton_from_a_far_start_does_not_converge_to_a_wrong_solution(params):

@@ -3,6 +3,7 @@ as separate commands, a worker killed mid-campaign, Ctrl-C and resume, reproduci
 and exceptions recorded with the run, the report, and the campaign file's one-line errors."""
 
 import json
+import re
 import os
 import signal
 import subprocess
@@ -90,7 +91,11 @@ def test_a_small_campaign_on_a_local_cluster_fills_the_table(tmp_path, capsys):
     meta = table.schema.metadata
     assert meta[b'campaign'].decode() == path.read_text()
     assert 'uav_payload_offline' in json.loads(meta[b'versions'])
-    assert '24/24 runs' in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert '24/24 runs' in err
+    # the throughput: simulated seconds per CPU second of the workers, a figure and not a column
+    rate = float(re.search(r'(\d+) simulated s per CPU s', err.strip().splitlines()[-1]).group(1))
+    assert rate > 0 and 'cpu_s' not in table.column_names
 
 
 def test_the_same_seed_gives_the_same_table_and_another_seed_other_draws(tmp_path):

@@ -145,7 +145,8 @@ class HinfController:
 
 class BatchHinf:
     """HinfController (Schur solver) for R runs: re-linearised at each run's (xhat, u_prev), each run's
-    Riccati equation solved by Newton's method from its last solution, Schur where Newton fails.
+    Riccati equation solved from its last solution by chord steps (the inverted Lyapunov system of its
+    last Newton step) and Newton's steps where they do not converge, Schur where Newton fails.
     newton False: the Schur solve for every run (for comparison)."""
 
     def __init__(self, controller: HinfController, runs: int, *, newton: bool = True) -> None:
@@ -160,6 +161,8 @@ class BatchHinf:
         self.u_prev = np.tile(c.u_ref, (runs, 1))
         self.gain = np.tile(c.hover_gain, (runs, 1, 1))
         self.P = np.tile(c.hover_P, (runs, 1, 1))
+        # each run's inverted Lyapunov system of its last Newton step, for the chord steps (NaN: none yet)
+        self.inverse = np.full((runs, self.operator.size, self.operator.size), np.nan)
         self.failures = np.zeros(runs, dtype=int)
         self.consecutive_failures = np.zeros(runs, dtype=int)
         self.newton_iterations = 0
@@ -167,7 +170,7 @@ class BatchHinf:
 
     def keep(self, index: np.ndarray) -> None:
         self.shaping.keep(index)
-        for name in ('u_prev', 'gain', 'P', 'failures', 'consecutive_failures'):
+        for name in ('u_prev', 'gain', 'P', 'inverse', 'failures', 'consecutive_failures'):
             setattr(self, name, getattr(self, name)[index])
 
     def compute(self, xhat: np.ndarray, x_d: np.ndarray, u_d: np.ndarray,
@@ -178,7 +181,7 @@ class BatchHinf:
         A, B = c.shaping.augment(*jacobians_batch(xhat.T, self.u_prev.T, c.params, c.inputs))
         S = (2.0 / c.r) * (B @ np.swapaxes(B, 1, 2)) - c._LLt
         if self.newton:
-            P, solved, iterations = newton_kleinman_batch(A, S, c.Q, self.P, self.operator)
+            P, solved, iterations = newton_kleinman_batch(A, S, c.Q, self.P, self.operator, inverse=self.inverse)
             self.newton_iterations += int(iterations.sum())
         else:
             P, solved = np.empty_like(self.P), np.zeros(len(A), dtype=bool)

@@ -191,13 +191,13 @@ class LyapunovOperator:
 
     def __init__(self, n: int) -> None:
         self.n = n
-        self.upper = np.triu_indices(n)
-        size = len(self.upper[0])
+        self._rows, self._cols = np.triu_indices(n)
+        size = len(self._rows)
         position = {}
-        for m, (k, l) in enumerate(zip(*self.upper)):
+        for m, (k, l) in enumerate(zip(self._rows, self._cols)):
             position[k, l] = position[l, k] = m
         rows, sources = [], []
-        for eq, (i, j) in enumerate(zip(*self.upper)):
+        for eq, (i, j) in enumerate(zip(self._rows, self._cols)):
             # (Acl' X)_ij = sum_k Acl'_ik X_kj and (X Acl)_ij = sum_k X_ik Acl'_jk
             for k in range(n):
                 rows.append(eq * size + position[k, j])
@@ -207,16 +207,26 @@ class LyapunovOperator:
         self.size = size
         self._map_t = scipy.sparse.csr_matrix((np.ones(len(rows)), (rows, sources)), shape=(size * size, n * n))
 
-    def solve(self, Acl: np.ndarray, C: np.ndarray) -> np.ndarray:
-        """X (R, n, n) of Acl (R, n, n), C (R, n, n) symmetric. LinAlgError if a system is singular."""
+    def system(self, Acl: np.ndarray) -> np.ndarray:
+        """The (R, m, m) linear systems of Acl (R, n, n) in the m = n(n+1)/2 upper-triangle unknowns."""
         runs = len(Acl)
         acl_t = np.swapaxes(Acl, 1, 2).reshape(runs, -1)
-        system = (self._map_t @ acl_t.T).T.reshape(runs, self.size, self.size)
-        s = np.linalg.solve(system, -C[:, self.upper[0], self.upper[1]][..., None])[..., 0]
-        X = np.empty_like(Acl)
-        X[:, self.upper[0], self.upper[1]] = s
-        X[:, self.upper[1], self.upper[0]] = s
+        return (self._map_t @ acl_t.T).T.reshape(runs, self.size, self.size)
+
+    def upper(self, X: np.ndarray) -> np.ndarray:
+        """The (R, m) upper triangles of symmetric X (R, n, n)."""
+        return X[:, self._rows, self._cols]
+
+    def symmetric(self, s: np.ndarray) -> np.ndarray:
+        """The symmetric (R, n, n) of upper triangles s (R, m)."""
+        X = np.empty((len(s), self.n, self.n))
+        X[:, self._rows, self._cols] = s
+        X[:, self._cols, self._rows] = s
         return X
+
+    def solve(self, Acl: np.ndarray, C: np.ndarray) -> np.ndarray:
+        """X (R, n, n) of Acl (R, n, n), C (R, n, n) symmetric. LinAlgError if a system is singular."""
+        return self.symmetric(np.linalg.solve(self.system(Acl), -self.upper(C)[..., None])[..., 0])
 
 
 #: Accept a Newton iterate when max |A'P + PA + Q - PSP| / max(1, max |Q|) is below this. Then P is
@@ -226,39 +236,106 @@ NEWTON_RESIDUAL_TOL = 1e-11
 NEWTON_MAX_STEP = 0.5
 
 
+#: Chord steps (an earlier step's Lyapunov system, inverted once, applied to this step's residual) go
+#: on while each cuts a run's residual by this factor at least; a run where one does not goes on with
+#: Newton's steps, whose inverted system then replaces the one it had.
+CHORD_RATE = 0.25
+CHORD_ITERATIONS = 8
+
+
 def newton_kleinman_batch(A: np.ndarray, S: np.ndarray, Q: np.ndarray, P0: np.ndarray, operator: LyapunovOperator,
-                          *, max_iterations: int = 4) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                          *, inverse: np.ndarray | None = None,
+                          max_iterations: int = 4) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Many Riccati equations A'P + PA + Q - P S P = 0 at once, by Newton's method from the warm
-    starts P0 (e.g. each run's solution of the step before):
+    starts P0 (e.g. each run's solution of the step before), in correction form:
 
-        (A - S P_k)' P_k+1 + P_k+1 (A - S P_k) = -(Q + P_k S P_k)
+        (A - S P_k)' D + D (A - S P_k) = -(A'P_k + P_k A + Q - P_k S P_k),   P_k+1 = P_k + D
 
-    A, S, P0: (R, n, n); Q: (n, n). Returns (P, converged (R,) bool, iterations (R,)). A run converges
-    when its residual is below NEWTON_RESIDUAL_TOL within max_iterations and it stays within
-    NEWTON_MAX_STEP (relative) of its warm start: the continuation of the warm start's solution, not a
-    jump to another one. Converged P are symmetric; the caller solves the rest with schur_solve and
-    checks SPD.
+    A, S, P0: (R, n, n); Q: (n, n). inverse: None, or (R, m, m) with m = n(n+1)/2, each run's inverted
+    Lyapunov system (LyapunovOperator.system) of an earlier step (rows of NaN: none yet), updated in
+    place. With it a run first takes chord steps, D = inverse @ -residual (a product instead of a
+    solve, the system changing little from one sampling period to the next), while they converge by
+    CHORD_RATE; then Newton steps, whose inverted systems are kept for the next call.
+    Returns (P, converged (R,) bool, steps (R,): chord and Newton steps). A run converges when its
+    residual is below NEWTON_RESIDUAL_TOL within the steps and it stays within NEWTON_MAX_STEP
+    (relative) of its warm start: the continuation of the warm start's solution, not a jump to another
+    one. Converged P are symmetric; the caller solves the rest with schur_solve and checks SPD.
     """
     runs = len(A)
     P = P0.copy()
     converged = np.zeros(runs, dtype=bool)
     iterations = np.zeros(runs, dtype=int)
-    todo = np.arange(runs)
     scale = max(1.0, float(np.abs(Q).max()))
+    residual = _riccati_residuals(A, S, Q, P)
+    size = np.abs(residual).max(axis=(1, 2)) / scale
+    converged[:] = size < NEWTON_RESIDUAL_TOL  # the warm start solves this step already
+    todo = np.flatnonzero(~converged & np.isfinite(size))
+    if inverse is not None and len(todo):
+        todo = _chord_steps(A, S, Q, P0, P, residual, size, inverse, todo, converged, iterations, operator, scale)
     for _ in range(max_iterations):
-        a, s, p = A[todo], S[todo], P[todo]
-        try:
-            new = operator.solve(a - s @ p, Q + p @ s @ p)
-        except np.linalg.LinAlgError:
-            break  # a singular step somewhere: leave those that remain to the Schur solve
-        iterations[todo] += 1
-        moved = np.abs(new - P0[todo]).max(axis=(1, 2)) / np.maximum(np.abs(new).max(axis=(1, 2)), 1e-300)
-        residual = np.abs(np.swapaxes(a, 1, 2) @ new + new @ a + Q - new @ s @ new).max(axis=(1, 2)) / scale
-        P[todo] = new
-        near = moved < NEWTON_MAX_STEP
-        done = (residual < NEWTON_RESIDUAL_TOL) & near
-        converged[todo[done]] = True
-        todo = todo[~done & near & np.isfinite(residual)]
         if len(todo) == 0:
             break
+        a, s, p = A[todo], S[todo], P[todo]
+        system = operator.system(a - s @ p)
+        try:  # the inverse where the chord steps of the next call use it, else a solve (2.4x cheaper)
+            step = np.linalg.inv(system) if inverse is not None else system
+            keep = _correct(step, a, s, Q, P0[todo], p, operator, scale, residual, size, todo, converged, iterations,
+                            P, solve=inverse is None)
+        except np.linalg.LinAlgError:
+            break  # a singular step somewhere: leave those that remain to the Schur solve
+        if inverse is not None:
+            inverse[todo] = step
+        todo = todo[keep]
     return P, converged, iterations
+
+
+def _riccati_residuals(A, S, Q, P) -> np.ndarray:
+    return np.swapaxes(A, 1, 2) @ P + P @ A + Q - P @ S @ P
+
+
+def _correct(step, a, s, Q, p0, p, operator, scale, residual, size, todo, converged, iterations, P, *,
+             solve: bool = False) -> np.ndarray:
+    """One correction D = step @ -residual (solve: step^-1 @ -residual, LinAlgError if singular) of the runs
+    todo, written into P, residual, size, converged and iterations; returns which of todo go on (not
+    converged, near their warm start, finite)."""
+    rhs = -operator.upper(residual[todo])[..., None]
+    new = p + operator.symmetric((np.linalg.solve(step, rhs) if solve else step @ rhs)[..., 0])
+    iterations[todo] += 1
+    res = _riccati_residuals(a, s, Q, new)
+    new_size = np.abs(res).max(axis=(1, 2)) / scale
+    moved = np.abs(new - p0).max(axis=(1, 2)) / np.maximum(np.abs(new).max(axis=(1, 2)), 1e-300)
+    P[todo], residual[todo], size[todo] = new, res, new_size
+    near = moved < NEWTON_MAX_STEP
+    done = (new_size < NEWTON_RESIDUAL_TOL) & near
+    converged[todo[done]] = True
+    return ~done & near & np.isfinite(new_size)
+
+
+def _chord_steps(A, S, Q, P0, P, residual, size, inverse, todo, converged, iterations, operator, scale) -> np.ndarray:
+    """The chord steps of the runs todo that have an inverse, written into P, residual, size, converged
+    and iterations; returns the runs left for Newton's steps. The runs are gathered once and stepped
+    together (a run that has converged or left keeps its value), cheaper than gathering each step."""
+    has = np.isfinite(inverse[todo, 0, 0])
+    chord = todo[has]
+    a, s, inv, p0 = A[chord], S[chord], inverse[chord], P0[chord]
+    p, res, before = P[chord], residual[chord], size[chord]
+    going = np.ones(len(chord), dtype=bool)
+    done = np.zeros(len(chord), dtype=bool)
+    steps = np.zeros(len(chord), dtype=int)
+    for _ in range(CHORD_ITERATIONS):
+        if not going.any():
+            break
+        new = p + operator.symmetric((inv @ -operator.upper(res)[..., None])[..., 0])
+        new_res = _riccati_residuals(a, s, Q, new)
+        new_size = np.abs(new_res).max(axis=(1, 2)) / scale
+        moved = np.abs(new - p0).max(axis=(1, 2)) / np.maximum(np.abs(new).max(axis=(1, 2)), 1e-300)
+        # a step that does not cut the residual by CHORD_RATE (or leaves the warm start) is not taken
+        taken = going & (new_size <= CHORD_RATE * before) & (moved < NEWTON_MAX_STEP)
+        steps += going
+        p[taken], res[taken], before[taken] = new[taken], new_res[taken], new_size[taken]
+        done |= taken & (new_size < NEWTON_RESIDUAL_TOL)
+        going = taken & ~done
+    P[chord], residual[chord], size[chord] = p, res, before
+    converged[chord[done]] = True
+    iterations[chord] += steps
+    return np.sort(np.concatenate([todo[~has], chord[~done]]))

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 import traceback
 from dataclasses import dataclass
 from pathlib import Path
@@ -113,6 +114,7 @@ def _slug(name: str) -> str:
 def fly_task(task: Task) -> list[dict]:
     """A worker's job: fly the task's runs and return one row a run. Never raises for a run's sake:
     an exception is recorded in the run's row with its traceback."""
+    cpu_start_s = time.thread_time()  # the worker's thread: the CPU this task costs, for the throughput
     results: list[RunResult | str] = []
     try:
         results = fly_runs([(r.suite, r.scenario) for r in task.runs], task.limits)
@@ -124,7 +126,11 @@ def fly_task(task: Task) -> list[dict]:
                 results.append(run_closed_loop(r.suite, r.scenario, task.limits))
             except Exception:  # noqa: BLE001 - recorded with the run
                 results.append(traceback.format_exc())
-    return [run_row(r, result, task) for r, result in zip(task.runs, results)]
+    rows = [run_row(r, result, task) for r, result in zip(task.runs, results)]
+    cpu_s = (time.thread_time() - cpu_start_s) / max(len(rows), 1)
+    for row in rows:
+        row['cpu_s'] = cpu_s  # not a column of the table: the progress line's throughput
+    return rows
 
 
 def run_row(run: RunSpec, result: RunResult | str, task: Task) -> dict:
