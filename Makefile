@@ -12,7 +12,7 @@ PKG_SOURCES := $(shell find src -name setup.py -o -name package.xml -o -name set
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: all venv build test demo bench compare clean
+.PHONY: all venv build test test-full demo bench compare clean
 
 all: build
 
@@ -38,8 +38,13 @@ $(BUILD_STAMP): $(EDITABLE_STAMP) $(PKG_SOURCES) $(wildcard src/*/msg/*.msg src/
 	  --base-paths src --symlink-install --executor sequential --event-handlers console_direct-
 	touch $@
 
+# Two xdist workers: the live tests one after another on one of them (tests/conftest.py), the offline tests
+# spread beside them. The full-size live flights (marker slow) are in make test-full.
 test: build
-	source $(WS)/install/setup.bash && $(PY) -m pytest -q --durations=25 tests
+	source $(WS)/install/setup.bash && $(PY) -m pytest -q -n 2 --dist loadgroup -m 'not slow' --durations=25 tests
+
+test-full: build
+	source $(WS)/install/setup.bash && $(PY) -m pytest -q -n 2 --dist loadgroup --durations=25 tests
 
 # DURATION=60 make demo cuts the demo short; HOLD sets the seconds per setpoint; DEMO_ARGS=--step flies
 # the paper's step setpoints instead of the shaped references.

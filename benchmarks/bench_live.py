@@ -106,7 +106,8 @@ def print_loop(title: str, result: dict, cpu: dict) -> None:
     sim = next(d for name, d in loop['diagnostics_last'].items() if name.endswith(SIM_NODE))
     print(f"  measurement-to-command latency at the plant (the sim's receive time - the step's stamp): "
           f"p50 {float(sim['command_latency_p50_ms']):.2f} ms, p99 {float(sim['command_latency_p99_ms']):.2f} ms, "
-          f"max {float(sim['command_latency_max_ms']):.1f} ms ({sim['command_latency_count']} commands)")
+          f"max {float(sim['command_latency_max_ms']):.1f} ms ({sim['command_latency_count']} commands; goals p50 <= 1.5 ms, "
+          f"p99 <= 3 ms)")
     steps = loop['topics']['command']['count']
     misses = {name.split(': ')[-1]: int(d['deadline_misses']) for name, d in loop['diagnostics_last'].items()
               if 'deadline_misses' in d}

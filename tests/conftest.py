@@ -66,7 +66,26 @@ def leftovers(value: str, grace_s: float = 5.0) -> dict[int, str]:
         time.sleep(0.2)
 
 
+#: The tests that start the suite's processes or time a live loop: under pytest-xdist (make test: -n 2
+#: --dist loadgroup) they run one after another on one worker, never two suites at once, while the
+#: other worker takes the offline tests beside them (a busy machine, as a user's laptop is).
+LIVE_DIRECTORIES = ('uav_payload_bringup', 'uav_payload_ros', 'benchmarks')
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.path.parent.name in LIVE_DIRECTORIES:
+            item.add_marker(pytest.mark.xdist_group('live'))
+
+
+def _xdist_controller(config) -> bool:
+    """This process hands tests to xdist workers and runs none (each worker checks its own processes)."""
+    return not hasattr(config, 'workerinput') and bool(getattr(config.option, 'numprocesses', None))
+
+
 def pytest_sessionfinish(session, exitstatus):
+    if _xdist_controller(session.config):
+        return
     found = leftovers(os.environ[LEFTOVER_VARIABLE], 15.0)
     if found:
         print('\nprocesses left behind by the tests (killed now):')
@@ -92,7 +111,10 @@ def rng() -> np.random.Generator:
 @pytest.fixture(scope='session', autouse=True)
 def ros_domain():
     """A DDS domain of our own, so that concurrent runs on the machine do not hear each other."""
-    os.environ['ROS_DOMAIN_ID'] = str(random.Random(os.getpid()).randint(100, 200))
+    # under xdist the workers share the run's base (from the controller's pid) and take one domain each
+    worker = os.environ.get('PYTEST_XDIST_WORKER', '')
+    base = random.Random(os.getppid() if worker else os.getpid()).randint(100, 190)
+    os.environ['ROS_DOMAIN_ID'] = str(base + (int(worker[2:]) if worker.startswith('gw') else 0))
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     yield
 

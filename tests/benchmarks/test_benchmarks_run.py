@@ -13,9 +13,10 @@ from ..conftest import REPO
     ('bench_core.py', {'BENCH_QUICK': '1'}, ['speed-up of the Schur solver', 'x real time', 'controller',
                                              'points (0.2 s apart)', 'wind states']),
     # the observers fly in tests/uav_payload_bringup/test_observers.py: none here
-    ('bench_live.py', {'BENCH_LIVE_SECONDS': '3', 'BENCH_OBSERVERS': '0'},
-     ['measurement-to-command latency', 'markers per second', 'without markers', 'composed', 'plant: its own failsafe',
-      'observers: none joined']),
+    # 40 s of live suites: make test-full (make bench runs it full size)
+    pytest.param('bench_live.py', {'BENCH_LIVE_SECONDS': '3', 'BENCH_OBSERVERS': '0'},
+                 ['measurement-to-command latency', 'markers per second', 'without markers', 'composed',
+                  'plant: its own failsafe', 'observers: none joined'], marks=pytest.mark.slow),
     ('bench_analysis.py', {'BENCH_ANALYSIS_SECONDS': '10'}, ['metrics + figures + report', 'with the animation']),
     ('bench_campaign.py', {'BENCH_QUICK': '1'}, ['simulated s per CPU s', '2 workers', 'campaign of']),
 ])

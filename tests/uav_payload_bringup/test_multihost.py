@@ -103,6 +103,7 @@ def sim_modes(bag: Path) -> list[tuple[float, str, int]]:
     return [(r.log_s, r.values.get('mode', ''), r.level) for r in records if r.name.endswith(SIM_NODE)]
 
 
+@pytest.mark.slow
 def test_the_split_suite_flies_the_scenarios_at_100_hz(hosts, tmp_path):
     vehicle, ground = split_suite(hosts, tmp_path)
     try:
@@ -132,6 +133,7 @@ def test_the_split_suite_flies_the_scenarios_at_100_hz(hosts, tmp_path):
     assert away_s < 1.0, modes
 
 
+@pytest.mark.slow
 def test_link_outages_fly_on_the_vehicles_failsafe_and_recover_by_themselves(hosts, tmp_path):
     vehicle, ground = split_suite(hosts, tmp_path, {CONTROLLER_NODE: {'initial_setpoint': [0.3, 1.5]}})
     sim_log = tmp_path / f'logs_{GROUND}' / f'{SIM_NODE}.log'

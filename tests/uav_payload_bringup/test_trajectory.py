@@ -2,6 +2,7 @@
 a bad one is refused, counted in /diagnostics, and the running reference is kept."""
 
 import numpy as np
+import pytest
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -82,6 +83,7 @@ pub.publish(msg)
 '''
 
 
+@pytest.mark.slow
 def test_a_dense_trajectory_flies_live_without_a_gap_and_a_one_shot_setpoint_is_in_the_bag(ros_node, start_suite):
     """Real time: 1,150 points 0.02 s apart (fitted off the loop's thread: no gap in the commands
     while it arrives), flown within 2 cm RMS of the points; then a setpoint from a publisher that

@@ -25,8 +25,9 @@ METRIC_COLUMNS: dict[str, pa.DataType] = {
     'min_tension_n': pa.float64(), 'slack_fraction': pa.float64(), 'retightenings': pa.int64(), 'time_saturated_s': pa.float64(), 'failed_solves': pa.int64(),
     'filter_violations': pa.int64(), 'compute_ms_per_step': pa.float64(), 'traceback': pa.string(),
 }
-#: Columns that depend on the machine, not on the campaign: left out when two tables are compared.
-TIMING_COLUMNS = ('compute_ms_per_step',)
+#: What in a run's row depends on the machine, not on the campaign: left out when two tables or rows are
+#: compared. cpu_s (the task's CPU seconds a run) is a row's only, for the progress line, not a column.
+TIMING_COLUMNS = ('compute_ms_per_step', 'cpu_s')
 
 
 def table_schema(campaign: Campaign) -> pa.Schema:
