@@ -233,3 +233,25 @@ def test_realtime_priority_applies_to_every_thread_and_goes_back(tmp_path):
     assert realtime_priority() == 0 and policies() == {os.SCHED_OTHER}
     with pytest.raises(ValueError, match='not within 0 to 99'):
         set_realtime_priority(100)
+
+
+def test_the_law_builder_runs_below_the_loop_but_above_ordinary_processes():
+    """The controller's law-building thread: SCHED_FIFO 1 under a loop at FIFO 20 (never descheduled by an
+    ordinary process while it holds the GIL, and the loop preempts it); under the default scheduler as
+    the loop is when the loop has no real-time priority."""
+    import os
+    from concurrent.futures import ThreadPoolExecutor
+
+    from uav_payload_control.controller_node import _below_the_loop
+    from uav_payload_ros.realtime import realtime_priority, set_realtime_priority
+
+    def builder_priority() -> tuple[int, int]:
+        with ThreadPoolExecutor(max_workers=1, initializer=_below_the_loop) as pool:
+            return pool.submit(lambda: (os.sched_getscheduler(0), realtime_priority())).result()
+
+    try:
+        set_realtime_priority(20)
+        assert builder_priority() == (os.SCHED_FIFO, 1)
+    finally:
+        set_realtime_priority(0)
+    assert builder_priority() == (os.SCHED_OTHER, 0)

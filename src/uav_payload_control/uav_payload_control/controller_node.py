@@ -35,7 +35,7 @@ from uav_payload_ros.node_support import (
     ERROR, LATCHED_QOS, LOOP_QOS, OK, QOS_DEPTH, STEP_HISTORY_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError,
     ParameterError, SuiteNode, Watchdog, read_joint_state, run, set_stamp_ns,
 )
-from uav_payload_ros.realtime import set_realtime_priority
+from uav_payload_ros.realtime import realtime_priority, set_realtime_priority
 
 from .base import Controller
 from .factory import controller_from_parameters, move_limits, reconfigure, reference_from_parameters, \
@@ -397,9 +397,15 @@ def fit_trajectory(generator, data: bytes, start_ns: int, Ts_ns: int, current: n
 
 
 def _below_the_loop() -> None:
-    """The calling thread under the default scheduler, below the loop's SCHED_FIFO: at the same FIFO
-    priority a thread compiling NMPC's problem held the loop's thread off for over 50 ms (its failsafe)."""
-    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    """The calling thread (the law builder) at SCHED_FIFO priority 1, below the loop's: at the same FIFO
+    priority a thread compiling NMPC's problem held the loop's thread off for over 50 ms (its failsafe).
+    Not under the default scheduler either: there, on a busy machine, another process descheduled it
+    while it held the GIL, and the loop's thread, waiting for the GIL, skipped a step."""
+    loop = realtime_priority()
+    if loop > 1:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+    elif loop == 1:
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
 
 
 def _fitting_pool() -> ProcessPoolExecutor:
