@@ -290,7 +290,9 @@ def newton_kleinman_batch(A: np.ndarray, S: np.ndarray, Q: np.ndarray, P0: np.nd
 
 
 def _riccati_residuals(A, S, Q, P) -> np.ndarray:
-    return np.swapaxes(A, 1, 2) @ P + P @ A + Q - P @ S @ P
+    """A'P + PA + Q - PSP of symmetric P (R, n, n): A'P is (PA)', one product fewer."""
+    PA = P @ A
+    return PA + np.swapaxes(PA, 1, 2) + Q - (P @ S) @ P
 
 
 def _correct(step, a, s, Q, p0, p, operator, scale, residual, size, todo, converged, iterations, P, *,
@@ -328,13 +330,18 @@ def _chord_steps(A, S, Q, P0, P, residual, size, inverse, todo, converged, itera
         new = p + operator.symmetric((inv @ -operator.upper(res)[..., None])[..., 0])
         new_res = _riccati_residuals(a, s, Q, new)
         new_size = np.abs(new_res).max(axis=(1, 2)) / scale
-        moved = np.abs(new - p0).max(axis=(1, 2)) / np.maximum(np.abs(new).max(axis=(1, 2)), 1e-300)
-        # a step that does not cut the residual by CHORD_RATE (or leaves the warm start) is not taken
-        taken = going & (new_size <= CHORD_RATE * before) & (moved < NEWTON_MAX_STEP)
+        # a step that does not cut the residual by CHORD_RATE is not taken
+        taken = going & (new_size <= CHORD_RATE * before)
         steps += going
         p[taken], res[taken], before[taken] = new[taken], new_res[taken], new_size[taken]
         done |= taken & (new_size < NEWTON_RESIDUAL_TOL)
         going = taken & ~done
+    # the continuation of the warm start's solution (as in Newton's steps), checked once at the end: a run
+    # that left it is back where it began, for Newton's steps
+    moved = np.abs(p - p0).max(axis=(1, 2)) / np.maximum(np.abs(p).max(axis=(1, 2)), 1e-300)
+    far = moved >= NEWTON_MAX_STEP
+    done &= ~far
+    p[far], res[far], before[far] = P[chord[far]], residual[chord[far]], size[chord[far]]
     P[chord], residual[chord], size[chord] = p, res, before
     converged[chord[done]] = True
     iterations[chord] += steps
