@@ -173,9 +173,12 @@ def test_lockstep_step_0_waits_for_its_first_command_however_long_it_takes(ros_n
                         extra={'sim_node': {'lockstep_timeout_s': 0.3, 'start_delay_s': 0.0}})
     assert ros_node.spin_until(lambda: stamps, 30.0), 'the sim sent no step'
     ros_node.spin_for(1.5)  # five lockstep timeouts long
-    assert set(stamps) == {0} and len(stamps) >= 4  # step 0, re-sent every 0.25 s
+    # the sim's report of three re-sends at least (its diagnostics come once a second: on a busy machine
+    # the last one within the 1.5 s may predate the third), and never a timeout
+    assert ros_node.spin_until(lambda: any(int(r.get('lockstep_resends', 0)) >= 3 for r in reports), 10.0), reports
+    assert set(stamps) == {0} and len(stamps) >= 4  # step 0 only, re-sent every 0.25 s
     counted = [r for r in reports if 'lockstep_timeouts' in r]  # (once stepping)
-    assert counted and counted[-1]['lockstep_timeouts'] == '0' and int(counted[-1]['lockstep_resends']) >= 3
+    assert counted and all(r['lockstep_timeouts'] == '0' for r in counted)
     first = WrenchStamped()
     first.header.frame_id = BODY_FRAME
     first.wrench.force.z = physical_params(load_suite_parameters(PARAMS_FILE).sim).hover_force_n
