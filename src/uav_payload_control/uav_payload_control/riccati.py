@@ -185,8 +185,8 @@ def min_attenuation(A, B, Q, r, L=None, *, rho_max: float = 1e4, rel_tol: float 
 
 
 class LyapunovOperator:
-    """Solves Acl'X + X Acl = -C for symmetric X, many at once: the n(n+1)/2 unknowns of the upper
-    triangle as one linear system per matrix, built from Acl by a fixed sparse map (no Kronecker
+    """The Lyapunov map X -> Acl'X + X Acl of symmetric X, many at once: the n(n+1)/2 unknowns of the upper
+    triangle as one matrix per Acl (system), built by a fixed sparse map (no Kronecker
     products at run time)."""
 
     def __init__(self, n: int) -> None:
@@ -223,10 +223,6 @@ class LyapunovOperator:
         X[:, self._rows, self._cols] = s
         X[:, self._cols, self._rows] = s
         return X
-
-    def solve(self, Acl: np.ndarray, C: np.ndarray) -> np.ndarray:
-        """X (R, n, n) of Acl (R, n, n), C (R, n, n) symmetric. LinAlgError if a system is singular."""
-        return self.symmetric(np.linalg.solve(self.system(Acl), -self.upper(C)[..., None])[..., 0])
 
 
 #: Accept a Newton iterate when max |A'P + PA + Q - PSP| / max(1, max |Q|) is below this. Then P is
@@ -295,6 +291,11 @@ def _riccati_residuals(A, S, Q, P) -> np.ndarray:
     return PA + np.swapaxes(PA, 1, 2) + Q - (P @ S) @ P
 
 
+def _moved(P: np.ndarray, P0: np.ndarray) -> np.ndarray:
+    """How far each P (R, n, n) is from its warm start P0, relative to its largest entry (R,)."""
+    return np.abs(P - P0).max(axis=(1, 2)) / np.maximum(np.abs(P).max(axis=(1, 2)), 1e-300)
+
+
 def _correct(step, a, s, Q, p0, p, operator, scale, residual, size, todo, converged, iterations, P, *,
              solve: bool = False) -> np.ndarray:
     """One correction D = step @ -residual (solve: step^-1 @ -residual, LinAlgError if singular) of the runs
@@ -305,7 +306,7 @@ def _correct(step, a, s, Q, p0, p, operator, scale, residual, size, todo, conver
     iterations[todo] += 1
     res = _riccati_residuals(a, s, Q, new)
     new_size = np.abs(res).max(axis=(1, 2)) / scale
-    moved = np.abs(new - p0).max(axis=(1, 2)) / np.maximum(np.abs(new).max(axis=(1, 2)), 1e-300)
+    moved = _moved(new, p0)
     P[todo], residual[todo], size[todo] = new, res, new_size
     near = moved < NEWTON_MAX_STEP
     done = (new_size < NEWTON_RESIDUAL_TOL) & near
@@ -338,8 +339,7 @@ def _chord_steps(A, S, Q, P0, P, residual, size, inverse, todo, converged, itera
         going = taken & ~done
     # the continuation of the warm start's solution (as in Newton's steps), checked once at the end: a run
     # that left it is back where it began, for Newton's steps
-    moved = np.abs(p - p0).max(axis=(1, 2)) / np.maximum(np.abs(p).max(axis=(1, 2)), 1e-300)
-    far = moved >= NEWTON_MAX_STEP
+    far = _moved(p, p0) >= NEWTON_MAX_STEP
     done &= ~far
     p[far], res[far], before[far] = P[chord[far]], residual[chord[far]], size[chord[far]]
     P[chord], residual[chord], size[chord] = p, res, before
