@@ -88,9 +88,9 @@ def cable_step_cost(quick: bool) -> None:
     """The plant's step with a cable against the rigid link (target: at most 2x), one run (the sim node's)
     and a batch of 64 (the campaign's): taut at hover, and with every run slack (a drop with drag)."""
     from uav_payload_core.cable import Cable
-    from uav_payload_core.model import BatchParams, Params, equilibrium_input
+    from uav_payload_core.model import Params, equilibrium_input
     from uav_payload_sim.disturbances import Disturbance, PayloadDrag
-    from uav_payload_sim.plant import BatchPlant, Plant
+    from uav_payload_sim.plant import Plant
 
     print('== the plant step: cable against rigid link (target <= 2x) ==')
     params = Params(1.0, 0.3, 0.8, 0.02)
@@ -102,17 +102,10 @@ def cable_step_cost(quick: bool) -> None:
         for name, cable, u, disturbance in (('rigid', False, hover, None), ('cable, taut', True, hover, None),
                                             ('cable, slack', True, np.zeros(2), drag)):
             x0 = [0.0, 0.0, 1e4, 0.0, 0.1, 0.0, 0.0, 0.0]  # high: the drop stays in the air
-            if runs == 1:
-                plant = Plant(params, inputs='physical', x0=x0, Ts=0.01, rng=np.random.default_rng(0), substeps=2,
-                              cable=Cable(0.0, 1) if cable else None, disturbance=disturbance)
-                command = u
-            else:
-                plant = BatchPlant(BatchParams(*(np.full(runs, getattr(params, k)) for k in 'MmlJ'), params.g),
-                                   inputs='physical', x0=[x0] * runs, Ts=0.01,
-                                   rngs=[np.random.default_rng(r) for r in range(runs)], substeps=2,
-                                   cable=Cable(0.0, runs) if cable else None,
-                                   disturbances=[disturbance or Disturbance()] * runs)
-                command = np.tile(u, (runs, 1))
+            plant = Plant(params, inputs='physical', x0=[x0] * runs, Ts=0.01,
+                          rngs=[np.random.default_rng(r) for r in range(runs)], substeps=2,
+                          cable=Cable(0.0, runs) if cable else None, disturbances=[disturbance or Disturbance()] * runs)
+            command = np.tile(u, (runs, 1))
             t0 = time.perf_counter()
             for _ in range(steps):
                 plant.advance(command)

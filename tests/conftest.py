@@ -24,6 +24,17 @@ def params_file_with(path: Path, node: str, **values) -> Path:
     path.write_text(text.replace(section, section + ''.join(f'    {k}: {v}\n' for k, v in values.items())))
     return path
 SCENARIOS_FILE = REPO / 'config' / 'scenarios.yaml'
+
+
+def one_run_plant(params, x0, seed=0, *, inputs='physical', disturbance=None, mass_step=None, **kwargs):
+    """A Plant of one run (the sim node's float path) from x0 (8,), a seed, one disturbance and a mass
+    step (time s, kg) or None; the other keywords are Plant's."""
+    from uav_payload_sim.plant import Plant
+
+    return Plant(params, inputs=inputs, x0=[x0], rngs=[np.random.default_rng(seed)],
+                 disturbances=None if disturbance is None else [disturbance],
+                 mass_step_time_s=None if mass_step is None else [mass_step[0]],
+                 mass_step_kg=None if mass_step is None else [mass_step[1]], **kwargs)
 Q_DEFAULT = np.diag([10.0, 1.0, 10.0, 1.0, 1.0, 1.0, 1.0, 1.0])
 
 

@@ -11,7 +11,7 @@ from uav_payload_core.model import equilibrium_input, step
 from uav_payload_core.parameters import SHARED_PARAMETERS, SIM_PARAMETERS
 from uav_payload_core.scenarios import load_scenarios
 from uav_payload_sim.link import RunLinks
-from uav_payload_sim.plant import plant_from_parameters
+from uav_payload_sim.plant import Plant
 
 from ..conftest import PARAMS_FILE
 
@@ -26,21 +26,21 @@ def test_the_prediction_is_where_the_plant_is_when_the_command_arrives(params, d
     values = node_parameters(PARAMS_FILE, 'sim_node', SHARED_PARAMETERS + SIM_PARAMETERS)
     values.update(sensor_noise_std=[0.0] * 4, command_delay_s=delay_s,
                   initial_state=[0.0, 0.2, 2.0, 0.0, 0.1, 0.3, 0.05, 0.0])
-    plant = plant_from_parameters(values, params)
+    plant = Plant.from_parameters([values])
     links = RunLinks.from_parameters([values])
     hover = equilibrium_input(params)
     prediction = DelayCompensation(params, PHYSICAL, 0.01, delay_s, hover[None, :])
     rng = np.random.default_rng(4)
     states, sent, predicted = [], [], []
     for k in range(80):
-        states.append(plant.state)
-        predicted.append(prediction.predict(plant.state[None, :])[0])
+        states.append(plant.states[0].copy())
+        predicted.append(prediction.predict(plant.states[0].copy()[None, :])[0])
         u = hover + [rng.normal(0.0, 1.0), rng.normal(0.0, 0.05)]
         sent.append(u)
         prediction.sent(u[None, :])
         wrench = np.array([[0.0, u[0], u[1]]])  # physical: (force_y, force_z, torque_x) = (0, f, tau)
         flown, switch = links.deliver(k * TS_NS, wrench, TS_NS)
-        plant.advance(flown[0, 1:], None if switch is None else (switch[0][0], switch[1][0, 1:]))
+        plant.advance(flown[:, 1:], None if switch is None else (switch[0], switch[1][:, 1:]))
     d = int(delay_s // 0.01 + 1e-9)
     f = delay_s - d * 0.01
     for k in range(1, len(states) - d - 1):

@@ -11,6 +11,8 @@ from uav_payload_core.layout import PHYSICAL, THETA, THETADOT, YDOT, ZDOT
 from uav_payload_core.model import BatchParams, Loads, equilibrium_input, state_derivative_batch
 from uav_payload_sim.plant import Plant
 
+from ..conftest import one_run_plant
+
 
 def batch(params, runs=1):
     return BatchParams(*(np.full(runs, getattr(params, k)) for k in 'MmlJ'), params.g)
@@ -80,60 +82,59 @@ def test_motors_cut_at_2_m_both_fall_slack_and_the_payload_lands_first(params):
     # air drag on the payload holds it back: the cable goes slack and stays so down to the ground
     from uav_payload_sim.disturbances import Disturbance, PayloadDrag
 
-    plant = Plant(params, inputs=PHYSICAL, x0=[0, 0, 2.0, 0, 0, 0, 0, 0], Ts=0.01, rng=np.random.default_rng(1),
+    plant = one_run_plant(params, [0, 0, 2.0, 0, 0, 0, 0, 0], 1, inputs=PHYSICAL, Ts=0.01,
                   substeps=2, cable=Cable(0.0, 1), ground=Ground(), disturbance=Disturbance(terms=(PayloadDrag(0.05),)))
     slack_at = None
     for k in range(200):
-        plant.advance([0.0, 0.0])
+        plant.advance([[0.0, 0.0]])
         if plant.cable.slack[0] and slack_at is None:
             slack_at = k
-        if plant.touchdown is not None:
+        if plant.touchdown_of(0) is not None:
             break
     assert slack_at is not None and slack_at < 5
     assert plant.cable.slack_substeps[0] >= 2 * (k - slack_at)  # slack all the way down
-    assert plant.touchdown.body == 'payload' and plant.touchdown.crashed
+    assert plant.touchdown_of(0).body == 'payload' and plant.touchdown_of(0).crashed
     # both fell about 1.2 m (to the payload on the ground), the payload held back by its drag
-    assert plant.cable.r[0] < params.l and plant.touchdown.t_s == pytest.approx(np.sqrt(2 * 1.2 / params.g), abs=0.05)
+    assert plant.cable.r[0] < params.l and plant.touchdown_of(0).t_s == pytest.approx(np.sqrt(2 * 1.2 / params.g), abs=0.05)
 
 
 def test_a_cable_that_never_goes_slack_is_the_rigid_link(params):
     x0 = [0.0, 0.0, 2.0, 0.0, 0.3, 0.0, 0.0, 0.0]
-    rigid = Plant(params, inputs=PHYSICAL, x0=x0, Ts=0.01, rng=np.random.default_rng(2), substeps=2)
-    cable = Plant(params, inputs=PHYSICAL, x0=x0, Ts=0.01, rng=np.random.default_rng(2), substeps=2,
+    rigid = one_run_plant(params, x0, 2, inputs=PHYSICAL, Ts=0.01, substeps=2)
+    cable = one_run_plant(params, x0, 2, inputs=PHYSICAL, Ts=0.01, substeps=2,
                   cable=Cable(0.0, 1))
     u = equilibrium_input(params)
     for k in range(300):
         wiggle = u + [0.5 * np.sin(0.1 * k), 0.05 * np.cos(0.07 * k)]
-        rigid.advance(wiggle)
-        cable.advance(wiggle)
+        rigid.advance([wiggle])
+        cable.advance([wiggle])
     assert cable.cable.slack_substeps[0] == 0 and cable.cable.min_tension_n[0] > 0.5
-    np.testing.assert_allclose(cable.state, rigid.state, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(cable.states[0].copy(), rigid.states[0].copy(), rtol=0, atol=1e-9)
     with pytest.raises(ValueError, match='restitution'):
         Cable(1.5, 1)
     with pytest.raises(ValueError, match="paper's sensors"):
-        Plant(params, inputs=PHYSICAL, x0=x0, Ts=0.01, rng=np.random.default_rng(2), cable=Cable(0.0, 1),
+        one_run_plant(params, x0, 2, inputs=PHYSICAL, Ts=0.01, cable=Cable(0.0, 1),
               sensor_suite='payload_gnss')
 
 
 def test_the_one_run_float_path_is_the_batchs_cable_through_slack_and_retightening(params):
     from uav_payload_sim.disturbances import Disturbance, PayloadDrag
-    from uav_payload_sim.plant import BatchPlant
 
     drag = Disturbance(terms=(PayloadDrag(0.05),))
     x0 = [0.0, 0.0, 50.0, 0.0, 0.2, 0.0, 0.0, 0.0]
-    one = Plant(params, inputs=PHYSICAL, x0=x0, Ts=0.01, rng=np.random.default_rng(1), substeps=2,
-                cable=Cable(0.3, 1), disturbance=drag)
-    many = BatchPlant(batch(params), inputs=PHYSICAL, x0=[x0], Ts=0.01, rngs=[np.random.default_rng(1)], substeps=2,
-                      cable=Cable(0.3, 1), disturbances=[drag])
+    one = one_run_plant(params, x0, 1, inputs=PHYSICAL, Ts=0.01, substeps=2, cable=Cable(0.3, 1), disturbance=drag)
+    # two copies of the run: the R-run arithmetic
+    many = Plant(params, inputs=PHYSICAL, x0=[x0, x0], Ts=0.01, rngs=[np.random.default_rng(1) for _ in range(2)],
+                 substeps=2, cable=Cable(0.3, 2), disturbances=[drag, drag])
     hover = equilibrium_input(params)
     for k in range(150):  # motors off for 0.4 s: slack; then twice the hover lift: the cable snaps taut
         u = [0.0, 0.0] if k < 40 else [2.0 * hover[0], 0.0]
-        one.advance(u)
-        many.advance_runs(np.array([u]))
+        one.advance([u])
+        many.advance(np.array([u, u]))
     assert one.cable.slack_substeps[0] > 40 and one.cable.retightenings[0] >= 1
-    np.testing.assert_allclose(one.state, many.states[0], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(one.states[0].copy(), many.states[0], rtol=0, atol=1e-9)
     for name in ('slack_substeps', 'retightenings', 'slack'):
-        np.testing.assert_array_equal(getattr(one.cable, name), getattr(many.cable, name))
+        np.testing.assert_array_equal(getattr(one.cable, name), getattr(many.cable, name)[:1])
     assert one.cable.min_tension_n[0] == pytest.approx(many.cable.min_tension_n[0], abs=1e-9)
 
 

@@ -7,7 +7,8 @@ import pytest
 
 from uav_payload_core.ground import PAYLOAD, UAV, Ground
 from uav_payload_core.layout import N_STATES, PHYSICAL, THETA, THETADOT, Z, ZDOT
-from uav_payload_sim.plant import Plant
+
+from ..conftest import one_run_plant
 
 
 def state(z, zdot=0.0, theta=0.0, thetadot=0.0):
@@ -49,28 +50,29 @@ def test_many_states_at_once_are_judged_by_their_lowest_point(params):
 def test_a_free_fall_crashes_at_the_speed_energy_says(params):
     # motors off from rest at height h above the touch-down: speed sqrt(2 g h) when the payload arrives
     z0, ground = 3.0, Ground(0.5, 1.0)
-    plant = Plant(params, inputs=PHYSICAL, x0=state(z0), Ts=0.01, rng=np.random.default_rng(0), substeps=4,
+    plant = one_run_plant(params, state(z0), 0, inputs=PHYSICAL, Ts=0.01, substeps=4,
                   ground=ground)
-    while plant.touchdown is None:
-        plant.advance([0.0, 0.0])
-    hit = plant.touchdown
+    while plant.touchdown_of(0) is None:
+        plant.advance([[0.0, 0.0]])
+    hit = plant.touchdown_of(0)
     drop = z0 - params.l - ground.height_m
     assert hit.crashed and hit.body == PAYLOAD
     assert hit.t_s == pytest.approx(math.sqrt(2 * drop / params.g), abs=0.011)
     # the step overshoots the contact by at most one step of fall
     assert math.sqrt(2 * params.g * drop) <= hit.speed_m_s <= math.sqrt(2 * params.g * drop) + params.g * 0.01
     # at rest on the ground from then on: the payload on it, nothing moves, time goes on
-    rest = list(plant.x)
+    rest = plant.states[0]
     assert rest[Z] - params.l == pytest.approx(ground.height_m)
     assert all(rest[i] == 0.0 for i in (1, 3, 5, 7))
     k = plant.k
-    plant.advance([100.0, 1.0])
-    assert plant.x == rest and plant.k == k + 1
+    plant.advance([[100.0, 1.0]])
+    np.testing.assert_array_equal(plant.states[0], rest)
+    assert plant.k == k + 1
 
 
 def test_a_plant_cannot_start_below_its_ground(params):
     with pytest.raises(ValueError, match='below the ground'):
-        Plant(params, inputs=PHYSICAL, x0=state(0.5), Ts=0.01, rng=np.random.default_rng(0), ground=Ground(0.0, 1.0))
+        one_run_plant(params, state(0.5), 0, inputs=PHYSICAL, Ts=0.01, ground=Ground(0.0, 1.0))
 
 
 def test_ground_settings_are_checked():

@@ -18,7 +18,7 @@ from uav_payload_core.scenarios import load_scenarios
 from uav_payload_estimation.hinf_filter import BatchHinfFilter
 from uav_payload_estimation.factory import filter_from_parameters
 from uav_payload_offline.closed_loop import FailureLimits, fly_batch, run_closed_loop
-from uav_payload_sim.plant import BatchPlant, plant_from_parameters
+from uav_payload_sim.plant import Plant
 
 from ..conftest import PARAMS_FILE, Q_DEFAULT
 
@@ -104,15 +104,15 @@ def test_the_batch_plant_draws_the_same_noise_and_moves_as_each_plant():
                    payload_mass_step_time_s=0.05, m=0.35),
               dict(base.sim, seed=8, wind_force_n=[0.5, -0.2], gust_amplitude_n=[0.3, 0.0], payload_drag_n_s2_m2=0.1)]
     x0 = np.array([[0.0, 0.1, 1.0, 0.0, 0.2, 0.0, 0.0, 0.0], [0.5, 0.0, 2.0, 0.1, -0.1, 0.3, 0.05, 0.0]])
-    batch = BatchPlant.from_parameters(values, x0)
-    plants = [plant_from_parameters(v, physical_params(v), x0=x) for v, x in zip(values, x0)]
+    batch = Plant.from_parameters(values, x0)
+    plants = [Plant.from_parameters([v], [x]) for v, x in zip(values, x0)]  # one run each: the float path
     u = np.array([[13.0, 0.01], [12.0, -0.02]])
     for _ in range(300):  # past a chunk of noise draws
-        np.testing.assert_allclose(batch.measure(), [p.measure() for p in plants], rtol=0, atol=1e-15)
+        np.testing.assert_allclose(batch.measure(), [p.measure()[0] for p in plants], rtol=0, atol=1e-15)
         batch.advance(u)
         for p, ui in zip(plants, u):
-            p.advance(ui)
-        np.testing.assert_allclose(batch.x.T, [p.x for p in plants], rtol=0, atol=1e-13)
+            p.advance([ui])
+        np.testing.assert_allclose(batch.states, [p.states[0] for p in plants], rtol=0, atol=1e-13)
 
 
 @pytest.mark.parametrize('wind_force_noise_n2_s', [0.0, 0.01])

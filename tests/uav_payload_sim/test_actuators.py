@@ -8,15 +8,15 @@ import pytest
 
 from uav_payload_core.config import node_parameters
 from uav_payload_core.layout import PHYSICAL, VIRTUAL, ZDOT
-from uav_payload_core.model import BatchParams, equilibrium_input
+from uav_payload_core.model import equilibrium_input
 from uav_payload_core.parameters import SHARED_PARAMETERS, SIM_PARAMETERS
 from uav_payload_core.motors import Motors, hover_start
 from uav_payload_sim.link import CommandLink, RunLinks
 from uav_payload_sim.failsafe import FailsafeSettings, FlightModes
-from uav_payload_sim.plant import BatchPlant, Plant, actuators_from_parameters, plant_from_parameters
+from uav_payload_sim.plant import Plant, actuators_from_parameters
 from uav_payload_sim.stepper import SimLoop
 
-from ..conftest import PARAMS_FILE
+from ..conftest import PARAMS_FILE, one_run_plant
 
 HOVER = [0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 TS = 0.01
@@ -37,27 +37,26 @@ def test_the_defaults_add_nothing():
 @pytest.mark.parametrize('inputs', [PHYSICAL, VIRTUAL])
 def test_actuators_that_act_at_once_give_the_plant_without_them_bit_for_bit(params, inputs):
     u = equilibrium_input(params, inputs) + (0.3 if inputs == PHYSICAL else 0.1)
-    plain = Plant(params, inputs=inputs, x0=HOVER, Ts=TS, rng=np.random.default_rng(0), substeps=2)
+    plain = one_run_plant(params, HOVER, inputs=inputs, Ts=TS, substeps=2)
     instant = Motors(np.zeros((1, len(u))), np.zeros((1, len(u))), [u])
-    with_motors = Plant(params, inputs=inputs, x0=HOVER, Ts=TS, rng=np.random.default_rng(0), substeps=2,
-                        actuators=instant)
+    with_motors = one_run_plant(params, HOVER, inputs=inputs, Ts=TS, substeps=2, actuators=instant)
     for k in range(100):
-        plain.advance(u * (1 + 0.01 * math.sin(k)))
-        with_motors.advance(u * (1 + 0.01 * math.sin(k)))
-    assert plain.x == with_motors.x
+        plain.advance([u * (1 + 0.01 * math.sin(k))])
+        with_motors.advance([u * (1 + 0.01 * math.sin(k))])
+    np.testing.assert_array_equal(plain.states, with_motors.states)
 
 
 def test_the_lift_step_response_recovers_the_motor_time_constant(params):
     # at hover with the payload hanging straight, the system rises as one body: zdot(t) =
     # df / (M + m) (t - T (1 - exp(-t / T))) for a lift step df through a lag T; fit T to the plant's zdot
     T, df = 0.03, 1.5
-    plant = plant_from_parameters(sim_values(lift_time_constant_s=T, integration_substeps=4), params)
+    plant = Plant.from_parameters([sim_values(lift_time_constant_s=T, integration_substeps=4)])
     u = equilibrium_input(params) + [df, 0.0]
     t, zdot = [], []
     for k in range(40):
-        plant.advance(u)
+        plant.advance([u])
         t.append((k + 1) * TS)
-        zdot.append(plant.x[ZDOT])
+        zdot.append(plant.states[0, ZDOT])
     t, zdot = np.array(t), np.array(zdot)
 
     def model(T_guess):
@@ -84,14 +83,14 @@ def test_a_batch_with_mixed_motors_flies_each_run_as_its_single_plant(params):
     settings = [{}, {'lift_time_constant_s': 0.04}, {'torque_time_constant_s': 0.02, 'torque_rate_limit_nm_s': 3.0},
                 {'lift_rate_limit_n_s': 20.0}]
     values = [sim_values(**s, seed=r) for r, s in enumerate(settings)]
-    batch = BatchPlant.from_parameters(values, np.array([HOVER] * len(values)))
-    singles = [plant_from_parameters(v, params) for v in values]
+    batch = Plant.from_parameters(values)
+    singles = [Plant.from_parameters([v]) for v in values]
     u = equilibrium_input(params) + [1.0, 0.05]
     for k in range(60):
-        batch.advance_runs(np.tile(u if k % 20 < 10 else equilibrium_input(params), (len(values), 1)))
+        batch.advance(np.tile(u if k % 20 < 10 else equilibrium_input(params), (len(values), 1)))
         for single in singles:
-            single.advance(u if k % 20 < 10 else equilibrium_input(params))
-    np.testing.assert_allclose(batch.states, [s.state for s in singles], rtol=0, atol=1e-12)
+            single.advance([u if k % 20 < 10 else equilibrium_input(params)])
+    np.testing.assert_allclose(batch.states, [s.states[0] for s in singles], rtol=0, atol=1e-12)
     assert not np.allclose(batch.states[0], batch.states[1])  # the lag does change the flight
 
 
@@ -117,20 +116,19 @@ def test_a_switch_within_the_step_integrates_the_two_pieces(params):
 
     u1, u2 = equilibrium_input(params) + [0.5, 0.02], equilibrium_input(params) + [-0.3, -0.01]
     x0 = [0.1, 0.2, 2.0, -0.1, 0.15, 0.3, 0.05, -0.2]
-    plant = Plant(params, inputs=PHYSICAL, x0=x0, Ts=TS, rng=np.random.default_rng(0), substeps=2)
-    plant.advance(u1, (0.004, u2))
+    plant = one_run_plant(params, x0, Ts=TS, substeps=2)
+    plant.advance([u1], (np.array([0.004]), np.array([u2])))
     expected = step(step(x0, u1, params, 0.004, PHYSICAL, 2), u2, params, 0.006, PHYSICAL, 2)
-    np.testing.assert_allclose(plant.x, expected, rtol=0, atol=1e-14)
-    batch = BatchPlant(BatchParams(*(np.full(2, getattr(params, k)) for k in 'MmlJ'), params.g), inputs=PHYSICAL,
-                       x0=[x0, x0], Ts=TS, rngs=[np.random.default_rng(0)] * 2, substeps=2)
-    batch.advance_runs(np.array([u1, u1]), (np.array([0.004, TS]), np.array([u2, u2])))
+    np.testing.assert_allclose(plant.states[0], expected, rtol=0, atol=1e-14)
+    batch = Plant(params, inputs=PHYSICAL, x0=[x0, x0], Ts=TS, rngs=[np.random.default_rng(0)] * 2, substeps=2)
+    batch.advance(np.array([u1, u1]), (np.array([0.004, TS]), np.array([u2, u2])))
     np.testing.assert_allclose(batch.states[0], expected, rtol=0, atol=1e-14)
     np.testing.assert_allclose(batch.states[1], step(x0, u1, params, TS, PHYSICAL, 2), rtol=0, atol=1e-14)
 
 
 def test_the_sim_loop_flies_a_late_command_late_and_counts_its_silence_from_arrival(params):
     values = sim_values(command_delay_s=0.05)
-    plant = plant_from_parameters(values, params)
+    plant = Plant.from_parameters([values])
     modes = FlightModes(params, PHYSICAL, FailsafeSettings.from_parameters(values), 0.0)
     loop = SimLoop(plant, modes, 10_000_000, values['command_timeout_s'], CommandLink.from_parameters(values))
     loop.start(0)

@@ -8,13 +8,14 @@ from uav_payload_core.ground import Ground
 from uav_payload_core.layout import N_STATES, PHI, PHYSICAL, THETA, VIRTUAL, Y, Z, ZDOT
 from uav_payload_core.model import equilibrium_input
 from uav_payload_sim.failsafe import FailsafeSettings, FlightModes, HoverHold, Mode
-from uav_payload_sim.plant import Plant
+
+from ..conftest import one_run_plant
 
 TS = 0.01
 
 
 def plant_at(params, x0, inputs=PHYSICAL, ground=Ground(0.0, 1.0)):
-    return Plant(params, inputs=inputs, x0=x0, Ts=TS, rng=np.random.default_rng(0), substeps=2, ground=ground)
+    return one_run_plant(params, x0, 0, inputs=inputs, Ts=TS, substeps=2, ground=ground)
 
 
 def fly(plant, modes, steps, command=None, start_s=0.0):
@@ -26,11 +27,11 @@ def fly(plant, modes, steps, command=None, start_s=0.0):
             u = command(k)
             if u is not None:
                 modes.command(u, now)
-        u = modes.input(plant.x, now)
+        u = modes.input(plant.states[0], now)
         applied.append(u.copy())
-        plant.advance(u)
-        if plant.touchdown is not None and not modes.mode.on_ground:
-            modes.touchdown(plant.touchdown.crashed, plant.t, plant.touchdown.describe())
+        plant.advance([u])
+        if plant.touchdown_of(0) is not None and not modes.mode.on_ground:
+            modes.touchdown(plant.touchdown_of(0).crashed, plant.t, plant.touchdown_of(0).describe())
     return np.array(applied)
 
 
@@ -50,16 +51,16 @@ def test_commands_stop_the_vehicle_holds_where_it_was(params):
     fly(plant, modes, 50, lambda k: tip if k < 20 else None)
     entered = [t for t, _, new, _ in modes.transitions if new == Mode.HOLD]  # not the start: that is no entry
     assert entered and entered[0] == pytest.approx(0.19 + 0.1, abs=0.011)  # last command at 0.19 s
-    held = np.array(plant.x)
+    held = np.array(plant.states[0])
     fly(plant, modes, 500)  # 5 s on its own
     assert modes.mode == Mode.HOLD
-    assert np.hypot(plant.x[Y] - held[Y], plant.x[Z] - held[Z]) < 0.05
-    assert abs(plant.x[PHI]) < 0.01 and abs(plant.x[THETA]) < 0.01
+    assert np.hypot(plant.states[0][Y] - held[Y], plant.states[0][Z] - held[Z]) < 0.05
+    assert abs(plant.states[0][PHI]) < 0.01 and abs(plant.states[0][THETA]) < 0.01
     # without it the same held torque turns the vehicle over within 1.2 s
     free = plant_at(params, x0, ground=None)
     for _ in range(120):
-        free.advance(tip)
-    assert abs(free.x[PHI]) > 1.0
+        free.advance([tip])
+    assert abs(free.states[0, PHI]) > 1.0
 
 
 @pytest.mark.parametrize(('torque_nm', 'largest_m'), [(0.3, 0.05), (0.7, 0.15)])
@@ -73,8 +74,8 @@ def test_the_last_command_held_until_the_timeout_sets_the_excursion(params, torq
     modes.command([params.hover_force_n, torque_nm], 0.0)
     distances = []
     for _ in range(300):
-        plant.advance(modes.input(plant.x, plant.t))
-        distances.append(np.hypot(plant.x[Y] - x0[Y], plant.x[Z] - x0[Z]))
+        plant.advance([modes.input(plant.states[0], plant.t)])
+        distances.append(np.hypot(plant.states[0][Y] - x0[Y], plant.states[0][Z] - x0[Z]))
     assert [new for _, _, new, _ in modes.transitions] == [Mode.EXTERNAL, Mode.HOLD]
     assert largest_m / 3 < max(distances) < largest_m  # the held torque moves it, the hold stops it
     assert distances[-1] < 0.02  # and 3 s later it is back
@@ -92,7 +93,7 @@ def test_handover_back_to_the_commands_is_bumpless(params):
         def command(k):
             if 30 <= k < 200:
                 return None
-            return other.input(plant.x, target) + [0.3, 0.0]
+            return other.input(plant.states[0], target) + [0.3, 0.0]
 
         return modes, fly(plant, modes, 400, command)
 
@@ -127,7 +128,7 @@ def test_commands_about_the_timeout_late_do_not_start_and_abort_a_handover_every
     for k in range(40):
         now = plant.t
         modes.command(hover, now - (0.095 if k % 2 else 0.105))
-        plant.advance(modes.input(plant.x, now))
+        plant.advance([modes.input(plant.states[0], now)])
     assert modes.mode == Mode.HOLD and modes.failsafe_entries == 1, modes.transitions
     fly(plant, modes, 80, lambda k: hover, start_s=0.0)  # fresh again: the handover, then the commands
     assert [new for _, _, new, _ in modes.transitions][-2:] == [Mode.HANDOVER, Mode.EXTERNAL]
@@ -141,13 +142,13 @@ def test_land_descends_at_its_speed_and_lands_softly(params):
     hover = equilibrium_input(params)
     fly(plant, modes, 150, lambda k: hover if k < 5 else None)
     assert modes.mode == Mode.LAND
-    assert plant.x[ZDOT] == pytest.approx(-0.5, abs=0.05)
+    assert plant.states[0][ZDOT] == pytest.approx(-0.5, abs=0.05)
     fly(plant, modes, 1000)
-    hit = plant.touchdown
+    hit = plant.touchdown_of(0)
     assert modes.mode == Mode.LANDED and not hit.crashed
     assert hit.speed_m_s == pytest.approx(0.5, abs=0.1)
-    assert abs(plant.x[Y] - 0.5) < 0.05  # straight down
-    np.testing.assert_array_equal(modes.input(plant.x, plant.t + 10.0), [0.0, 0.0])  # motors off on the ground
+    assert abs(plant.states[0][Y] - 0.5) < 0.05  # straight down
+    np.testing.assert_array_equal(modes.input(plant.states[0], plant.t + 10.0), [0.0, 0.0])  # motors off on the ground
 
 
 def test_cut_falls_and_crashes(params):
@@ -155,7 +156,7 @@ def test_cut_falls_and_crashes(params):
     modes = FlightModes(params, PHYSICAL, FailsafeSettings(command_timeout_s=0.1, loss_action='cut'), 0.0)
     hover = equilibrium_input(params)
     applied = fly(plant, modes, 200, lambda k: hover if k < 5 else None)
-    assert modes.mode == Mode.CRASHED and plant.touchdown.crashed
+    assert modes.mode == Mode.CRASHED and plant.touchdown_of(0).crashed
     np.testing.assert_array_equal(applied[20], [0.0, 0.0])
     assert [new for _, _, new, _ in modes.transitions] == [Mode.EXTERNAL, Mode.CUT, Mode.CRASHED]
 
@@ -164,13 +165,12 @@ def test_before_the_first_command_it_holds_and_the_first_command_takes_over_at_o
     # wind pushes the vehicle; with no command yet the onboard law holds it where it started (the 0.5 N
     # alone would carry it 1.7 m in 3 s)
     from uav_payload_sim.disturbances import Disturbance
-    plant = Plant(params, inputs=PHYSICAL, x0=[0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0], Ts=TS,
-                  rng=np.random.default_rng(0), disturbance=Disturbance.of(wind_force_n=[0.5, 0.0]))
+    plant = one_run_plant(params, [0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0], 0, Ts=TS, disturbance=Disturbance.of(wind_force_n=[0.5, 0.0]))
     modes = FlightModes(params, PHYSICAL, FailsafeSettings(command_timeout_s=0.1), 0.0)
-    modes.start(0.0, plant.x)
+    modes.start(0.0, plant.states[0])
     fly(plant, modes, 300)
     assert modes.awaiting_first_command and modes.mode == Mode.HOLD and modes.failsafe_entries == 0
-    assert abs(plant.x[Y]) < 0.2
+    assert abs(plant.states[0][Y]) < 0.2
     u = np.array([params.hover_force_n + 1.0, 0.0])
     applied = fly(plant, modes, 1, lambda k: u, start_s=0.0)
     np.testing.assert_array_equal(applied[0], u)  # no blend from a plant that only waited

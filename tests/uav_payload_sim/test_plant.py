@@ -8,24 +8,26 @@ from uav_payload_core.layout import PHYSICAL, VIRTUAL, YDOT, ZDOT
 from uav_payload_core.model import equilibrium_input
 from uav_payload_core.model import Loads
 from uav_payload_sim.disturbances import Disturbance, Disturbances, ForceNoise, Gust
-from uav_payload_sim.plant import BatchPlant, Plant
+from uav_payload_sim.plant import Plant
+
+from ..conftest import one_run_plant
 
 HOVER = [0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 
 
 def make(params, seed=7, **kwargs):
-    return Plant(params, inputs=PHYSICAL, x0=HOVER, Ts=0.01, rng=np.random.default_rng(seed), **kwargs)
+    return one_run_plant(params, HOVER, seed, Ts=0.01, **kwargs)
 
 
 def test_same_seed_same_noise_and_its_statistics(params):
     std = np.array([0.01, 0.02, 0.005, 0.001])
     a, b = make(params, sensor_noise_std=std), make(params, sensor_noise_std=std)
-    hover = equilibrium_input(params)
+    hover = equilibrium_input(params)[None, :]
 
     def readings(plant):
         out = []
         for _ in range(20000):
-            out.append(plant.measure())
+            out.append(plant.measure()[0])
             plant.advance(hover)
         return np.array(out)
 
@@ -39,7 +41,7 @@ def test_a_step_is_measured_once_however_often_it_is_asked(params):
     # a lockstep re-send publishes the same step again: the same reading, and the same noise after it
     std = np.array([0.01, 0.02, 0.005, 0.001])
     once, twice = make(params, sensor_noise_std=std), make(params, sensor_noise_std=std)
-    hover = equilibrium_input(params)
+    hover = equilibrium_input(params)[None, :]
     for k in range(50):
         first = twice.measure()
         if k % 7 == 0:
@@ -53,11 +55,12 @@ def test_a_step_is_measured_once_however_often_it_is_asked(params):
 def test_constant_wind_accelerates_the_centre_of_mass(params):
     # with the payload hanging still, a force F on the UAV gives the whole system F / (M + m) at first
     plant = make(params, disturbance=Disturbance.of(wind_force_n=[0.65, -1.3]))
-    plant.advance(equilibrium_input(params))
+    plant.advance(equilibrium_input(params)[None, :])
     total = params.total_mass
-    com_vel_y = (params.M * plant.x[YDOT] + params.m * (plant.x[YDOT] + params.l * np.cos(plant.x[4]) * plant.x[5])) / total
+    x = plant.states[0]
+    com_vel_y = (params.M * x[YDOT] + params.m * (x[YDOT] + params.l * np.cos(x[4]) * x[5])) / total
     assert com_vel_y == pytest.approx(0.65 / total * 0.01, rel=1e-6)
-    assert plant.x[ZDOT] == pytest.approx(-1.3 / total * 0.01, rel=1e-2)
+    assert x[ZDOT] == pytest.approx(-1.3 / total * 0.01, rel=1e-2)
 
 
 def test_gust_and_force_noise(params):
@@ -84,21 +87,19 @@ def test_each_run_of_a_batch_of_mixed_disturbances_is_its_own_single_run(params)
     for r, d in enumerate(each):
         assert Loads(*(float(column[r]) for column in batch)) == d.loads(0.7, noise[r, :d.draws].tolist())
     x0 = [0.0, 0.3, 2.0, 0.0, 0.2, 0.0, 0.0, 0.0]
-    singles = [Plant(params, inputs=PHYSICAL, x0=x0, Ts=0.01, rng=np.random.default_rng(r), disturbance=d,
-                     sensor_noise_std=[0.01] * 4) for r, d in enumerate(each)]
+    singles = [one_run_plant(params, x0, r, Ts=0.01, disturbance=d, sensor_noise_std=[0.01] * 4)
+               for r, d in enumerate(each)]
     runs = len(each)
-    plant = BatchPlant(singles[0]._params._replace(**{k: np.repeat(v, runs) for k, v in
-                                                     zip('MmlJ', (params.M, params.m, params.l, params.J))}),
-                       inputs=PHYSICAL, x0=[x0] * runs, Ts=0.01, rngs=[np.random.default_rng(r) for r in range(runs)],
-                       sensor_noise_std=[[0.01] * 4] * runs, disturbances=each)
-    hover = equilibrium_input(params)
+    plant = Plant(params, inputs=PHYSICAL, x0=[x0] * runs, Ts=0.01, rngs=[np.random.default_rng(r) for r in range(runs)],
+                  sensor_noise_std=[0.01] * 4, disturbances=each)
+    hover = equilibrium_input(params)[None, :]
     for _ in range(300):
-        readings = plant.measure_runs()
+        readings = plant.measure()
         for r, single in enumerate(singles):
-            np.testing.assert_array_equal(readings[r], single.measure())
+            np.testing.assert_array_equal(readings[r], single.measure()[0])
             single.advance(hover)
-        plant.advance_runs(np.tile(hover, (runs, 1)))
-    np.testing.assert_allclose(plant.states, [s.state for s in singles], rtol=0, atol=1e-12)
+        plant.advance(np.tile(hover, (runs, 1)))
+    np.testing.assert_allclose(plant.states, [s.states[0] for s in singles], rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize('inputs, u', [(PHYSICAL, [13.0, 0.1]), (VIRTUAL, [0.5, -0.2, 0.1])])
@@ -119,36 +120,79 @@ def test_virtual_command_carries_the_world_force(params):
 
 def test_sensor_bias_and_a_payload_mass_step(params):
     plant = make(params, sensor_bias=[0.0, 0.0, 0.02, -0.01], mass_step=(0.05, 0.6))
-    np.testing.assert_allclose(plant.measure(), [0.0, 2.0, 0.02, -0.01])
-    hover = equilibrium_input(params)
+    np.testing.assert_allclose(plant.measure()[0], [0.0, 2.0, 0.02, -0.01])
+    hover = equilibrium_input(params)[None, :]
     for _ in range(5):
         plant.advance(hover)
-    assert plant.params.m == 0.3 and abs(plant.x[ZDOT]) < 1e-12  # before the step: hover holds
+    assert plant.params.m[0] == 0.3 and abs(plant.states[0, ZDOT]) < 1e-12  # before the step: hover holds
     for _ in range(5):
         plant.advance(hover)
-    assert plant.params.m == 0.6 and plant.x[ZDOT] < -0.01  # after it: the same thrust sinks
+    assert plant.params.m[0] == 0.6 and plant.states[0, ZDOT] < -0.01  # after it: the same thrust sinks
 
 
 def test_payload_drag_from_the_params_file_damps_the_swing(params):
     from uav_payload_core.config import node_parameters
     from uav_payload_core.parameters import SIM_PARAMETERS
-    from uav_payload_sim.plant import plant_from_parameters
-
     from ..conftest import PARAMS_FILE
 
     values = node_parameters(PARAMS_FILE, 'sim_node', SIM_PARAMETERS)
     values['sensor_noise_std'] = [0.0] * 4
     swinging = [0.0, 0.0, 2.0, 0.0, 0.4, 0.0, 0.0, 0.0]
-    hover = equilibrium_input(params, PHYSICAL)
+    hover = equilibrium_input(params, PHYSICAL)[None, :]
     peaks = {}
     for k in (0.0, 0.5):
         values['payload_drag_n_s2_m2'] = k
-        plant = plant_from_parameters(values, params, x0=swinging)
-        assert plant.disturbance == Disturbance.of(payload_drag_n_s2_m2=k)
+        plant = Plant.from_parameters([values], [swinging])
+        assert plant.disturbances == [Disturbance.of(payload_drag_n_s2_m2=k)]
         theta = []
         for _ in range(1000):
             plant.advance(hover)
-            theta.append(plant.x[4])
+            theta.append(plant.states[0, 4])
         peaks[k] = max(abs(t) for t in theta[-200:])
     assert peaks[0.0] == pytest.approx(0.4, abs=0.01)  # no drag: the swing keeps its amplitude
     assert peaks[0.5] < 0.5 * peaks[0.0]  # drag takes more than half of it in 10 s
+
+
+@pytest.mark.parametrize('case', ['plain', 'motors', 'switch', 'ground', 'cable', 'disturbed'])
+def test_one_run_on_floats_flies_as_the_r_run_arithmetic(params, case):
+    # the sim node's one-run float path against the same run twice in one plant (the campaign's arithmetic):
+    # the same readings, tensions, touch-downs and states to 1e-12, with each feature the float path specialises
+    from uav_payload_core.cable import Cable
+    from uav_payload_core.ground import Ground
+    from uav_payload_core.motors import Motors
+
+    x0 = [0.0, 0.2, 0.9 if case == 'ground' else 2.0, 0.0, 0.15, 0.3, 0.05, -0.2]
+    hover = equilibrium_input(params)
+
+    def plant(runs):
+        extra = {}
+        if case == 'motors':
+            extra['actuators'] = Motors(np.full((runs, 2), 0.03), np.full((runs, 2), [0.0, 4.0]), np.tile(hover, (runs, 1)))
+        if case == 'ground':
+            extra['ground'] = Ground(0.0, 1.0)
+        if case == 'cable':
+            extra['cable'] = Cable(0.3, runs)
+        disturbance = Disturbance.of(wind_force_n=[0.3, -0.1], gust_amplitude_n=[0.2, 0.1], force_noise_std_n=[0.1, 0.2],
+                                     payload_drag_n_s2_m2=0.05) if case == 'disturbed' else \
+            Disturbance.of(payload_drag_n_s2_m2=0.05 if case == 'cable' else 0.0)  # drag: the falling payload lags
+        return Plant(params, inputs=PHYSICAL, x0=[x0] * runs, Ts=0.01, rngs=[np.random.default_rng(5) for _ in range(runs)],
+                     substeps=2, sensor_noise_std=[0.01] * 4, disturbances=[disturbance] * runs,
+                     mass_step_time_s=[0.5] * runs, mass_step_kg=[0.45] * runs, **extra)
+
+    one, two = plant(1), plant(2)
+    for k in range(200):
+        u = hover + [np.sin(0.1 * k), 0.02 * np.cos(0.2 * k)]
+        if case in ('ground', 'cable'):  # motors off, then (the cable) twice the hover lift: slack, then taut
+            u = np.array([0.0 if k < 40 else 2.0 * hover[0], 0.0])
+        switch = (np.array([0.004]), (u + [0.5, -0.01])[None, :]) if case == 'switch' and k % 3 == 0 else None
+        np.testing.assert_array_equal(one.measure(), two.measure()[:1])
+        np.testing.assert_allclose(one.link_tension_n(), two.link_tension_n()[:1], rtol=0, atol=1e-9)
+        one.advance(u[None, :], switch)
+        two.advance(np.tile(u, (2, 1)), None if switch is None else (np.repeat(switch[0], 2), np.tile(switch[1], (2, 1))))
+        np.testing.assert_allclose(one.states, two.states[:1], rtol=0, atol=1e-12)
+        assert one.touchdowns()[0] == two.touchdowns()[0]
+    assert one.params.m[0] == two.params.m[0] == 0.45
+    if case == 'ground':
+        assert one.touchdown_of(0) is not None
+    if case == 'cable':
+        assert one.cable.retightenings[0] == two.cable.retightenings[0] >= 1

@@ -9,14 +9,15 @@ from uav_payload_core.model import equilibrium_input
 from uav_payload_core.sensing import MeasurementModel
 from uav_payload_core.sensor_suites import suite
 from uav_payload_sim.disturbances import Disturbance, ForceNoise
-from uav_payload_sim.plant import Plant
+
+from ..conftest import one_run_plant
 
 SWINGING = [0.0, 0.0, 2.0, 0.0, 0.3, 0.0, 0.0, 0.0]
 STD = [0.01, 0.01, 0.005, 0.005]
 
 
 def make(params, sensor_suite, seed=3, **kwargs):
-    return Plant(params, inputs=PHYSICAL, x0=SWINGING, Ts=0.01, rng=np.random.default_rng(seed),
+    return one_run_plant(params, SWINGING, seed, inputs=PHYSICAL, Ts=0.01,
                  sensor_noise_std=STD, sensor_suite=sensor_suite, **kwargs)
 
 
@@ -26,9 +27,9 @@ def fly(plant, steps, u):
     last = u
     for _ in range(steps):
         arrivals.append(plant.arrivals())
-        states.append(plant.state)
+        states.append(plant.states[0].copy())
         held.append(last)
-        plant.advance(u)
+        plant.advance([u])
         last = u
     return arrivals, np.array(states), held
 
@@ -71,8 +72,7 @@ def test_readings_are_the_true_channels_with_the_sensors_noise(params, name):
 
 
 def test_the_accelerometer_reads_g_up_at_hover(params):
-    still = Plant(params, inputs=PHYSICAL, x0=[0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0], Ts=0.01,
-                  rng=np.random.default_rng(1), sensor_noise_std=STD, sensor_suite='vehicle_imu')
+    still = one_run_plant(params, [0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0], 1, Ts=0.01, sensor_noise_std=STD, sensor_suite='vehicle_imu')
     arrivals, _, _ = fly(still, 500, equilibrium_input(params))
     accel = np.array([a.values[0][list(a.channels).index('accel_z')] for step in arrivals for a in step
                       if 'accel_z' in a.channels])
@@ -89,9 +89,9 @@ def test_the_suite_leaves_the_flight_and_its_noise_alone(params):
             if name != 'paper':
                 plant.arrivals()
             else:
-                plant.measure()
-            plant.advance(u)
-        flights.append(plant.state)
+                plant.measure()[0]
+            plant.advance([u])
+        flights.append(plant.states[0].copy())
     np.testing.assert_array_equal(flights[0], flights[1])
     np.testing.assert_array_equal(flights[0], flights[2])
 

@@ -10,10 +10,9 @@ from uav_payload_core.layout import PHYSICAL
 from uav_payload_core.model import equilibrium_input
 from uav_payload_core.parameters import SIM_PARAMETERS
 from uav_payload_sim.failsafe import FailsafeSettings, FlightModes, Mode
-from uav_payload_sim.plant import Plant
 from uav_payload_sim.stepper import LOCKSTEP_RESEND_S, MAX_CATCH_UP_STEPS, CatchUp, LockstepPacer, SimLoop, realtime_due
 
-from ..conftest import PARAMS_FILE
+from ..conftest import PARAMS_FILE, one_run_plant
 
 TS_NS = 10_000_000
 T0_NS = 1_700_000_000_000_000_000  # a wall-clock start, as in real time
@@ -22,8 +21,7 @@ T0_NS = 1_700_000_000_000_000_000  # a wall-clock start, as in real time
 def sim_loop(params, timeout_s=0.1):
     values = node_parameters(PARAMS_FILE, 'sim_node', SIM_PARAMETERS)
     values['command_timeout_s'] = timeout_s
-    plant = Plant(params, inputs=PHYSICAL, x0=[0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0], Ts=0.01,
-                  rng=np.random.default_rng(0))
+    plant = one_run_plant(params, [0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0], 0, Ts=0.01)
     modes = FlightModes(params, PHYSICAL, FailsafeSettings.from_parameters(values), 0.0)
     loop = SimLoop(plant, modes, TS_NS, timeout_s)
     loop.start(T0_NS)
@@ -109,5 +107,5 @@ def test_the_loop_flies_the_plant_as_the_plant_flies_itself(params):
         u = command_of_step(params, k % 7)
         loop.command(loop.step_stamp_ns, u)
         loop.advance()
-        direct.advance(u)
-    np.testing.assert_array_equal(loop.plant.x, direct.x)
+        direct.advance([u])
+    np.testing.assert_array_equal(loop.plant.states[0], direct.states[0])

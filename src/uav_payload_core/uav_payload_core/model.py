@@ -323,6 +323,10 @@ class BatchParams(NamedTuple):
     def hover_force_n(self) -> np.ndarray:
         return (self.M + self.m) * self.g
 
+    def run(self, r: int) -> Params:
+        """Run r's Params."""
+        return Params(float(self.M[r]), float(self.m[r]), float(self.l[r]), float(self.J[r]), self.g)
+
 
 def state_derivative_batch(x: np.ndarray, u: np.ndarray, p, inputs: str, loads: Loads = NO_LOADS) -> np.ndarray:
     """dx/dt of many runs at once, by the same equations as state_derivative: x (8, R), u (m, R),

@@ -28,7 +28,7 @@ from uav_payload_core.layout import JOINT_NAMES, N_MEASUREMENTS, N_STATES, POSIT
 from uav_payload_core.scenarios import Scenario
 from uav_payload_estimation.loop import EstimatorLoop
 from uav_payload_sim.link import RunLinks, step_mean
-from uav_payload_sim.plant import BatchPlant, plant_from_parameters
+from uav_payload_sim.plant import Plant
 
 
 @dataclass(frozen=True)
@@ -87,7 +87,7 @@ class RunResult:
     # channels, values (k,)), in the order the estimator got them; measurement is then what of y, z,
     # theta, phi was taken at each step and there on time (NaN where not)
     samples: list[tuple[int, int, tuple[str, ...], np.ndarray]] | None = None
-    # the link's tension at each step's state (N; BatchPlant.link_tension_n: the rigid link's may be
+    # the link's tension at each step's state (N; Plant.link_tension_n: the rigid link's may be
     # negative, where it would push), and with a cable (link: cable) whether it was slack then (0 tension)
     tension_n: np.ndarray | None = None
     slack: np.ndarray | None = None
@@ -244,9 +244,7 @@ class _Flight:
         self.Ts_ns = int(round(self.Ts * 1e9))
         self.n_steps = int(round(scenario.duration_s / self.Ts)) + 1
         self.single = single = len(runs) == 1
-        self.plant = plant_from_parameters(first.sim, physical_params(first.sim), x0=scenario.initial_state) \
-            if single else BatchPlant.from_parameters([s.sim for s, _ in runs],
-                                                      np.array([sc.initial_state for _, sc in runs], dtype=float))
+        self.plant = Plant.from_parameters([s.sim for s, _ in runs], [sc.initial_state for _, sc in runs])
         self.law = law_for_runs(first.controller, len(runs), newton=newton)
         self.estimator = EstimatorLoop(first.estimator, wait_for_command=True, runs=None if single else len(runs))
         self.estimator_hover = physical_params(first.estimator).hover_force_n
@@ -274,7 +272,7 @@ class _Flight:
         tension = plant.link_tension_n()[:, None]
         slack = self.no_slack[:len(active)] if plant.cable is None else plant.cable.slack[:, None].astype(float)
         if self.samples is None:
-            y = plant.measure_runs()
+            y = plant.measure()
             t1 = clock()
             (estimate,) = self.estimator.on_measurement(y[0] if self.single else y, t_ns)
         else:
@@ -288,7 +286,7 @@ class _Flight:
         u_plant = np.array(input_columns(*flown, self.inputs, plant.hover_forces_n)).T
         if switch is not None:
             switch = (switch[0], np.array(input_columns(*switch[1].T, self.inputs, plant.hover_forces_n)).T)
-        broken = plant.advance_runs(u_plant, switch)
+        broken = plant.advance(u_plant, switch)
         t4 = clock()
         record.step_seconds[k] = (t1 - t0) + (t4 - t3), t2 - t1, t3 - t2
         record.flying[k] = len(active)

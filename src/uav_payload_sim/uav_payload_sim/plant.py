@@ -3,15 +3,13 @@
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 from uav_payload_core.cable import Cable, tension_n
-from uav_payload_core.checks import as_vector
 from uav_payload_core.ground import Ground, Touchdown
-from uav_payload_core.layout import MEASURED_INDEX, N_MEASUREMENTS, N_STATES, n_inputs
+from uav_payload_core.layout import MEASURED_INDEX, N_MEASUREMENTS, N_STATES
 from uav_payload_core.model import NO_LOADS, BatchParams, Loads, Params, check_inputs, rk4_batch, rk4_unchecked
 
 from uav_payload_core.motors import Motors, hover_start
@@ -60,22 +58,25 @@ class _Noise:
         self.draws, self._chunk = self.draws[index], self._chunk[:, index]
 
 
-class BatchPlant:
-    """The true system, for R runs side by side (a campaign batch) or one (Plant). Each run has its
-    own parameters, initial state, sensors, disturbance and noise generator.
+class Plant:
+    """The true system for R runs side by side: a campaign batch, or one run (R = 1, the sim node's).
+    Each run has its own parameters, initial state, sensors, disturbance and noise generator. One run
+    steps on floats (rk4_unchecked, the same equations as rk4_batch specialised to one run), which is
+    several times faster at 100 Hz; tested equal to the R-run arithmetic.
 
-    params: BatchParams (R,); x0 (R, 8); rngs: R generators for the disturbance and sensor noise (seeded
-    by the caller); sensor_noise_std, sensor_bias (R, 4); disturbances: R Disturbance; mass_step_time_s,
-    mass_step_kg (R,): the payload mass becomes mass_step_kg (kg) at that time (s), 0 kg: never;
-    ground: the plane the runs touch down on (None: no ground). A run that touches down stays at rest
-    where it touched (touchdown_of); time goes on. actuators: the motors between the input and the
-    force (None: the input acts at once). sensor_suite: what the sensors read (sensor_suites.SUITES):
-    'paper' is measure_runs(), y, z, theta, phi every step; any other is arrivals() (sampling.py), with
-    sensor_noise_std and sensor_bias the std and bias of those four channels where its sensors read them.
-    cable: the payload on a cable that can go slack (core.cable; None: the rigid link, the paper's).
+    params: BatchParams (R,), or one Params for every run; x0 (R, 8); rngs: R generators for the
+    disturbance and sensor noise (seeded by the caller); sensor_noise_std, sensor_bias (R, 4) or (4,)
+    for every run; disturbances: R Disturbance; mass_step_time_s, mass_step_kg (R,): the payload mass
+    becomes mass_step_kg (kg) at that time (s), 0 kg: never; ground: the plane the runs touch down on
+    (None: no ground). A run that touches down stays at rest where it touched (touchdown_of); time goes
+    on. actuators: the motors between the input and the force (None: the input acts at once).
+    sensor_suite: what the sensors read (sensor_suites.SUITES): 'paper' is measure(), y, z, theta, phi
+    every step; any other is arrivals() (sampling.py), with sensor_noise_std and sensor_bias the std and
+    bias of those four channels where its sensors read them. cable: the payload on a cable that can go
+    slack (core.cable; None: the rigid link, the paper's).
     """
 
-    def __init__(self, params: BatchParams, *, inputs: str, x0, Ts: float, rngs: list[np.random.Generator],
+    def __init__(self, params: BatchParams | Params, *, inputs: str, x0, Ts: float, rngs: list[np.random.Generator],
                  substeps: int = 1, sensor_noise_std=None, sensor_bias=None, disturbances=None,
                  mass_step_time_s=None, mass_step_kg=None, ground: Ground | None = None,
                  actuators: Motors | None = None, sensor_suite: str = 'paper', cable: Cable | None = None) -> None:
@@ -92,8 +93,16 @@ class BatchPlant:
 
         def per_run(name, value, width, default=0.0):
             value = np.full((runs, width), default) if value is None else np.array(value, dtype=float)
-            return value.reshape(runs, width) if width > 1 else value.reshape(runs)
+            if value.shape in ((width,), ()) and width > 1:
+                value = np.tile(value, (runs, 1))
+            try:
+                return value.reshape(runs, width) if width > 1 else value.reshape(runs)
+            except ValueError:
+                msg = f'{name} must have shape ({runs}, {width}) or ({width},), got {value.shape}'
+                raise ValueError(msg) from None
 
+        if isinstance(params, Params):
+            params = BatchParams(*(np.full(runs, getattr(params, key)) for key in ('M', 'm', 'l', 'J')), params.g)
         self._params = params
         self._x = x0.T.copy()  # (8, R): the model's batch layout
         self.Ts, self.substeps = Ts, substeps
@@ -113,18 +122,20 @@ class BatchPlant:
             msg = "a cable plant flies the paper's sensors (the suites' payload channels read a rigid link)"
             raise ValueError(msg)
         self.sampler = None if sensor_suite == 'paper' else SuiteSampler(
-            sensor_suite, self.sensor_noise_std, self.sensor_bias, rngs, Ts,
-            Params(*(float(a[0]) for a in params[:4]), params.g), self.inputs)
+            sensor_suite, self.sensor_noise_std, self.sensor_bias, rngs, Ts, params.run(0), self.inputs)
         # the force the plant felt last (R, m) and the loads over the last step: the accelerometer's
         self._felt = hover_start(self.inputs, params.hover_force_n)
         self._loads = NO_LOADS
+        # one run: the float path; _single is its Params now (None: the R-run arithmetic)
+        self._single = params.run(0) if runs == 1 else None
         if ground is not None and self._contacts().any():
             msg = f'the initial state has the vehicle on or below the ground (height {ground.height_m:g} m)'
             raise ValueError(msg)
 
     @classmethod
-    def from_parameters(cls, values: list[dict[str, Any]], x0) -> BatchPlant:
-        """R runs from each one's validated shared + sim values (the same inputs, Ts, substeps and ground)."""
+    def from_parameters(cls, values: list[dict[str, Any]], x0=None) -> Plant:
+        """R runs from each one's validated shared + sim values (the same inputs, Ts, substeps and
+        ground); x0 (R, 8) overrides their initial_state."""
         first = values[0]
         for key in ('inputs', 'Ts', 'integration_substeps', 'g', 'ground_height_m', 'crash_speed_m_s', 'sensor_suite',
                     'link'):
@@ -133,8 +144,8 @@ class BatchPlant:
                 raise ValueError(msg)
         return cls(
             BatchParams(*(np.array([v[key] for v in values], dtype=float) for key in ('M', 'm', 'l', 'J')), first['g']),
-            inputs=first['inputs'], x0=x0, Ts=first['Ts'], substeps=first['integration_substeps'],
-            rngs=[np.random.default_rng(v['seed']) for v in values],
+            inputs=first['inputs'], x0=[v['initial_state'] for v in values] if x0 is None else x0, Ts=first['Ts'],
+            substeps=first['integration_substeps'], rngs=[np.random.default_rng(v['seed']) for v in values],
             sensor_noise_std=[v['sensor_noise_std'] for v in values], sensor_bias=[v['sensor_bias'] for v in values],
             disturbances=[Disturbance.from_parameters(v) for v in values],
             mass_step_time_s=[v['payload_mass_step_time_s'] for v in values],
@@ -143,9 +154,8 @@ class BatchPlant:
             cable=Cable.from_parameters(values))
 
     @property
-    def x(self) -> np.ndarray:
-        """True states (8, R)."""
-        return self._x
+    def runs(self) -> int:
+        return self._x.shape[1]
 
     @property
     def params(self) -> BatchParams:
@@ -170,7 +180,7 @@ class BatchPlant:
 
     def set_sensor_errors(self, noise_std, bias) -> None:
         """New noise std and bias of y, z, theta, phi ((4,) for every run, or (R, 4)), from the next sample on."""
-        runs = self._x.shape[1]
+        runs = self.runs
         self.sensor_noise_std = np.broadcast_to(np.asarray(noise_std, dtype=float), (runs, N_MEASUREMENTS)).copy()
         self.sensor_bias = np.broadcast_to(np.asarray(bias, dtype=float), (runs, N_MEASUREMENTS)).copy()
         if self.sampler is not None:
@@ -195,6 +205,7 @@ class BatchPlant:
         if self.actuators is not None:
             self.actuators.keep(index)
         self._touchdowns = [self._touchdowns[i] for i in index]
+        self._single = None  # what is left flies the R-run arithmetic
 
     @property
     def states(self) -> np.ndarray:
@@ -208,7 +219,7 @@ class BatchPlant:
         """Each run's hover force (M + m) g now (R,), N."""
         return self._params.hover_force_n
 
-    def measure_runs(self) -> np.ndarray:
+    def measure(self) -> np.ndarray:
         """Noisy y, z, theta, phi (m, m, rad, rad) of every run (R, 4) at the current step. The noise
         is the step's own: asked again in the same step (a lockstep re-send) it gives the same reading."""
         clean = self._x[_MEASURED].T
@@ -219,6 +230,11 @@ class BatchPlant:
         input held over the last step, or the motors' output) and that step's loads; 0 where a cable is
         slack. The rigid link's is negative where it would have to push (core.cable.tension_n)."""
         felt = self._felt if self.actuators is None else self.actuators.output
+        if self._single is not None:
+            if self.cable is not None and self.cable.slack[0]:
+                return np.zeros(1)
+            return np.array([tension_n(self._x[:, 0].tolist(), felt[0].tolist(), self._single, self.inputs,
+                                       self._loads, math.sin, math.cos, math.sqrt)])
         tension = tension_n(self._x, np.asarray(felt).T, self._params, self.inputs, self._loads)
         return tension if self.cable is None else np.where(self.cable.slack, 0.0, tension)
 
@@ -233,19 +249,23 @@ class BatchPlant:
         self.sampler.take(self.k, self._x, np.asarray(felt).T, self._params, self._loads)
         return self.sampler.arrived(self.k)
 
-    def advance_runs(self, u, switch: tuple | None = None) -> np.ndarray:
+    def advance(self, u, switch: tuple | None = None) -> np.ndarray:
         """Hold u (R, m) for one sampling period; returns the runs whose state became non-finite (R,) bool.
         switch: (switch_s (R,), u_after (R, m)): run r flies u until switch_s[r] s into the step, then
         u_after (a command that arrives within the step; switch_s Ts: none). Runs on the ground stay where
-        they are. The one step sequence: Plant specialises its parts."""
+        they are."""
+        u = np.asarray(u, dtype=float)
+        if u.shape != self._felt.shape:
+            msg = f'u must have shape {self._felt.shape}, got {u.shape}'
+            raise ValueError(msg)
         t = self.t
         self._pick_up(t)
         loads = self._disturbances_loads(t)
-        x = self._integrate(u, loads, switch)
+        x = self._integrate(u, loads, switch) if self._single is None else self._integrate_one(u, loads, switch)
         self._loads = loads
         self._felt = np.asarray(u if switch is None else switch[1], dtype=float).reshape(self._felt.shape)
         self.k += 1
-        return self._land(x)
+        return self._land(x) if self._single is None else self._land_one(x)
 
     def _pick_up(self, t: float) -> None:
         """The payload mass steps of the runs due at t (s)."""
@@ -253,20 +273,29 @@ class BatchPlant:
         if stepped.any():
             self._params = self._params._replace(m=np.where(stepped, self.mass_step_kg, self._params.m))
             self.mass_step_kg = np.where(stepped, 0.0, self.mass_step_kg)
+            if self._single is not None:
+                self._single = self._params.run(0)
 
     def _disturbances_loads(self, t: float):
+        if self._single is not None:
+            d = self._disturbances.each[0]
+            return d.loads(t, self._noise.row(self.k)[0, N_MEASUREMENTS:].tolist() if d.draws else ())
         return self._disturbances.loads(t, self._noise.row(self.k)[:, N_MEASUREMENTS:])
+
+    def _pieces(self, u, switch):
+        """[(input (R, m), seconds (float or (R,)))] of a step: u for Ts, or u then switch's."""
+        if switch is None:
+            return [(u, self.Ts)]
+        switch_s = np.asarray(switch[0], dtype=float)
+        return [(u, switch_s), (np.asarray(switch[1], dtype=float), self.Ts - switch_s)]
 
     def _integrate(self, u, loads, switch=None):
         """The states after Ts with u (then switch's) and the loads held (runs on the ground included);
         with actuators, each substep with their mean output over it."""
-        u = np.asarray(u, dtype=float)
         if self.actuators is None and switch is None and self.cable is None:
             return rk4_batch(self._x, u.T, self._params, self.Ts, self.inputs, self.substeps, loads)
-        pieces = [(u, self.Ts)] if switch is None else \
-            [(u, np.asarray(switch[0], dtype=float)), (np.asarray(switch[1], dtype=float), self.Ts - switch[0])]
         x = self._x
-        for u_piece, seconds in pieces:
+        for u_piece, seconds in self._pieces(u, switch):
             h = np.asarray(seconds, dtype=float) / self.substeps  # a float, or (R,): each run's own
             for _ in range(self.substeps):
                 applied = u_piece if self.actuators is None else self.actuators.substep(u_piece, np.reshape(h, (-1, 1)))
@@ -274,6 +303,26 @@ class BatchPlant:
                     x = rk4_batch(x, applied.T, self._params, h, self.inputs, 1, loads)
                 else:
                     x = self.cable.substep(x, applied.T, self._params, h, self.inputs, loads)
+        return x
+
+    def _integrate_one(self, u, loads, switch):
+        """_integrate of the one run on floats: a list (8), or None on the ground (time goes on, the
+        vehicle stays). With a cable and motors or a switch, the cable's R-run equations."""
+        if self._touchdowns[0] is not None:
+            return None
+        if self.cable is not None and (self.actuators is not None or switch is not None):
+            return self._integrate(u, loads, switch)[:, 0].tolist()
+        x = self._x[:, 0].tolist()
+        if self.actuators is None and switch is None and self.cable is None:
+            return rk4_unchecked(x, u[0].tolist(), self._single, self.Ts, self.inputs, self.substeps, loads)
+        for u_piece, seconds in self._pieces(u, switch):
+            h = float(np.reshape(seconds, -1)[0]) / self.substeps
+            for _ in range(self.substeps):
+                applied = u_piece if self.actuators is None else self.actuators.substep(u_piece, h)
+                if self.cable is None:
+                    x = rk4_unchecked(x, applied[0].tolist(), self._single, h, self.inputs, 1, loads)
+                else:
+                    x = self.cable.substep_floats(x, applied[0].tolist(), self._single, h, self.inputs, loads)
         return x
 
     def _land(self, x) -> np.ndarray:
@@ -285,8 +334,25 @@ class BatchPlant:
             self._settle()
         return ~np.isfinite(self._x).all(axis=0)
 
-    measure = measure_runs
-    advance = advance_runs
+    def _land_one(self, x) -> np.ndarray:
+        """_land of the one run's float state (None: on the ground)."""
+        if x is None:
+            return np.zeros(1, dtype=bool)
+        broken = not all(math.isfinite(v) for v in x)
+        if not broken and self.ground is not None:
+            if self.cable is None:
+                touchdown = self.ground.contact(x, self._single, self.t)
+                distance = self._single.l
+            else:
+                self._x = np.array(x, dtype=float).reshape(N_STATES, 1)
+                distance = float(self.payload_distance_m()[0])
+                rdot = float(self.cable.rdot[0]) if self.cable.slack[0] else 0.0
+                touchdown = self.ground.touchdowns(self._x, [distance], self.t, rdot)[0]
+            if touchdown is not None:
+                self._touchdowns[0] = touchdown
+                x = self.ground.rest(x, distance)
+        self._x = np.array(x, dtype=float).reshape(N_STATES, 1)
+        return np.array([broken])
 
     def payload_distance_m(self) -> np.ndarray:
         """Each run's distance from the UAV to the payload (R,) (m): the link's length unless a cable is slack."""
@@ -311,179 +377,6 @@ class BatchPlant:
     def touchdowns(self) -> np.ndarray:
         """Per run (R,): '' while above the ground, else what the touch-down was (Touchdown.describe)."""
         return np.array(['' if td is None else td.describe() for td in self._touchdowns], dtype=object)
-
-
-class Plant(BatchPlant):
-    """One run of BatchPlant, with the single run's interface: x a list (8), measure() (4,), advance(u)
-    with u (2,) physical or (3,) virtual. Its step is rk4_unchecked, the model's equations on floats:
-    the same definition as the batch's rk4_batch specialised to one run."""
-
-    def __init__(
-        self,
-        params: Params,
-        *,
-        inputs: str,
-        x0,
-        Ts: float,
-        rng: np.random.Generator,
-        substeps: int = 1,
-        sensor_noise_std=(0.0, 0.0, 0.0, 0.0),
-        disturbance: Disturbance | None = None,
-        sensor_bias=(0.0, 0.0, 0.0, 0.0),
-        mass_step: tuple[float, float] | None = None,
-        ground: Ground | None = None,
-        actuators: Motors | None = None,
-        sensor_suite: str = 'paper',
-        cable: Cable | None = None,
-    ) -> None:
-        """mass_step: (time s, new payload mass kg), or None. ValueError if x0 is on or below the ground."""
-        self._single = params
-        self._load_pending = mass_step is not None
-        super().__init__(
-            BatchParams(*(np.array([getattr(params, key)]) for key in ('M', 'm', 'l', 'J')), params.g),
-            inputs=inputs, x0=[as_vector('x0', x0, N_STATES)], Ts=Ts, rngs=[rng], substeps=substeps,
-            sensor_noise_std=[as_vector('sensor_noise_std', sensor_noise_std, N_MEASUREMENTS)],
-            sensor_bias=[as_vector('sensor_bias', sensor_bias, N_MEASUREMENTS)],
-            disturbances=[disturbance if disturbance is not None else Disturbance()],
-            mass_step_time_s=[mass_step[0] if mass_step else 0.0], mass_step_kg=[mass_step[1] if mass_step else 0.0],
-            ground=ground, actuators=actuators, sensor_suite=sensor_suite, cable=cable)
-
-    @property
-    def params(self) -> Params:
-        """The plant's physical parameters now (the payload mass changes with a mass step)."""
-        return self._single
-
-    @property
-    def state(self) -> np.ndarray:
-        """True state (8,)."""
-        return self._x[:, 0].copy()
-
-    @property
-    def x(self) -> list[float]:
-        """True state (8 floats)."""
-        return self._x[:, 0].tolist()
-
-    @x.setter
-    def x(self, value) -> None:
-        self._x = np.array(value, dtype=float).reshape(N_STATES, 1)
-
-    @property
-    def disturbance(self) -> Disturbance:
-        return self.disturbances[0]
-
-    @disturbance.setter
-    def disturbance(self, disturbance: Disturbance) -> None:
-        self.set_disturbances([disturbance])
-
-    @property
-    def touchdown(self) -> Touchdown | None:
-        """The touch-down, or None while in the air."""
-        return self.touchdown_of(0)
-
-    def measure(self) -> np.ndarray:
-        """Noisy y, z, theta, phi (m, m, rad, rad) (4,) of the current state, as BatchPlant.measure."""
-        return self.measure_runs()[0]
-
-    def advance(self, u, switch: tuple[float, np.ndarray] | None = None) -> None:
-        """Hold u (2,) physical or (3,) virtual for one sampling period, or until switch_s s into it and
-        then u_after (switch = (switch_s, u_after)); FloatingPointError if the state becomes non-finite."""
-        uv = as_vector('u', u, n_inputs(self.inputs))
-        if switch is not None:
-            switch = (float(switch[0]), as_vector('u_after', switch[1], n_inputs(self.inputs))[None, :])
-        if self.advance_runs(uv[None, :], switch)[0]:
-            msg = f'plant state became non-finite at t = {self.t - self.Ts:.2f} s'
-            raise FloatingPointError(msg)
-
-    # BatchPlant.advance_runs's parts for the one run, on floats (the sim node's 100 Hz path): the same
-    # load pick-up, loads (Disturbance.loads), equations (rk4_unchecked) and ground (Ground.lowest)
-
-    def _pick_up(self, t: float) -> None:
-        if self._load_pending and _load_due(t, float(self.mass_step_time_s[0]), float(self.mass_step_kg[0])):
-            self._params = self._params._replace(m=self.mass_step_kg.copy())
-            self._single = replace(self._single, m=float(self.mass_step_kg[0]))
-            self.mass_step_kg = np.zeros(1)
-            self._load_pending = False
-
-    def _disturbances_loads(self, t: float):
-        d = self._disturbances.each[0]
-        return d.loads(t, self._noise.row(self.k)[0, N_MEASUREMENTS:].tolist() if d.draws else ())
-
-    def _integrate(self, u, loads, switch=None):
-        if self._touchdowns[0] is not None:
-            return None  # on the ground: time goes on, the vehicle stays
-        if self.cable is not None:
-            return self._integrate_cable(u, loads, switch)
-        x = self._x[:, 0].tolist()
-        if self.actuators is None and switch is None:
-            return rk4_unchecked(x, u[0].tolist(), self._single, self.Ts, self.inputs, self.substeps, loads)
-        if switch is None:
-            pieces = [(u, self.Ts)]
-        else:  # (float or (1,), (m,) or (1, m)): advance's or advance_runs' of one run
-            switch_s = float(np.reshape(switch[0], -1)[0])
-            pieces = [(u, switch_s), (np.reshape(switch[1], (1, -1)), self.Ts - switch_s)]
-        for u_piece, seconds in pieces:
-            h = seconds / self.substeps
-            for _ in range(self.substeps):
-                applied = u_piece if self.actuators is None else self.actuators.substep(u_piece, h)
-                x = rk4_unchecked(x, applied[0].tolist(), self._single, h, self.inputs, 1, loads)
-        return x
-
-    def link_tension_n(self) -> np.ndarray:
-        """BatchPlant.link_tension_n of the one run, on floats (the sim node's every step)."""
-        if self.cable is not None and self.cable.slack[0]:
-            return np.zeros(1)
-        felt = self._felt[0] if self.actuators is None else self.actuators.output[0]
-        return np.array([tension_n(self._x[:, 0].tolist(), felt.tolist(), self._single, self.inputs, self._loads,
-                                   math.sin, math.cos, math.sqrt)])
-
-    def _integrate_cable(self, u, loads, switch):
-        """Cable.substep_floats each substep (with motors or a switch, the cable's R-run equations)."""
-        if self.actuators is not None or switch is not None:
-            return BatchPlant._integrate(self, u, loads, switch)[:, 0].tolist()
-        x, u_list, h = self._x[:, 0].tolist(), u[0].tolist(), self.Ts / self.substeps
-        for _ in range(self.substeps):
-            x = self.cable.substep_floats(x, u_list, self._single, h, self.inputs, loads)
-        return x
-
-    def _land(self, x) -> np.ndarray:
-        if x is None:
-            return np.zeros(1, dtype=bool)
-        broken = not all(math.isfinite(v) for v in x)
-        if not broken and self.ground is not None:
-            if self.cable is None:
-                touchdown = self.ground.contact(x, self._single, self.t)
-                distance = self._single.l
-            else:
-                self._x = np.array(x, dtype=float).reshape(N_STATES, 1)
-                distance = float(self.payload_distance_m()[0])
-                rdot = float(self.cable.rdot[0]) if self.cable.slack[0] else 0.0
-                touchdown = self.ground.touchdowns(self._x, [distance], self.t, rdot)[0]
-            if touchdown is not None:
-                self._touchdowns[0] = touchdown
-                x = self.ground.rest(x, distance)
-        self._x = np.array(x, dtype=float).reshape(N_STATES, 1)
-        return np.array([broken])
-
-
-def plant_from_parameters(values: dict[str, Any], physical: Params, x0=None) -> Plant:
-    """A Plant from validated shared + sim parameter values; x0 overrides initial_state."""
-    return Plant(
-        physical,
-        inputs=values['inputs'],
-        x0=values['initial_state'] if x0 is None else x0,
-        Ts=values['Ts'],
-        rng=np.random.default_rng(values['seed']),
-        substeps=values['integration_substeps'],
-        sensor_noise_std=values['sensor_noise_std'],
-        disturbance=Disturbance.from_parameters(values),
-        sensor_bias=values['sensor_bias'],
-        mass_step=((values['payload_mass_step_time_s'], values['payload_mass_step_kg'])
-                   if values['payload_mass_step_kg'] > 0.0 else None),
-        ground=ground_from_parameters(values),
-        actuators=actuators_from_parameters([dict(values, **{key: getattr(physical, key) for key in 'MmlJg'})]),
-        sensor_suite=values['sensor_suite'],
-        cable=Cable.from_parameters([values]),
-    )
 
 
 def actuators_from_parameters(values: list[dict[str, Any]]) -> Motors | None:

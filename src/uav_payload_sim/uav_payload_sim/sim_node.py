@@ -31,7 +31,7 @@ from uav_payload_ros.node_support import (
 from .failsafe import FailsafeSettings, FlightModes, Mode
 from .link import CommandLink
 from .disturbances import Disturbance
-from .plant import plant_from_parameters
+from .plant import Plant
 from .stepper import LockstepPacer, SimLoop, TensionWatch, realtime_due
 
 
@@ -43,7 +43,7 @@ class SimNode(SuiteNode):
         v = self.values
         try:
             self.physical = physical_params(v)
-            self.plant = plant_from_parameters(v, self.physical)
+            self.plant = Plant.from_parameters([v])  # one run: the float path
             settings = FailsafeSettings.from_parameters(v)
         except ValueError as exc:
             raise ParameterError(f'{SIM_NODE}: {exc}') from None
@@ -89,7 +89,7 @@ class SimNode(SuiteNode):
         self.modes.configure(settings)
         self.markers.set_rate(new['marker_rate_hz'])
         self.plant.set_sensor_errors(new['sensor_noise_std'], new['sensor_bias'])
-        self.plant.disturbance = Disturbance.from_parameters(new)
+        self.plant.set_disturbances([Disturbance.from_parameters(new)])
         self.loop.command_timeout_s = new['command_timeout_s']
         if self.lockstep:
             self.pacer.timeout_s = new['lockstep_timeout_s']
@@ -103,14 +103,14 @@ class SimNode(SuiteNode):
         # the measurement first: it starts the loop (estimator, controller); the middleware sends each
         # message to its readers before publish returns. Serialized by the project's CDR.
         if self.plant.sampler is None:
-            self.meas_pub.publish(cdr.joint_state(t_ns, self.plant.measure().tolist()))
+            self.meas_pub.publish(cdr.joint_state(t_ns, self.plant.measure()[0].tolist()))
         else:
             # a suite's samples as they arrive, stamped when taken, named by their channels: late ones
             # first, the step's own last (its channels may be none: the step's tick)
             for arrival in self.plant.arrivals():
                 self.meas_pub.publish(cdr.joint_state(self.loop.t0_ns + arrival.taken * self.loop.Ts_ns,
                                                       arrival.values[0].tolist(), names=arrival.channels))
-        position, velocity = joint_vectors(self.plant.x)
+        position, velocity = joint_vectors(self.plant.states[0].tolist())
         tension = float(self.plant.link_tension_n()[0])
         self.cable_watch.observe(tension)
         self.state_pub.publish(cdr.joint_state(t_ns, position, velocity, effort=(0.0, 0.0, tension, 0.0)))
@@ -119,7 +119,7 @@ class SimNode(SuiteNode):
             self._draw(t_ns)
 
     def _draw(self, t_ns: int) -> None:
-        x, params = self.plant.x, self.plant.params
+        x, params = self.plant.states[0].tolist(), self.plant.params.run(0)
         self.trail.add(payload_position(x, params))
         shapes = visual.vehicle(x, params) + [visual.trail(self.trail.points),
                                               visual.label(x, self.plant.t, self._command_status())]
@@ -128,7 +128,7 @@ class SimNode(SuiteNode):
     def _command_status(self) -> str:
         mode = self.modes.mode
         if mode.on_ground:
-            return self.plant.touchdown.describe()
+            return self.plant.touchdown_of(0).describe()
         if not self.modes.commands:
             return f'{mode.value}: no command yet'
         silent = self.loop.now_s - self.modes.last_command_s  # the failsafe's own count, in plant time
@@ -254,7 +254,7 @@ class SimNode(SuiteNode):
                           command_latency_p99_window_ms=self.latency_window.percentile(99))
             self.latency_window.reset()
         values.update(self.cable_watch.values(self.plant.cable))
-        touchdown = self.plant.touchdown
+        touchdown = self.plant.touchdown_of(0)
         if touchdown is not None:
             values.update(touchdown_speed_m_s=touchdown.speed_m_s, touchdown_time_s=touchdown.t_s,
                           touchdown_body=touchdown.body)

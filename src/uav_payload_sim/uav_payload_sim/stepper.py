@@ -65,7 +65,7 @@ class SimLoop:
     def start(self, t0_ns: int) -> None:
         """Step 0 is stamped t0_ns; the failsafe's clock starts."""
         self.t0_ns, self.started = t0_ns, True
-        self.modes.start(self.now_s, self.plant.x)
+        self.modes.start(self.now_s, self.plant.states[0].tolist())
 
     def command(self, t_ns: int, u: np.ndarray) -> str | None:
         """Queue input u, stamped t_ns, to fly from the step of that stamp on. Returns why it was refused
@@ -88,19 +88,26 @@ class SimLoop:
         for arrival_ns, command in self.link.arrived(self.step_stamp_ns):
             # the vehicle's silence counts from when a command reached it
             self.modes.command(command, 1e-9 * arrival_ns)
-        u = self.modes.input(self.plant.x, self.now_s)
+        u = self.modes.input(self.plant.states[0].tolist(), self.now_s)
         within = self.link.next_within(self.step_stamp_ns, self.Ts_ns) if self.link.delayed else None
         if within is not None and self.modes.mode == Mode.EXTERNAL:
             # a command that reaches the vehicle within the step acts from its arrival; the step's mean
             # input is what it applied
             switch = (1e-9 * (within[0] - self.step_stamp_ns), within[1])
-            self.plant.advance(u, switch)
-            return step_mean(u[None, :], (switch[0], switch[1][None, :]), self.plant.Ts)[0]
-        self.plant.advance(u)
-        touchdown = self.plant.touchdown
+            switch = (np.array([switch[0]]), np.asarray(switch[1], dtype=float)[None, :])
+            self._advance_plant(u, switch)
+            return step_mean(u[None, :], switch, self.plant.Ts)[0]
+        self._advance_plant(u)
+        touchdown = self.plant.touchdown_of(0)
         if touchdown is not None and not self.modes.mode.on_ground:
             self.modes.touchdown(touchdown.crashed, self.now_s, touchdown.describe())
         return u
+
+    def _advance_plant(self, u: np.ndarray, switch=None) -> None:
+        """The plant's one run one step with u (m,); FloatingPointError if its state became non-finite."""
+        if self.plant.advance(np.asarray(u, dtype=float)[None, :], switch)[0]:
+            msg = f'plant state became non-finite at t = {self.plant.t - self.plant.Ts:.2f} s'
+            raise FloatingPointError(msg)
 
 
 @dataclass(frozen=True)
