@@ -120,7 +120,6 @@ def filter_step_cost(quick: bool) -> None:
     run (the estimator node's) and a batch of 64 (the campaign's)."""
     from uav_payload_core.model import equilibrium_input
     from uav_payload_estimation.factory import filter_from_parameters
-    from uav_payload_estimation.hinf_filter import BatchHinfFilter
 
     print("== the filter's step (predict + update): with the wind states against the paper's 8 ==")
     base = load_suite_parameters(PARAMS).estimator
@@ -131,17 +130,12 @@ def filter_step_cost(quick: bool) -> None:
         for name, noise in (('8 states', 0.0), ('wind states', 0.01)):
             values = dict(base, wind_force_noise_n2_s=noise)
             y = np.array([0.0, 1.0, 0.0, 0.0]) + 0.01 * rng.standard_normal((steps, runs, 4))
-            u = equilibrium_input(filter_from_parameters(values, y[0, 0]).params)
-            if runs == 1:
-                flt = filter_from_parameters(values, y[0, 0])
-                command = u.tolist()
-            else:
-                flt = BatchHinfFilter(filter_from_parameters(values, y[0, 0]), y[0])
-                command = np.tile(u, (runs, 1))
+            flt = filter_from_parameters(values, y[0])
+            command = np.tile(equilibrium_input(flt.params), (runs, 1))
             t0 = time.perf_counter()
             for k in range(steps):
-                flt.predict_unchecked(command, flt.Ts)
-                flt.update(y[k, 0] if runs == 1 else y[k])
+                flt.predict(command)
+                flt.update(y[k])
             figures[name] = (time.perf_counter() - t0) / steps
         plain = figures['8 states']
         print(f'  {runs:3d} run(s): ' + ', '.join(f'{name} {1e6 * value:.1f} us/step ({value / plain:.2f}x)'

@@ -18,7 +18,7 @@ Q_PROCESS = np.diag([1e-6, 1e-3] * 4)
 
 def make(params, theta, x0=None, history=30):
     flt = HinfKalmanFilter(params, Q=Q_PROCESS, R=np.diag([0.01, 0.01, 0.005, 0.005]) ** 2, theta=theta, Ts=0.01,
-                           x0=np.zeros(8) if x0 is None else x0, P0=np.eye(8) * 0.1, inputs=PHYSICAL)
+                           x0=[np.zeros(8) if x0 is None else x0], P0=np.eye(8) * 0.1, inputs=PHYSICAL)
     return MultiRateFilter(flt, NOISE, history, 0, equilibrium_input(params))
 
 
@@ -55,7 +55,7 @@ def fly(mrf, samples, inputs, steps):
     for k in range(steps):
         for _, sample in sorted((s for s in samples if s[0] == k), key=lambda s: s[1].stamp_ns):
             mrf.fuse(sample)
-        estimates.append(mrf.filter.x.copy())
+        estimates.append(mrf.filter.x[0].copy())
         mrf.predict(inputs[k])
     return np.array(estimates)
 
@@ -67,7 +67,7 @@ def test_multi_rate_updates_at_theta_zero_are_the_textbook_kalman_filter(params,
     spec = [(('y', 'z', 'phi'), 1, 0), (('theta',), 3, 0)]
     samples = suite_samples(params, rng, states, inputs, spec)
     mrf = make(params, 0.0)
-    x, P = mrf.filter.x_prior.copy(), mrf.filter.P_prior.copy()
+    x, P = mrf.filter.x_prior[0].copy(), mrf.filter.P_prior[0].copy()
     index = {c: i for i, c in enumerate(('y', 'ydot', 'z', 'zdot', 'theta', 'thetadot', 'phi', 'phidot'))}
     for k in range(steps):
         now = [s for a, s in samples if a == k]
@@ -84,8 +84,8 @@ def test_multi_rate_updates_at_theta_zero_are_the_textbook_kalman_filter(params,
         x = x + K @ (np.array([readings[c] for c in channels]) - C @ x)
         IKC = np.eye(8) - K @ C
         P = IKC @ P @ IKC.T + K @ R @ K.T
-        np.testing.assert_allclose(mrf.filter.x, x, atol=1e-9)
-        np.testing.assert_allclose(mrf.filter.P, P, atol=1e-9)
+        np.testing.assert_allclose(mrf.filter.x[0], x, atol=1e-9)
+        np.testing.assert_allclose(mrf.filter.P[0], P, atol=1e-9)
         A, _ = jacobians(x, inputs[k], params)
         Ad = discretise(A, 0.01)
         x, P = step(x, inputs[k], params, 0.01), Ad @ P @ Ad.T + Q_PROCESS
@@ -153,8 +153,8 @@ def test_the_papers_four_channels_through_update_channels_are_update_to_the_bit(
     hover = equilibrium_input(params)
     for _ in range(10):
         y = rng.normal(scale=0.1, size=4)
-        a.update(y)
+        a.update([y])
         b.update_channels(y, paper, a.R)
         assert np.array_equal(a.x, b.x) and np.array_equal(a.P, b.P)
-        a.predict(hover)
-        b.predict(hover)
+        a.predict([hover])
+        b.predict([hover])

@@ -13,7 +13,7 @@ Q_PROCESS = np.diag([1e-6, 1e-3] * 4)
 
 def make(params, theta, inputs=PHYSICAL, W=None, x0=None, strict=False):
     x0 = np.zeros(8) if x0 is None else x0
-    return HinfKalmanFilter(params, Q=Q_PROCESS, R=np.diag(NOISE_STD**2), theta=theta, Ts=0.01, x0=x0,
+    return HinfKalmanFilter(params, Q=Q_PROCESS, R=np.diag(NOISE_STD**2), theta=theta, Ts=0.01, x0=[x0],
                             P0=np.eye(8) * 0.1, W=W, inputs=inputs, strict=strict)
 
 
@@ -30,24 +30,24 @@ def textbook_kf_step(x_prior, P_prior, y, C, R):
 def test_theta_zero_is_the_kalman_filter(params, rng, inputs):
     flt = make(params, 0.0, inputs)
     C, R = measurement_matrix(), np.diag(NOISE_STD**2)
-    x_ref, P_ref = flt.x_prior.copy(), flt.P_prior.copy()
+    x_ref, P_ref = flt.x_prior[0].copy(), flt.P_prior[0].copy()
     u = equilibrium_input(params, inputs) + rng.normal(scale=0.1, size=len(equilibrium_input(params, inputs)))
     for k in range(20):
         y = rng.normal(scale=0.1, size=4)
-        status = flt.update(y)
+        status = flt.update([y])
         x_ref, P_ref = textbook_kf_step(x_ref, P_ref, y, C, R)
-        np.testing.assert_allclose(flt.x, x_ref, rtol=0, atol=1e-9)
-        np.testing.assert_allclose(flt.P, P_ref, rtol=0, atol=1e-9)
-        assert status.condition_ok
+        np.testing.assert_allclose(flt.x[0], x_ref, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(flt.P[0], P_ref, rtol=0, atol=1e-9)
+        assert status.condition_ok.all()
         # time update, computed independently
         A, _ = jacobians(x_ref, u, params, inputs)
         Ad = discretise(A, 0.01)
         x_next = step(x_ref, u, params, 0.01, inputs)
         P_next = Ad @ P_ref @ Ad.T + Q_PROCESS
-        flt.predict(u)
+        flt.predict([u])
         x_ref, P_ref = x_next, P_next
-        np.testing.assert_allclose(flt.x_prior, x_ref, atol=1e-12)
-        np.testing.assert_allclose(flt.P_prior, P_ref, atol=1e-12)
+        np.testing.assert_allclose(flt.x_prior[0], x_ref, atol=1e-12)
+        np.testing.assert_allclose(flt.P_prior[0], P_ref, atol=1e-12)
 
 
 def test_discretisation_is_close_to_the_matrix_exponential(params):
@@ -60,22 +60,22 @@ def test_positive_theta_is_more_cautious_than_the_kalman_filter(params):
     # P-D = (P-^-1 - theta W + C'R^-1C)^-1 >= the Kalman posterior for theta > 0
     kf, hf = make(params, 0.0), make(params, 5.0)
     y = np.array([0.1, -0.1, 0.02, 0.0])
-    kf.update(y)
-    status = hf.update(y)
-    assert status.condition_ok
-    assert np.linalg.eigvalsh(hf.P - kf.P).min() > -1e-15
-    assert np.trace(hf.P) > np.trace(kf.P)
+    kf.update([y])
+    status = hf.update([y])
+    assert status.condition_ok.all()
+    assert np.linalg.eigvalsh(hf.P[0] - kf.P[0]).min() > -1e-15
+    assert np.trace(hf.P[0]) > np.trace(kf.P[0])
 
 
 def test_violated_condition_is_reported_not_passed_on(params):
     # W = I and a large theta break the condition through the unmeasured velocities
     flt = make(params, 50.0, W=np.eye(8))
-    status = flt.update(np.zeros(4))
-    assert not status.condition_ok and status.violations == 1
-    assert np.all(np.isfinite(flt.x)) and np.linalg.eigvalsh(flt.P).min() > 0
+    status = flt.update(np.zeros((1, 4)))
+    assert not status.condition_ok[0] and status.violations[0] == 1
+    assert np.all(np.isfinite(flt.x)) and np.linalg.eigvalsh(flt.P[0]).min() > 0
     strict = make(params, 50.0, W=np.eye(8), strict=True)
     with pytest.raises(FilterConditionError, match='theta = 50'):
-        strict.update(np.zeros(4))
+        strict.update(np.zeros((1, 4)))
 
 
 @pytest.mark.parametrize('theta', [0.0, 1e-3])
@@ -86,10 +86,10 @@ def test_estimates_unmeasured_velocities_of_a_swinging_payload(params, rng, thet
     errors = []
     for k in range(600):
         y = x[list(MEASURED_INDEX)] + NOISE_STD * rng.standard_normal(4)
-        flt.update(y)
+        flt.update([y])
         if k >= 300:
-            errors.append(flt.x - x)
-        flt.predict(u)
+            errors.append(flt.x[0] - x)
+        flt.predict([u])
         x = step(x, u, params, 0.01)
     rms = np.sqrt(np.mean(np.square(errors), axis=0))
     assert rms[[0, 2]].max() < 0.01  # positions better than the 1 cm sensors
@@ -99,11 +99,13 @@ def test_estimates_unmeasured_velocities_of_a_swinging_payload(params, rng, thet
 def test_bad_input_gives_a_clear_error(params):
     flt = make(params, 0.0)
     with pytest.raises(ValueError, match='measurement must be finite'):
-        flt.update([0.0, np.nan, 0.0, 0.0])
-    with pytest.raises(ValueError, match=r'measurement must have shape \(4,\)'):
-        flt.update([0.0, 0.0, 0.0])
+        flt.update([[0.0, np.nan, 0.0, 0.0]])
+    with pytest.raises(ValueError, match=r'measurement must be finite with shape \(1, 4\), got \(1, 3\)'):
+        flt.update([[0.0, 0.0, 0.0]])
     with pytest.raises(ValueError, match='u must be finite'):
-        flt.predict([np.inf, 0.0])
+        flt.predict([[np.inf, 0.0]])
+    with pytest.raises(ValueError, match=r'u must be finite with shape \(1, 2\)'):
+        flt.predict([0.0, 0.0])
     with pytest.raises(ValueError, match='theta must be finite and >= 0'):
         flt.set_theta(-1.0)
     with pytest.raises(ValueError, match='R must be positive definite'):
@@ -114,7 +116,7 @@ def make_with_wind(params, inputs=PHYSICAL, q_force=1e-4, process=Q_PROCESS, x0=
     """A filter with the wind states: the 8 states' Q, then the force's random walk."""
     Q = np.diag(np.r_[np.diag(process), q_force, q_force])
     return HinfKalmanFilter(params, Q=Q, R=np.diag(NOISE_STD**2), theta=1e-3, Ts=0.01,
-                            x0=np.zeros(10) if x0 is None else x0, P0=np.diag([0.1] * 8 + [1.0, 1.0]),
+                            x0=[np.zeros(10) if x0 is None else x0], P0=np.diag([0.1] * 8 + [1.0, 1.0]),
                             inputs=inputs, uav_force_states=True)
 
 
@@ -125,20 +127,20 @@ def test_the_wind_states_predict_the_model_under_that_force(params, rng, inputs)
     u = equilibrium_input(params, inputs) + rng.normal(scale=0.2, size=len(equilibrium_input(params, inputs)))
     h = 1e-6
     for _ in range(5):
-        flt.update(rng.normal(scale=0.2, size=4) + [0.0, 1.0, 0.0, 0.0])
-        x, P = flt.x.copy(), flt.P.copy()
+        flt.update(rng.normal(scale=0.2, size=(1, 4)) + [0.0, 1.0, 0.0, 0.0])
+        x, P = flt.x[0].copy(), flt.P[0].copy()
 
         def f(xa):
             return np.r_[state_derivative(xa[:8], u, params, inputs, Loads(uav_y_n=xa[8], uav_z_n=xa[9])), 0.0, 0.0]
 
         A = np.column_stack([(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(10)])
         Ad = discretise(A, 0.01)
-        flt.predict(u)
-        np.testing.assert_allclose(flt.x_prior[:8], step(x[:8], u, params, 0.01, inputs,
-                                                         loads=Loads(uav_y_n=x[8], uav_z_n=x[9])), atol=1e-12)
-        np.testing.assert_array_equal(flt.x_prior[8:], x[8:])
-        np.testing.assert_allclose(flt.P_prior, Ad @ P @ Ad.T + flt.Q, rtol=0, atol=1e-9)
-    assert np.abs(flt.x[8:]).max() > 0.0  # the updates moved the force estimate (through P's coupling)
+        flt.predict([u])
+        np.testing.assert_allclose(flt.x_prior[0, :8], step(x[:8], u, params, 0.01, inputs,
+                                                            loads=Loads(uav_y_n=x[8], uav_z_n=x[9])), atol=1e-12)
+        np.testing.assert_array_equal(flt.x_prior[0, 8:], x[8:])
+        np.testing.assert_allclose(flt.P_prior[0], Ad @ P @ Ad.T + flt.Q, rtol=0, atol=1e-9)
+    assert np.abs(flt.x[0, 8:]).max() > 0.0  # the updates moved the force estimate (through P's coupling)
 
 
 def test_a_constant_wind_shows_in_the_force_estimate_not_in_the_velocities(params, rng):
@@ -149,7 +151,7 @@ def test_a_constant_wind_shows_in_the_force_estimate_not_in_the_velocities(param
     x = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     small = Q_PROCESS * 0.01
     x0 = np.r_[x, 0.0, 0.0]
-    plain = HinfKalmanFilter(params, Q=small, R=np.diag(NOISE_STD**2), theta=1e-3, Ts=0.01, x0=x,
+    plain = HinfKalmanFilter(params, Q=small, R=np.diag(NOISE_STD**2), theta=1e-3, Ts=0.01, x0=[x],
                              P0=np.eye(8) * 0.1)
     windy = make_with_wind(params, q_force=1e-4, process=small, x0=x0)
     errors = {'plain': [], 'windy': []}
@@ -157,12 +159,12 @@ def test_a_constant_wind_shows_in_the_force_estimate_not_in_the_velocities(param
     for k in range(400):
         y = x[list(MEASURED_INDEX)] + NOISE_STD * rng.standard_normal(4)
         for name, flt in (('plain', plain), ('windy', windy)):
-            flt.update(y)
+            flt.update([y])
             if k >= 200:
-                errors[name].append(flt.x[:8] - x)
-            flt.predict(u)
+                errors[name].append(flt.x[0, :8] - x)
+            flt.predict([u])
         if k >= 200:
-            forces.append(windy.x[8:])
+            forces.append(windy.x[0, 8:])
         x = step(x, u, params, 0.01, loads=Loads(uav_y_n=wind[0], uav_z_n=wind[1]))
     rms = {name: np.sqrt(np.mean(np.square(e), axis=0)) for name, e in errors.items()}
     np.testing.assert_allclose(np.mean(forces[-100:], axis=0), wind, atol=0.05)

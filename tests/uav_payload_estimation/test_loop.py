@@ -25,11 +25,13 @@ def values():
 
 
 def measurements(rng, n):
-    return [np.array([0.01 * k, 1.0 + 0.002 * k, 0.0, 0.0]) + 0.005 * rng.standard_normal(4) for k in range(n)]
+    """n steps' measurements of the one run, (1, 4) each."""
+    return [np.array([[0.01 * k, 1.0 + 0.002 * k, 0.0, 0.0]]) + 0.005 * rng.standard_normal((1, 4)) for k in range(n)]
 
 
 def commands(n):
-    return [np.array([12.75 + 0.01 * k, 0.001 * k]) for k in range(n)]
+    """n steps' inputs of the one run, (1, 2) each."""
+    return [np.array([[12.75 + 0.01 * k, 0.001 * k]]) for k in range(n)]
 
 
 def by_hand(values, ys, us, steps_between=None):
@@ -69,7 +71,7 @@ def test_a_measurement_waits_for_the_command_of_the_step_before(values, rng):
     rt = EstimatorLoop(values, wait_for_command=False)
     rt.on_measurement(ys[0], 0)
     (est,) = rt.on_measurement(ys[1], TS_NS)
-    hover = equilibrium_input(physical_params(values), 'physical')
+    hover = equilibrium_input(physical_params(values), 'physical')[None, :]
     np.testing.assert_array_equal(est.x, by_hand(values, ys[:2], [hover])[1])
 
 
@@ -103,7 +105,7 @@ def test_missing_measurements_are_predicted_through_and_redone_when_the_next_com
 def test_predictions_fly_the_controllers_commands_newer_than_the_applied_input(values, rng):
     # the plant stalls: no measurement, no applied input; the controller answers each predicted estimate
     ys = measurements(rng, 1)
-    applied, sent = np.array([12.75, 0.1]), [np.array([12.75, -0.05 * k]) for k in range(4)]
+    applied, sent = np.array([[12.75, 0.1]]), [np.array([[12.75, -0.05 * k]]) for k in range(4)]
     loop = EstimatorLoop(values, wait_for_command=False)
     loop.on_measurement(ys[0], 0, clock_ns=0)
     loop.on_command(applied, 0)
@@ -123,7 +125,7 @@ def test_predictions_fly_the_controllers_commands_newer_than_the_applied_input(v
     held.update(ys[0])
     for _ in range(4):
         held.predict(applied)
-    assert abs(held.x[PHIDOT] - f.x[PHIDOT]) > 0.1
+    assert abs(held.x[0, PHIDOT] - f.x[0, PHIDOT]) > 0.1
 
 
 def test_the_prediction_limit_withholds_the_estimate_and_a_longer_gap_restarts_the_filter(values, rng):
@@ -215,7 +217,7 @@ def gnss_values(values):
 
 def test_a_suites_step_sample_gives_its_estimate_and_a_late_one_none(values):
     loop = EstimatorLoop(gnss_values(values), wait_for_command=True)
-    u = equilibrium_input(physical_params(values), values['inputs'])
+    u = equilibrium_input(physical_params(values), values['inputs'])[None, :]
     first = loop.on_sample(('y', 'z', 'phi', 'payload_y', 'payload_z'), [0.0, 1.0, 0.0, 0.0, 0.2], 0)
     assert [e.stamp_ns for e in first] == [0]
     for k in range(1, 8):
@@ -239,13 +241,13 @@ def test_a_suites_step_sample_gives_its_estimate_and_a_late_one_none(values):
 
 def test_a_suites_sample_waits_for_the_command_of_the_step_before(values):
     loop = EstimatorLoop(gnss_values(values), wait_for_command=True)
-    u = equilibrium_input(physical_params(values), values['inputs'])
+    u = equilibrium_input(physical_params(values), values['inputs'])[None, :]
     loop.on_sample(('y', 'z', 'phi'), [0.0, 1.0, 0.0], 0)
     assert loop.on_sample(('y', 'z', 'phi'), [0.0, 1.0, 0.0], TS_NS) == []  # step 0's command not yet here
     assert loop.waiting
     (released,) = loop.on_command(u + np.array([1.0, 0.0]), 0)
     assert released.stamp_ns == TS_NS
-    assert loop.fusion._steps[-2].u_next == list(u + np.array([1.0, 0.0]))
+    assert loop.fusion._steps[-2].u_next == (u + np.array([1.0, 0.0]))[0].tolist()
 
 
 def test_the_paper_suite_through_on_sample_is_on_measurement(values):
@@ -261,7 +263,7 @@ def test_the_paper_suite_through_on_sample_is_on_measurement(values):
             paper.on_command(us[k - 1], (k - 1) * TS_NS)
             named.on_command(us[k - 1], (k - 1) * TS_NS)
         (a,) = paper.on_measurement(y, k * TS_NS)
-        (b,) = named.on_sample(('y', 'z', 'theta', 'phi'), y, k * TS_NS)
+        (b,) = named.on_sample(('y', 'z', 'theta', 'phi'), y[0], k * TS_NS)
         np.testing.assert_allclose(b.x, a.x, rtol=0, atol=1e-12)
     with pytest.raises(ValueError, match='run by run'):
         EstimatorLoop(dict(values, sensor_suite='camera'), wait_for_command=True, runs=3)
@@ -277,7 +279,7 @@ def test_a_filter_that_models_the_motors_predicts_with_their_output_and_a_resent
     loop = EstimatorLoop(modelled, wait_for_command=True)
     u_eq = equilibrium_input(physical_params(values), values['inputs'])
     motors = Motors([list(T)], [[0.0, 0.0]], [u_eq])  # the sim's own motors, by hand
-    ys, us = measurements(rng, 20), [np.array([16.0, 0.2])] * 20  # a step in both inputs
+    ys, us = measurements(rng, 20), [np.array([[16.0, 0.2]])] * 20  # a step in both inputs
     told = []
     for k, (y, u) in enumerate(zip(ys, us)):
         loop.on_measurement(y, k * TS_NS)
@@ -285,18 +287,18 @@ def test_a_filter_that_models_the_motors_predicts_with_their_output_and_a_resent
         if k == 5:
             loop.on_command(u, k * TS_NS)  # a lockstep re-send of step 5: the motors do not move twice
         told.append(np.array(loop.u))
-    expected = [motors.substep(u[None, :], values['Ts'])[0] for u in us]
+    expected = [motors.substep(u, values['Ts']) for u in us]
     np.testing.assert_allclose(told, expected, rtol=0, atol=1e-12)
     # the output's mean over the first step: the first-order lag's exact mean, not the command
     h = values['Ts']
     first = us[0] + (u_eq - us[0]) * np.array(T) / h * (1.0 - np.exp(-h / np.array(T)))
     np.testing.assert_allclose(told[0], first, rtol=1e-12)
-    assert abs(told[-1][0] - 16.0) < abs(told[0][0] - 16.0)
+    assert abs(told[-1][0, 0] - 16.0) < abs(told[0][0, 0] - 16.0)
     # and without the model the filter is told the command itself
     plain = EstimatorLoop(values, wait_for_command=True)
     plain.on_measurement(ys[0], 0)
     plain.on_command(us[0], 0)
-    assert plain.motors is None and plain.u == us[0].tolist()
+    assert plain.motors is None and np.array_equal(plain.u, us[0])
 
 
 def test_with_the_motors_modelled_the_filter_follows_a_lagging_plant_more_closely(values):
@@ -356,13 +358,13 @@ def test_resync_keeps_the_force_estimate(values, rng):
         loop.on_measurement(ys[k], k * TS_NS)
         loop.on_command(us[k], k * TS_NS)
     force = loop.wind_force_estimate_n.copy()
-    assert loop.filter.x.shape == (10,) and np.abs(force).max() > 0.0
+    assert loop.filter.x.shape == (1, 10) and np.abs(force).max() > 0.0
     assert EstimatorLoop(dict(values, wind_force_noise_n2_s=0.0), wait_for_command=True).wind_force_estimate_n is None
     (est,) = loop.on_measurement(ys[2], 2 * TS_NS)
-    assert est.x.shape == (8,)
+    assert est.x.shape == (1, 8)
     loop.resync(est.x + 0.01, 2 * TS_NS)
-    np.testing.assert_array_equal(loop.filter.x, np.r_[est.x + 0.01, loop.filter.x[8:]])
-    np.testing.assert_array_equal(loop.filter.x[8:], loop._posterior[0][8:])
+    np.testing.assert_array_equal(loop.filter.x, np.concatenate([est.x + 0.01, loop.filter.x[:, 8:]], axis=1))
+    np.testing.assert_array_equal(loop.filter.x[:, 8:], loop._posterior[0][:, 8:])
 
 
 def test_predictions_fly_the_controllers_commands_through_the_modelled_motors(values, rng):
@@ -374,14 +376,14 @@ def test_predictions_fly_the_controllers_commands_through_the_modelled_motors(va
     modelled = dict(values, filter_lift_time_constant_s=T[0], filter_torque_time_constant_s=T[1])
     ys = measurements(rng, 1)
     u_eq = equilibrium_input(physical_params(values), values['inputs'])
-    applied, sent = np.array([14.0, 0.1]), [np.array([12.75, -0.2 * k]) for k in range(1, 4)]
+    applied, sent = np.array([[14.0, 0.1]]), [np.array([[12.75, -0.2 * k]]) for k in range(1, 4)]
     loop = EstimatorLoop(modelled, wait_for_command=False)
     loop.on_measurement(ys[0], 0, clock_ns=0)
     loop.on_command(applied, 0)
     motors = Motors([list(T)], [[0.0, 0.0]], [u_eq])
     f = filter_from_parameters(modelled, ys[0])
     f.update(ys[0])
-    told = motors.substep(applied[None, :], values['Ts'])[0]
+    told = motors.substep(applied, values['Ts'])
     np.testing.assert_allclose(loop.u, told, rtol=0, atol=1e-12)
     first = loop.tick(clock_ns=20_000_000)  # nothing newer: the applied step's output again
     f.predict(told)
@@ -389,12 +391,12 @@ def test_predictions_fly_the_controllers_commands_through_the_modelled_motors(va
     for k, u in enumerate(sent, start=1):
         loop.on_command_sent(u, k * TS_NS)
         estimate = loop.tick(clock_ns=(k + 1) * 20_000_000)
-        mean = motors.substep(u[None, :], values['Ts'])[0]
+        mean = motors.substep(u, values['Ts'])
         assert np.abs(mean - u).max() > 0.01  # the motors lag the command
         f.predict(mean)
         np.testing.assert_allclose(estimate.x, f.x, rtol=0, atol=1e-12)
     # the next applied input starts from the applied motors again, not the predicted ones
     loop.on_command(applied, TS_NS)
     motors_applied = Motors([list(T)], [[0.0, 0.0]], [u_eq])
-    motors_applied.substep(applied[None, :], values['Ts'])
-    np.testing.assert_allclose(loop.u, motors_applied.substep(applied[None, :], values['Ts'])[0], rtol=0, atol=1e-12)
+    motors_applied.substep(applied, values['Ts'])
+    np.testing.assert_allclose(loop.u, motors_applied.substep(applied, values['Ts']), rtol=0, atol=1e-12)

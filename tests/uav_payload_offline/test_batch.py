@@ -15,7 +15,6 @@ from uav_payload_core.config import SuiteParameters, load_suite_parameters, phys
 from uav_payload_core.layout import INPUT_CONVENTIONS, PHYSICAL, n_inputs
 from uav_payload_core.model import Params, equilibrium_input, jacobians_unchecked
 from uav_payload_core.scenarios import load_scenarios
-from uav_payload_estimation.hinf_filter import BatchHinfFilter
 from uav_payload_estimation.factory import filter_from_parameters
 from uav_payload_offline.closed_loop import FailureLimits, fly_batch, run_closed_loop
 from uav_payload_sim.plant import Plant
@@ -117,23 +116,39 @@ def test_the_batch_plant_draws_the_same_noise_and_moves_as_each_plant():
 
 @pytest.mark.parametrize('wind_force_noise_n2_s', [0.0, 0.01])
 @pytest.mark.parametrize('inputs', INPUT_CONVENTIONS)
-def test_the_batch_filter_estimates_as_each_filter(inputs, wind_force_noise_n2_s, rng):
+def test_a_filter_of_r_runs_estimates_as_each_run_on_its_own(inputs, wind_force_noise_n2_s, rng):
+    # the R-run arithmetic (the campaign's) against one run each (the node's float path), through a
+    # violated condition in one of the runs too (its fallback to theta = 0 is that run's alone)
     values = dict(load_suite_parameters(PARAMS_FILE, inputs).estimator, wind_force_noise_n2_s=wind_force_noise_n2_s)
     y0 = rng.normal(scale=0.1, size=(4, 4)) + [0.0, 1.0, 0.0, 0.0]
-    filters = [filter_from_parameters(values, y) for y in y0]
-    batch = BatchHinfFilter(filter_from_parameters(values, np.zeros(4)), y0)
+    filters = [filter_from_parameters(values, [y]) for y in y0]
+    batch = filter_from_parameters(values, y0)
     u = np.tile(equilibrium_input(physical_params(values), inputs), (4, 1)) + rng.normal(scale=0.1, size=(4, n_inputs(inputs)))
     for k in range(50):
         y = y0 + 0.01 * k + rng.normal(scale=0.01, size=(4, 4))
         if k:
             batch.predict(u)
             for f, ui in zip(filters, u):
-                f.predict(ui)
-        batch.update(y)
+                f.predict([ui])
+        if k == 20:  # run 2's prior made too wide for the H-infinity condition, in both forms
+            batch.P_prior = batch.P_prior.copy()
+            batch.P_prior[2] *= 1e6
+            filters[2].P_prior = filters[2].P_prior * 1e6
+            batch.set_theta(50.0, np.eye(batch.n))
+            for f in filters:
+                f.set_theta(50.0, np.eye(f.n))
+        status = batch.update(y)
         for f, yi in zip(filters, y):
-            f.update(yi)
-        np.testing.assert_allclose(batch.x, [f.x for f in filters], rtol=0, atol=1e-12)
-        np.testing.assert_allclose(batch.P, [f.P for f in filters], rtol=1e-10, atol=1e-16)
+            f.update([yi])
+        if k == 20:
+            assert status.violations.tolist() == [f.violations[0] for f in filters] and status.violations.any()
+            batch.set_theta(values['theta'])
+            for f in filters:
+                f.set_theta(values['theta'])
+        # the two inverses (LAPACK's Cholesky solve, numpy's batched inverse) differ in their last digits;
+        # past the widened prior (condition ~1e7) those digits show at 1e-11
+        np.testing.assert_allclose(batch.x, [f.x[0] for f in filters], rtol=0, atol=1e-12 if k < 20 else 1e-9)
+        np.testing.assert_allclose(batch.P, [f.P[0] for f in filters], rtol=1e-10 if k < 20 else 1e-7, atol=1e-16)
     assert batch.x.shape == (4, 10 if wind_force_noise_n2_s else 8)
 
 

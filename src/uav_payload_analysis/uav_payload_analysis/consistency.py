@@ -116,7 +116,7 @@ def _replay(aligned, command, estimator_values: dict, warmup_steps: int):
     params = physical_params(estimator_values)
     # as the estimator starts: prior at the first measurement, then its update
     loop = EstimatorLoop(estimator_values, wait_for_command=False)
-    loop.on_measurement(meas[int(est_ns[0])], int(est_ns[0]))
+    loop.on_measurement([meas[int(est_ns[0])]], int(est_ns[0]))  # the loop of one run
     C, R = loop.filter.C, loop.filter.R
     nees, nis, replay_diff = [], [], []
     skipped = 0
@@ -135,17 +135,17 @@ def _replay(aligned, command, estimator_values: dict, warmup_steps: int):
         except CommandError:
             skipped += 1
             continue
-        loop.resync(est_x[k - 1], t_prev)
-        loop.on_command(u, int(cmd_ns[j]))
-        loop.on_measurement(y, t)
+        loop.resync([est_x[k - 1]], t_prev)
+        loop.on_command([u], int(cmd_ns[j]))
+        loop.on_measurement([y], t)
         filt = loop.filter
-        innovation = loop.last_status.innovation
-        S = C @ filt.P_prior @ C.T + R
-        P = filt.P[:N_STATES, :N_STATES]  # of the published 8 states (the filter may carry the wind too)
+        innovation = loop.last_status.innovation[0]
+        S = C @ filt.P_prior[0] @ C.T + R
+        P = filt.P[0, :N_STATES, :N_STATES]  # of the published 8 states (the filter may carry the wind too)
         if k <= warmup_steps:
             continue
         nis.append(float(innovation @ np.linalg.solve(S, innovation)))
-        replay_diff.append(float(np.abs(filt.x[:N_STATES] - est_x[k]).max()))
+        replay_diff.append(float(np.abs(filt.x[0, :N_STATES] - est_x[k]).max()))
         x_true = true.get(t)
         if x_true is not None:
             e = est_x[k] - x_true

@@ -34,7 +34,7 @@ class EstimatorNode(SuiteNode):
         v = self.values
         try:
             self.physical = physical_params(v)
-            filter_from_parameters(v, np.zeros(N_MEASUREMENTS))  # fail at start-up, not at the first measurement
+            filter_from_parameters(v, np.zeros((1, N_MEASUREMENTS)))  # fail at start-up, not at the first measurement
         except ValueError as exc:
             raise ParameterError(f'{ESTIMATOR_NODE}: {exc}') from None
         self.inputs = v['inputs']
@@ -74,14 +74,14 @@ class EstimatorNode(SuiteNode):
     def _on_command_sent(self, data: bytes) -> None:
         command = self._read_input(data, COMMAND.name)
         if command is not None:
-            self.loop.on_command_sent(command[1], command[0])
+            self.loop.on_command_sent(command[1][None, :], command[0])
 
     def _on_command(self, data: bytes) -> None:
         applied = self._read_input(data, self.input_topic.name)
         if applied is None:
             return
         t_ns, u = applied
-        released = self.loop.on_command(u, t_ns)
+        released = self.loop.on_command(u[None, :], t_ns)  # the loop of one run
         if released:
             self.stats.tick()  # a measurement that waited for this command is processed now
         self._publish(released)
@@ -95,7 +95,7 @@ class EstimatorNode(SuiteNode):
                 estimates = self.loop.on_sample(channels, values, t_ns, self.get_clock().now().nanoseconds)
             else:
                 t_ns, y, _ = read_joint_state(data, with_velocity=False)
-                estimates = self.loop.on_measurement(y, t_ns, self.get_clock().now().nanoseconds)
+                estimates = self.loop.on_measurement([y], t_ns, self.get_clock().now().nanoseconds)
         except (MessageError, StampError, ChannelError) as exc:
             self.reject(MEASUREMENT.name, str(exc))
             return
@@ -107,11 +107,11 @@ class EstimatorNode(SuiteNode):
 
     def _publish(self, estimates: list[Estimate]) -> None:
         for estimate in estimates:
-            position, velocity = joint_vectors(estimate.x)
+            position, velocity = joint_vectors(estimate.x[0])
             self.pub.publish(cdr.joint_state(estimate.stamp_ns, position, velocity))
         if estimates and self.markers.due():
             last = estimates[-1]
-            self.markers.publish(visual.vehicle(last.x, self.physical, ns='estimate/', alpha=0.3), last.stamp_ns)
+            self.markers.publish(visual.vehicle(last.x[0], self.physical, ns='estimate/', alpha=0.3), last.stamp_ns)
 
     def _watch_measurements(self, on_time: bool) -> None:
         estimate = self.loop.tick(self.get_clock().now().nanoseconds, on_time)
@@ -125,14 +125,14 @@ class EstimatorNode(SuiteNode):
             'deadline_misses': self.stats.deadline_misses, 'max_period_ms': 1e3 * self.stats.max_period_s,
             'theta': self.values['theta'], 'missed_measurement_steps': loop.gap_steps,
             'predicting_without_measurement': loop.predicted_without_measurement, 'filter_restarts': loop.restarts,
-            'condition_violations': loop.filter.violations if loop.filter is not None else 0,
+            'condition_violations': int(loop.filter.violations[0]) if loop.filter is not None else 0,
             'warmup_left': loop.warmup_left, 'sensor_suite': self.values['sensor_suite'],
         }
         if loop.multirate:
             values['refused_samples'] = loop.refused_samples
         force = loop.wind_force_estimate_n
         if force is not None:
-            values['wind_force_estimate_y_n'], values['wind_force_estimate_z_n'] = float(force[0]), float(force[1])
+            values['wind_force_estimate_y_n'], values['wind_force_estimate_z_n'] = float(force[0, 0]), float(force[0, 1])
         if loop.filter is None:
             return WARN, 'waiting for the first measurement', values
         if loop.warmup_left:
@@ -141,7 +141,7 @@ class EstimatorNode(SuiteNode):
             return ERROR, 'no measurements: prediction limit reached, estimate withheld', values
         if loop.predicted_without_measurement:
             return WARN, f'predicting without measurements ({loop.predicted_without_measurement} steps)', values
-        if loop.filter.violations:
+        if loop.filter.violations[0]:
             return WARN, 'H-infinity condition violated at some steps (fell back to theta = 0)', values
         return OK, 'estimating', values
 

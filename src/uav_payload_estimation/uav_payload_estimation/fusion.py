@@ -46,7 +46,7 @@ class _Step:
 
 
 class MultiRateFilter:
-    """A HinfKalmanFilter fed samples of any channels at any step of its last history_steps.
+    """A HinfKalmanFilter of one run fed samples of any channels at any step of its last history_steps.
 
     noise_std: each channel's measurement noise std (its unit, uav_payload_core.sensing.CHANNEL_UNITS).
     The filter's x, P are the estimate of the current step (the last one predicted to)."""
@@ -81,10 +81,10 @@ class MultiRateFilter:
         return self._steps[-1].stamp_ns
 
     def predict(self, u) -> None:
-        """On to the next step with the input u (n_inputs,) held over this one."""
+        """On to the next step with the input u (n_inputs,) or (1, n_inputs) held over this one."""
         last = self._steps[-1]
-        last.u_next = [float(v) for v in u]
-        self.filter.predict_unchecked(last.u_next, self.filter.Ts)
+        last.u_next = np.reshape(np.asarray(u, dtype=float), -1).tolist()
+        self.filter.predict([last.u_next])
         self._steps.append(_Step(last.stamp_ns + self.Ts_ns, self.filter.x_prior, self.filter.P_prior, last.u_next))
 
     def fuse(self, sample: Sample) -> FilterStatus | None:
@@ -111,7 +111,7 @@ class MultiRateFilter:
         for i in range(index, len(self._steps)):
             step = self._steps[i]
             if i > index:  # the prior of a later step follows from the new posterior
-                f.predict_unchecked(self._steps[i - 1].u_next, f.Ts)
+                f.predict([self._steps[i - 1].u_next])
                 step.x_prior, step.P_prior = f.x_prior, f.P_prior
             else:
                 f.x_prior, f.P_prior = step.x_prior, step.P_prior

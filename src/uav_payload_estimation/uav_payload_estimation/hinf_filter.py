@@ -62,21 +62,25 @@ def discretise(A: np.ndarray, Ts: float) -> np.ndarray:
 
 
 class FilterStatus(NamedTuple):
-    """condition_ok: the H-infinity condition held at this update; if not, the update fell back to
-    theta = 0 (strict=False) for this step. violations: updates where it did not hold, in all."""
+    """What an update did, per run (R,): condition_ok: the H-infinity condition held; if not, the update
+    fell back to theta = 0 (strict=False) for this step. violations: updates where it did not hold, in
+    all. innovation (R, k): the measurement minus its prediction."""
 
-    condition_ok: bool
-    violations: int
+    condition_ok: np.ndarray
+    violations: np.ndarray
     innovation: np.ndarray
 
 
 class HinfKalmanFilter:
-    """Estimates the 8 states from measurements of y, z, theta, phi.
+    """Estimates the 8 states from measurements of y, z, theta, phi, for R runs side by side (R = 1: the
+    estimator node's; R > 1: a campaign batch), each with its own estimate, by one model and tuning. One
+    run computes on floats and 2-D arrays (the 100 Hz node's path, several times faster), tested equal
+    to the R-run arithmetic.
 
     params: the filter's model. n is the filter's state size: 8, or 10 with uav_force_states (the
     module's doc). Q (n x n process noise per step, SPD), R (4x4 measurement noise, SPD), theta >= 0
     (0: Kalman filter), W (n x n weight, symmetric PSD; default C'C, the measured states), Ts (s) the
-    sampling period, x0 (n,) and P0 (n x n, SPD) the prior of the first measurement.
+    sampling period, x0 (R, n) and P0 (n x n, or (R, n, n), SPD) the prior of the first measurement.
     strict: raise FilterConditionError on a violated condition instead of falling back to theta = 0.
     """
 
@@ -107,7 +111,10 @@ class HinfKalmanFilter:
         self.set_noise(Q, R)
         self.set_theta(theta, W)
         self.reset(x0, P0)
-        self.violations = 0
+
+    @property
+    def runs(self) -> int:
+        return len(self.x)
 
     def set_noise(self, Q, R) -> None:
         """Process (n x n) and measurement (4x4) noise covariances, both SPD."""
@@ -124,69 +131,119 @@ class HinfKalmanFilter:
         self._theta_W = theta * W
 
     def reset(self, x0, P0) -> None:
-        """Restart from the prior x0 (n,), P0 (n x n) for the next measurement."""
-        self.x_prior = as_vector('x0', x0, self.n).copy()
-        self.P_prior = symmetric_psd('P0', P0, self.n, definite=True)
-        self.x = self.x_prior.copy()
-        self.P = self.P_prior.copy()
+        """Restart every run from the prior x0 (R, n), P0 (n x n, or (R, n, n)) for the next measurement;
+        the violations count from 0."""
+        x0 = np.array(x0, dtype=float)
+        if x0.ndim != 2 or x0.shape[1] != self.n or len(x0) == 0 or not np.isfinite(x0).all():
+            msg = f'x0 must be finite with shape (runs, {self.n}), got shape {x0.shape}'
+            raise ValueError(msg)
+        P0 = np.asarray(P0, dtype=float)
+        P0 = np.stack([symmetric_psd('P0', P, self.n, definite=True) for P in
+                       (P0 if P0.ndim == 3 else [P0] * len(x0))])
+        if len(P0) != len(x0):
+            msg = f'P0 needs one covariance per run: {len(P0)} for {len(x0)} runs'
+            raise ValueError(msg)
+        self.x_prior, self.P_prior = x0, P0
+        self.x, self.P = x0.copy(), P0.copy()
+        self.violations = np.zeros(len(x0), dtype=int)
+
+    def keep(self, index: np.ndarray) -> None:
+        """Go on with these runs only (indices into the current runs)."""
+        for name in ('x_prior', 'P_prior', 'x', 'P', 'violations'):
+            setattr(self, name, getattr(self, name)[index])
 
     def update(self, y) -> FilterStatus:
-        """Measurement update with y = [y, z, theta, phi] (m, m, rad, rad); sets x, P (posterior)."""
-        yv = as_vector('measurement', y, N_MEASUREMENTS)
-        return self._update(yv - self.x_prior[_MEASURED], self._Ct_Rinv_C, self._Ct_Rinv)
+        """Measurement update of every run with its y = [y, z, theta, phi] (R, 4) (m, m, rad, rad); sets
+        x, P (posterior)."""
+        y = np.asarray(y, dtype=float)
+        if y.shape != (self.runs, N_MEASUREMENTS) or not np.isfinite(y).all():
+            msg = f'measurement must be finite with shape ({self.runs}, {N_MEASUREMENTS}), got {y.shape}'
+            raise ValueError(msg)
+        return self._update(y - self.x_prior[:, _MEASURED], self._Ct_Rinv_C, self._Ct_Rinv)
 
     def update_channels(self, y, model: MeasurementModel, R, u=None) -> FilterStatus:
-        """Measurement update with the channels of model (uav_payload_core.sensing): their readings
-        y (k,), noise covariance R (k x k, SPD), and u the input held over the step before (the
-        accelerometer's channels need it). Nonlinear channels update at the prior's linearisation."""
+        """Measurement update of the one run with the channels of model (uav_payload_core.sensing): their
+        readings y (k,), noise covariance R (k x k, SPD), and u the input held over the step before (the
+        accelerometer's channels need it). Nonlinear channels update at the prior's linearisation.
+        ValueError for R > 1 runs (the multi-rate suites fly run by run)."""
+        if self.runs != 1:
+            msg = f'a channel update is for one run, the filter has {self.runs}'
+            raise ValueError(msg)
         k = len(model.channels)
         yv = as_vector('measurement', y, k)
         R = symmetric_psd('R', R, k, definite=True)
-        x_list, force = self.x_prior[:N_STATES].tolist(), self.x_prior[N_STATES:].tolist()
+        x_list, force = self.x_prior[0, :N_STATES].tolist(), self.x_prior[0, N_STATES:].tolist()
         if force:
             C = model.H(x_list, u, *force, uav_force_columns=True)
             h = model.h(x_list, u, Loads(uav_y_n=force[0], uav_z_n=force[1]))
         else:
             C, h = model.H(x_list, u), model.h(x_list, u)
-        return self._update(yv - h, C.T @ np.linalg.solve(R, C), C.T @ np.linalg.inv(R))
+        return self._update((yv - h)[None, :], C.T @ np.linalg.solve(R, C), C.T @ np.linalg.inv(R))
 
     def _update(self, innovation, Ct_Rinv_C, Ct_Rinv) -> FilterStatus:
-        x, P, ok, innovation = _measurement_update(self.x_prior, self.P_prior, innovation, Ct_Rinv_C, Ct_Rinv,
-                                                   self._theta_W, _spd_inverse)
-        if not ok:
-            self.violations += 1
+        """innovation (R, k); a run whose H-infinity condition fails falls back to theta = 0 for this step."""
+        if self.runs == 1:  # 2-D arrays and LAPACK's Cholesky solve directly
+            x, P, ok, _ = _measurement_update(self.x_prior[0], self.P_prior[0], innovation[0], Ct_Rinv_C, Ct_Rinv,
+                                              self._theta_W, _spd_inverse)
+            x, P, ok = x[None, :], P[None, :, :], np.array([ok])
+        else:
+            x, P, ok, _ = _measurement_update(self.x_prior, self.P_prior, innovation, Ct_Rinv_C, Ct_Rinv,
+                                              self._theta_W, _spd_inverse_batch)
+        if not ok.all():
+            self.violations = self.violations + ~ok
             if self.strict:
                 msg = (f'H-infinity filter condition violated at theta = {self.theta}: '
                        "P-^-1 - theta W + C' R^-1 C is not positive definite")
                 raise FilterConditionError(msg)
         self.x, self.P = x, P
-        return FilterStatus(bool(ok), self.violations, innovation)
+        return FilterStatus(ok, self.violations.copy(), innovation)
 
     def predict(self, u, dt: float | None = None) -> None:
-        """Time update over dt (default Ts) with input u held: sets x_prior, P_prior from x, P."""
-        uv = as_vector('u', u, n_inputs(self.inputs))
-        self.predict_unchecked(uv.tolist(), self.Ts if dt is None else positive_scalar('dt', dt))
-
-    def predict_unchecked(self, u: list[float], dt: float) -> None:
-        """predict() for a checked input (a float list) and step: the estimator loop's entry."""
-        if self.uav_force_states:
-            x_list, (fy, fz) = self.x[:N_STATES].tolist(), self.x[N_STATES:].tolist()
-            A8, _ = jacobians_unchecked(x_list, u, self.params, self.inputs, fy, fz)
-            A = _with_force_columns(A8, uav_force_jacobian_unchecked(x_list[THETA], self.params))
-            moved = rk4_unchecked(x_list, u, self.params, dt, self.inputs, self.substeps,
-                                  Loads(uav_y_n=fy, uav_z_n=fz))
-            self.x_prior = np.array(moved + [fy, fz])  # a random walk: its best guess is where it is
+        """Time update of every run over dt (default Ts) with its input u (R, m) held: sets x_prior,
+        P_prior from x, P."""
+        u = np.asarray(u, dtype=float)
+        if u.shape != (self.runs, n_inputs(self.inputs)) or not np.isfinite(u).all():
+            msg = f'u must be finite with shape ({self.runs}, {n_inputs(self.inputs)}), got {u.shape}'
+            raise ValueError(msg)
+        dt = self.Ts if dt is None else positive_scalar('dt', dt)
+        if self.runs == 1:
+            self._predict_one(u[0].tolist(), dt)
         else:
-            x_list = self.x.tolist()
-            A, _ = jacobians_unchecked(x_list, u, self.params, self.inputs)
-            self.x_prior = np.array(rk4_unchecked(x_list, u, self.params, dt, self.inputs, self.substeps))
-        self.P_prior = _propagate(discretise(A, dt), self.P, self.Q)
+            self._predict_runs(u, dt)
         # With no measurement the prior is the best estimate. (Every step assigns new arrays and
         # none is changed in place, so x and x_prior may be the same array.)
         self.x, self.P = self.x_prior, self.P_prior
 
+    def _predict_one(self, u: list[float], dt: float) -> None:
+        """predict() of the one run on floats (rk4_unchecked, jacobians_unchecked)."""
+        if self.uav_force_states:
+            x_list, (fy, fz) = self.x[0, :N_STATES].tolist(), self.x[0, N_STATES:].tolist()
+            A8, _ = jacobians_unchecked(x_list, u, self.params, self.inputs, fy, fz)
+            A = _with_force_columns(A8, uav_force_jacobian_unchecked(x_list[THETA], self.params))
+            moved = rk4_unchecked(x_list, u, self.params, dt, self.inputs, self.substeps,
+                                  Loads(uav_y_n=fy, uav_z_n=fz))
+            self.x_prior = np.array([moved + [fy, fz]])  # a random walk: its best guess is where it is
+        else:
+            x_list = self.x[0].tolist()
+            A, _ = jacobians_unchecked(x_list, u, self.params, self.inputs)
+            self.x_prior = np.array([rk4_unchecked(x_list, u, self.params, dt, self.inputs, self.substeps)])
+        self.P_prior = _propagate(discretise(A, dt), self.P[0], self.Q)[None, :, :]
+
+    def _predict_runs(self, u: np.ndarray, dt: float) -> None:
+        """predict() of R runs (rk4_batch, jacobians_batch)."""
+        if self.uav_force_states:
+            x, fy, fz = self.x[:, :N_STATES].T, self.x[:, N_STATES], self.x[:, N_STATES + 1]
+            A, _ = jacobians_batch(x, u.T, self.params, self.inputs, fy, fz)
+            A = _with_force_columns(A, uav_force_jacobian_batch(self.x[:, THETA], self.params))
+            moved = rk4_batch(x, u.T, self.params, dt, self.inputs, self.substeps, Loads(uav_y_n=fy, uav_z_n=fz)).T
+            self.x_prior = np.column_stack([moved, self.x[:, N_STATES:]])
+        else:
+            A, _ = jacobians_batch(self.x.T, u.T, self.params, self.inputs)
+            self.x_prior = rk4_batch(self.x.T, u.T, self.params, dt, self.inputs, self.substeps).T
+        self.P_prior = _propagate(discretise(A, dt), self.P, self.Q)
+
     def step(self, y, u_prev) -> FilterStatus:
-        """predict(u_prev) then update(y): one sampling period of the filter."""
+        """predict(u_prev) then update(y): one sampling period of the filter, y (R, 4), u_prev (R, m)."""
         self.predict(u_prev)
         return self.update(y)
 
@@ -260,66 +317,3 @@ def _propagate(Ad: np.ndarray, P: np.ndarray, Q: np.ndarray) -> np.ndarray:
         return 0.5 * (P + P.T)
     P = Ad @ P @ np.swapaxes(Ad, -1, -2) + Q
     return 0.5 * (P + np.swapaxes(P, -1, -2))
-
-
-class BatchHinfFilter:
-    """R filters like template (its model, Q, R, theta, W, Ts, substeps; strict is not supported), by
-    the same equations, started from the first measurements y0 (R, 4) with template's prior covariance
-    and velocities: for campaign batches, tested against R HinfKalmanFilters.
-
-    The sequencing is EstimatorLoop's: the first measurement starts the filter, every later one follows
-    one prediction with the input of the step before.
-    """
-
-    def __init__(self, template: HinfKalmanFilter, y0: np.ndarray) -> None:
-        if template.strict:
-            msg = 'the batch filter falls back to theta = 0 on a violated condition; strict is not supported'
-            raise ValueError(msg)
-        self.template = template
-        runs = len(y0)
-        self.x_prior = np.tile(template.x_prior, (runs, 1))
-        self.x_prior[:, _MEASURED] = y0
-        self.P_prior = np.tile(template.P_prior, (runs, 1, 1))
-        self.x, self.P = self.x_prior.copy(), self.P_prior.copy()
-        self.violations = np.zeros(runs, dtype=int)
-
-    def keep(self, index: np.ndarray) -> None:
-        """Go on with these runs only."""
-        for name in ('x_prior', 'P_prior', 'x', 'P', 'violations'):
-            setattr(self, name, getattr(self, name)[index])
-
-    @property
-    def Ts(self) -> float:
-        return self.template.Ts
-
-    def predict_unchecked(self, u: np.ndarray, dt: float) -> None:
-        """HinfKalmanFilter.predict_unchecked of every run, its input u (R, m); dt must be Ts."""
-        if dt != self.template.Ts:
-            msg = f'the batch filter predicts over Ts = {self.template.Ts} s only, not {dt}'
-            raise ValueError(msg)
-        self.predict(u)
-
-    def predict(self, u: np.ndarray) -> None:
-        """Time update of every run with its input u (R, m), over Ts."""
-        f = self.template
-        if f.uav_force_states:
-            x, fy, fz = self.x[:, :N_STATES].T, self.x[:, N_STATES], self.x[:, N_STATES + 1]
-            A, _ = jacobians_batch(x, u.T, f.params, f.inputs, fy, fz)
-            A = _with_force_columns(A, uav_force_jacobian_batch(self.x[:, THETA], f.params))
-            moved = rk4_batch(x, u.T, f.params, f.Ts, f.inputs, f.substeps, Loads(uav_y_n=fy, uav_z_n=fz)).T
-            self.x_prior = np.column_stack([moved, self.x[:, N_STATES:]])
-        else:
-            A, _ = jacobians_batch(self.x.T, u.T, f.params, f.inputs)
-            self.x_prior = rk4_batch(self.x.T, u.T, f.params, f.Ts, f.inputs, f.substeps).T
-        self.P_prior = _propagate(discretise(A, f.Ts), self.P, f.Q)
-        self.x, self.P = self.x_prior, self.P_prior
-
-    def update(self, y: np.ndarray) -> FilterStatus:
-        """Measurement update of every run with its y (R, 4); a run whose H-infinity condition fails
-        falls back to theta = 0 for this step and counts a violation, as HinfKalmanFilter does. The
-        status holds (R,) arrays."""
-        f = self.template
-        self.x, self.P, ok, innovation = _measurement_update(self.x_prior, self.P_prior, y - self.x_prior[:, _MEASURED],
-                                                             f._Ct_Rinv_C, f._Ct_Rinv, f._theta_W, _spd_inverse_batch)
-        self.violations += ~ok
-        return FilterStatus(ok, self.violations.copy(), innovation)

@@ -15,7 +15,6 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from uav_payload_core.checks import as_vector
 from uav_payload_core.config import physical_params
 from uav_payload_core.layout import JOINT_NAMES, N_MEASUREMENTS, N_STATES, n_inputs
 from uav_payload_core.model import equilibrium_input
@@ -24,7 +23,7 @@ from uav_payload_core.sensor_suites import DEFAULT_NOISE_STD, history_steps, noi
 
 from .factory import filter_from_parameters
 from .fusion import MultiRateFilter, Sample, SampleError
-from .hinf_filter import BatchHinfFilter, FilterStatus, HinfKalmanFilter
+from .hinf_filter import FilterStatus, HinfKalmanFilter
 
 #: steps a multi-rate filter keeps beyond its suite's longest latency (a sample that real time delays more)
 HISTORY_MARGIN_STEPS = 3
@@ -35,7 +34,8 @@ class StampError(ValueError):
 
 
 class Estimate(NamedTuple):
-    """An estimate to publish: the stamp of its step (ns) and the state (8,), read-only (the filter's own)."""
+    """An estimate to publish: the stamp of its step (ns) and each run's state (R, 8), read-only (the
+    filter's own)."""
 
     stamp_ns: int
     x: np.ndarray
@@ -51,12 +51,12 @@ class EstimatorLoop:
     and predict through missing measurements on tick() up to max_prediction_steps.
     """
 
-    def __init__(self, values: dict[str, Any], *, wait_for_command: bool, runs: int | None = None) -> None:
-        """runs: None for one run (inputs (m,), measurements (4,)); R for R runs side by side that share
-        their stamps (the offline batches): inputs (R, m), measurements (R, 4), one BatchHinfFilter (the
-        paper's suite only: ValueError for another)."""
+    def __init__(self, values: dict[str, Any], *, wait_for_command: bool, runs: int = 1) -> None:
+        """runs: R runs side by side that share their stamps (1: the node's; more: the offline batches, the
+        paper's suite only: ValueError for another): inputs (R, m), measurements (R, 4), one filter of R
+        runs."""
         self.multirate = values['sensor_suite'] != 'paper'
-        if self.multirate and runs is not None:
+        if self.multirate and runs != 1:
             msg = f"runs side by side fly the paper's sensors; the {values['sensor_suite']} suite flies run by run"
             raise ValueError(msg)
         self.values = values
@@ -65,11 +65,11 @@ class EstimatorLoop:
         self.Ts_ns = int(round(values['Ts'] * 1e9))
         self.n_inputs = n_inputs(values['inputs'])
         u_eq = equilibrium_input(physical_params(values), values['inputs'])
-        self.u = u_eq.tolist() if runs is None else np.tile(u_eq, (runs, 1))
+        self.u = np.tile(u_eq, (runs, 1))
         self.u_stamp_ns = -1
-        self.u_sent: list[float] | None = None  # the controller's latest command, if the caller passes them
+        self.u_sent: np.ndarray | None = None  # the controller's latest command, if the caller passes them
         self.u_sent_stamp_ns = -1
-        self.filter: HinfKalmanFilter | BatchHinfFilter | None = None
+        self.filter: HinfKalmanFilter | None = None
         self.filter_stamp_ns: int | None = None  # the step of the filter's current estimate
         self.last_measurement_stamp_ns: int | None = None
         self.last_measurement_clock_ns: int | None = None  # when it arrived, on the caller's clock
@@ -83,7 +83,7 @@ class EstimatorLoop:
         self.fusion: MultiRateFilter | None = None  # the multi-rate path's filter (self.filter is its own)
         self.refused_samples = 0  # multi-rate: samples older than the history
         # the filter's model of the motors (None: the input acts at once)
-        self.motors = Motors.from_parameters([values] * (runs or 1), np.tile(u_eq, (runs or 1, 1)), model_of='filter')
+        self.motors = Motors.from_parameters([values] * runs, np.tile(u_eq, (runs, 1)), model_of='filter')
         self._motors_before: tuple[int, np.ndarray] | None = None  # (stamp, outputs before that step)
         self._motors_ahead: Motors | None = None  # the motors flying the controller's newer commands (tick)
 
@@ -107,7 +107,7 @@ class EstimatorLoop:
 
     def configure(self, values: dict[str, Any]) -> None:
         """New noise levels and theta (validated values); ValueError on a bad combination, nothing changed."""
-        probe = filter_from_parameters(values, np.zeros(N_MEASUREMENTS))
+        probe = filter_from_parameters(values, np.zeros((1, N_MEASUREMENTS)))
         if self.filter is not None:
             self.filter.set_noise(probe.Q, probe.R)
             self.filter.set_theta(probe.theta, probe.W)
@@ -116,8 +116,8 @@ class EstimatorLoop:
         self.values = values
 
     def on_command(self, u, stamp_ns: int) -> list[Estimate]:
-        """The input (n_inputs,) the plant applies from the step stamp_ns on; returns the estimates
-        a waiting measurement releases."""
+        """Each run's input (R, n_inputs) the plant applies from the step stamp_ns on; returns the
+        estimates a waiting measurement releases."""
         self.u = self._input(u) if self.motors is None else self._through_motors(self._input(u), int(stamp_ns))
         self.u_stamp_ns = int(stamp_ns)
         self._motors_ahead = None
@@ -129,7 +129,7 @@ class EstimatorLoop:
         return []
 
     def on_command_sent(self, u, stamp_ns: int) -> None:
-        """The controller's command (n_inputs,) answering the step stamp_ns, where on_command() gets the
+        """The controller's command (R, n_inputs) answering the step stamp_ns, where on_command() gets the
         input the plant applied. A prediction through missing measurements uses it when it is newer than
         the applied input: the plant, if it is alive, flies it, and the prediction is then the closed loop
         the controller acts on. Without it, the last applied input is held open-loop while the controller
@@ -145,21 +145,18 @@ class EstimatorLoop:
             self.motors.output = self._motors_before[1]
         else:
             self._motors_before = (stamp_ns, self.motors.output)
-        mean = self.motors.substep(np.atleast_2d(np.asarray(u, dtype=float)), self.values['Ts'])
-        return mean[0].tolist() if self.runs is None else mean
+        return self.motors.substep(u, self.values['Ts'])
 
-    def _motors_ahead_output(self, u_sent: list[float]) -> list[float]:
+    def _motors_ahead_output(self, u_sent: np.ndarray) -> np.ndarray:
         """The modelled motors' mean output over a predicted step flying the controller's command u_sent:
         from where the applied inputs left them, on through each predicted step, and forgotten when the
         next applied input comes (it says what the plant flew)."""
         if self._motors_ahead is None:
             m = self.motors
             self._motors_ahead = Motors(m.T, m.rate, m.output.copy())
-        return self._motors_ahead.substep(np.atleast_2d(np.asarray(u_sent, dtype=float)), self.values['Ts'])[0].tolist()
+        return self._motors_ahead.substep(u_sent, self.values['Ts'])
 
-    def _input(self, u):
-        if self.runs is None:
-            return as_vector('u', u, self.n_inputs).tolist()
+    def _input(self, u) -> np.ndarray:
         u = np.array(u, dtype=float)
         if u.shape != (self.runs, self.n_inputs) or not np.isfinite(u).all():
             msg = f'u must be finite with shape ({self.runs}, {self.n_inputs}), got shape {u.shape}'
@@ -167,7 +164,7 @@ class EstimatorLoop:
         return u
 
     def keep(self, index: np.ndarray) -> None:
-        """R runs: go on with these only (indices into the current runs)."""
+        """Go on with these runs only (indices into the current runs)."""
         self.runs = len(index)
         self.u = self.u[index]
         if self.motors is not None:
@@ -181,9 +178,9 @@ class EstimatorLoop:
             self._posterior = (self._posterior[0][index], self._posterior[1][index])
 
     def on_measurement(self, y, stamp_ns: int, clock_ns: int | None = None) -> list[Estimate]:
-        """A measurement (4,) of the step stamp_ns, received at clock_ns (the caller's clock, for tick());
-        returns the estimates to publish. StampError if it is older than the last one; ValueError
-        (from the filter's update) if y is not 4 finite numbers."""
+        """Each run's measurement (R, 4) of the step stamp_ns, received at clock_ns (the caller's clock, for
+        tick()); returns the estimates to publish. StampError if it is older than the last one; ValueError
+        (from the filter's update) if y is not (R, 4) finite numbers."""
         stamp_ns = int(stamp_ns)
         if (self.wait_for_command and self.filter is not None and self.last_measurement_stamp_ns is not None
                 and self.u_stamp_ns < self.last_measurement_stamp_ns and stamp_ns > self.last_measurement_stamp_ns):
@@ -262,11 +259,11 @@ class EstimatorLoop:
         y = read['y'] if 'y' in read else read['payload_y'] - l * np.sin(theta) if 'payload_y' in read else 0.0
         z = read['z'] if 'z' in read else read['payload_z'] + l * np.cos(theta) if 'payload_z' in read else 0.0
         start = [y, z, theta, read.get('phi', 0.0)]
-        self.filter = filter_from_parameters(self.values, start)
+        self.filter = filter_from_parameters(self.values, [start])
         self.filter_stamp_ns = None
         return MultiRateFilter(self.filter, self._noise_std(self.values),
                                history_steps(self.values['sensor_suite'], self.values['Ts']) + HISTORY_MARGIN_STEPS,
-                               sample.stamp_ns, self.u)
+                               sample.stamp_ns, self.u[0])
 
     def _process(self, y: np.ndarray, t_ns: int, clock_ns: int | None) -> list[Estimate]:
         if t_ns == self.last_measurement_stamp_ns:
@@ -283,8 +280,7 @@ class EstimatorLoop:
         self.last_measurement_stamp_ns = t_ns
         self.last_measurement_clock_ns = clock_ns
         if self.filter is None:
-            self.filter = filter_from_parameters(self.values, y) if self.runs is None else \
-                BatchHinfFilter(filter_from_parameters(self.values, np.zeros(N_MEASUREMENTS)), y)
+            self.filter = filter_from_parameters(self.values, y)
             self.filter_stamp_ns = None
             # in real time a fresh filter's first estimates (velocities from their prior) are not flown on:
             # the controller waits, and the vehicle holds on its own. Simulated time has no gaps to restart
@@ -295,7 +291,7 @@ class EstimatorLoop:
             self.filter.x, self.filter.P = self._posterior
             self.gap_steps += max(0, steps - 1)
             for _ in range(max(1, steps)):
-                self.filter.predict_unchecked(self.u, self.filter.Ts)
+                self.filter.predict(self.u)
         self.last_status = self.filter.update(y)
         self._posterior = (self.filter.x, self.filter.P)  # the filter replaces them, never changes them
         if self.filter_stamp_ns is None or t_ns > self.filter_stamp_ns:
@@ -309,7 +305,7 @@ class EstimatorLoop:
         # so carry the corrected estimate forward to it and publish from the next step on
         ahead = int(round((self.filter_stamp_ns - t_ns) / self.Ts_ns))
         for _ in range(ahead):
-            self.filter.predict_unchecked(self.u, self.filter.Ts)
+            self.filter.predict(self.u)
         self.predicted_without_measurement = ahead
         return []
 
@@ -332,21 +328,25 @@ class EstimatorLoop:
         if self.fusion is not None:
             self.fusion.predict(u)  # into its history: the step's sample, if it comes, is fused there
         else:
-            self.filter.predict_unchecked(u, self.filter.Ts)
+            self.filter.predict(u)
         self.predicted_without_measurement += 1
         self.filter_stamp_ns += self.Ts_ns
         return self._current()
 
     def resync(self, x, stamp_ns: int) -> None:
-        """Continue from the estimate x (8,) of the step stamp_ns, keeping the covariance: the replay
-        of a bag follows the recorded estimates, so that one differing step does not carry on."""
+        """Continue from each run's estimate x (R, 8) of the step stamp_ns, keeping the covariance: the
+        replay of a bag follows the recorded estimates, so that one differing step does not carry on."""
         if self.filter is None or self.multirate:
             msg = "resync needs a running filter (after the first measurement) of the paper's suite"
             raise ValueError(msg)
-        x = np.concatenate([as_vector('x', x, N_STATES), self.filter.x[N_STATES:]])  # and the force estimate
+        x = np.array(x, dtype=float)
+        if x.shape != (self.runs, N_STATES) or not np.isfinite(x).all():
+            msg = f'x must be finite with shape ({self.runs}, {N_STATES}), got shape {x.shape}'
+            raise ValueError(msg)
+        x = np.concatenate([x, self.filter.x[:, N_STATES:]], axis=1)  # and the force estimate
         self.filter.x = x
         self._posterior = (x, self._posterior[1])
         self.filter_stamp_ns = self.last_measurement_stamp_ns = int(stamp_ns)
 
     def _current(self) -> Estimate:
-        return Estimate(self.filter_stamp_ns, self.filter.x[..., :N_STATES])
+        return Estimate(self.filter_stamp_ns, self.filter.x[:, :N_STATES])

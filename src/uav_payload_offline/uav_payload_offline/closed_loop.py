@@ -204,10 +204,10 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
     time), each run's reference is sampled as its own controller would make it, the law's input goes
     through the command's fields (commands.wrench_columns, input_columns) to the plant's and the filter's
     models, and a
-    run that fails (limits, or a touch-down) leaves the others flying. One run is the node's own code:
-    the single Plant, filter and controller; several fly the batched forms (BatchPlant, BatchHinfFilter,
-    the law's runs form, whose H-infinity Riccati equations are solved by Newton's method from each run's
-    last solution: newton False, the Schur solve every step).
+    run that fails (limits, or a touch-down) leaves the others flying. The plant and the filter are the
+    nodes' classes for R runs (one run: their float path, the nodes' own); the law is its runs form,
+    whose H-infinity Riccati equations are solved by chord and Newton steps from each run's last
+    solution (newton False: the Schur solve every step), or the node's controller for one run.
     limits None: fly it all (a non-finite state raises FloatingPointError).
     A sensor suite other than the paper's flies run by run (the multi-rate filter is one run's): its
     samples go to the estimator as they arrive (EstimatorLoop.on_sample), late ones first.
@@ -243,10 +243,9 @@ class _Flight:
         self.inputs, self.Ts = first.sim['inputs'], first.sim['Ts']
         self.Ts_ns = int(round(self.Ts * 1e9))
         self.n_steps = int(round(scenario.duration_s / self.Ts)) + 1
-        self.single = single = len(runs) == 1
         self.plant = Plant.from_parameters([s.sim for s, _ in runs], [sc.initial_state for _, sc in runs])
         self.law = law_for_runs(first.controller, len(runs), newton=newton)
-        self.estimator = EstimatorLoop(first.estimator, wait_for_command=True, runs=None if single else len(runs))
+        self.estimator = EstimatorLoop(first.estimator, wait_for_command=True, runs=len(runs))
         self.estimator_hover = physical_params(first.estimator).hover_force_n
         self.controller_hover = physical_params(first.controller).hover_force_n
         self.references = [reference_from_parameters(first.controller) for _ in runs]
@@ -274,11 +273,11 @@ class _Flight:
         if self.samples is None:
             y = plant.measure()
             t1 = clock()
-            (estimate,) = self.estimator.on_measurement(y[0] if self.single else y, t_ns)
+            (estimate,) = self.estimator.on_measurement(y, t_ns)
         else:
             y, estimate = _sense(plant.arrivals(), self.estimator, k, self.Ts_ns, self.samples)
             t1 = clock()
-        xhat = estimate.x[None, :] if self.single else estimate.x
+        xhat = estimate.x
         t2 = clock()
         u, saturated, seconds, x_d = self._control(k, t_ns, xhat)
         wrench, told, flown, switch = self._command(t_ns, u)
@@ -326,7 +325,7 @@ class _Flight:
         else:
             told = fields
         u_filter = np.array(input_columns(*told, self.inputs, self.estimator_hover)).T
-        self.estimator.on_command(u_filter[0] if self.single else u_filter, t_ns)
+        self.estimator.on_command(u_filter, t_ns)
         return wrench, told, flown, switch
 
     def retire(self, k: int, limits: FailureLimits, broken: np.ndarray) -> bool:
@@ -346,7 +345,7 @@ class _Flight:
         record, plant = self.record, self.plant
         for i, r in enumerate(self.active):
             record.end(r, record.flown[r], '', plant.touchdown_of(i), self.law.failures[i],
-                       np.atleast_1d(self.estimator.filter.violations)[i], _retightenings(plant, i))
+                       self.estimator.filter.violations[i], _retightenings(plant, i))
         results = record.results(self.runs, self.inputs, self.Ts)
         if self.samples is not None:
             results[0].samples = [s for s in self.samples if s[0] < len(results[0].t)]
@@ -379,7 +378,7 @@ def _retire(record: _Runs, k: int, active: np.ndarray, limits: FailureLimits, br
         return None
     for i in ended:
         record.end(active[i], k + 1, why[i], plant.touchdown_of(i), law.failures[i],
-                   np.atleast_1d(estimator.filter.violations)[i], _retightenings(plant, i))
+                   estimator.filter.violations[i], _retightenings(plant, i))
     return np.flatnonzero(why == '')
 
 
