@@ -12,7 +12,7 @@ PKG_SOURCES := $(shell find src -name setup.py -o -name package.xml -o -name set
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: all venv build test test-full demo bench compare clean
+.PHONY: all venv build test test-full demo bench results compare clean
 
 all: build
 
@@ -55,10 +55,13 @@ demo: build
 	source $(WS)/install/setup.bash && $(PY) -m uav_payload_bringup.demo --params-file config/uav_payload.yaml \
 	  --hold $(HOLD) --duration $(DURATION) $(DEMO_ARGS)
 
+# Every benchmark in its own process (benchmarks/results.py lists them); make results writes their figures to
+# docs/results.md as well.
 bench: build
-	@echo "== make bench: commit $$(git rev-parse --short HEAD 2>/dev/null || echo unknown), $$(nproc) cores, $$(date -u '+%Y-%m-%d %H:%M') UTC =="
-	source $(WS)/install/setup.bash && $(PY) benchmarks/bench_core.py && $(PY) benchmarks/bench_live.py && $(PY) benchmarks/bench_analysis.py \
-	  && $(PY) benchmarks/bench_campaign.py && $(PY) benchmarks/bench_user.py
+	source $(WS)/install/setup.bash && $(PY) benchmarks/results.py
+
+results: build
+	source $(WS)/install/setup.bash && $(PY) benchmarks/results.py --out docs/results.md
 
 compare: build
 	source $(WS)/install/setup.bash && $(VENV)/bin/uav_payload_compare --out out/compare

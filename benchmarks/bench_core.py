@@ -28,8 +28,8 @@ def controller_step_times(controller: Controller, states: np.ndarray, setpoints:
     controller.reset()
     times = np.empty(len(states))
     for k, (x, sp) in enumerate(zip(states, setpoints)):
-        _, status = controller.compute(x, hover_target(sp))
-        times[k] = status.solve_time_s
+        _, status = controller.compute([x], [hover_target(sp)])
+        times[k] = status.solve_time_s[0]
     return times
 
 

@@ -26,6 +26,15 @@ def params_file_with(path: Path, node: str, **values) -> Path:
 SCENARIOS_FILE = REPO / 'config' / 'scenarios.yaml'
 
 
+def one_step(controller, xhat, x_d, u_d=None, preview=None):
+    """One step of a law of one run (the node's): (u (m,), its ControlStatus as scalars)."""
+    from uav_payload_control.base import ControlStatus
+
+    u, status = controller.compute([xhat], [x_d], None if u_d is None else [u_d],
+                                   None if preview is None else (lambda _: preview))
+    return u[0], ControlStatus(*(field[0] for field in status))
+
+
 def one_run_plant(params, x0, seed=0, *, inputs='physical', disturbance=None, mass_step=None, **kwargs):
     """A Plant of one run (the sim node's float path) from x0 (8,), a seed, one disturbance and a mass
     step (time s, kg) or None; the other keywords are Plant's."""

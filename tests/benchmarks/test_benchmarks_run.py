@@ -26,3 +26,21 @@ def test_each_benchmark_runs_and_prints_its_figures(ros_domain, script, env, exp
     assert result.returncode == 0, result.stderr
     for line in expected:
         assert line in result.stdout, result.stdout
+
+
+def test_make_results_writes_each_benchmarks_figures_and_says_which_failed(ros_domain, tmp_path):
+    # make results' script with one benchmark shrunk (--quick), then the same benchmark given a duration it
+    # cannot read: the file names the commit and the failure, and the script exits 1
+    out = tmp_path / 'results.md'
+    script = [sys.executable, str(REPO / 'benchmarks' / 'results.py'), '--only', 'bench_analysis', '--out', str(out)]
+    result = subprocess.run([*script, '--quick'], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    text = out.read_text()
+    assert text.startswith('# Measured figures') and 'cores' in text and 'smoke runs, not measurements' in text
+    assert '## bench_analysis' in text and 'metrics + figures + report' in text and 'failed' not in text
+    assert 'metrics + figures + report' in result.stdout  # make bench: the figures as they come
+    broken = subprocess.run(script, capture_output=True, text=True, timeout=300,
+                            env={**os.environ, 'BENCH_ANALYSIS_SECONDS': 'an hour'})
+    assert broken.returncode == 1 and 'failed: bench_analysis' in broken.stderr
+    text = out.read_text()
+    assert 'failed with exit code 1' in text and 'could not convert string to float' in text

@@ -15,7 +15,7 @@ from uav_payload_core.parameters import registered_laws
 from uav_payload_core.scenarios import load_scenarios
 from uav_payload_offline.closed_loop import FailureLimits, run_closed_loop
 
-from ..conftest import PARAMS_FILE
+from ..conftest import one_step, PARAMS_FILE
 
 HOVER = np.array([0.5, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0])
 
@@ -29,7 +29,7 @@ def controller(kind, inputs=PHYSICAL, **changes):
 @pytest.mark.parametrize('inputs', [PHYSICAL, VIRTUAL])
 def test_at_rest_on_the_reference_the_input_is_the_equilibrium(kind, inputs):
     law_ = controller(kind, inputs)
-    u, status = law_.compute(HOVER, HOVER)
+    u, status = one_step(law_, HOVER, HOVER)
     np.testing.assert_allclose(u, equilibrium_input(law_.params, inputs), rtol=0, atol=1e-12)
     assert status.riccati_ok and not status.saturated
     assert kind in registered_laws() and law(kind).compare
@@ -51,13 +51,13 @@ def test_the_link_loop_turns_the_link_towards_the_direction_the_payload_needs():
     # the payload out to +y at rest, the reference under the UAV: the force across the link brings it back
     swung = HOVER.copy()
     swung[THETA] = 0.2
-    u, _ = law_.compute(swung, HOVER)
+    u, _ = one_step(law_, swung, HOVER)
     # the torque starts the roll that moves the UAV under the payload (+y): a negative roll
     assert u[1] < 0.0
     # a payload that must accelerate to +y needs the link to trail (theta < 0): at theta = 0 it pushes
     ahead = HOVER.copy()
     ahead[Y] -= 0.5
-    assert law_.compute(ahead, HOVER)[0][1] < 0.0
+    assert one_step(law_, ahead, HOVER)[0][1] < 0.0
 
 
 def test_the_swing_damper_damps_a_swinging_payload_faster_than_a_plain_position_loop():

@@ -10,7 +10,7 @@ from uav_payload_control.shaping import ErrorShaping
 from uav_payload_core.layout import PHYSICAL, VIRTUAL, Y, Z
 from uav_payload_core.model import Loads, Params, equilibrium_input, step
 
-from ..conftest import Q_DEFAULT
+from ..conftest import one_step, Q_DEFAULT
 
 
 def make(params, inputs=PHYSICAL, limits=None, integral_weights=None):
@@ -23,7 +23,7 @@ def test_at_the_setpoint_the_input_is_the_equilibrium_input(params, inputs):
     ctl = make(params, inputs)
     x = np.zeros(8)
     x[Y], x[Z] = 2.0, 3.0
-    u, status = ctl.compute(x, hover_target([2.0, 3.0]))
+    u, status = one_step(ctl, x, hover_target([2.0, 3.0]))
     np.testing.assert_allclose(u, equilibrium_input(params, inputs), atol=1e-12)
     assert status.riccati_ok and not status.using_fallback_gain and not status.saturated
     assert status.solve_time_s > 0
@@ -34,7 +34,7 @@ def test_inputs_stay_within_the_actuator_limits(params, rng, inputs):
     limits = ActuatorLimits(5.0, 20.0, 0.5)
     ctl = make(params, inputs, limits=limits)
     for _ in range(200):
-        u, status = ctl.compute(rng.normal(scale=3.0, size=8), hover_target(rng.normal(scale=5.0, size=2)))
+        u, status = one_step(ctl, rng.normal(scale=3.0, size=8), hover_target(rng.normal(scale=5.0, size=2)))
         assert abs(u[-1]) <= 0.5 + 1e-12
         force = u[0] if inputs == PHYSICAL else np.hypot(u[0], u[1] + params.hover_force_n)
         assert 5.0 - 1e-9 <= force <= 20.0 + 1e-9
@@ -45,7 +45,7 @@ def test_the_linearised_loop_converges_on_the_true_model(params, inputs):
     ctl = make(params, inputs)
     x = np.array([0.0, 0.0, 1.0, 0.0, 0.2, 0.0, 0.0, 0.0])
     for _ in range(1000):  # 10 s, perfect state knowledge
-        u, status = ctl.compute(x, hover_target([0.5, 1.5]))
+        u, status = one_step(ctl, x, hover_target([0.5, 1.5]))
         x = step(x, u, params, 0.01, inputs)
     assert abs(x[Y] - 0.5) < 1e-3 and abs(x[Z] - 1.5) < 1e-3 and abs(x[4]) < 1e-3
     assert ctl.failures == 0
@@ -55,10 +55,10 @@ def test_a_failed_solve_keeps_the_last_good_gain(params):
     ctl = make(params)
     x = np.zeros(8)
     x[Y] = 0.5
-    ctl.compute(x, hover_target([0.0, 0.0]))
+    one_step(ctl, x, hover_target([0.0, 0.0]))
     good_gain = ctl.gain.copy()
-    ctl.u_prev = np.array([0.0, 0.0])  # zero lift: the linearisation is not stabilisable
-    u, status = ctl.compute(x, hover_target([0.0, 0.0]))
+    ctl.u_prev = np.array([[0.0, 0.0]])  # zero lift: the linearisation is not stabilisable
+    u, status = one_step(ctl, x, hover_target([0.0, 0.0]))
     assert not status.riccati_ok and status.using_fallback_gain
     assert status.failures == 1 and status.error
     np.testing.assert_array_equal(ctl.gain, good_gain)
@@ -76,12 +76,12 @@ def test_rho_below_rho_star_is_rejected_with_the_level(params):
 
 @pytest.mark.parametrize('xhat, sp, match', [
     ([np.nan] * 8, [0.0, 1.0], 'xhat must be finite'),
-    ([0.0] * 6, [0.0, 1.0], r'xhat must have shape \(8,\)'),
+    ([0.0] * 6, [0.0, 1.0], r'xhat must be finite with shape \(1, 8\), got shape \(1, 6\)'),
     ([0.0] * 8, [np.inf, 1.0], 'x_d must be finite'),
 ])
 def test_bad_estimate_or_setpoint_gives_a_clear_error(params, xhat, sp, match):
     with pytest.raises(ValueError, match=match):
-        make(params).compute(xhat, hover_target(sp))
+        one_step(make(params), xhat, hover_target(sp))
 
 
 def test_bad_limits_and_model_are_rejected():
@@ -100,7 +100,7 @@ def fly_with_mismatch(params, inputs, integral_weights, steps=2000):
     ctl = make(params, inputs, integral_weights=integral_weights)
     x = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     for _ in range(steps):
-        u, status = ctl.compute(x, hover_target([1.0, 2.0]))
+        u, status = one_step(ctl, x, hover_target([1.0, 2.0]))
         if inputs == VIRTUAL:
             u = u + [0.0, params.hover_force_n - heavy.hover_force_n, 0.0]
         x = step(x, u, heavy, 0.01, inputs, loads=Loads(uav_y_n=0.5))
@@ -113,21 +113,21 @@ def test_integral_action_removes_the_steady_error_of_wind_and_a_heavier_payload(
     assert abs(x_plain[Y] - 1.0) > 0.05 and abs(x_plain[Z] - 2.0) > 0.1  # the paper's law: 7-20 cm off
     x, ctl = fly_with_mismatch(params, inputs, [5.0, 5.0])
     assert abs(x[Y] - 1.0) < 0.01 and abs(x[Z] - 2.0) < 0.01 and abs(x[4]) < 0.01
-    assert ctl.failures == 0 and np.all(np.abs(ctl.shaping.integral) < ctl.shaping.integral_limit_m_s)
+    assert ctl.failures == 0 and np.all(np.abs(ctl.integral) < ctl.shaping.integral_limit_m_s)
 
 
 def test_integral_does_not_wind_up_while_saturated_or_clamped(params):
     ctl = make(params, integral_weights=[5.0, 5.0])
-    ctl.compute(np.zeros(8), hover_target([10.0, 0.0]))  # 10 m away: the error is clamped
-    np.testing.assert_array_equal(ctl.shaping.integral, 0.0)
+    one_step(ctl, np.zeros(8), hover_target([10.0, 0.0]))  # 10 m away: the error is clamped
+    np.testing.assert_array_equal(ctl.integral, 0.0)
     ctl.reset()
     x = np.zeros(8)
     x[Y] = 0.05
-    _, status = ctl.compute(x, hover_target([0.0, 0.0]))
-    assert not status.saturated and ctl.shaping.integral[0] == pytest.approx(0.05 * 0.01)
+    _, status = one_step(ctl, x, hover_target([0.0, 0.0]))
+    assert not status.saturated and ctl.integral[0, 0] == pytest.approx(0.05 * 0.01)
     x[Y] = 0.8  # a big roll torque: saturated, so no integration
-    _, status = ctl.compute(x, hover_target([0.0, 0.0]))
-    assert status.saturated and ctl.shaping.integral[0] == pytest.approx(0.05 * 0.01)
+    _, status = one_step(ctl, x, hover_target([0.0, 0.0]))
+    assert status.saturated and ctl.integral[0, 0] == pytest.approx(0.05 * 0.01)
     with pytest.raises(ValueError, match='integral_weights'):
         make(params, integral_weights=[1.0, -1.0])
 
@@ -146,11 +146,11 @@ def test_lqr_baseline_has_one_fixed_gain_from_the_hover_riccati_equation(params,
     np.testing.assert_allclose(K, B.T @ P / 0.1, atol=1e-9)
     assert np.abs(A.T @ P + P @ A - P @ B @ B.T @ P / 0.1 + Q_DEFAULT).max() < 1e-8
     for _ in range(20):
-        _, status = ctl.compute(rng.normal(scale=0.3, size=8), hover_target([0.0, 0.0]))
+        _, status = one_step(ctl, rng.normal(scale=0.3, size=8), hover_target([0.0, 0.0]))
         np.testing.assert_array_equal(ctl.gain, K)  # never re-linearised
     x = np.array([0.0, 0.0, 1.0, 0.0, 0.2, 0.0, 0.0, 0.0])
     for _ in range(1000):
-        u, _ = ctl.compute(x, hover_target([0.5, 1.5]))
+        u, _ = one_step(ctl, x, hover_target([0.5, 1.5]))
         x = step(x, u, params, 0.01, inputs)
     assert abs(x[Y] - 0.5) < 1e-3 and abs(x[Z] - 1.5) < 1e-3
 
@@ -163,7 +163,7 @@ def test_nmpc_baseline_reaches_a_setpoint_within_the_limits(params, inputs):
                          shaping=ErrorShaping(params, inputs, ActuatorLimits(3.0, 30.0, 2.0)))
     x = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     for _ in range(600):
-        u, status = ctl.compute(x, hover_target([1.0, 2.0]))
+        u, status = one_step(ctl, x, hover_target([1.0, 2.0]))
         assert status.riccati_ok and status.solve_time_s > 0 and abs(u[-1]) <= 2.0 + 1e-9
         x = step(x, u, params, 0.01, inputs)
     assert abs(x[Y] - 1.0) < 0.01 and abs(x[Z] - 2.0) < 0.01 and ctl.failures == 0
@@ -175,7 +175,7 @@ def test_nmpc_solver_failure_is_reported_and_falls_back_to_a_safe_command(params
     ctl = NmpcController(params, Q_DEFAULT, 0.1, max_iterations=1)
     x = np.zeros(8)
     x[Y] = 0.8
-    u, status = ctl.compute(x, hover_target([0.0, 0.0]))
+    u, status = one_step(ctl, x, hover_target([0.0, 0.0]))
     assert not status.riccati_ok and status.using_fallback_gain and 'NMPC solver' in status.error
     assert np.all(np.isfinite(u)) and 3.0 <= u[0] <= 30.0 and abs(u[1]) <= 2.0
     assert ctl.failures == 1

@@ -12,7 +12,7 @@ from uav_payload_core.config import load_suite_parameters
 from uav_payload_core.layout import INPUT_CONVENTIONS, n_inputs
 from uav_payload_core.parameters import registered_laws
 
-from ..conftest import PARAMS_FILE
+from ..conftest import one_step, PARAMS_FILE
 
 
 def values(inputs='physical', **changes):
@@ -32,7 +32,7 @@ def test_every_law_implements_the_protocol_and_holds_a_setpoint(kind, inputs):
     for name in Controller.__annotations__:
         assert hasattr(ctl, name), name
     x = hover_target([1.0, 2.0])
-    u, status = ctl.compute(x, x)
+    u, status = one_step(ctl, x, x)
     assert u.shape == (n_inputs(inputs),) and status.riccati_ok and not status.saturated
     hover = ctl.shaping.saturate(ctl.u_ref)[0]
     np.testing.assert_allclose(u, hover, atol=1e-6)
@@ -50,8 +50,8 @@ def test_a_gain_change_updates_the_hinf_law_in_place():
     reconfigure(ctl, values(rho=20.0, roll_torque_max_nm=1.0))
     assert ctl.shaping is not shaping and ctl.shaping.limits.roll_torque_max_nm == 1.0
     reconfigure(ctl, values(rho=20.0, roll_torque_max_nm=1.0, integral_action=True))
-    assert ctl.shaping.n == 10 and ctl.hover_gain.shape == (2, 10) and ctl.gain.shape == (2, 10)
-    u, status = ctl.compute(hover_target([0.0, 1.0]), hover_target([0.1, 1.0]))
+    assert ctl.shaping.n == 10 and ctl.hover_gain.shape == (2, 10) and ctl.gain.shape == (1, 2, 10)
+    u, status = one_step(ctl, hover_target([0.0, 1.0]), hover_target([0.1, 1.0]))
     assert status.riccati_ok and np.all(np.isfinite(u))
 
 
@@ -62,7 +62,7 @@ def test_retuning_the_nmpc_does_not_recompile_it_but_a_new_horizon_does():
                             lift_force_max_n=25.0))
     assert ctl._solver is solver and ctl.r == 0.2 and ctl._ubx[-2] == 25.0
     x = hover_target([0.0, 1.0])
-    _, status = ctl.compute(x, hover_target([0.2, 1.0]))
+    _, status = one_step(ctl, x, hover_target([0.2, 1.0]))
     assert status.riccati_ok
     reconfigure(ctl, values(controller_type='nmpc', nmpc_horizon_steps=10))
     assert ctl._solver is not solver and ctl.horizon_steps == 10
@@ -82,31 +82,29 @@ def test_the_registry_names_the_five_laws_and_refuses_an_unknown_one():
 
 THIRD_PARTY_LAW = '''
 """A law from another package: the feedforward alone, with the shared saturation (no feedback)."""
-import time
 import numpy as np
-from uav_payload_control.base import ControlStatus, Law, step_arguments
+from uav_payload_control.base import EachRun, Law
 from uav_payload_control.shaping import ErrorShaping
 from uav_payload_core.config import physical_params
 from uav_payload_core.model import equilibrium_input
 
 
-class Feedforward:
+class Feedforward(EachRun):
     kind = 'feedforward'
 
-    def __init__(self, values):
+    def __init__(self, values, runs):
+        self._start_counts(runs)
         self.params, self.inputs = physical_params(values), values['inputs']
         self.shaping = ErrorShaping.from_parameters(values, self.params)
         self.u_ref = equilibrium_input(self.params, self.inputs)
-        self.failures = 0
 
     @classmethod
-    def from_parameters(cls, values):
-        return cls(values)
+    def from_parameters(cls, values, runs=1, *, newton=True):
+        return cls(values, runs)
 
-    def compute(self, xhat, x_d, u_d=None, preview=None):
-        _, _, ud = step_arguments(xhat, x_d, u_d, self.u_ref)
-        u, saturated = self.shaping.saturate(ud)
-        return u, ControlStatus(True, False, 0, 0.0, saturated, '')
+    def _step(self, run, xhat, x_d, u_d, preview):
+        u, saturated = self.shaping.saturate(u_d)
+        return u, True, '', 0.0, saturated
 
     def describe(self):
         return 'feedforward only'
@@ -118,7 +116,7 @@ class Feedforward:
         pass
 
 
-LAW = Law('feedforward', Feedforward, None, {'feedforward': {'controller_type': 'feedforward'}})
+LAW = Law('feedforward', Feedforward, {'feedforward': {'controller_type': 'feedforward'}})
 '''
 
 

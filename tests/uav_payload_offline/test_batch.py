@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 
-from uav_payload_control.shaping import BatchShaping
 from uav_payload_control.riccati import LyapunovOperator, newton_kleinman_batch, schur_solve
 from uav_payload_control.shaping import ErrorShaping
 from uav_payload_core.feedback import ActuatorLimits
@@ -183,25 +182,24 @@ def shaped_by_hand(params, inputs, limits, clamp, gain, x, x_d, u_d, integral, T
 @pytest.mark.parametrize('integral', [None, [5.0, 5.0]])
 def test_the_shaping_clamps_integrates_and_saturates_each_run_as_written_out_by_hand(params, rng, inputs, integral):
     limits = ActuatorLimits(4.0, 20.0, 0.5)
-    one = ErrorShaping(params, inputs, limits, position_error_clamp_m=0.7, integral_weights=integral)
-    many = BatchShaping(one, 40)
+    shaping = ErrorShaping(params, inputs, limits, position_error_clamp_m=0.7, integral_weights=integral)
+    many, single = shaping.integral_start(40), shaping.integral_start(1)  # R runs' and one run's integral states
     by_hand = [None if integral is None else [0.0, 0.0] for _ in range(40)]
-    single = ErrorShaping(params, inputs, limits, position_error_clamp_m=0.7, integral_weights=integral)
-    gain = rng.normal(scale=3.0, size=(40, n_inputs(inputs), one.n))
+    gain = rng.normal(scale=3.0, size=(40, n_inputs(inputs), shaping.n))
     for _ in range(5):
         x, x_d = rng.normal(scale=0.6, size=(40, 8)), rng.normal(scale=0.6, size=(40, 8))
         u_d = equilibrium_input(params, inputs) + rng.normal(scale=2.0, size=(40, n_inputs(inputs)))
-        u, saturated = many.apply(gain, x, x_d, u_d)
+        u, saturated, many = shaping.apply(gain, x, x_d, u_d, many)
         for r in range(40):
             ur, sr, by_hand[r] = shaped_by_hand(params, inputs, limits, 0.7, gain[r], x[r], x_d[r], u_d[r], by_hand[r])
             np.testing.assert_allclose(u[r], ur, rtol=0, atol=1e-12)
             assert saturated[r] == sr
             if integral is not None:
-                np.testing.assert_allclose(many.integral[r], by_hand[r], rtol=0, atol=1e-15)
-        # the single run is one row of the same arithmetic
-        u0, s0 = single.apply(gain[0], x[0].copy(), x_d[0], u_d[0])
-        np.testing.assert_array_equal(u0, u[0])
-        assert s0 == saturated[0] and np.array_equal(single.integral, many.integral[0])
+                np.testing.assert_allclose(many[r], by_hand[r], rtol=0, atol=1e-15)
+        # one run (its float path) is one row of the same arithmetic
+        u0, s0, single = shaping.apply(gain[:1], x[:1], x_d[:1], u_d[:1], single)
+        np.testing.assert_array_equal(u0, u[:1])
+        assert s0[0] == saturated[0] and np.array_equal(single, many[:1])
     assert saturated.any() and not saturated.all()
 
 

@@ -61,8 +61,8 @@ def hover_loop(values: dict[str, Any], step_m: float = 1e-6) -> HoverLoop:
             controller.reset()
             x = np.zeros(N_STATES)
             x[i] = sign * step_m
-            u, _ = controller.compute(x, np.zeros(N_STATES), u_eq)
-            outputs.append(u)
+            u, _ = controller.compute([x], np.zeros((1, N_STATES)), [u_eq])
+            outputs.append(u[0])
         K_x[:, i] = -(outputs[0] - outputs[1]) / (2.0 * step_m)
     controller.reset()
     integral = values.get('integral_action') and controller.hover_gain.shape[1] > N_STATES

@@ -28,7 +28,7 @@ from uav_payload_core.layout import PHI, PHIDOT, PHYSICAL, THETA, THETADOT, Y, Y
 from uav_payload_core.model import NO_LOADS, Params, _derivative, check_inputs, equilibrium_input
 from uav_payload_core.ops import SCALAR
 
-from .base import ControlStatus, Law, step_arguments
+from .base import EachRun, Law
 from .shaping import ErrorShaping
 
 
@@ -70,18 +70,19 @@ def _accelerations(x_d, u_d, params: Params, inputs: str) -> tuple[float, float,
     return xdot[YDOT], xdot[ZDOT], xdot[THETADOT]
 
 
-class _Cascade:
-    """What both baselines share: the model, the shaping (clamp and saturation), the attitude loop."""
+class _Cascade(EachRun):
+    """What both baselines share: the model, the shaping (clamp and saturation), the attitude loop; R runs
+    side by side, stepped one after another (nothing is remembered from step to step)."""
 
     kind = ''
 
-    def __init__(self, params: Params, inputs: str, shaping: ErrorShaping, attitude: Gains) -> None:
+    def __init__(self, params: Params, inputs: str, shaping: ErrorShaping, attitude: Gains, runs: int = 1) -> None:
+        self._start_counts(runs)
         self.params = params
         self.inputs = check_inputs(inputs)
         self.shaping = shaping
         self.attitude = AttitudeLoop(params, inputs, attitude)
         self.u_ref = equilibrium_input(params, inputs)
-        self.failures = 0
 
     @staticmethod
     def _attitude_gains(values: dict[str, Any]) -> Gains:
@@ -94,9 +95,10 @@ class _Cascade:
         e_y, e_z, _ = self.shaping.clamp_columns(e_y, e_z, SCALAR)
         return e_y, e_z
 
-    def _finish(self, force_y: float, force_z: float, x, t0: float) -> tuple[np.ndarray, ControlStatus]:
+    def _finish(self, force_y: float, force_z: float, x, t0: float):
+        """EachRun._step's answer for the world force (force_y, force_z) (N) the outer loops want."""
         u, saturated = self.shaping.saturate(np.array(self.attitude.input(force_y, force_z, x)))
-        return u, ControlStatus(True, False, 0, time.perf_counter() - t0, saturated, '')
+        return u, True, '', time.perf_counter() - t0, saturated
 
 
 class GeometricController(_Cascade):
@@ -107,16 +109,16 @@ class GeometricController(_Cascade):
     kind = 'geometric'
 
     def __init__(self, params: Params, inputs: str, shaping: ErrorShaping, position: Gains, link: Gains,
-                 attitude: Gains) -> None:
-        super().__init__(params, inputs, shaping, attitude)
+                 attitude: Gains, runs: int = 1) -> None:
+        super().__init__(params, inputs, shaping, attitude, runs)
         self.position, self.link = position, link
 
     @classmethod
-    def from_parameters(cls, values: dict[str, Any]) -> GeometricController:
+    def from_parameters(cls, values: dict[str, Any], runs: int = 1, *, newton: bool = True) -> GeometricController:
         params = physical_params(values)
         return cls(params, values['inputs'], ErrorShaping.from_parameters(values, params, integral=False),
                    Gains(values['position_bandwidth_rad_s'], values['position_damping']),
-                   Gains(values['link_bandwidth_rad_s'], values['link_damping']), cls._attitude_gains(values))
+                   Gains(values['link_bandwidth_rad_s'], values['link_damping']), cls._attitude_gains(values), runs)
 
     def configure(self, values: dict[str, Any]) -> None:
         new = GeometricController.from_parameters(values)  # ValueError: unchanged
@@ -127,9 +129,8 @@ class GeometricController(_Cascade):
                 f'{math.sqrt(self.position.kp):g}, {math.sqrt(self.link.kp):g}, '
                 f'{math.sqrt(self.attitude.gains.kp):g} rad/s)')
 
-    def compute(self, xhat, x_d, u_d=None, preview=None) -> tuple[np.ndarray, ControlStatus]:
-        """The input for xhat (8,) towards x_d (8,) with the reference's feedforward u_d."""
-        xv, xd, ud = step_arguments(xhat, x_d, u_d, self.u_ref)
+    def _step(self, run: int, xv: np.ndarray, xd: np.ndarray, ud: np.ndarray, preview):
+        """The input for xv (8,) towards xd (8,) with the reference's feedforward ud."""
         t0 = time.perf_counter()
         p = self.params
         x, r = xv.tolist(), xd.tolist()
@@ -166,19 +167,19 @@ class SwingDamperController(_Cascade):
     kind = 'swing_damper'
 
     def __init__(self, params: Params, inputs: str, shaping: ErrorShaping, position: Gains, swing_gain: float,
-                 attitude: Gains) -> None:
+                 attitude: Gains, runs: int = 1) -> None:
         if not (math.isfinite(swing_gain) and swing_gain >= 0):
             msg = f'swing_gain must be finite and >= 0, got {swing_gain}'
             raise ValueError(msg)
-        super().__init__(params, inputs, shaping, attitude)
+        super().__init__(params, inputs, shaping, attitude, runs)
         self.position, self.swing_gain = position, float(swing_gain)
 
     @classmethod
-    def from_parameters(cls, values: dict[str, Any]) -> SwingDamperController:
+    def from_parameters(cls, values: dict[str, Any], runs: int = 1, *, newton: bool = True) -> SwingDamperController:
         params = physical_params(values)
         return cls(params, values['inputs'], ErrorShaping.from_parameters(values, params, integral=False),
                    Gains(values['position_bandwidth_rad_s'], values['position_damping']),
-                   values['swing_damping_gain'], cls._attitude_gains(values))
+                   values['swing_damping_gain'], cls._attitude_gains(values), runs)
 
     def configure(self, values: dict[str, Any]) -> None:
         new = SwingDamperController.from_parameters(values)  # ValueError: unchanged
@@ -189,9 +190,8 @@ class SwingDamperController(_Cascade):
         return (f'swing damper (position loop {math.sqrt(self.position.kp):g} rad/s, swing gain '
                 f'{self.swing_gain:g}, attitude loop {math.sqrt(self.attitude.gains.kp):g} rad/s)')
 
-    def compute(self, xhat, x_d, u_d=None, preview=None) -> tuple[np.ndarray, ControlStatus]:
-        """The input for xhat (8,) towards x_d (8,) with the reference's feedforward u_d."""
-        xv, xd, ud = step_arguments(xhat, x_d, u_d, self.u_ref)
+    def _step(self, run: int, xv: np.ndarray, xd: np.ndarray, ud: np.ndarray, preview):
+        """The input for xv (8,) towards xd (8,) with the reference's feedforward ud."""
         t0 = time.perf_counter()
         p = self.params
         x, r = xv.tolist(), xd.tolist()
@@ -205,6 +205,5 @@ class SwingDamperController(_Cascade):
         return self._finish(force_y, force_z, x, t0)
 
 
-GEOMETRIC = Law(GeometricController.kind, GeometricController, None, {'geometric': {'controller_type': 'geometric'}})
-SWING_DAMPER = Law(SwingDamperController.kind, SwingDamperController, None,
-                   {'swing damper': {'controller_type': 'swing_damper'}})
+GEOMETRIC = Law(GeometricController.kind, GeometricController, {'geometric': {'controller_type': 'geometric'}})
+SWING_DAMPER = Law(SwingDamperController.kind, SwingDamperController, {'swing damper': {'controller_type': 'swing_damper'}})

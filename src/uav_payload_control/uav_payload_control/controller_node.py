@@ -37,7 +37,7 @@ from uav_payload_ros.node_support import (
 )
 from uav_payload_ros.realtime import realtime_priority, set_realtime_priority
 
-from .base import Controller
+from .base import ControlStatus, Controller
 from .factory import controller_from_parameters, move_limits, reconfigure, reference_from_parameters, \
     setpoint_in_envelope
 from .prediction import DelayCompensation
@@ -303,8 +303,9 @@ class ControllerNode(SuiteNode):
         if self.compensation is not None:
             xhat = self.compensation.predict(np.asarray(xhat, dtype=float)[None, :])[0]
         x_d, u_d = self.reference.sample(acts_ns)
-        u, status = self.controller.compute(xhat, x_d, u_d,
-                                            preview=lambda offsets: self.reference.preview(acts_ns, offsets))
+        u, status = self.controller.compute([xhat], [x_d], [u_d],
+                                            previews=lambda _: lambda offsets: self.reference.preview(acts_ns, offsets))
+        u, status = u[0], _one_run(status)
         if self.compensation is not None:
             self.compensation.sent(np.asarray(u, dtype=float)[None, :])
         ref_position, ref_velocity = joint_vectors(x_d)
@@ -355,7 +356,7 @@ class ControllerNode(SuiteNode):
             'loop_rate_hz': self.stats.rate_hz(), 'target_rate_hz': 1.0 / self.values['Ts'],
             'deadline_misses': self.stats.deadline_misses, 'max_period_ms': 1e3 * self.stats.max_period_s,
             'controller_type': self.controller.kind, 'rho': self.values['rho'], 'riccati_ok': st.riccati_ok if st else 'n/a',
-            'riccati_failures': self.controller.failures, 'law_build_failures': self.law_build_failures,
+            'riccati_failures': int(self.controller.failures[0]), 'law_build_failures': self.law_build_failures,
             'law_building': self.pending_law is not None,
             'last_solve_ms': 1e3 * st.solve_time_s if st else math.nan,
             'saturated_steps': self.saturated_steps, 'steps': self.steps,
@@ -368,7 +369,7 @@ class ControllerNode(SuiteNode):
         }
         shaping = self.controller.shaping
         if shaping.integral_weights is not None:
-            values['integral_y_m_s'], values['integral_z_m_s'] = map(float, shaping.integral)
+            values['integral_y_m_s'], values['integral_z_m_s'] = map(float, self.controller.integral[0])
         if self.failsafe_active:
             return ERROR, ('no state estimate: failsafe hover' if self.values['estimate_loss_action'] == 'hover'
                            else "no state estimate: commands stopped, the vehicle's failsafe flies it"), values
@@ -377,6 +378,12 @@ class ControllerNode(SuiteNode):
         if not st.riccati_ok:
             return WARN, f'Riccati solve failed, last good gain in use: {st.error}', values
         return OK, 'controlling', values
+
+
+def _one_run(status: ControlStatus) -> ControlStatus:
+    """The status of a law of one run (the node's) as Python scalars."""
+    return ControlStatus(bool(status.riccati_ok[0]), bool(status.using_fallback_gain[0]), int(status.failures[0]),
+                         float(status.solve_time_s[0]), bool(status.saturated[0]), status.error[0])
 
 
 def fit_trajectory(generator, data: bytes, start_ns: int, Ts_ns: int, current: np.ndarray,

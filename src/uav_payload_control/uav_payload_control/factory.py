@@ -12,7 +12,7 @@ import numpy as np
 from uav_payload_core.config import physical_params
 from uav_payload_core.parameters import LAWS_GROUP, registered_laws
 
-from .base import Controller, Law, RunByRun, RunsLaw
+from .base import Controller, Law
 from .reference import MoveLimits, ReferenceGenerator
 
 
@@ -31,26 +31,18 @@ def law(kind: str) -> Law:
     raise ValueError(msg)
 
 
-def controller_from_parameters(values: dict[str, Any]) -> Controller:
-    """The configured controller from validated shared + controller values; ValueError if they do not fit."""
-    return law(values['controller_type']).controller.from_parameters(values)
-
-
-def law_for_runs(values: dict[str, Any], runs: int, *, newton: bool = True) -> RunsLaw:
-    """The configured law for R runs side by side: its batched form where it has one and R > 1, else one
-    controller per run (RunByRun, which for one run is the node's code path). newton: the batched
-    H-infinity law's warm-started Newton solve (False: the Schur solve every step)."""
-    registered = law(values['controller_type'])
-    if registered.runs is not None and runs > 1:
-        return registered.runs(controller_from_parameters(values), runs, newton=newton)
-    return RunByRun([controller_from_parameters(values) for _ in range(runs)])
+def controller_from_parameters(values: dict[str, Any], runs: int = 1, *, newton: bool = True) -> Controller:
+    """The configured law of validated shared + controller values for R runs (1: the node's); newton: the
+    H-infinity law's chord and Newton solve of R > 1 runs (False: the Schur solve every step). ValueError
+    if they do not fit."""
+    return law(values['controller_type']).controller.from_parameters(values, runs, newton=newton)
 
 
 def reconfigure(controller: Controller, values: dict[str, Any]) -> Controller:
     """The controller for changed values: the same object updated where only its settings changed, a new
-    one where controller_type did. ValueError (nothing changed) if the values do not fit."""
+    one (of as many runs) where controller_type did. ValueError (nothing changed) if the values do not fit."""
     if values['controller_type'] != controller.kind:
-        return controller_from_parameters(values)
+        return controller_from_parameters(values, controller.runs)
     controller.configure(values)
     return controller
 

@@ -21,45 +21,57 @@ from uav_payload_core.layout import PHYSICAL
 from uav_payload_core.model import Params, check_inputs, equilibrium_input, hover_jacobians, jacobians_batch, \
     jacobians_unchecked
 
-from .base import ControlStatus, Law, step_arguments
+from .base import ControlStatus, Law, RunCounts, step_arguments
 from .riccati import LyapunovOperator, coupling_matrix, lyapunov_certified, min_attenuation, newton_kleinman_batch, \
     schur_solve, scipy_solve
-from .shaping import BatchShaping, ErrorShaping
+from .shaping import ErrorShaping
 
 SOLVERS = ('schur', 'scipy')
 
 
-class HinfController:
-    """Nonlinear H-infinity state feedback for one input convention.
+class HinfController(RunCounts):
+    """Nonlinear H-infinity state feedback for one input convention, for R runs side by side.
 
     params: the controller's model (may differ from the plant's). Q (8x8), r, rho, L (n x p, or None
     for the identity). shaping: clamp, integral states and saturation (default: ErrorShaping's).
-    solver: 'schur' (ordered Schur of the Hamiltonian) or 'scipy' (solve_continuous_are, for comparison).
+    solver: 'schur' (ordered Schur of the Hamiltonian) or 'scipy' (solve_continuous_are, for
+    comparison; one run only). One run (the node's) solves each step by Schur; R > 1 runs solve each
+    run's equation from its last solution by chord steps (the inverted Lyapunov system of its last
+    Newton step) and Newton's steps where they do not converge, Schur where Newton fails (newton False:
+    Schur for every run, for comparison). The two agree to 1e-9 (tested).
     """
 
     kind = 'hinf'
 
     def __init__(self, params: Params, Q, r: float, rho: float, *, inputs: str = PHYSICAL, L=None,
-                 shaping: ErrorShaping | None = None, solver: str = 'schur') -> None:
+                 shaping: ErrorShaping | None = None, solver: str = 'schur', runs: int = 1,
+                 newton: bool = True) -> None:
         if solver not in SOLVERS:
             msg = f"solver must be one of {SOLVERS}, got {solver!r}"
+            raise ValueError(msg)
+        self._start_counts(runs)
+        if self.runs > 1 and solver != 'schur':
+            msg = "R runs solve as the 'schur' solver does"
             raise ValueError(msg)
         self.solver = solver
         self.params = params
         self.inputs = check_inputs(inputs)
         self.shaping = shaping if shaping is not None else ErrorShaping(params, inputs)
         self.u_ref = equilibrium_input(params, inputs)
-        self.failures = 0
+        self.newton = newton
         self._L_given = L
         self.set_gains(Q, r, rho, L)
+        self.operator = LyapunovOperator(self.shaping.n)
+        self.newton_iterations = 0
+        self.schur_solves = 0
         self.reset()
 
     @classmethod
-    def from_parameters(cls, values: dict[str, Any]) -> HinfController:
+    def from_parameters(cls, values: dict[str, Any], runs: int = 1, *, newton: bool = True) -> HinfController:
         """The controller of validated shared + controller parameter values."""
         params = physical_params(values)
         return cls(params, np.diag(values['Q_diag']), values['r'], values['rho'], inputs=values['inputs'],
-                   shaping=ErrorShaping.from_parameters(values, params))
+                   shaping=ErrorShaping.from_parameters(values, params), runs=runs, newton=newton)
 
     def configure(self, values: dict[str, Any]) -> None:
         shaping = self.shaping.reconfigured(values)
@@ -68,10 +80,14 @@ class HinfController:
                 np.array_equal(shaping.state_weights(Q), self.Q):
             return
         gains = self._solve_at_hover(Q, values['r'], values['rho'], self._L_given, shaping)  # ValueError: unchanged
+        self.integral = shaping.integral_kept(self.integral, self.shaping)
         self.shaping = shaping
         self._commit(gains)
-        if self.gain.shape != self.hover_gain.shape:
-            self.gain = self.hover_gain.copy()
+        if self.gain.shape[1:] != self.hover_gain.shape:
+            self.gain = np.tile(self.hover_gain, (self.runs, 1, 1))
+            self.P = np.tile(self.hover_P, (self.runs, 1, 1))
+            self.operator = LyapunovOperator(shaping.n)
+            self.inverse = np.full((self.runs, self.operator.size, self.operator.size), np.nan)
 
     def set_gains(self, Q, r: float, rho: float, L=None) -> None:
         """Change Q (8x8), r, rho, L; raises ValueError (and keeps the old ones) if rho < rho* at hover."""
@@ -110,25 +126,35 @@ class HinfController:
         return f'H-infinity controller, rho = {self.rho:g}'
 
     def reset(self) -> None:
-        """Forget the last input, gain and integral: the next step linearises at the equilibrium input."""
-        self.u_prev = self.u_ref.copy()
-        self.gain = self.hover_gain.copy()
-        self.shaping.reset()
+        """Forget every run's last input, gain and integral: the next step linearises at the equilibrium
+        input and solves afresh."""
+        self.u_prev = np.tile(self.u_ref, (self.runs, 1))
+        self.gain = np.tile(self.hover_gain, (self.runs, 1, 1))
+        self.P = np.tile(self.hover_P, (self.runs, 1, 1))
+        # each run's inverted Lyapunov system of its last Newton step, for the chord steps (NaN: none yet)
+        self.inverse = np.full((self.runs, self.operator.size, self.operator.size), np.nan)
+        self.integral = self.shaping.integral_start(self.runs)
 
-    def compute(self, xhat, x_d, u_d=None, preview=None) -> tuple[np.ndarray, ControlStatus]:
-        """The input u for estimate xhat (8,) towards x_d (8,) with feedforward u_d, and this step's status."""
-        xv, xd, ud = step_arguments(xhat, x_d, u_d, self.u_ref)
+    def keep(self, index: np.ndarray) -> None:
+        self._keep_counts(index)
+        for name in ('u_prev', 'gain', 'P', 'inverse', 'integral'):
+            setattr(self, name, getattr(self, name)[index])
+
+    def compute(self, xhat, x_d, u_d=None, previews=None) -> tuple[np.ndarray, ControlStatus]:
+        """Each run's input (R, m) for its estimate xhat (R, 8) towards x_d (R, 8) with feedforward u_d,
+        and this step's status."""
+        xv, xd, ud = step_arguments(xhat, x_d, u_d, self.u_ref, self.runs)
         t0 = time.perf_counter()
-        ok, error = self._update_gain(xv)
-        solve_time = time.perf_counter() - t0
-        u, saturated = self.shaping.apply(self.gain, xv, xd, ud)
+        solved, errors = self._update_gain_one(xv[0]) if self.runs == 1 else self._update_gains(xv)
+        seconds = np.full(self.runs, (time.perf_counter() - t0) / self.runs)
+        u, saturated, self.integral = self.shaping.apply(self.gain, xv, xd, ud, self.integral)
         self.u_prev = u
-        return u.copy(), ControlStatus(ok, not ok, self.failures, solve_time, saturated, error)
+        return u.copy(), self._status(solved, seconds, saturated, errors)
 
-    def _update_gain(self, xv: np.ndarray) -> tuple[bool, str]:
-        """Re-linearise at (xhat, u_prev) and solve; keeps the last good gain on failure.
-        Returns (solved, why not)."""
-        A, B = self.shaping.augment(*jacobians_unchecked(xv.tolist(), self.u_prev.tolist(), self.params,
+    def _update_gain_one(self, xv: np.ndarray) -> tuple[np.ndarray, tuple[str]]:
+        """The one run: re-linearise at (xhat, u_prev) on floats and solve; keeps the last good gain on
+        failure. Returns (solved (1,), why not)."""
+        A, B = self.shaping.augment(*jacobians_unchecked(xv.tolist(), self.u_prev[0].tolist(), self.params,
                                                          self.inputs))
         try:
             if self.solver == 'schur':
@@ -137,70 +163,33 @@ class HinfController:
                 P = scipy_solve(A, B, self.Q, self.r, self.rho, self.L)
             check_solution(P, A, B, self.r, hurwitz=self._check_hurwitz)
         except RiccatiError as exc:
-            self.failures += 1
-            return False, str(exc)
-        self.gain = (B.T @ P) / self.r
-        return True, ''
+            return np.zeros(1, dtype=bool), (str(exc),)
+        self.gain = ((B.T @ P) / self.r)[None, :, :]
+        return np.ones(1, dtype=bool), ('',)
 
-
-class BatchHinf:
-    """HinfController (Schur solver) for R runs: re-linearised at each run's (xhat, u_prev), each run's
-    Riccati equation solved from its last solution by chord steps (the inverted Lyapunov system of its
-    last Newton step) and Newton's steps where they do not converge, Schur where Newton fails.
-    newton False: the Schur solve for every run (for comparison)."""
-
-    def __init__(self, controller: HinfController, runs: int, *, newton: bool = True) -> None:
-        if controller.solver != 'schur':
-            msg = "the batch law solves as the 'schur' solver does"
-            raise ValueError(msg)
-        c = controller
-        self.controller = c
-        self.shaping = BatchShaping(c.shaping, runs)
-        self.newton = newton
-        self.operator = LyapunovOperator(c.shaping.n)
-        self.u_prev = np.tile(c.u_ref, (runs, 1))
-        self.gain = np.tile(c.hover_gain, (runs, 1, 1))
-        self.P = np.tile(c.hover_P, (runs, 1, 1))
-        # each run's inverted Lyapunov system of its last Newton step, for the chord steps (NaN: none yet)
-        self.inverse = np.full((runs, self.operator.size, self.operator.size), np.nan)
-        self.failures = np.zeros(runs, dtype=int)
-        self.consecutive_failures = np.zeros(runs, dtype=int)
-        self.newton_iterations = 0
-        self.schur_solves = 0
-
-    def keep(self, index: np.ndarray) -> None:
-        self.shaping.keep(index)
-        for name in ('u_prev', 'gain', 'P', 'inverse', 'failures', 'consecutive_failures'):
-            setattr(self, name, getattr(self, name)[index])
-
-    def compute(self, xhat: np.ndarray, x_d: np.ndarray, u_d: np.ndarray,
-                previews=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(u (R, m), saturated (R,), seconds (R,): this step's time shared out over the runs)."""
-        c = self.controller
-        t0 = time.perf_counter()
-        A, B = c.shaping.augment(*jacobians_batch(xhat.T, self.u_prev.T, c.params, c.inputs))
-        S = (2.0 / c.r) * (B @ np.swapaxes(B, 1, 2)) - c._LLt
+    def _update_gains(self, xv: np.ndarray) -> tuple[np.ndarray, tuple[str, ...]]:
+        """R runs: re-linearised at each run's (xhat, u_prev), chord and Newton steps from its last
+        solution, Schur where they fail; each run keeps its last good gain on failure."""
+        A, B = self.shaping.augment(*jacobians_batch(xv.T, self.u_prev.T, self.params, self.inputs))
+        S = (2.0 / self.r) * (B @ np.swapaxes(B, 1, 2)) - self._LLt
         if self.newton:
-            P, solved, iterations = newton_kleinman_batch(A, S, c.Q, self.P, self.operator, inverse=self.inverse)
+            P, solved, iterations = newton_kleinman_batch(A, S, self.Q, self.P, self.operator, inverse=self.inverse)
             self.newton_iterations += int(iterations.sum())
         else:
             P, solved = np.empty_like(self.P), np.zeros(len(A), dtype=bool)
         for r in np.flatnonzero(~solved):
             self.schur_solves += 1
             try:
-                P[r] = schur_solve(A[r], S[r], c.Q)
+                P[r] = schur_solve(A[r], S[r], self.Q)
                 solved[r] = True
             except RiccatiError:
                 pass
-        solved = solution_failures(P, A, B, c.r, hurwitz=c._check_hurwitz, solved=solved) == ''
+        why = solution_failures(P, A, B, self.r, hurwitz=self._check_hurwitz, solved=solved)
+        solved = why == ''
         self.P[solved] = P[solved]
-        self.gain[solved] = np.swapaxes(B[solved], 1, 2) @ P[solved] / c.r
-        self.failures += ~solved
-        self.consecutive_failures = np.where(solved, 0, self.consecutive_failures + 1)
-        u, saturated = self.shaping.apply(self.gain, xhat, x_d, u_d)
-        self.u_prev = u
-        return u, saturated, np.full(len(u), (time.perf_counter() - t0) / len(u))
+        self.gain[solved] = np.swapaxes(B[solved], 1, 2) @ P[solved] / self.r
+        return solved, tuple(str(w) for w in why)
 
 
-LAW = Law(HinfController.kind, HinfController, BatchHinf,
+LAW = Law(HinfController.kind, HinfController,
           {'hinf': {'controller_type': 'hinf'}, 'hinf+integral': {'controller_type': 'hinf', 'integral_action': True}})

@@ -17,8 +17,8 @@ from uav_payload_core.feedback import lqr_gain
 from uav_payload_core.layout import PHYSICAL
 from uav_payload_core.model import Params, check_inputs, equilibrium_input, hover_jacobians
 
-from .base import ControlStatus, Law, step_arguments
-from .shaping import BatchShaping, ErrorShaping
+from .base import ControlStatus, Law, RunCounts, step_arguments
+from .shaping import ErrorShaping
 
 
 def hover_lqr(params: Params, inputs: str, Q, r: float, shaping: ErrorShaping) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -29,27 +29,30 @@ def hover_lqr(params: Params, inputs: str, Q, r: float, shaping: ErrorShaping) -
     return Q, P, K
 
 
-class LqrController:
-    """A fixed LQR gain at hover. params: the controller's model; Q (8x8), r; shaping as HinfController's."""
+class LqrController(RunCounts):
+    """A fixed LQR gain at hover, for R runs (each with its own integral states). params: the
+    controller's model; Q (8x8), r; shaping as HinfController's."""
 
     kind = 'lqr'
 
     def __init__(self, params: Params, Q, r: float, *, inputs: str = PHYSICAL,
-                 shaping: ErrorShaping | None = None) -> None:
+                 shaping: ErrorShaping | None = None, runs: int = 1) -> None:
+        self._start_counts(runs)
         self.params = params
         self.inputs = check_inputs(inputs)
         self.shaping = shaping if shaping is not None else ErrorShaping(params, inputs)
         self.u_ref = equilibrium_input(params, inputs)
-        self.failures = 0
         self.Q, _, self.gain = hover_lqr(params, inputs, Q, r, self.shaping)
         self.r = float(r)
+        self.reset()
 
     @classmethod
-    def from_parameters(cls, values: dict[str, Any]) -> LqrController:
-        """The controller of validated shared + controller parameter values."""
+    def from_parameters(cls, values: dict[str, Any], runs: int = 1, *, newton: bool = True) -> LqrController:
+        """The controller of validated shared + controller parameter values (newton: unused, nothing is
+        solved on the way)."""
         params = physical_params(values)
         return cls(params, np.diag(values['Q_diag']), values['r'], inputs=values['inputs'],
-                   shaping=ErrorShaping.from_parameters(values, params))
+                   shaping=ErrorShaping.from_parameters(values, params), runs=runs)
 
     @property
     def hover_gain(self) -> np.ndarray:
@@ -63,6 +66,7 @@ class LqrController:
             return
         self.Q, _, self.gain = hover_lqr(self.params, self.inputs, Q, values['r'], shaping)
         self.r = float(values['r'])
+        self.integral = shaping.integral_kept(self.integral, self.shaping)
         self.shaping = shaping
 
     def describe(self) -> str:
@@ -71,36 +75,19 @@ class LqrController:
 
     def reset(self) -> None:
         """Forget the integral."""
-        self.shaping.reset()
-
-    def compute(self, xhat, x_d, u_d=None, preview=None) -> tuple[np.ndarray, ControlStatus]:
-        """u = u_d - K e for estimate xhat (8,) towards x_d (8,), shaped."""
-        xv, xd, ud = step_arguments(xhat, x_d, u_d, self.u_ref)
-        t0 = time.perf_counter()
-        u, saturated = self.shaping.apply(self.gain, xv, xd, ud)
-        return u.copy(), ControlStatus(True, False, 0, time.perf_counter() - t0, saturated, '')
-
-
-class BatchLqr:
-    """LqrController for R runs: the one hover gain, shaped per run. newton: unused (nothing is solved)."""
-
-    def __init__(self, controller: LqrController, runs: int, *, newton: bool = True) -> None:
-        self.controller = controller
-        self.shaping = BatchShaping(controller.shaping, runs)
-        self.failures = np.zeros(runs, dtype=int)
-        self.consecutive_failures = np.zeros(runs, dtype=int)
+        self.integral = self.shaping.integral_start(self.runs)
 
     def keep(self, index: np.ndarray) -> None:
-        self.shaping.keep(index)
-        self.failures, self.consecutive_failures = self.failures[index], self.consecutive_failures[index]
+        self._keep_counts(index)
+        self.integral = self.integral[index]
 
-    def compute(self, xhat: np.ndarray, x_d: np.ndarray, u_d: np.ndarray,
-                previews=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(u (R, m), saturated (R,), seconds (R,): this step's time shared out over the runs)."""
+    def compute(self, xhat, x_d, u_d=None, previews=None) -> tuple[np.ndarray, ControlStatus]:
+        """u = u_d - K e of each run's estimate xhat (R, 8) towards x_d (R, 8), shaped."""
+        xv, xd, ud = step_arguments(xhat, x_d, u_d, self.u_ref, self.runs)
         t0 = time.perf_counter()
-        u, saturated = self.shaping.apply(self.controller.gain, xhat, x_d, u_d)
-        return u, saturated, np.full(len(u), (time.perf_counter() - t0) / len(u))
+        u, saturated, self.integral = self.shaping.apply(self.gain, xv, xd, ud, self.integral)
+        seconds = np.full(self.runs, (time.perf_counter() - t0) / self.runs)
+        return u, self._status(np.ones(self.runs, dtype=bool), seconds, saturated, ('',) * self.runs)
 
 
-LAW = Law(LqrController.kind, LqrController, BatchLqr,
-          {'lqr': {'controller_type': 'lqr'}})
+LAW = Law(LqrController.kind, LqrController, {'lqr': {'controller_type': 'lqr'}})

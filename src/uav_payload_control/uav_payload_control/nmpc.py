@@ -23,13 +23,14 @@ from uav_payload_core.config import physical_params
 from uav_payload_core.layout import N_STATES, PHYSICAL, Y, Z, n_inputs
 from uav_payload_core.model import Params, check_inputs, equilibrium_input, symbolic_derivative
 
-from .base import ControlStatus, Law, step_arguments
+from .base import EachRun, Law
 from .lqr import hover_lqr
 from .shaping import ErrorShaping
 
 
-class NmpcController:
-    """NMPC with the hover LQR's cost-to-go as terminal cost and its gain as fallback.
+class NmpcController(EachRun):
+    """NMPC with the hover LQR's cost-to-go as terminal cost and its gain as fallback, for R runs (one
+    optimisation each, one after another; each run keeps its own warm start).
 
     params: the controller's model. Q (8x8), r. shaping: clamp and saturation (its integral is not
     used). horizon_steps intervals of step_s (s); max_iterations of IPOPT per solve.
@@ -38,7 +39,8 @@ class NmpcController:
     kind = 'nmpc'
 
     def __init__(self, params: Params, Q, r: float, *, inputs: str = PHYSICAL, shaping: ErrorShaping | None = None,
-                 horizon_steps: int = 20, step_s: float = 0.05, max_iterations: int = 50) -> None:
+                 horizon_steps: int = 20, step_s: float = 0.05, max_iterations: int = 50, runs: int = 1) -> None:
+        self._start_counts(runs)
         self.params = params
         self.inputs = check_inputs(inputs)
         self.shaping = shaping if shaping is not None else ErrorShaping(params, inputs)
@@ -46,19 +48,18 @@ class NmpcController:
             msg = 'the NMPC baseline has no integral action'
             raise ValueError(msg)
         self.u_ref = equilibrium_input(params, inputs)
-        self.failures = 0
         self._set_costs(Q, r)
         self._build(horizon_steps, step_s, max_iterations)
-        self._warm = None
+        self.reset()
 
     @classmethod
-    def from_parameters(cls, values: dict[str, Any]) -> NmpcController:
+    def from_parameters(cls, values: dict[str, Any], runs: int = 1, *, newton: bool = True) -> NmpcController:
         """The controller of validated shared + controller parameter values."""
         params = physical_params(values)
         return cls(params, np.diag(values['Q_diag']), values['r'], inputs=values['inputs'],
                    shaping=ErrorShaping.from_parameters(values, params, integral=False),
                    horizon_steps=values['nmpc_horizon_steps'], step_s=values['nmpc_step_s'],
-                   max_iterations=values['nmpc_max_iterations'])
+                   max_iterations=values['nmpc_max_iterations'], runs=runs)
 
     #: what compiles the problem anew (0.1-0.2 s): the controller node builds a new law off its loop for it
     REBUILT_BY = ('nmpc_horizon_steps', 'nmpc_step_s', 'nmpc_max_iterations')
@@ -73,7 +74,7 @@ class NmpcController:
         structure = (values['nmpc_horizon_steps'], values['nmpc_step_s'], values['nmpc_max_iterations'])
         if structure != (self.horizon_steps, self.step_s, self.max_iterations):
             self._build(*structure)
-            self._warm = None
+            self.reset()
 
     def _set_costs(self, Q, r: float) -> None:
         Q, P_f, gain = hover_lqr(self.params, self.inputs, Q, r, self.shaping)
@@ -148,13 +149,15 @@ class NmpcController:
         return f'NMPC controller (CasADi, IPOPT), {self.horizon_steps} intervals of {self.step_s:g} s'
 
     def reset(self) -> None:
-        """Forget the warm start."""
-        self._warm = None
+        """Forget every run's warm start."""
+        self._warm: list[np.ndarray | None] = [None] * self.runs
 
-    def compute(self, xhat, x_d, u_d=None, preview=None) -> tuple[np.ndarray, ControlStatus]:
-        """Solve the NMPC problem from xhat (8,) towards x_d (8,) with feedforward u_d, or along the
-        reference ahead when preview gives it; the first input."""
-        xv, xd, ud = step_arguments(xhat, x_d, u_d, self.u_ref)
+    def _keep_runs(self, index: np.ndarray) -> None:
+        self._warm = [self._warm[i] for i in index]
+
+    def _step(self, run: int, xv: np.ndarray, xd: np.ndarray, ud: np.ndarray, preview):
+        """Run run's NMPC problem from xv (8,) towards xd (8,) with feedforward ud, or along the reference
+        ahead when preview gives it: (the first input, solved, why not, seconds, saturated)."""
         m, N = n_inputs(self.inputs), self.horizon_steps
         if preview is not None:
             xs, us = preview(np.arange(N + 1) * self.step_s)
@@ -164,7 +167,7 @@ class NmpcController:
         # the reference within the H-infinity law's error clamp of the estimate: its own clamp
         e, _ = self.shaping.clamp(xv - xs)
         xs[:, [Y, Z]] = xv[[Y, Z]] - e[:, [Y, Z]]
-        guess = np.concatenate([np.tile(xv, N + 1), np.tile(ud, N)]) if self._warm is None else self._warm
+        guess = np.concatenate([np.tile(xv, N + 1), np.tile(ud, N)]) if self._warm[run] is None else self._warm[run]
         t0 = time.perf_counter()
         error = ''
         p = np.concatenate([xv, xs.T.ravel(order='F'), us.T.ravel(order='F'), self.Q.ravel(order='F'), [self.r],
@@ -184,13 +187,13 @@ class NmpcController:
             # shift the solution one interval for the next warm start
             xs = z[:self._n_x].reshape(N + 1, N_STATES)
             us = z[self._n_x:].reshape(N, m)
-            self._warm = np.concatenate([np.vstack([xs[1:], xs[-1:]]).ravel(), np.vstack([us[1:], us[-1:]]).ravel()])
+            self._warm[run] = np.concatenate([np.vstack([xs[1:], xs[-1:]]).ravel(),
+                                              np.vstack([us[1:], us[-1:]]).ravel()])
             u, saturated = self.shaping.saturate(u)
         else:
-            self.failures += 1
-            self._warm = None
+            self._warm[run] = None
             u, saturated = self.shaping.saturate(ud - self.hover_gain @ (xv - xs[0]))
-        return u.copy(), ControlStatus(ok, not ok, self.failures, solve_time, saturated, error)
+        return u, ok, error, solve_time, saturated
 
 
-LAW = Law(NmpcController.kind, NmpcController, None, {'nmpc': {'controller_type': 'nmpc'}})
+LAW = Law(NmpcController.kind, NmpcController, {'nmpc': {'controller_type': 'nmpc'}})

@@ -23,7 +23,8 @@ class ErrorShaping:
     xi = integral of the (clamped) y and z errors (m s) appended to the error, so that a law on
     [e; xi] removes the steady error a constant force or a wrong mass leaves. Anti-windup: xi
     integrates only while no input saturates and the error is not clamped, and stays within
-    +-integral_limit_m_s. Ts: the step (s) over which advance() integrates.
+    +-integral_limit_m_s. Ts: the step (s) over which apply() integrates. The integral states themselves
+    are each law's, a row per run (integral_start), which apply() advances.
     """
 
     def __init__(self, params: Params, inputs: str, limits: ActuatorLimits | None = None, *,
@@ -46,7 +47,6 @@ class ErrorShaping:
         self.Ts = positive_scalar('Ts', Ts)
         self.n = N_STATES + (2 if integral_weights is not None else 0)
         self._tau_index = n_inputs(inputs) - 1
-        self.integral = np.zeros(2)
 
     @classmethod
     def from_parameters(cls, values: dict[str, Any], params: Params, *, integral: bool = True) -> ErrorShaping:
@@ -57,9 +57,17 @@ class ErrorShaping:
                    integral_weights=values['integral_weight_diag'] if integral and values['integral_action'] else None,
                    integral_limit_m_s=values['integral_limit_m_s'], Ts=values['Ts'])
 
-    def reset(self) -> None:
-        """Zero the integral states."""
-        self.integral = np.zeros(2)
+    @staticmethod
+    def integral_start(runs: int) -> np.ndarray:
+        """The integral states of R runs at the start (and after a reset): zero, (R, 2) (m s)."""
+        return np.zeros((runs, 2))
+
+    def integral_kept(self, integral: np.ndarray, old: ErrorShaping) -> np.ndarray:
+        """The integral states (R, 2) of a law whose shaping was old and is now this one: kept within this
+        one's limit where both have them, zero where the integral action is new or gone."""
+        if (old.integral_weights is None) != (self.integral_weights is None):
+            return np.zeros_like(integral)
+        return np.clip(integral, -self.integral_limit_m_s, self.integral_limit_m_s)
 
     def state_weights(self, Q) -> np.ndarray:
         """Q (8x8, checked), with the integral weights appended when integral action is on (n x n)."""
@@ -99,22 +107,14 @@ class ErrorShaping:
         lim = self.integral_limit_m_s
         return np.clip(integral + self.Ts * e_yz, -lim, lim)
 
-    def apply(self, gain: np.ndarray, xhat: np.ndarray, x_d: np.ndarray, u_d: np.ndarray) -> tuple[np.ndarray, bool]:
-        """u = u_d - gain e, saturated, and the integral advanced: (u, saturated). apply_runs for one run,
-        on floats where it is element-wise (the controller's 100 Hz path)."""
-        e = xhat - x_d
-        e[Y], e[Z], clamped = self.clamp_columns(e[Y], e[Z], SCALAR)
-        if self.integral_weights is not None:
-            e = np.concatenate([e, self.integral])
-        u, saturated = self.saturate(u_d - gain @ e)
-        if self.integral_weights is not None and not (saturated or clamped):
-            self.integral = self._integral_step(self.integral, e[[Y, Z]])
-        return u, saturated
-
-    def apply_runs(self, gain: np.ndarray, xhat: np.ndarray, x_d: np.ndarray, u_d: np.ndarray,
-                   integral: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def apply(self, gain: np.ndarray, xhat: np.ndarray, x_d: np.ndarray, u_d: np.ndarray,
+              integral: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """u = u_d - gain e of R runs: gain (R, m, n) or (m, n) shared, xhat (R, 8), x_d (R, 8), u_d (R, m),
-        integral (R, 2). Returns (u saturated (R, m), saturated (R,) bool, the integral states advanced)."""
+        integral (R, 2). Returns (u saturated (R, m), saturated (R,) bool, the integral states advanced).
+        One run computes on floats where it is element-wise (the controller node's 100 Hz path), tested
+        equal to the R-run arithmetic."""
+        if len(xhat) == 1:
+            return self._apply_one(gain[0] if gain.ndim == 3 else gain, xhat[0], x_d[0], u_d[0], integral)
         e, clamped = self.clamp(xhat - x_d)
         if self.integral_weights is not None:
             e = np.concatenate([e, integral], axis=1)
@@ -123,6 +123,18 @@ class ErrorShaping:
         if self.integral_weights is not None:
             integral = np.where((saturated | clamped)[:, None], integral, self._integral_step(integral, e[:, [Y, Z]]))
         return u, saturated, integral
+
+    def _apply_one(self, gain: np.ndarray, xhat: np.ndarray, x_d: np.ndarray, u_d: np.ndarray,
+                   integral: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """apply() of one run: gain (m, n), xhat, x_d (8,), u_d (m,), integral (1, 2)."""
+        e = xhat - x_d
+        e[Y], e[Z], clamped = self.clamp_columns(e[Y], e[Z], SCALAR)
+        if self.integral_weights is not None:
+            e = np.concatenate([e, integral[0]])
+        u, saturated = self.saturate(u_d - gain @ e)
+        if self.integral_weights is not None and not (saturated or clamped):
+            integral = self._integral_step(integral, e[[Y, Z]][None, :])
+        return u[None, :], np.array([saturated]), integral
 
     def saturate(self, u) -> tuple[np.ndarray, bool]:
         """u (m,) clipped to the actuator limits, and whether anything was clipped (feedback.saturate)."""
@@ -134,30 +146,11 @@ class ErrorShaping:
 
     def reconfigured(self, values: dict[str, Any], *, integral: bool = True) -> ErrorShaping:
         """This shaping with changed limits, clamp or integral settings (validated): self if nothing
-        changed; a new object, keeping the integral where its size stays, if something did."""
+        changed, else a new one (a law keeps its integral states through integral_kept)."""
         new = ErrorShaping.from_parameters(values, self.params, integral=integral)
         same_integral = (new.integral_weights is None) == (self.integral_weights is None) and (
             new.integral_weights is None or np.array_equal(new.integral_weights, self.integral_weights))
         if (new.limits == self.limits and new.position_error_clamp_m == self.position_error_clamp_m
                 and same_integral and new.integral_limit_m_s == self.integral_limit_m_s):
             return self
-        if new.n == self.n:
-            new.integral = np.clip(self.integral, -new.integral_limit_m_s, new.integral_limit_m_s)
         return new
-
-
-class BatchShaping:
-    """An ErrorShaping's integral states for R runs; the arithmetic is the shaping's own (apply_runs)."""
-
-    def __init__(self, shaping: ErrorShaping, runs: int) -> None:
-        self.shaping = shaping
-        self.integral = np.tile(shaping.integral, (runs, 1))
-
-    def keep(self, index: np.ndarray) -> None:
-        self.integral = self.integral[index]
-
-    def apply(self, gain: np.ndarray, xhat: np.ndarray, x_d: np.ndarray, u_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """ErrorShaping.apply for every run: gain (R, m, n) or (m, n), xhat (R, 8), x_d and u_d (R, .);
-        returns (u (R, m), saturated (R,))."""
-        u, saturated, self.integral = self.shaping.apply_runs(gain, xhat, x_d, u_d, self.integral)
-        return u, saturated

@@ -80,7 +80,7 @@ def build_tasks(campaign: Campaign) -> list[Task]:
                 suite, sc = campaign.run(variant, scenario, sample, values)
                 specs.append(RunSpec(run_id(variant, scenario, sample), variant.name, sample, values, suite, sc))
             # a law flown run by run gets small tasks, so that the workers share its slow runs evenly
-            batched = law(specs[0].suite.controller['controller_type']).runs is not None
+            batched = law(specs[0].suite.controller['controller_type']).batched
             size = campaign.batch_size if batched else max(1, min(campaign.batch_size, 4))
             groups = _by_node_settings(specs)
             for number, group in enumerate(groups):

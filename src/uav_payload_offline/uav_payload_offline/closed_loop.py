@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from uav_payload_analysis import metrics
-from uav_payload_control.factory import law_for_runs, reference_from_parameters
+from uav_payload_control.factory import controller_from_parameters, reference_from_parameters
 from uav_payload_control.prediction import DelayCompensation
 from uav_payload_core.bag import DIAGNOSTIC_ERROR, DIAGNOSTIC_OK, SuiteBagWriter
 from uav_payload_core.commands import COMMAND_FRAME, input_columns, wrench_columns
@@ -244,7 +244,7 @@ class _Flight:
         self.Ts_ns = int(round(self.Ts * 1e9))
         self.n_steps = int(round(scenario.duration_s / self.Ts)) + 1
         self.plant = Plant.from_parameters([s.sim for s, _ in runs], [sc.initial_state for _, sc in runs])
-        self.law = law_for_runs(first.controller, len(runs), newton=newton)
+        self.law = controller_from_parameters(first.controller, len(runs), newton=newton)
         self.estimator = EstimatorLoop(first.estimator, wait_for_command=True, runs=len(runs))
         self.estimator_hover = physical_params(first.estimator).hover_force_n
         self.controller_hover = physical_params(first.controller).hover_force_n
@@ -305,10 +305,10 @@ class _Flight:
         x_d, u_d = _sample(self.references, self.active, acts_ns)
         x_law = xhat if self.compensation is None else self.compensation.predict(xhat)
         references, active = self.references, self.active
-        u, saturated, seconds = self.law.compute(x_law, x_d, u_d, lambda i: _preview(references[active[i]], acts_ns))
+        u, status = self.law.compute(x_law, x_d, u_d, lambda i: _preview(references[active[i]], acts_ns))
         if self.compensation is not None:
             self.compensation.sent(u)
-        return u, saturated, seconds, x_d
+        return u, status.saturated, status.solve_time_s, x_d
 
     def _command(self, t_ns: int, u: np.ndarray):
         """The command's way to the filter and the plant: its fields, then each one's model of the input.

@@ -136,7 +136,7 @@ def _campaign(argv: list[str] | None) -> int:
     cases = {k: v for k, v in CASES.items() if not args.quick or k in QUICK_CASES}
     shaped_cases = {k: v for k, v in SHAPED.items() if not args.quick or k in QUICK_SHAPED}
     controllers = {k: v for k, v in compared_laws().items()
-                   if not (args.quick and law(v['controller_type']).runs is None)}
+                   if not (args.quick and not law(v['controller_type']).batched)}
     args.out.mkdir(parents=True, exist_ok=True)
     rows = []
     for name, overrides in controllers.items():
