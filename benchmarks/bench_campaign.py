@@ -79,9 +79,9 @@ def main() -> int:
         schur_cpu = cpu_s() - c0
         # the same batch through real vehicles' extras: a 15 ms command link (a switch within every step)
         # with 5 ms of jitter, and 30 ms motors
-        for suite, _ in runs:
-            suite.sim.update(command_delay_s=0.015, command_delay_jitter_s=0.005, lift_time_constant_s=0.03,
-                             torque_time_constant_s=0.03)
+        extras = {'command_delay_s': 0.015, 'command_delay_jitter_s': 0.005, 'lift_time_constant_s': 0.03,
+                  'torque_time_constant_s': 0.03}
+        runs = [(suite.replace(sim=extras), scenario) for suite, scenario in runs]
         c0 = cpu_s()
         fly_batch(runs, FailureLimits())
         extras_cpu = cpu_s() - c0

@@ -89,7 +89,7 @@ def test_the_theory_margin_brackets_the_nonlinear_loop_flown_offline():
                      (SetpointChange(0.0, 0.0, 2.0),))
     torque = {}
     for share in (0.8, 1.2):
-        suite.sim['command_delay_s'] = share * margin
-        torque[share] = run_closed_loop(suite, hover).command[-200:, 1]
+        delayed = suite.replace(sim={'command_delay_s': share * margin})
+        torque[share] = run_closed_loop(delayed, hover).command[-200:, 1]
     assert np.abs(torque[0.8]).max() < 0.8 * limit and torque[0.8].std() < 0.6
     assert np.mean(np.abs(torque[1.2]) >= limit - 1e-9) > 0.2 and torque[1.2].std() > 1.0

@@ -148,7 +148,7 @@ def test_two_lockstep_runs_with_the_same_seed_give_the_same_states(ros_node, sta
         assert runs[-1].stamp_s[-1] >= 4.0 - 0.01 - 1e-9, runs[-1].stamp_s[-1]
         # the bag keeps the parameters the nodes ran with, the launcher's overrides included
         kept = load_suite_parameters(suite.bag_path / PARAMS_FILE_NAME)
-        assert kept.controller['initial_setpoint'] == [0.8, 2.0] and kept.sim['time_mode'] == 'lockstep'
+        assert kept.controller['initial_setpoint'] == (0.8, 2.0) and kept.sim['time_mode'] == 'lockstep'
     a, b = (dedupe(r) for r in runs)
     # compare step by step: on a loaded machine a recorder may match the state topic a few steps late
     common, i_a, i_b = np.intersect1d(np.round(a.stamp_s * 1e9).astype(np.int64),

@@ -23,9 +23,8 @@ def test_the_prediction_is_where_the_plant_is_when_the_command_arrives(params, d
     # the sim's own link flies random commands; from the plant's state at each step the prediction must
     # give the plant's state delay_s later: at step k + d, then the fraction f of the next step with the
     # command then in force (the one sent at k - 1)
-    values = node_parameters(PARAMS_FILE, 'sim_node', SHARED_PARAMETERS + SIM_PARAMETERS)
-    values.update(sensor_noise_std=[0.0] * 4, command_delay_s=delay_s,
-                  initial_state=[0.0, 0.2, 2.0, 0.0, 0.1, 0.3, 0.05, 0.0])
+    values = node_parameters(PARAMS_FILE, 'sim_node', SHARED_PARAMETERS + SIM_PARAMETERS).replace(
+        sensor_noise_std=[0.0] * 4, command_delay_s=delay_s, initial_state=[0.0, 0.2, 2.0, 0.0, 0.1, 0.3, 0.05, 0.0])
     plant = Plant.from_parameters([values])
     links = RunLinks.from_parameters([values])
     hover = equilibrium_input(params)
@@ -55,9 +54,8 @@ def test_compensation_gives_the_paper_law_its_margin_back_over_a_20_ms_link():
     scenario = load_scenarios()[2]
     torque = {}
     for compensated in (0.0, 0.02):
-        suite = load_suite_parameters(PARAMS_FILE)
-        suite.sim['command_delay_s'] = 0.02
-        suite.controller['delay_compensation_s'] = compensated
+        suite = load_suite_parameters(PARAMS_FILE).replace(sim={'command_delay_s': 0.02},
+                                                           controller={'delay_compensation_s': compensated})
         result = run_closed_loop(suite, scenario)
         torque[compensated] = result.command[-200:, 1].std()
     assert torque[0.0] > 1.0  # past the 8 ms margin: the roll loop limit-cycles on the torque limit

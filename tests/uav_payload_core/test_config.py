@@ -82,3 +82,32 @@ def test_malformed_scenarios_file(tmp_path, body, match):
     path.write_text(body)
     with pytest.raises(ConfigError, match=match):
         load_scenarios(path)
+
+
+def test_a_runs_settings_are_validated_read_only_and_changed_only_into_new_settings(tmp_path):
+    import yaml
+
+    from uav_payload_core.config import SuiteParameters, merge_node_overrides
+
+    suite = load_suite_parameters(PARAMS_FILE)
+    with pytest.raises(TypeError):
+        suite.sim['m'] = 0.5  # read-only
+    assert isinstance(suite.sim['sensor_noise_std'], tuple)  # the arrays too
+    windy = suite.replace(sim={'wind_force_n': [0.4, 0.0]}, inputs='virtual')
+    assert windy.sim['wind_force_n'] == (0.4, 0.0) and suite.sim['wind_force_n'] != (0.4, 0.0)
+    assert {windy.sim['inputs'], windy.estimator['inputs'], windy.controller['inputs']} == {'virtual'}
+    # plain mappings are validated as they become settings: a bad value names its node and parameter
+    with pytest.raises(ConfigError, match=r"controller_node: parameter 'rho' = -1 is out of range"):
+        SuiteParameters(suite.sim, suite.estimator, dict(suite.controller, rho=-1.0))
+    with pytest.raises(ConfigError, match='sim_node: unknown parameter.*: wind_speed'):
+        SuiteParameters(dict(suite.sim, wind_speed=3.0), suite.estimator, suite.controller)
+    with pytest.raises(ConfigError, match="parameter 'Q_diag' must have 8 entries"):
+        suite.replace(controller={'Q_diag': [1.0]})
+    with pytest.raises(ConfigError, match='Ts and inputs must be the same'):
+        suite.replace(controller={'Ts': 0.02})
+    # written as a params file and read back: the same settings
+    document = merge_node_overrides({}, {'sim_node': windy.sim.as_dict(), 'estimator_node': windy.estimator.as_dict(),
+                                         'controller_node': windy.controller.as_dict()})
+    path = tmp_path / 'settings.yaml'
+    path.write_text(yaml.safe_dump(document))
+    assert load_suite_parameters(path) == windy

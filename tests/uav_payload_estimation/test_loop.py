@@ -1,8 +1,6 @@
 """The estimator's sequencing without processes: which command, how many predictions, repeated,
 late, waiting and missing measurements, restarts. Checked against the filter driven by hand."""
 
-import copy
-
 import numpy as np
 import pytest
 
@@ -309,10 +307,9 @@ def test_with_the_motors_modelled_the_filter_follows_a_lagging_plant_more_closel
     lateral = load_scenarios()[2]
     errors = {}
     for modelled in (False, True):
-        s = copy.deepcopy(suite)
-        s.sim.update(lift_time_constant_s=0.03, torque_time_constant_s=0.03)
-        if modelled:
-            s.estimator.update(filter_lift_time_constant_s=0.03, filter_torque_time_constant_s=0.03)
+        s = suite.replace(sim={'lift_time_constant_s': 0.03, 'torque_time_constant_s': 0.03},
+                          estimator={'filter_lift_time_constant_s': 0.03, 'filter_torque_time_constant_s': 0.03}
+                          if modelled else None)
         result = run_closed_loop(s, lateral)
         assert not result.failure_reason
         # the roll rate: where a torque that acts late shows first
@@ -337,10 +334,7 @@ def test_with_wind_states_a_smooth_filter_follows_the_velocities_in_a_wind(value
     errors = {}
     for name, estimator in (('default', {}), ('smooth', {'process_noise_diag': smooth}),
                             ('smooth with wind', {'process_noise_diag': smooth, 'wind_force_noise_n2_s': 0.01})):
-        s = copy.deepcopy(suite)
-        s.sim.update(wind_force_n=[0.8, 0.0])
-        s.controller.update(integral_action=True)
-        s.estimator.update(estimator)
+        s = suite.replace(sim={'wind_force_n': [0.8, 0.0]}, controller={'integral_action': True}, estimator=estimator)
         result = run_closed_loop(s, lateral)
         assert not result.failure_reason
         assert result.estimate.shape[1] == 8  # the force stays in the filter: the estimate is the 8 states

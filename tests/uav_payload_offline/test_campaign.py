@@ -2,6 +2,7 @@
 as separate commands, a worker killed mid-campaign, Ctrl-C and resume, reproducibility, failures
 and exceptions recorded with the run, the report, and the campaign file's one-line errors."""
 
+import dataclasses
 import json
 import re
 import os
@@ -216,13 +217,13 @@ def test_a_diverging_run_is_a_failure_with_its_reason_and_an_exception_is_kept_w
     assert all(r['failure_reason'] == 'left the flight envelope' and not r['success'] for r in rows)
     assert all(r['flown_s'] < 3.0 for r in rows)
     # a run that raises: its task's other runs still fly, its row keeps the traceback and its inputs
+    # (settings are validated when they are made: the run that raises starts below the ground)
     good = tasks[0].runs[0]
-    broken_sim = {k: v for k, v in good.suite.sim.items() if k != 'sensor_bias'}
-    broken = type(good)(good.run_id + '-broken', good.variant, good.sample, good.values,
-                        type(good.suite)(broken_sim, good.suite.estimator, good.suite.controller), good.scenario)
+    underground = dataclasses.replace(good.scenario, initial_state=(0.0, 0.0, -5.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+    broken = type(good)(good.run_id + '-broken', good.variant, good.sample, good.values, good.suite, underground)
     task = Task('t', (broken, good), campaign.limits, SuccessBounds(1.0, 1.0), True)
     bad_row, good_row = fly_task(task)
-    assert bad_row['failure_reason'].startswith('exception: KeyError') and 'Traceback' in bad_row['traceback']
+    assert bad_row['failure_reason'].startswith('exception: ValueError') and 'below the ground' in bad_row['traceback']
     assert bad_row['payload_mass_ratio'] == good.values['payload_mass_ratio']
     assert good_row['traceback'] == '' and good_row['failure_reason'] == 'left the flight envelope'
 
@@ -356,7 +357,6 @@ def test_the_sensor_suite_and_the_link_are_variants_with_their_metrics(tmp_path)
 def test_the_reflight_params_file_flies_every_variant_of_the_projects_campaign_as_the_campaign_did(tmp_path):
     """Written back to YAML, a run's settings are the campaign's: every node's values (the filter's too:
     a tuned variant's process noise and wind state), and the run flies the same to 1e-9."""
-    import dataclasses
 
     from uav_payload_core.config import load_suite_parameters
     from uav_payload_offline.campaign_report import reflight_params_text
@@ -374,7 +374,7 @@ def test_the_reflight_params_file_flies_every_variant_of_the_projects_campaign_a
         path.write_text(reflight_params_text(campaign, suite, scenario, variant.name))
         again = load_suite_parameters(path)
         # the sim starts where the scenario does (the offline runner takes its initial state from it)
-        assert again.sim == dict(suite.sim, initial_state=list(scenario.initial_state)), variant.name
+        assert again.sim == suite.sim.replace(initial_state=scenario.initial_state), variant.name
         assert again.estimator == suite.estimator and again.controller == suite.controller, variant.name
     suite, scenario = campaign.run(tuned[0], campaign.scenarios[0], 3, values)
     path = tmp_path / 'tuned.yaml'

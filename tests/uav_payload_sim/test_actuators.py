@@ -24,8 +24,7 @@ TS = 0.01
 
 def sim_values(**changes):
     values = node_parameters(PARAMS_FILE, 'sim_node', SHARED_PARAMETERS + SIM_PARAMETERS)
-    values.update(sensor_noise_std=[0.0] * 4, initial_state=HOVER, **changes)
-    return values
+    return values.replace(sensor_noise_std=[0.0] * 4, initial_state=HOVER, **changes)
 
 
 def test_the_defaults_add_nothing():

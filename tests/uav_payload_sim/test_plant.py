@@ -135,14 +135,12 @@ def test_payload_drag_from_the_params_file_damps_the_swing(params):
     from uav_payload_core.parameters import SIM_PARAMETERS
     from ..conftest import PARAMS_FILE
 
-    values = node_parameters(PARAMS_FILE, 'sim_node', SIM_PARAMETERS)
-    values['sensor_noise_std'] = [0.0] * 4
+    values = node_parameters(PARAMS_FILE, 'sim_node', SIM_PARAMETERS).replace(sensor_noise_std=[0.0] * 4)
     swinging = [0.0, 0.0, 2.0, 0.0, 0.4, 0.0, 0.0, 0.0]
     hover = equilibrium_input(params, PHYSICAL)[None, :]
     peaks = {}
     for k in (0.0, 0.5):
-        values['payload_drag_n_s2_m2'] = k
-        plant = Plant.from_parameters([values], [swinging])
+        plant = Plant.from_parameters([values.replace(payload_drag_n_s2_m2=k)], [swinging])
         assert plant.disturbances == [Disturbance.of(payload_drag_n_s2_m2=k)]
         theta = []
         for _ in range(1000):

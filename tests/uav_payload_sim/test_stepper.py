@@ -19,8 +19,7 @@ T0_NS = 1_700_000_000_000_000_000  # a wall-clock start, as in real time
 
 
 def sim_loop(params, timeout_s=0.1):
-    values = node_parameters(PARAMS_FILE, 'sim_node', SIM_PARAMETERS)
-    values['command_timeout_s'] = timeout_s
+    values = node_parameters(PARAMS_FILE, 'sim_node', SIM_PARAMETERS).replace(command_timeout_s=timeout_s)
     plant = one_run_plant(params, [0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0], 0, Ts=0.01)
     modes = FlightModes(params, PHYSICAL, FailsafeSettings.from_parameters(values), 0.0)
     loop = SimLoop(plant, modes, TS_NS, timeout_s)

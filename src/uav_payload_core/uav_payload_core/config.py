@@ -7,6 +7,7 @@ Each node's values come from the `/**` section, overridden by the node's own sec
 from __future__ import annotations
 
 import copy
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -16,7 +17,7 @@ import yaml
 from .contract import CONTROLLER_NODE, ESTIMATOR_NODE, LOOP_NODES, SIM_NODE
 from .layout import INPUT_CONVENTIONS
 from .model import Params
-from .parameters import NODE_PARAMETERS, SHARED_PARAMETERS, ParameterError, ParamSpec, validate_all
+from .parameters import NODE_PARAMETERS, SHARED_PARAMETERS, NodeValues, ParameterError, ParamSpec
 
 #: The project's files (config/ of the repository, installed with this package): the defaults of every
 #: command, wherever a user's own params file lives.
@@ -78,7 +79,7 @@ def merge_node_overrides(document: Any, overrides: dict[str, dict]) -> dict:
 
 def node_parameters(
     path: str | Path, node_name: str, specs: tuple[ParamSpec, ...], document: Any = None
-) -> dict[str, Any]:
+) -> NodeValues:
     """Validated values of the shared and node specs for node_name (defaults for what is absent)."""
     if document is None:
         document = load_yaml(path)
@@ -90,24 +91,55 @@ def node_parameters(
         msg = f"{path}: unknown parameter(s) for {node_name}: {', '.join(unknown)}"
         raise ConfigError(msg)
     try:
-        return validate_all(all_specs, values)
+        return NodeValues(all_specs, {k: v for k, v in values.items() if k not in ROS_BUILTIN_PARAMETERS})
     except ParameterError as exc:
         msg = f'{path}: {node_name}: {exc}'
         raise ConfigError(msg) from None
 
 
-def physical_params(values: dict[str, Any]) -> Params:
-    """Params from a validated parameter dict."""
+def physical_params(values: Mapping[str, Any]) -> Params:
+    """Params from validated parameter values."""
     return Params(values['M'], values['m'], values['l'], values['J'], values['g'])
 
 
 @dataclass(frozen=True)
 class SuiteParameters:
-    """Validated parameter values of each node of the loop, as the nodes would see them."""
+    """A run's settings: each loop node's parameter values (NodeValues: every declared parameter,
+    validated, read-only), as the nodes would see them. Given plain mappings, it validates them
+    (ConfigError naming the node and the value); Ts and inputs must agree across the nodes. The one
+    object the nodes' params file, the offline runs, the campaign, its re-flights and tuning pass on."""
 
-    sim: dict[str, Any]
-    estimator: dict[str, Any]
-    controller: dict[str, Any]
+    sim: NodeValues
+    estimator: NodeValues
+    controller: NodeValues
+
+    def __post_init__(self) -> None:
+        for name, node in ((SIM_NODE, 'sim'), (ESTIMATOR_NODE, 'estimator'), (CONTROLLER_NODE, 'controller')):
+            values = getattr(self, node)
+            if not isinstance(values, NodeValues):
+                try:
+                    values = NodeValues(SHARED_PARAMETERS + NODE_PARAMETERS[name], values)
+                except ParameterError as exc:
+                    msg = f'{name}: {exc}'
+                    raise ConfigError(msg) from None
+                object.__setattr__(self, node, values)
+        nodes = (self.sim, self.estimator, self.controller)
+        if len({v['Ts'] for v in nodes}) != 1 or len({v['inputs'] for v in nodes}) != 1:
+            msg = 'Ts and inputs must be the same for every node'
+            raise ConfigError(msg)
+
+    def replace(self, *, sim: Mapping[str, Any] | None = None, estimator: Mapping[str, Any] | None = None,
+                controller: Mapping[str, Any] | None = None, **every_node: Any) -> SuiteParameters:
+        """These settings with changes: sim, estimator, controller a node's changes; every_node values set
+        for all three (inputs, sensor_suite). Validated; ConfigError if a value is bad."""
+        parts = []
+        for values, changes in ((self.sim, sim), (self.estimator, estimator), (self.controller, controller)):
+            merged = {**values, **every_node, **(changes or {})}
+            try:
+                parts.append(values.replace(**merged))
+            except ParameterError as exc:
+                raise ConfigError(str(exc)) from None
+        return SuiteParameters(*parts)
 
 
 def load_suite_parameters(path: str | Path, inputs: str | None = None, document: Any = None) -> SuiteParameters:
@@ -120,12 +152,12 @@ def load_suite_parameters(path: str | Path, inputs: str | None = None, document:
         if inputs not in INPUT_CONVENTIONS:
             msg = f'inputs must be one of {INPUT_CONVENTIONS}, got {inputs!r}'
             raise ConfigError(msg)
-        for v in values.values():
-            v['inputs'] = inputs
-    if len({v['Ts'] for v in values.values()}) != 1 or len({v['inputs'] for v in values.values()}) != 1:
-        msg = f'{path}: Ts and inputs must be the same for every node'
-        raise ConfigError(msg)
-    return SuiteParameters(values[SIM_NODE], values[ESTIMATOR_NODE], values[CONTROLLER_NODE])
+        values = {name: v.replace(inputs=inputs) for name, v in values.items()}
+    try:
+        return SuiteParameters(values[SIM_NODE], values[ESTIMATOR_NODE], values[CONTROLLER_NODE])
+    except ConfigError as exc:
+        msg = f'{path}: {exc}'
+        raise ConfigError(msg) from None
 
 
 def suite_params_text(path: str | Path, inputs: str | None = None) -> str:

@@ -9,6 +9,7 @@ from it (uav_payload_sim.plant, uav_payload_estimation.factory, uav_payload_cont
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib.metadata import entry_points
 from typing import Any
@@ -128,6 +129,52 @@ def spec_table(specs: tuple[ParamSpec, ...]) -> dict[str, ParamSpec]:
 def validate_all(specs: tuple[ParamSpec, ...], values: dict[str, Any]) -> dict[str, Any]:
     """Every spec's value: from values if given (validated), else its default."""
     return {s.name: s.validate(values[s.name]) if s.name in values else s.default for s in specs}
+
+
+def _frozen(value: Any) -> Any:
+    return tuple(value) if isinstance(value, list) else value
+
+
+class NodeValues(Mapping):
+    """One node's parameter values, as the node holds them: every parameter its specs declare (a value
+    given, validated by its spec: type, range, length, choices; else the default), read-only, the arrays
+    as tuples. ParameterError for an unknown name or a bad value. replace(**changes) is a new one,
+    validated the same way; as_dict() the plain values (lists), for YAML, JSON and ROS."""
+
+    __slots__ = ('_specs', '_values')
+
+    def __init__(self, specs: tuple[ParamSpec, ...], values: Mapping[str, Any] | None = None) -> None:
+        values = {} if values is None else values
+        known = {s.name for s in specs}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            msg = f"unknown parameter(s): {', '.join(unknown)}"
+            raise ParameterError(msg)
+        self._specs = tuple(specs)
+        self._values = {name: _frozen(v) for name, v in validate_all(self._specs, values).items()}
+
+    def __getitem__(self, name: str) -> Any:
+        return self._values[name]
+
+    def __iter__(self):
+        return iter(self._values)
+
+    def __len__(self) -> int:
+        return len(self._values)
+
+    def __repr__(self) -> str:
+        return f'NodeValues({self._values!r})'
+
+    def __reduce__(self):
+        return NodeValues, (self._specs, self._values)
+
+    def replace(self, **changes: Any) -> NodeValues:
+        """These values with changes (validated): a new NodeValues."""
+        return NodeValues(self._specs, {**self._values, **changes})
+
+    def as_dict(self) -> dict[str, Any]:
+        """The values as a plain dict, arrays as lists."""
+        return {name: list(v) if isinstance(v, tuple) else v for name, v in self._values.items()}
 
 
 #: Shared by all nodes (the params file's `/**` section); a node may override them.

@@ -97,7 +97,7 @@ def _by_node_settings(specs: list[RunSpec]) -> list[list[RunSpec]]:
     in the order of their first run; a variant with compensate_delay has a group for each delay."""
     groups: dict[str, list[RunSpec]] = {}
     for spec in specs:
-        key = json.dumps([spec.suite.estimator, spec.suite.controller], sort_keys=True, default=str)
+        key = json.dumps([spec.suite.estimator.as_dict(), spec.suite.controller.as_dict()], sort_keys=True)
         groups.setdefault(key, []).append(spec)
     return list(groups.values())
 

@@ -263,7 +263,7 @@ class Campaign:
     def run(self, variant: Variant, scenario: Scenario, sample: int, values: dict[str, float]) -> tuple[SuiteParameters, Scenario]:
         """The (suite, scenario) of one run; CampaignError if a drawn value does not fit its parameter."""
         inputs = variant.inputs or self.base.sim['inputs']
-        sim = copy.deepcopy(self.base.sim)
+        sim = self.base.sim.as_dict()  # a fresh copy to set the draws in
         sim['seed'] = self.sample_seed(sample)
         x0 = list(scenario.initial_state)
         for name, value in values.items():

@@ -34,7 +34,7 @@ from rclpy.signals import SignalHandlerOptions
 from uav_payload_core import cdr
 from uav_payload_core.contract import DIAGNOSTICS, MARKERS, TF, WORLD_FRAME, Topic, diagnostic_name
 from uav_payload_core.layout import JOINT_NAMES, N_MEASUREMENTS
-from uav_payload_core.parameters import SHARED_PARAMETERS, ParameterError, ParamSpec
+from uav_payload_core.parameters import SHARED_PARAMETERS, NodeValues, ParameterError, ParamSpec
 from uav_payload_core.visual import MessageTypes, Shape, Transform, tf_message
 
 from .hard_exit import ExitTimer, HardExitUnavailable
@@ -320,7 +320,7 @@ class SuiteNode(Node):
                 values[spec.name] = self._declare(spec)
             except (ParameterError, InvalidParameterValueException) as exc:
                 raise ParameterError(f'{self.get_name()}: {exc}') from None
-        self.values = values
+        self.values = NodeValues(tuple(self.specs.values()), values)
         self.rejected: dict[str, int] = {}
         self._apply_hooks: list[Callable[[dict[str, Any]], None]] = []
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -340,8 +340,8 @@ class SuiteNode(Node):
         self._apply_hooks.append(hook)
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        new = dict(self.values)
         try:
+            changes = {}
             for p in params:
                 spec = self.specs.get(p.name)
                 if spec is None:
@@ -349,8 +349,8 @@ class SuiteNode(Node):
                 if spec.read_only:
                     raise ParameterError(f"parameter '{p.name}' is read-only")
                 value = p.value
-                new[p.name] = spec.validate(list(value) if spec.kind == 'float_array' and value is not None
-                                            else value)
+                changes[p.name] = list(value) if spec.kind == 'float_array' and value is not None else value
+            new = self.values.replace(**changes)
             for hook in self._apply_hooks:
                 hook(new)
         except (ParameterError, ValueError) as exc:
