@@ -201,10 +201,7 @@ def _control(cmd: CommandSeries | None, suite, missing: list) -> dict | None:
     u, names = command_inputs(cmd, controller_hover_force_n(suite))
     saturated = saturated_mask(cmd, suite.controller) if suite is not None else None
     control = metrics.control_metrics(cmd.log_s, u, names, saturated)
-    f = lift_force(cmd)
-    control['lift_force_n'] = control.get('lift_force_n') or {
-        'peak': float(f.max()), 'max': float(f.max()), 'min': float(f.min()),
-        'rms': float(np.sqrt(np.mean(f**2))), 'total_variation': float(np.abs(np.diff(f)).sum())}
+    control['lift_force_n'] = control.get('lift_force_n') or metrics.signal_metrics(lift_force(cmd))
     control['inputs'] = list(names)
     control['frames'] = sorted(set(cmd.frame_id))
     if saturated is None:

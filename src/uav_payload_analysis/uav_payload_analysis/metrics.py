@@ -151,16 +151,21 @@ def at_limit(lift_n: np.ndarray, torque_nm: np.ndarray, limits: dict) -> np.ndar
             | (np.abs(torque_nm) >= limits['roll_torque_max_nm'] - tol))
 
 
+def signal_metrics(values: np.ndarray) -> dict[str, float]:
+    """Peak |value|, max, min, RMS and total variation of a signal (N,) (N >= 1), in its unit."""
+    values = np.asarray(values, dtype=float)
+    return {'peak': float(np.abs(values).max()), 'max': float(values.max()), 'min': float(values.min()),
+            'rms': float(np.sqrt(np.mean(values**2))), 'total_variation': float(np.abs(np.diff(values)).sum())}
+
+
 def control_metrics(t: np.ndarray, u: np.ndarray, names: tuple[str, ...], saturated: np.ndarray | None = None) -> dict:
-    """Peak, RMS and total variation of each input column, control energy (integral u'u dt)."""
+    """signal_metrics of each input column, control energy (integral u'u dt)."""
     out: dict = {}
     if len(t) < 2:
         return out
     dt = np.diff(t)
     for k, name in enumerate(names):
-        col = u[:, k]
-        out[name] = {'peak': float(np.abs(col).max()), 'max': float(col.max()), 'min': float(col.min()),
-                     'rms': float(np.sqrt(np.mean(col**2))), 'total_variation': float(np.abs(np.diff(col)).sum())}
+        out[name] = signal_metrics(u[:, k])
     out['control_energy'] = float(np.sum(np.sum(u[:-1] ** 2, axis=1) * dt))
     if saturated is not None:
         out['time_saturated_s'] = float(np.sum(dt[saturated[:-1]]))
@@ -183,6 +188,20 @@ def payload_positions(x: np.ndarray, link_m: float) -> np.ndarray:
     return np.column_stack([x[:, 0] + link_m * np.sin(x[:, 4]), x[:, 2] - link_m * np.cos(x[:, 4])])
 
 
+def payload_errors_m(x: np.ndarray, x_ref: np.ndarray, plant_link_m: float, model_link_m: float) -> np.ndarray:
+    """(N,) distance (m) of the payload (true states x (N, 8), the plant's link) from the reference's (x_ref
+    (N, 8), the controller's model of the link)."""
+    return np.linalg.norm(payload_positions(x, plant_link_m) - payload_positions(x_ref, model_link_m), axis=1)
+
+
+def arrival_time_s(t: np.ndarray, x: np.ndarray, end_yz) -> float:
+    """The time (t (N,) s, states x (N, 8)) from which the UAV stays within ARRIVAL_BAND_M of end_yz (m)
+    with |theta| <= ARRIVAL_SWING_RAD to the end; nan if it is not there at the end."""
+    inside = (np.hypot(x[:, 0] - end_yz[0], x[:, 2] - end_yz[1]) <= ARRIVAL_BAND_M) & \
+        (np.abs(x[:, 4]) <= ARRIVAL_SWING_RAD)
+    return _first_time_staying_within(t, inside)
+
+
 def move_metrics(t: np.ndarray, x: np.ndarray, x_ref: np.ndarray, plant_link_m: float, model_link_m: float) -> list[dict]:
     """Per move of the reference (t (N,) s, true states x (N, 8) and reference states x_ref (N, 8) on the
     same steps): start_s, duration_s, end_yz_m (where the UAV reference ends), arrival_s (from the move's
@@ -202,7 +221,7 @@ def move_metrics(t: np.ndarray, x: np.ndarray, x_ref: np.ndarray, plant_link_m: 
         starts = [0] + starts
     out = []
     uav_err = np.hypot(x[:, 0] - x_ref[:, 0], x[:, 2] - x_ref[:, 2])
-    pay_err = np.linalg.norm(payload_positions(x, plant_link_m) - payload_positions(x_ref, model_link_m), axis=1)
+    pay_err = payload_errors_m(x, x_ref, plant_link_m, model_link_m)
     for i, s in enumerate(starts):
         rest = np.flatnonzero(~moving[s:])
         e = s + (rest[0] if len(rest) else len(t) - s)  # first step at rest
@@ -210,9 +229,7 @@ def move_metrics(t: np.ndarray, x: np.ndarray, x_ref: np.ndarray, plant_link_m: 
         end = x_ref[min(e, len(t) - 1)]
         during = slice(s, e)
         window = slice(s, nxt)
-        inside = (np.hypot(x[window, 0] - end[0], x[window, 2] - end[2]) <= ARRIVAL_BAND_M) & \
-            (np.abs(x[window, 4]) <= ARRIVAL_SWING_RAD)
-        arrived = _first_time_staying_within(t[window], inside)
+        arrived = arrival_time_s(t[window], x[window], (end[0], end[2]))
         out.append({
             'start_s': float(t[s]), 'duration_s': float(t[min(e, len(t) - 1)] - t[s]),
             'end_yz_m': [float(end[0]), float(end[2])],

@@ -90,15 +90,12 @@ def shaped_metrics(result, scenario: Scenario, suite) -> dict:
     if scenario.trajectories:
         change = scenario.trajectories[0]
         window = (t >= change.t_s) & (t <= change.t_s + change.times_s[-1])
-        error = np.linalg.norm(m.payload_positions(x[window], suite.sim['l'])
-                               - m.payload_positions(result.reference[window], suite.controller['l']), axis=1)
-        return {'RMS payload cm': 100 * float(np.sqrt(np.mean(error ** 2))),
+        error = m.payload_errors_m(x[window], result.reference[window], suite.sim['l'], suite.controller['l'])
+        return {'RMS payload cm': 100 * m.signal_metrics(error)['rms'],
                 'peak swing rad': float(np.abs(x[window, 4]).max())}
     start = scenario.setpoints[-1]
     after = t >= start.t_s
-    inside = (np.hypot(x[after, 0] - start.y_m, x[after, 2] - start.z_m) <= m.ARRIVAL_BAND_M) & \
-        (np.abs(x[after, 4]) <= m.ARRIVAL_SWING_RAD)
-    arrived = m._first_time_staying_within(t[after], inside)
+    arrived = m.arrival_time_s(t[after], x[after], (start.y_m, start.z_m))
     return {'arrival s': arrived - start.t_s, 'peak swing rad': float(np.abs(x[after, 4]).max()),
             'peak tau N m': float(np.abs(result.command[after, -1]).max())}
 
