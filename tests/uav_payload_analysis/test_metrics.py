@@ -127,3 +127,19 @@ def test_at_limit_is_one_definition_for_the_report_and_the_campaign():
     lift = np.array([3.0, 3.0 + 2e-6, 15.0, 30.0 - 5e-7, 15.0, 15.0, np.hypot(18.0, 24.0)])
     torque = np.array([0.0, 0.0, 0.0, 0.0, -2.0, 1.999, 0.0])
     assert metrics.at_limit(lift, torque, limits).tolist() == [True, False, False, True, True, False, True]
+
+
+def test_a_signals_statistics_the_arrival_and_the_payloads_distance_from_their_definitions():
+    t = np.arange(0.0, 4.0, 0.01)
+    s = metrics.signal_metrics(np.sin(2 * np.pi * t))  # four whole periods of a unit sine
+    assert s['peak'] == pytest.approx(1.0, abs=1e-3) and s['min'] == pytest.approx(-1.0, abs=1e-3)
+    assert s['rms'] == pytest.approx(1 / math.sqrt(2), rel=1e-3) and s['total_variation'] == pytest.approx(16.0, rel=1e-3)
+    # the UAV closes on (1, 2) as exp(-t), its swing decays faster: inside the 2 cm band from ln(1 / 0.02) s on
+    x = np.zeros((len(t), 8))
+    x[:, 0], x[:, 2] = 1.0 - np.exp(-t), 2.0
+    x[:, 4] = 0.1 * np.exp(-3 * t)
+    assert metrics.arrival_time_s(t, x, (1.0, 2.0)) == pytest.approx(math.log(1 / metrics.ARRIVAL_BAND_M), abs=0.011)
+    assert math.isnan(metrics.arrival_time_s(t, x, (3.0, 2.0)))  # never there
+    # the payload l along the link: a reference at the same state is 0 away, one link 0.1 m longer 0.1 m
+    assert np.allclose(metrics.payload_errors_m(x, x, 0.8, 0.8), 0.0)
+    assert np.allclose(metrics.payload_errors_m(x, x, 0.8, 0.9), 0.1)
