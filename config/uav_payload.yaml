@@ -146,12 +146,20 @@
     #   estimates go out (its velocities start from their prior)
     warmup_steps: 20
     # s; range [0, 10]; read-only: the filter's model of the motors: the lift force's first-order lag
-    #   behind the input it is told (the sim's lift_time_constant_s on the plant); 0: at once, the
-    #   paper's
+    #   behind the input it is told (the sim's lift_time_constant_s on the plant); with this or the
+    #   torque's > 0 the motors' outputs are states of the filter, estimated and published (the
+    #   estimate's effort); 0: at once, the paper's
     filter_lift_time_constant_s: 0.0
     # s; range [0, 10]; read-only: the filter's model of the motors: the roll torque's first-order lag
     #   behind the input it is told; 0: at once
     filter_torque_time_constant_s: 0.0
+    # N, N m; range (0, 1000]; length 2; read-only: with the motors modelled: the standard deviation per
+    #   step of the motors' outputs beyond their model (lift force, roll torque: a random walk that lets
+    #   the measurements correct them)
+    motor_noise_std: [0.05, 0.002]
+    # N, N m; range (0, 10000]; length 2; read-only: with the motors modelled: the prior standard
+    #   deviation of their outputs at the first measurement (lift force, roll torque)
+    motor_initial_std: [0.5, 0.02]
     # N^2/s; range [0, 1e+06]; read-only: the filter's model of a force on the UAV it is not told of (a
     #   wind, a wrong payload mass's weight): two more states, the world force along y and z, a random
     #   walk of this spectral density; 0: no such states, the paper's 8
@@ -218,6 +226,15 @@
     #   it acts on the estimate predicted this far ahead through its model with the commands already
     #   sent, and on the reference there; 0: off
     delay_compensation_s: 0.0
+    # s; range [0, 10]; read-only: the law's design model of the motors (hinf, lqr): the lift force's
+    #   first-order lag behind the command; with this and the torque's > 0 the motors' outputs are
+    #   states of the design model (the Riccati equation's, 2 more) and the law acts on their estimates,
+    #   the estimate's effort (give the estimator's filter_*_time_constant_s too); 0: the paper's law,
+    #   the input acts at once
+    design_lift_time_constant_s: 0.0
+    # s; range [0, 10]; read-only: the law's design model of the motors: the roll torque's first-order
+    #   lag behind the command; 0: at once
+    design_torque_time_constant_s: 0.0
     # add integral states on the y and z errors (10-state Riccati equation); false: the paper's law
     integral_action: false
     # range (0, 1e+08]; length 2: weights of the y and z integral states in Q

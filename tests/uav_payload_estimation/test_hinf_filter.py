@@ -170,3 +170,113 @@ def test_a_constant_wind_shows_in_the_force_estimate_not_in_the_velocities(param
     np.testing.assert_allclose(np.mean(forces[-100:], axis=0), wind, atol=0.05)
     assert rms['windy'][[1, 3]].max() < 0.02  # the velocities, m/s
     assert rms['plain'][[1, 3]].max() > 5 * rms['windy'][[1, 3]].max()  # 0.15 against 0.012 m/s
+
+
+def make_with_motors(params, T, inputs=PHYSICAL, wind=False, runs=1, rng=None):
+    """A filter with the motors' outputs as states (after the wind's, with wind), started at hover."""
+    m = len(equilibrium_input(params, inputs))
+    extra = 2 if wind else 0
+    Q = np.diag(np.r_[np.diag(Q_PROCESS), [1e-4] * extra, [1e-3] * (m - 1), 1e-5])
+    x0 = np.zeros((runs, 8 + extra + m))
+    x0[:, 8 + extra:] = equilibrium_input(params, inputs)
+    if rng is not None:
+        x0[:, :8] += rng.normal(scale=0.05, size=(runs, 8))
+    return HinfKalmanFilter(params, Q=Q, R=np.diag(NOISE_STD**2), theta=1e-3, Ts=0.01, x0=x0,
+                            P0=np.diag([0.1] * 8 + [1.0] * extra + [0.5] * (m - 1) + [0.02]), inputs=inputs,
+                            uav_force_states=wind, motor_time_constants_s=T)
+
+
+@pytest.mark.parametrize('inputs', [PHYSICAL, VIRTUAL])
+def test_the_motor_states_follow_the_lag_and_the_state_their_mean_output(params, rng, inputs):
+    # the time update against the sim's own motors (core.motors, exact for the lag) and the model flown
+    # with their mean output; the transition against central differences of that prediction map
+    from uav_payload_core.motors import Motors, per_input
+
+    T = per_input(inputs, 0.072, 0.03)
+    flt = make_with_motors(params, T, inputs)
+    m = len(T)
+    u_eq = equilibrium_input(params, inputs)
+    motors = Motors([T], [[0.0] * m], [u_eq])
+    x = flt.x[0, :8].copy()
+    for k in range(10):
+        u = u_eq + rng.normal(scale=0.5, size=m) * per_input(inputs, 1.0, 0.05)
+        mean = motors.substep(u[None, :], 0.01)[0]
+        x = step(x, mean, params, 0.01, inputs)
+        flt.predict(u[None, :])
+        np.testing.assert_allclose(flt.x[0, :8], x, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(flt.x[0, 8:], motors.output[0], rtol=0, atol=1e-12)
+    # the transition matrix of the prediction: the filter's against differences of its own map
+    z0, u = flt.x[0].copy(), u_eq + 0.3
+
+    def moved(z):
+        f = make_with_motors(params, T, inputs)
+        f.x = z[None, :]
+        f.predict(u[None, :])
+        return f.x[0]
+
+    h = 1e-6
+    numeric = np.column_stack([(moved(z0 + h * e) - moved(z0 - h * e)) / (2 * h) for e in np.eye(len(z0))])
+    from uav_payload_core.model import jacobians_unchecked
+
+    c = [t / 0.01 * (1 - np.exp(-0.01 / t)) for t in T]
+    A, B = jacobians_unchecked(z0[:8].tolist(), (u + (z0[8:] - u) * c).tolist(), params, inputs)
+    Ad = flt._with_motor_block(discretise(A, 0.01), A, B, 0.01)
+    # the third-order Taylor transition is within 1e-5 of the exact one at this step
+    np.testing.assert_allclose(Ad, numeric, rtol=0, atol=2e-5)
+
+
+def test_motor_states_of_r_runs_are_each_runs_and_the_wind_comes_before_them(params, rng):
+    T = (0.05, 0.02)
+    many = make_with_motors(params, T, wind=True, runs=3, rng=rng)
+    ones = [make_with_motors(params, T, wind=True) for _ in range(3)]
+    for r, one in enumerate(ones):
+        one.x = many.x[r:r + 1].copy()
+    assert many.n == 12 and many.force_slice == slice(8, 10) and many.motor_slice == slice(10, 12)
+    for k in range(20):
+        u = equilibrium_input(params) + rng.normal(scale=[1.0, 0.05], size=(3, 2))
+        y = rng.normal(scale=0.05, size=(3, 4)) + [0.0, 1.0, 0.0, 0.0]
+        many.predict(u)
+        many.update(y)
+        for r, one in enumerate(ones):
+            one.predict(u[r:r + 1])
+            one.update(y[r:r + 1])
+            np.testing.assert_allclose(many.x[r], one.x[0], rtol=0, atol=1e-9)
+            np.testing.assert_allclose(many.P[r], one.P[0], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize('sensors', ['positions', 'accelerometer'])
+def test_the_measurements_correct_motors_slower_than_their_model(params, rng, sensors):
+    # the plant's motors lag twice as long as the filter's model. An accelerometer reads what the motors
+    # give, so it pulls the motor states to the truth: the estimate is much closer to it than the model
+    # alone (the same lag fed the same commands). Positions see the output only through its second
+    # integral: over 1 cm noise the correction is nil, and the estimate is the model's (no worse).
+    from uav_payload_core.motors import Motors
+    from uav_payload_core.sensing import MeasurementModel
+
+    T_model, T_true = (0.05, 0.02), (0.1, 0.04)
+    flt = make_with_motors(params, T_model)
+    u_eq = equilibrium_input(params)
+    plant_motors = Motors([T_true], [[0.0, 0.0]], [u_eq])
+    model_alone = Motors([T_model], [[0.0, 0.0]], [u_eq])
+    accel = MeasurementModel(('y', 'z', 'theta', 'phi', 'accel_y', 'accel_z'), params, PHYSICAL)
+    R6 = np.diag(np.r_[NOISE_STD, 0.05, 0.05] ** 2)
+    x = np.zeros(8)
+    x[2] = flt.x[0, 2] = 1.0
+    errors = {'filter': [], 'model alone': []}
+    for k in range(400):
+        u = u_eq + [1.0 if (k // 25) % 2 else -1.0, 0.0]  # a square wave in the lift, 0.5 s a period
+        felt = plant_motors.substep(u[None, :], 0.01)[0]
+        model_alone.substep(u[None, :], 0.01)
+        x = step(x, felt, params, 0.01)
+        flt.predict(u[None, :])
+        if sensors == 'positions':
+            flt.update(x[list(MEASURED_INDEX)][None, :] + rng.normal(scale=NOISE_STD))
+        else:
+            reading = accel.h(x.tolist(), plant_motors.output[0].tolist()) + rng.normal(scale=np.sqrt(np.diag(R6)))
+            flt.update_channels(reading, accel, R6)
+        if k >= 100:
+            errors['filter'].append(flt.x[0, 8] - plant_motors.output[0, 0])
+            errors['model alone'].append(model_alone.output[0, 0] - plant_motors.output[0, 0])
+    rms = {name: float(np.sqrt(np.mean(np.square(e)))) for name, e in errors.items()}
+    # RMS (N), filter and model alone: positions 0.308 and 0.308; accelerometer below half the model's
+    assert rms['filter'] < {'positions': 1.01, 'accelerometer': 0.5}[sensors] * rms['model alone'], rms

@@ -269,34 +269,37 @@ def test_the_paper_suite_through_on_sample_is_on_measurement(values):
         paper.on_sample(('y',), [0.0], 40 * TS_NS)
 
 
-def test_a_filter_that_models_the_motors_predicts_with_their_output_and_a_resent_step_starts_again(values, rng):
-    from uav_payload_core.motors import Motors
-
+def test_a_filter_that_models_the_motors_is_the_filter_with_motor_states_and_a_resent_step_counts_once(values, rng):
     T = (0.06, 0.03)  # lift, torque
     modelled = dict(values, filter_lift_time_constant_s=T[0], filter_torque_time_constant_s=T[1])
     loop = EstimatorLoop(modelled, wait_for_command=True)
-    u_eq = equilibrium_input(physical_params(values), values['inputs'])
-    motors = Motors([list(T)], [[0.0, 0.0]], [u_eq])  # the sim's own motors, by hand
     ys, us = measurements(rng, 20), [np.array([[16.0, 0.2]])] * 20  # a step in both inputs
-    told = []
+    out = []
     for k, (y, u) in enumerate(zip(ys, us)):
-        loop.on_measurement(y, k * TS_NS)
+        (est,) = loop.on_measurement(y, k * TS_NS)
+        out.append((est.x.copy(), est.actuators.copy()))
         loop.on_command(u, k * TS_NS)
         if k == 5:
             loop.on_command(u, k * TS_NS)  # a lockstep re-send of step 5: the motors do not move twice
-        told.append(np.array(loop.u))
-    expected = [motors.substep(u, values['Ts']) for u in us]
-    np.testing.assert_allclose(told, expected, rtol=0, atol=1e-12)
-    # the output's mean over the first step: the first-order lag's exact mean, not the command
-    h = values['Ts']
-    first = us[0] + (u_eq - us[0]) * np.array(T) / h * (1.0 - np.exp(-h / np.array(T)))
-    np.testing.assert_allclose(told[0], first, rtol=1e-12)
-    assert abs(told[-1][0, 0] - 16.0) < abs(told[0][0, 0] - 16.0)
-    # and without the model the filter is told the command itself
+        np.testing.assert_array_equal(loop.u, u)  # the filter is told the command; its motors lag it
+    hand = filter_from_parameters(modelled, ys[0])
+    assert hand.n == 10 and hand.motor_slice == slice(8, 10)
+    u_eq = equilibrium_input(physical_params(values), values['inputs'])
+    np.testing.assert_array_equal(hand.x[:, 8:], [u_eq])  # the motors start at hover
+    for k, y in enumerate(ys):
+        if k:
+            hand.predict(us[k - 1])
+        hand.update(y)
+        np.testing.assert_allclose(out[k][0], hand.x[:, :8], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(out[k][1], hand.x[:, 8:], rtol=0, atol=1e-12)
+    # the lift's estimate goes from hover towards the command as a 60 ms lag does (the position
+    # measurements correct it only a little over 0.2 s of noise)
+    lift = [a[0, 0] for _, a in out]
+    assert lift[0] == u_eq[0] and 14.5 < lift[-1] < 16.0
+    # and without the model the filter has the 8 states and the estimate no motors
     plain = EstimatorLoop(values, wait_for_command=True)
-    plain.on_measurement(ys[0], 0)
-    plain.on_command(us[0], 0)
-    assert plain.motors is None and np.array_equal(plain.u, us[0])
+    (est,) = plain.on_measurement(ys[0], 0)
+    assert est.actuators is None and plain.filter.n == 8
 
 
 def test_with_the_motors_modelled_the_filter_follows_a_lagging_plant_more_closely(values):
@@ -361,36 +364,35 @@ def test_resync_keeps_the_force_estimate(values, rng):
     np.testing.assert_array_equal(loop.filter.x[:, 8:], loop._posterior[0][:, 8:])
 
 
-def test_predictions_fly_the_controllers_commands_through_the_modelled_motors(values, rng):
-    # real time with the motors modelled: a predicted step flies the newer command through the motors,
-    # on from where the applied inputs left them
-    from uav_payload_core.motors import Motors
-
+def test_predictions_fly_the_controllers_commands_through_the_filters_motor_states(values, rng):
+    # real time with the motors modelled: a predicted step flies the newer command through the filter's
+    # motor states, on from where the applied inputs left them; the next measurement redoes the
+    # prediction from the posterior with the applied input
     T = (0.06, 0.03)
     modelled = dict(values, filter_lift_time_constant_s=T[0], filter_torque_time_constant_s=T[1])
-    ys = measurements(rng, 1)
-    u_eq = equilibrium_input(physical_params(values), values['inputs'])
+    ys = measurements(rng, 4)
     applied, sent = np.array([[14.0, 0.1]]), [np.array([[12.75, -0.2 * k]]) for k in range(1, 4)]
     loop = EstimatorLoop(modelled, wait_for_command=False)
     loop.on_measurement(ys[0], 0, clock_ns=0)
     loop.on_command(applied, 0)
-    motors = Motors([list(T)], [[0.0, 0.0]], [u_eq])
     f = filter_from_parameters(modelled, ys[0])
     f.update(ys[0])
-    told = motors.substep(applied, values['Ts'])
-    np.testing.assert_allclose(loop.u, told, rtol=0, atol=1e-12)
-    first = loop.tick(clock_ns=20_000_000)  # nothing newer: the applied step's output again
-    f.predict(told)
-    np.testing.assert_array_equal(first.x, f.x)
+    posterior = (f.x, f.P)
+    first = loop.tick(clock_ns=20_000_000)  # nothing newer: the applied input
+    f.predict(applied)
+    np.testing.assert_array_equal(first.x, f.x[:, :8])
+    np.testing.assert_array_equal(first.actuators, f.x[:, 8:])
     for k, u in enumerate(sent, start=1):
         loop.on_command_sent(u, k * TS_NS)
         estimate = loop.tick(clock_ns=(k + 1) * 20_000_000)
-        mean = motors.substep(u, values['Ts'])
-        assert np.abs(mean - u).max() > 0.01  # the motors lag the command
-        f.predict(mean)
-        np.testing.assert_allclose(estimate.x, f.x, rtol=0, atol=1e-12)
-    # the next applied input starts from the applied motors again, not the predicted ones
-    loop.on_command(applied, TS_NS)
-    motors_applied = Motors([list(T)], [[0.0, 0.0]], [u_eq])
-    motors_applied.substep(applied, values['Ts'])
-    np.testing.assert_allclose(loop.u, motors_applied.substep(applied, values['Ts']), rtol=0, atol=1e-12)
+        f.predict(u)
+        assert np.abs(f.x[0, 8:] - u[0]).max() > 0.01  # the motors lag the command
+        np.testing.assert_allclose(estimate.x, f.x[:, :8], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(estimate.actuators, f.x[:, 8:], rtol=0, atol=1e-12)
+    # the next measurement, of step 5: from the posterior of step 0 with the applied input, five steps
+    (est,) = loop.on_measurement(ys[3], 5 * TS_NS, clock_ns=9 * 20_000_000)
+    f.x, f.P = posterior
+    for _ in range(5):
+        f.predict(applied)
+    f.update(ys[3])
+    np.testing.assert_allclose(est.actuators, f.x[:, 8:], rtol=0, atol=1e-12)

@@ -50,11 +50,13 @@ class Controller(Protocol):
     failures: np.ndarray
     consecutive_failures: np.ndarray
 
-    def compute(self, xhat, x_d, u_d=None, previews=None) -> tuple[np.ndarray, ControlStatus]:
+    def compute(self, xhat, x_d, u_d=None, previews=None, actuators=None) -> tuple[np.ndarray, ControlStatus]:
         """Each run's input (R, m) for its estimate xhat (R, 8), towards its desired state x_d (R, 8) with
         the feedforward input u_d (R, m) (None: the equilibrium input), and the step's status. previews:
         None, or previews(r), run r's reference ahead for laws that look ahead: a function of time offsets
-        (K,) (s) giving (x_d (K, 8), u_d (K, m))."""
+        (K,) (s) giving (x_d (K, 8), u_d (K, m)). actuators: None, or the motors' outputs (R, m) as the
+        filter estimates them, for a law whose design model has the motors (shaping.n_motors; None there:
+        its own last command, as if the motors had caught up); other laws ignore them."""
 
     def describe(self) -> str:
         """How the log names this law, with its main settings."""
@@ -108,6 +110,16 @@ def step_arguments(xhat, x_d, u_d, u_ref: np.ndarray, runs: int) -> tuple[np.nda
     return xv, xd, ud
 
 
+def actuator_rows(actuators, shaping: ErrorShaping, u_prev: np.ndarray) -> np.ndarray | None:
+    """compute()'s actuators for a law with this shaping: None if its design model has no motors; else
+    checked (R, m), or the last commands u_prev (R, m) where None."""
+    if not shaping.n_motors:
+        return None
+    if actuators is None:
+        return u_prev
+    return _rows('actuators', actuators, *u_prev.shape)
+
+
 class RunCounts:
     """Each run's failed steps, in all and in a row: what every law keeps of its runs' failures."""
 
@@ -136,7 +148,7 @@ class EachRun(RunCounts):
     steps each run in turn through _step(r, xhat (8,), x_d (8,), u_d (m,), preview) -> (u (m,),
     solved, error, seconds, saturated); _keep_runs(index) keeps any per-run memory."""
 
-    def compute(self, xhat, x_d, u_d=None, previews=None) -> tuple[np.ndarray, ControlStatus]:
+    def compute(self, xhat, x_d, u_d=None, previews=None, actuators=None) -> tuple[np.ndarray, ControlStatus]:
         xv, xd, ud = step_arguments(xhat, x_d, u_d, self.u_ref, self.runs)
         u = np.empty_like(ud)
         solved, saturated = np.ones(self.runs, dtype=bool), np.zeros(self.runs, dtype=bool)

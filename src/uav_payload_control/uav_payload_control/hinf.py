@@ -21,7 +21,7 @@ from uav_payload_core.layout import PHYSICAL
 from uav_payload_core.model import Params, check_inputs, equilibrium_input, hover_jacobians, jacobians_batch, \
     jacobians_unchecked
 
-from .base import ControlStatus, Law, RunCounts, step_arguments
+from .base import ControlStatus, Law, RunCounts, actuator_rows, step_arguments
 from .riccati import LyapunovOperator, coupling_matrix, lyapunov_certified, min_attenuation, newton_kleinman_batch, \
     schur_solve, scipy_solve
 from .shaping import ErrorShaping
@@ -140,22 +140,24 @@ class HinfController(RunCounts):
         for name in ('u_prev', 'gain', 'P', 'inverse', 'integral'):
             setattr(self, name, getattr(self, name)[index])
 
-    def compute(self, xhat, x_d, u_d=None, previews=None) -> tuple[np.ndarray, ControlStatus]:
+    def compute(self, xhat, x_d, u_d=None, previews=None, actuators=None) -> tuple[np.ndarray, ControlStatus]:
         """Each run's input (R, m) for its estimate xhat (R, 8) towards x_d (R, 8) with feedforward u_d,
-        and this step's status."""
+        and this step's status. With the design motors, the model is linearised at the motors' outputs
+        (actuators, the protocol's), otherwise at the last input."""
         xv, xd, ud = step_arguments(xhat, x_d, u_d, self.u_ref, self.runs)
+        motors = actuator_rows(actuators, self.shaping, self.u_prev)
+        felt = self.u_prev if motors is None else motors
         t0 = time.perf_counter()
-        solved, errors = self._update_gain_one(xv[0]) if self.runs == 1 else self._update_gains(xv)
+        solved, errors = self._update_gain_one(xv[0], felt[0]) if self.runs == 1 else self._update_gains(xv, felt)
         seconds = np.full(self.runs, (time.perf_counter() - t0) / self.runs)
-        u, saturated, self.integral = self.shaping.apply(self.gain, xv, xd, ud, self.integral)
+        u, saturated, self.integral = self.shaping.apply(self.gain, xv, xd, ud, self.integral, motors)
         self.u_prev = u
         return u.copy(), self._status(solved, seconds, saturated, errors)
 
-    def _update_gain_one(self, xv: np.ndarray) -> tuple[np.ndarray, tuple[str]]:
-        """The one run: re-linearise at (xhat, u_prev) on floats and solve; keeps the last good gain on
-        failure. Returns (solved (1,), why not)."""
-        A, B = self.shaping.augment(*jacobians_unchecked(xv.tolist(), self.u_prev[0].tolist(), self.params,
-                                                         self.inputs))
+    def _update_gain_one(self, xv: np.ndarray, felt: np.ndarray) -> tuple[np.ndarray, tuple[str]]:
+        """The one run: re-linearise at (xhat, the input the plant feels) on floats and solve; keeps the
+        last good gain on failure. Returns (solved (1,), why not)."""
+        A, B = self.shaping.augment(*jacobians_unchecked(xv.tolist(), felt.tolist(), self.params, self.inputs))
         try:
             if self.solver == 'schur':
                 P = schur_solve(A, (2.0 / self.r) * (B @ B.T) - self._LLt, self.Q)
@@ -167,10 +169,10 @@ class HinfController(RunCounts):
         self.gain = ((B.T @ P) / self.r)[None, :, :]
         return np.ones(1, dtype=bool), ('',)
 
-    def _update_gains(self, xv: np.ndarray) -> tuple[np.ndarray, tuple[str, ...]]:
-        """R runs: re-linearised at each run's (xhat, u_prev), chord and Newton steps from its last
-        solution, Schur where they fail; each run keeps its last good gain on failure."""
-        A, B = self.shaping.augment(*jacobians_batch(xv.T, self.u_prev.T, self.params, self.inputs))
+    def _update_gains(self, xv: np.ndarray, felt: np.ndarray) -> tuple[np.ndarray, tuple[str, ...]]:
+        """R runs: re-linearised at each run's (xhat, the input its plant feels), chord and Newton steps
+        from its last solution, Schur where they fail; each run keeps its last good gain on failure."""
+        A, B = self.shaping.augment(*jacobians_batch(xv.T, felt.T, self.params, self.inputs))
         S = (2.0 / self.r) * (B @ np.swapaxes(B, 1, 2)) - self._LLt
         if self.newton:
             P, solved, iterations = newton_kleinman_batch(A, S, self.Q, self.P, self.operator, inverse=self.inverse)

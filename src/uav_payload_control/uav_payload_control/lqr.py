@@ -17,7 +17,7 @@ from uav_payload_core.feedback import lqr_gain
 from uav_payload_core.layout import PHYSICAL
 from uav_payload_core.model import Params, check_inputs, equilibrium_input, hover_jacobians
 
-from .base import ControlStatus, Law, RunCounts, step_arguments
+from .base import ControlStatus, Law, RunCounts, actuator_rows, step_arguments
 from .shaping import ErrorShaping
 
 
@@ -74,18 +74,22 @@ class LqrController(RunCounts):
         return 'LQR controller (fixed hover gain)'
 
     def reset(self) -> None:
-        """Forget the integral."""
+        """Forget the integral and the last input."""
         self.integral = self.shaping.integral_start(self.runs)
+        self.u_prev = np.tile(self.u_ref, (self.runs, 1))
 
     def keep(self, index: np.ndarray) -> None:
         self._keep_counts(index)
-        self.integral = self.integral[index]
+        self.integral, self.u_prev = self.integral[index], self.u_prev[index]
 
-    def compute(self, xhat, x_d, u_d=None, previews=None) -> tuple[np.ndarray, ControlStatus]:
-        """u = u_d - K e of each run's estimate xhat (R, 8) towards x_d (R, 8), shaped."""
+    def compute(self, xhat, x_d, u_d=None, previews=None, actuators=None) -> tuple[np.ndarray, ControlStatus]:
+        """u = u_d - K e of each run's estimate xhat (R, 8) towards x_d (R, 8) (and the motors' outputs
+        with the design motors), shaped."""
         xv, xd, ud = step_arguments(xhat, x_d, u_d, self.u_ref, self.runs)
         t0 = time.perf_counter()
-        u, saturated, self.integral = self.shaping.apply(self.gain, xv, xd, ud, self.integral)
+        u, saturated, self.integral = self.shaping.apply(self.gain, xv, xd, ud, self.integral,
+                                                         actuator_rows(actuators, self.shaping, self.u_prev))
+        self.u_prev = u
         seconds = np.full(self.runs, (time.perf_counter() - t0) / self.runs)
         return u, self._status(np.ones(self.runs, dtype=bool), seconds, saturated, ('',) * self.runs)
 

@@ -316,11 +316,20 @@ ESTIMATOR_PARAMETERS: tuple[ParamSpec, ...] = (
               '(its velocities start from their prior)', kind='int', low=0, high=10000),
     ParamSpec('filter_lift_time_constant_s', 0.0, 's',
               "the filter's model of the motors: the lift force's first-order lag behind the input it is told "
-              "(the sim's lift_time_constant_s on the plant); 0: at once, the paper's", low=0.0, high=10.0,
-              read_only=True),
+              "(the sim's lift_time_constant_s on the plant); with this or the torque's > 0 the motors' outputs "
+              "are states of the filter, estimated and published (the estimate's effort); 0: at once, the paper's",
+              low=0.0, high=10.0, read_only=True),
     ParamSpec('filter_torque_time_constant_s', 0.0, 's',
               "the filter's model of the motors: the roll torque's first-order lag behind the input it is told; "
               '0: at once', low=0.0, high=10.0, read_only=True),
+    ParamSpec('motor_noise_std', [0.05, 0.002], 'N, N m',
+              "with the motors modelled: the standard deviation per step of the motors' outputs beyond their "
+              'model (lift force, roll torque: a random walk that lets the measurements correct them)',
+              kind='float_array', length=2, low=0.0, high=1e3, exclusive_low=True, read_only=True),
+    ParamSpec('motor_initial_std', [0.5, 0.02], 'N, N m',
+              "with the motors modelled: the prior standard deviation of their outputs at the first measurement "
+              '(lift force, roll torque)', kind='float_array', length=2, low=0.0, high=1e4, exclusive_low=True,
+              read_only=True),
     ParamSpec('wind_force_noise_n2_s', 0.0, 'N^2/s',
               "the filter's model of a force on the UAV it is not told of (a wind, a wrong payload mass's "
               'weight): two more states, the world force along y and z, a random walk of this spectral density; '
@@ -387,6 +396,15 @@ CONTROLLER_PARAMETERS: tuple[ParamSpec, ...] = (
               'predicted this far ahead through its model with the commands already sent, and on the reference '
               'there; 0: off',
               low=0.0, high=1.0, read_only=True),
+    ParamSpec('design_lift_time_constant_s', 0.0, 's',
+              "the law's design model of the motors (hinf, lqr): the lift force's first-order lag behind the command; "
+              'with this and the torque\'s > 0 the motors\' outputs are states of the design model (the Riccati '
+              "equation's, 2 more) and the law acts on their estimates, the estimate's effort (give the estimator's "
+              "filter_*_time_constant_s too); 0: the paper's law, the input acts at once", low=0.0, high=10.0,
+              read_only=True),
+    ParamSpec('design_torque_time_constant_s', 0.0, 's',
+              "the law's design model of the motors: the roll torque's first-order lag behind the command; 0: at once",
+              low=0.0, high=10.0, read_only=True),
     ParamSpec('integral_action', False, '',
               "add integral states on the y and z errors (10-state Riccati equation); false: the paper's law",
               kind='bool'),

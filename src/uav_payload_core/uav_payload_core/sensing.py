@@ -22,7 +22,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .layout import N_STATES, PHI, THETA, YDOT, Z, ZDOT, Y
+from .layout import N_STATES, PHI, THETA, YDOT, Z, ZDOT, Y, n_inputs
 from .model import NO_LOADS, Loads, Params, _derivative, check_inputs, jacobians_unchecked, payload_position, \
     state_derivative_batch, uav_force_jacobian_unchecked
 
@@ -71,15 +71,19 @@ class MeasurementModel:
         return np.array(_pick(self.channels, x, payload, accel), dtype=float)
 
     def H(self, x, u=None, uav_y_n: float = 0.0, uav_z_n: float = 0.0,
-          uav_force_columns: bool = False) -> np.ndarray:
+          uav_force_columns: bool = False, input_columns: bool = False) -> np.ndarray:
         """dh/dx (k, 8) at (x (8,), u) with the world force (uav_y_n, uav_z_n) on the UAV (the filter's
-        model: none, or its estimate of it). uav_force_columns: (k, 10), with dh/d(that force) after."""
+        model: none, or its estimate of it). uav_force_columns: with dh/d(that force) after (2 columns);
+        input_columns: with dh/du after those (m columns: a filter whose state holds the motors' outputs)."""
         p = self.params
-        H = np.zeros((len(self.channels), N_STATES + (2 if uav_force_columns else 0)))
+        m = n_inputs(self.inputs) if input_columns else 0
+        H = np.zeros((len(self.channels), N_STATES + (2 if uav_force_columns else 0) + m))
         if self.needs_input:
-            A, _ = jacobians_unchecked(list(x), list(u), p, self.inputs, uav_y_n, uav_z_n)
+            A, B = jacobians_unchecked(list(x), list(u), p, self.inputs, uav_y_n, uav_z_n)
             if uav_force_columns:
                 A = np.hstack([A, uav_force_jacobian_unchecked(x[THETA], p)])
+            if input_columns:
+                A = np.hstack([A, B])
             a_by, a_bz = self._specific_force_body(x, u, Loads(uav_y_n=uav_y_n, uav_z_n=uav_z_n))
             sp, cp = math.sin(x[PHI]), math.cos(x[PHI])
             # a_b = R(phi)' s with s = (yddot, zddot + g): ds/dx are A's rows of yddot and zddot

@@ -8,35 +8,53 @@ import numpy as np
 
 from uav_payload_core.config import physical_params
 from uav_payload_core.layout import MEASURED_INDEX, N_MEASUREMENTS, N_STATES
+from uav_payload_core.model import equilibrium_input
+from uav_payload_core.motors import per_input
 
 from .hinf_filter import N_FORCE_STATES, HinfKalmanFilter
 
 
-def filter_from_parameters(values: dict[str, Any], first_measurements) -> HinfKalmanFilter:
+def filter_from_parameters(values: dict[str, Any], first_measurements, actuators_start=None) -> HinfKalmanFilter:
     """A filter of R runs, each started at its first measurement (R, 4) (positions) with zero velocities
-    (and, with wind_force_noise_n2_s > 0, a zero force on the UAV of std wind_force_initial_std_n)."""
+    (and, with wind_force_noise_n2_s > 0, a zero force on the UAV of std wind_force_initial_std_n; with
+    the motors modelled, their outputs at actuators_start (R, m), default the hover input, of std
+    motor_initial_std)."""
     force_states = values['wind_force_noise_n2_s'] > 0.0
-    extra = N_FORCE_STATES if force_states else 0
+    n_force = N_FORCE_STATES if force_states else 0
     first_measurements = np.asarray(first_measurements, dtype=float)
     if first_measurements.ndim != 2 or first_measurements.shape[1] != N_MEASUREMENTS:
         msg = f'first_measurements must have shape (runs, {N_MEASUREMENTS}), got {first_measurements.shape}'
         raise ValueError(msg)
-    x0 = np.zeros((len(first_measurements), N_STATES + extra))
+    runs, inputs, params = len(first_measurements), values['inputs'], physical_params(values)
+    T = per_input(inputs, values['filter_lift_time_constant_s'], values['filter_torque_time_constant_s'])
+    motors = any(T)
+    n_motors = len(T) if motors else 0
+    x0 = np.zeros((runs, N_STATES + n_force + n_motors))
     x0[:, list(MEASURED_INDEX)] = first_measurements
-    std = np.full(N_STATES + extra, values['initial_velocity_std'])
+    std = np.full(x0.shape[1], values['initial_velocity_std'])
     std[list(MEASURED_INDEX)] = values['measurement_noise_std']
-    std[N_STATES:] = values['wind_force_initial_std_n']
-    # the random walk's variance per step; the H-infinity bound weighs the 8 states only
-    q_force = [values['wind_force_noise_n2_s'] * values['Ts']] * extra
+    std[N_STATES:N_STATES + n_force] = values['wind_force_initial_std_n']
+    # the random walks' variances per step; the H-infinity bound weighs the 8 states only
+    q_extra = [values['wind_force_noise_n2_s'] * values['Ts']] * n_force
+    if motors:
+        start = (np.tile(equilibrium_input(params, inputs), (runs, 1)) if actuators_start is None
+                 else np.asarray(actuators_start, dtype=float))
+        if start.shape != (runs, n_motors) or not np.isfinite(start).all():
+            msg = f'actuators_start must be finite with shape ({runs}, {n_motors}), got {start.shape}'
+            raise ValueError(msg)
+        x0[:, N_STATES + n_force:] = start
+        std[N_STATES + n_force:] = per_input(inputs, *values['motor_initial_std'])
+        q_extra += list(np.square(per_input(inputs, *values['motor_noise_std'])))
     return HinfKalmanFilter(
-        physical_params(values),
-        Q=np.diag(list(values['process_noise_diag']) + q_force),
+        params,
+        Q=np.diag(list(values['process_noise_diag']) + q_extra),
         R=np.diag(np.square(values['measurement_noise_std'])),
         theta=values['theta'],
-        W=np.diag(list(values['weight_diag']) + [0.0] * extra),
+        W=np.diag(list(values['weight_diag']) + [0.0] * (n_force + n_motors)),
         Ts=values['Ts'],
         x0=x0,
         P0=np.diag(np.square(std)),
-        inputs=values['inputs'],
+        inputs=inputs,
         uav_force_states=force_states,
+        motor_time_constants_s=T if motors else None,
     )

@@ -18,10 +18,19 @@ N) that its model lacks (a wind, a wrong mass's weight), a random walk with the 
 Q as its variance per step: x = [the 8 states, Fy, Fz]. The model's dynamics then carry that force,
 so a constant wind shows in the force estimate instead of biasing the velocities, and the process
 noise of the 8 states can stay small.
+
+With motor_time_constants_s the filter's state ends with the motors' outputs a (m entries, the input
+convention's units), each following its command u through a first-order lag of time constant T:
+a' = (u - a) / T. Over a step of h s the plant feels the outputs' mean, u + (a0 - u) c with
+c = (T / h)(1 - exp(-h / T)), and they end at u + (a0 - u) exp(-h / T) (exact for the lag; T = 0: the
+command at once). The measurements correct them through their effect on the motion (and directly
+through an accelerometer), so a motor that is slower or weaker than its model shows in its estimate.
+x = [the 8 states, (Fy, Fz), a].
 """
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -29,8 +38,8 @@ import scipy.linalg
 
 from uav_payload_core.checks import as_vector, nonnegative_scalar, positive_scalar, symmetric_psd
 from uav_payload_core.layout import MEASURED_INDEX, N_MEASUREMENTS, N_STATES, PHYSICAL, THETA, n_inputs
-from uav_payload_core.model import Loads, Params, check_inputs, jacobians_batch, jacobians_unchecked, rk4_batch, \
-    rk4_unchecked, uav_force_jacobian_batch, uav_force_jacobian_unchecked
+from uav_payload_core.model import NO_LOADS, Loads, Params, check_inputs, jacobians_batch, jacobians_unchecked, \
+    rk4_batch, rk4_unchecked, uav_force_jacobian_batch, uav_force_jacobian_unchecked
 from uav_payload_core.sensing import MeasurementModel
 
 
@@ -77,8 +86,8 @@ class HinfKalmanFilter:
     run computes on floats and 2-D arrays (the 100 Hz node's path, several times faster), tested equal
     to the R-run arithmetic.
 
-    params: the filter's model. n is the filter's state size: 8, or 10 with uav_force_states (the
-    module's doc). Q (n x n process noise per step, SPD), R (4x4 measurement noise, SPD), theta >= 0
+    params: the filter's model. n is the filter's state size: 8, 2 more with uav_force_states, m more
+    with motor_time_constants_s (m,) (s, >= 0, one per input; the module's doc). Q (n x n process noise per step, SPD), R (4x4 measurement noise, SPD), theta >= 0
     (0: Kalman filter), W (n x n weight, symmetric PSD; default C'C, the measured states), Ts (s) the
     sampling period, x0 (R, n) and P0 (n x n, or (R, n, n), SPD) the prior of the first measurement.
     strict: raise FilterConditionError on a violated condition instead of falling back to theta = 0.
@@ -99,6 +108,7 @@ class HinfKalmanFilter:
         substeps: int = 1,
         strict: bool = False,
         uav_force_states: bool = False,
+        motor_time_constants_s=None,
     ) -> None:
         self.params = params
         self.inputs = check_inputs(inputs)
@@ -106,7 +116,19 @@ class HinfKalmanFilter:
         self.substeps = int(substeps)
         self.strict = strict
         self.uav_force_states = bool(uav_force_states)
-        self.n = N_STATES + (N_FORCE_STATES if self.uav_force_states else 0)
+        m = n_inputs(self.inputs)
+        if motor_time_constants_s is not None:
+            motor_time_constants_s = np.array(motor_time_constants_s, dtype=float)
+            if motor_time_constants_s.shape != (m,) or not np.isfinite(motor_time_constants_s).all() or \
+                    (motor_time_constants_s < 0.0).any():
+                msg = f'motor_time_constants_s must be {m} finite time constants >= 0 (s), got {motor_time_constants_s}'
+                raise ValueError(msg)
+        self.motor_time_constants_s = motor_time_constants_s
+        end_of_force = N_STATES + (N_FORCE_STATES if self.uav_force_states else 0)
+        self.force_slice = slice(N_STATES, end_of_force)
+        self.n = end_of_force + (0 if motor_time_constants_s is None else m)
+        self.motor_slice = slice(end_of_force, self.n)
+        self._motor_step: tuple[float, list[float], list[float]] | None = None  # (h, c, exp(-h / T)) of the last h
         self.C = measurement_matrix(self.n)
         self.set_noise(Q, R)
         self.set_theta(theta, W)
@@ -172,12 +194,14 @@ class HinfKalmanFilter:
         k = len(model.channels)
         yv = as_vector('measurement', y, k)
         R = symmetric_psd('R', R, k, definite=True)
-        x_list, force = self.x_prior[0, :N_STATES].tolist(), self.x_prior[0, N_STATES:].tolist()
-        if force:
-            C = model.H(x_list, u, *force, uav_force_columns=True)
-            h = model.h(x_list, u, Loads(uav_y_n=force[0], uav_z_n=force[1]))
-        else:
-            C, h = model.H(x_list, u), model.h(x_list, u)
+        prior = self.x_prior[0]
+        x_list, force = prior[:N_STATES].tolist(), prior[self.force_slice].tolist()
+        if self.motor_time_constants_s is not None:
+            u = prior[self.motor_slice].tolist()  # what the plant feels now: the motors' outputs
+        loads = Loads(uav_y_n=force[0], uav_z_n=force[1]) if force else NO_LOADS
+        C = model.H(x_list, u, loads.uav_y_n, loads.uav_z_n, uav_force_columns=bool(force),
+                    input_columns=self.motor_time_constants_s is not None)
+        h = model.h(x_list, u, loads)
         return self._update((yv - h)[None, :], C.T @ np.linalg.solve(R, C), C.T @ np.linalg.inv(R))
 
     def _update(self, innovation, Ct_Rinv_C, Ct_Rinv) -> FilterStatus:
@@ -214,33 +238,73 @@ class HinfKalmanFilter:
         # none is changed in place, so x and x_prior may be the same array.)
         self.x, self.P = self.x_prior, self.P_prior
 
+    def _motor_coefficients(self, h: float) -> tuple[list[float], list[float]]:
+        """(c, exp(-h / T)) per motor over a step of h s (the module's doc; T = 0: (0, 0))."""
+        if self._motor_step is None or self._motor_step[0] != h:
+            T = self.motor_time_constants_s.tolist()
+            decay = [math.exp(-h / t) if t > 0.0 else 0.0 for t in T]
+            c = [t / h * (1.0 - d) if t > 0.0 else 0.0 for t, d in zip(T, decay)]
+            self._motor_step = (h, c, decay)
+        return self._motor_step[1], self._motor_step[2]
+
     def _predict_one(self, u: list[float], dt: float) -> None:
         """predict() of the one run on floats (rk4_unchecked, jacobians_unchecked)."""
-        if self.uav_force_states:
-            x_list, (fy, fz) = self.x[0, :N_STATES].tolist(), self.x[0, N_STATES:].tolist()
-            A8, _ = jacobians_unchecked(x_list, u, self.params, self.inputs, fy, fz)
-            A = _with_force_columns(A8, uav_force_jacobian_unchecked(x_list[THETA], self.params))
-            moved = rk4_unchecked(x_list, u, self.params, dt, self.inputs, self.substeps,
-                                  Loads(uav_y_n=fy, uav_z_n=fz))
-            self.x_prior = np.array([moved + [fy, fz]])  # a random walk: its best guess is where it is
-        else:
-            x_list = self.x[0].tolist()
-            A, _ = jacobians_unchecked(x_list, u, self.params, self.inputs)
-            self.x_prior = np.array([rk4_unchecked(x_list, u, self.params, dt, self.inputs, self.substeps)])
-        self.P_prior = _propagate(discretise(A, dt), self.P[0], self.Q)[None, :, :]
+        x = self.x[0]
+        x_list, force = x[:N_STATES].tolist(), x[self.force_slice].tolist()
+        loads = Loads(uav_y_n=force[0], uav_z_n=force[1]) if force else NO_LOADS
+        ends = []
+        if self.motor_time_constants_s is not None:
+            c, decay = self._motor_coefficients(dt)
+            a0 = x[self.motor_slice].tolist()
+            ends = [ui + (ai - ui) * di for ui, ai, di in zip(u, a0, decay)]
+            u = [ui + (ai - ui) * ci for ui, ai, ci in zip(u, a0, c)]  # the outputs' mean over the step
+        A, B = jacobians_unchecked(x_list, u, self.params, self.inputs, loads.uav_y_n, loads.uav_z_n)
+        if force:
+            A = _with_force_columns(A, uav_force_jacobian_unchecked(x_list[THETA], self.params))
+        moved = rk4_unchecked(x_list, u, self.params, dt, self.inputs, self.substeps, loads)
+        # the force is a random walk: its best guess is where it is
+        self.x_prior = np.array([moved + force + ends])
+        Ad = discretise(A, dt)
+        if ends:
+            Ad = self._with_motor_block(Ad, A, B, dt)
+        self.P_prior = _propagate(Ad, self.P[0], self.Q)[None, :, :]
 
     def _predict_runs(self, u: np.ndarray, dt: float) -> None:
         """predict() of R runs (rk4_batch, jacobians_batch)."""
+        x, force = self.x[:, :N_STATES].T, self.x[:, self.force_slice]
+        loads = Loads(uav_y_n=force[:, 0], uav_z_n=force[:, 1]) if self.uav_force_states else NO_LOADS
+        ends = self.x[:, :0]
+        if self.motor_time_constants_s is not None:
+            c, decay = (np.array(v) for v in self._motor_coefficients(dt))
+            a0 = self.x[:, self.motor_slice]
+            ends = u + (a0 - u) * decay
+            u = u + (a0 - u) * c
+        A, B = jacobians_batch(x, u.T, self.params, self.inputs, loads.uav_y_n, loads.uav_z_n)
         if self.uav_force_states:
-            x, fy, fz = self.x[:, :N_STATES].T, self.x[:, N_STATES], self.x[:, N_STATES + 1]
-            A, _ = jacobians_batch(x, u.T, self.params, self.inputs, fy, fz)
             A = _with_force_columns(A, uav_force_jacobian_batch(self.x[:, THETA], self.params))
-            moved = rk4_batch(x, u.T, self.params, dt, self.inputs, self.substeps, Loads(uav_y_n=fy, uav_z_n=fz)).T
-            self.x_prior = np.column_stack([moved, self.x[:, N_STATES:]])
-        else:
-            A, _ = jacobians_batch(self.x.T, u.T, self.params, self.inputs)
-            self.x_prior = rk4_batch(self.x.T, u.T, self.params, dt, self.inputs, self.substeps).T
-        self.P_prior = _propagate(discretise(A, dt), self.P, self.Q)
+        moved = rk4_batch(x, u.T, self.params, dt, self.inputs, self.substeps, loads).T
+        self.x_prior = np.column_stack([moved, force, ends])
+        Ad = discretise(A, dt)
+        if ends.shape[1]:
+            Ad = self._with_motor_block(Ad, A, B, dt)
+        self.P_prior = _propagate(Ad, self.P, self.Q)
+
+    def _with_motor_block(self, Ad: np.ndarray, A: np.ndarray, B: np.ndarray, h: float) -> np.ndarray:
+        """The transition (..., n, n) of the state with the motors from that without them, Ad (..., n0, n0),
+        of the continuous Jacobian A (..., n0, n0) and the input's B (..., 8, m): the motors' outputs move
+        the state through their mean (B's third-order hold integral times c) and decay towards their
+        commands."""
+        c, decay = self._motor_coefficients(h)
+        n0, m = Ad.shape[-1], B.shape[-1]
+        B0 = np.zeros(B.shape[:-2] + (n0, m))
+        B0[..., :N_STATES, :] = B
+        AB = A @ B0
+        gamma = h * B0 + (h * h / 2.0) * AB + (h ** 3 / 6.0) * (A @ AB)
+        full = np.zeros(Ad.shape[:-2] + (n0 + m, n0 + m))
+        full[..., :n0, :n0] = Ad
+        full[..., :n0, n0:] = gamma * np.array(c)
+        full[..., range(n0, n0 + m), range(n0, n0 + m)] = decay
+        return full
 
     def step(self, y, u_prev) -> FilterStatus:
         """predict(u_prev) then update(y): one sampling period of the filter, y (R, 4), u_prev (R, m)."""
@@ -250,15 +314,23 @@ class HinfKalmanFilter:
 
 _dposv = scipy.linalg.lapack.dposv
 _MEASURED = np.array(MEASURED_INDEX)
-_IDENTITY = {n: np.eye(n) for n in (N_STATES, N_STATES + N_FORCE_STATES)}
-for _eye in _IDENTITY.values():
-    _eye.setflags(write=False)
+_IDENTITY: dict[int, np.ndarray] = {}
+
+
+def _identity(n: int) -> np.ndarray:
+    """np.eye(n), made once and read-only."""
+    eye = _IDENTITY.get(n)
+    if eye is None:
+        eye = _IDENTITY[n] = np.eye(n)
+        eye.setflags(write=False)
+    return eye
 
 
 def _with_force_columns(A: np.ndarray, G: np.ndarray) -> np.ndarray:
     """The Jacobian (10, 10) of the state with the UAV force from that of the 8 states A (8, 8) and the
     force's columns G (8, 2) (uav_force_jacobian): the force moves the rates, and it is a random walk.
-    Or of R runs: (R, 8, 8) and (R, 8, 2) -> (R, 10, 10)."""
+    Or of R runs: (R, 8, 8) and (R, 8, 2) -> (R, 10, 10). (The motors' block comes after, in the
+    transition: HinfKalmanFilter._with_motor_block.)"""
     n = N_STATES + N_FORCE_STATES
     full = np.zeros(A.shape[:-2] + (n, n))
     full[..., :N_STATES, :N_STATES] = A
@@ -270,7 +342,7 @@ def _spd_inverse(M: np.ndarray) -> tuple[np.ndarray, bool]:
     """(inverse, positive definite) of a symmetric matrix (n x n); where it is not positive definite the
     inverse is not to be used."""
     # LAPACK's Cholesky solve directly: numpy.linalg's wrappers cost more than the 8x8 work.
-    _, X, info = _dposv(M, _IDENTITY[len(M)])
+    _, X, info = _dposv(M, _identity(len(M)))
     return 0.5 * (X + X.T), bool(info == 0)
 
 

@@ -18,7 +18,6 @@ import numpy as np
 from uav_payload_core.config import physical_params
 from uav_payload_core.layout import JOINT_NAMES, N_MEASUREMENTS, N_STATES, n_inputs
 from uav_payload_core.model import equilibrium_input
-from uav_payload_core.motors import Motors
 from uav_payload_core.sensor_suites import DEFAULT_NOISE_STD, history_steps, noise_std
 
 from .factory import filter_from_parameters
@@ -34,11 +33,13 @@ class StampError(ValueError):
 
 
 class Estimate(NamedTuple):
-    """An estimate to publish: the stamp of its step (ns) and each run's state (R, 8), read-only (the
-    filter's own)."""
+    """An estimate to publish: the stamp of its step (ns), each run's state (R, 8) and, where the filter
+    models the motors, their outputs (R, m) (the input convention's units; None without), read-only
+    (the filter's own)."""
 
     stamp_ns: int
     x: np.ndarray
+    actuators: np.ndarray | None = None
 
 
 class EstimatorLoop:
@@ -82,10 +83,6 @@ class EstimatorLoop:
         self._posterior: tuple[np.ndarray, np.ndarray] | None = None
         self.fusion: MultiRateFilter | None = None  # the multi-rate path's filter (self.filter is its own)
         self.refused_samples = 0  # multi-rate: samples older than the history
-        # the filter's model of the motors (None: the input acts at once)
-        self.motors = Motors.from_parameters([values] * runs, np.tile(u_eq, (runs, 1)), model_of='filter')
-        self._motors_before: tuple[int, np.ndarray] | None = None  # (stamp, outputs before that step)
-        self._motors_ahead: Motors | None = None  # the motors flying the controller's newer commands (tick)
 
     @property
     def withheld(self) -> bool:
@@ -96,9 +93,9 @@ class EstimatorLoop:
     def wind_force_estimate_n(self) -> np.ndarray | None:
         """The filter's estimate of the world force on the UAV it is not told of, (Fy, Fz) in N ((R, 2) for
         R runs); None without those states (wind_force_noise_n2_s 0) or before the first measurement."""
-        if self.filter is None or self.filter.x.shape[-1] == N_STATES:
+        if self.filter is None or not self.filter.uav_force_states:
             return None
-        return self.filter.x[..., N_STATES:]
+        return self.filter.x[..., self.filter.force_slice]
 
     @property
     def waiting(self) -> bool:
@@ -118,9 +115,8 @@ class EstimatorLoop:
     def on_command(self, u, stamp_ns: int) -> list[Estimate]:
         """Each run's input (R, n_inputs) the plant applies from the step stamp_ns on; returns the
         estimates a waiting measurement releases."""
-        self.u = self._input(u) if self.motors is None else self._through_motors(self._input(u), int(stamp_ns))
+        self.u = self._input(u)
         self.u_stamp_ns = int(stamp_ns)
-        self._motors_ahead = None
         if self._pending is not None and self.u_stamp_ns >= self.last_measurement_stamp_ns:
             (y, t_ns), self._pending = self._pending, None
             if self.multirate:
@@ -137,25 +133,6 @@ class EstimatorLoop:
         self.u_sent = self._input(u)
         self.u_sent_stamp_ns = int(stamp_ns)
 
-    def _through_motors(self, u, stamp_ns: int):
-        """The motors' mean output over the step stamp_ns on which the input u acts (the filter's input with
-        modelled motors). A re-sent step starts again from the outputs before it; the outputs move one step
-        a command (a command lost in real time is a step they do not see)."""
-        if self._motors_before is not None and stamp_ns == self._motors_before[0]:
-            self.motors.output = self._motors_before[1]
-        else:
-            self._motors_before = (stamp_ns, self.motors.output)
-        return self.motors.substep(u, self.values['Ts'])
-
-    def _motors_ahead_output(self, u_sent: np.ndarray) -> np.ndarray:
-        """The modelled motors' mean output over a predicted step flying the controller's command u_sent:
-        from where the applied inputs left them, on through each predicted step, and forgotten when the
-        next applied input comes (it says what the plant flew)."""
-        if self._motors_ahead is None:
-            m = self.motors
-            self._motors_ahead = Motors(m.T, m.rate, m.output.copy())
-        return self._motors_ahead.substep(u_sent, self.values['Ts'])
-
     def _input(self, u) -> np.ndarray:
         u = np.array(u, dtype=float)
         if u.shape != (self.runs, self.n_inputs) or not np.isfinite(u).all():
@@ -167,10 +144,6 @@ class EstimatorLoop:
         """Go on with these runs only (indices into the current runs)."""
         self.runs = len(index)
         self.u = self.u[index]
-        if self.motors is not None:
-            self.motors.keep(index)
-            if self._motors_before is not None:
-                self._motors_before = (self._motors_before[0], self._motors_before[1][index])
         if self.u_sent is not None:
             self.u_sent = self.u_sent[index]
         if self.filter is not None:
@@ -259,7 +232,7 @@ class EstimatorLoop:
         y = read['y'] if 'y' in read else read['payload_y'] - l * np.sin(theta) if 'payload_y' in read else 0.0
         z = read['z'] if 'z' in read else read['payload_z'] + l * np.cos(theta) if 'payload_z' in read else 0.0
         start = [y, z, theta, read.get('phi', 0.0)]
-        self.filter = filter_from_parameters(self.values, [start])
+        self.filter = filter_from_parameters(self.values, [start], self.u)
         self.filter_stamp_ns = None
         return MultiRateFilter(self.filter, self._noise_std(self.values),
                                history_steps(self.values['sensor_suite'], self.values['Ts']) + HISTORY_MARGIN_STEPS,
@@ -280,7 +253,7 @@ class EstimatorLoop:
         self.last_measurement_stamp_ns = t_ns
         self.last_measurement_clock_ns = clock_ns
         if self.filter is None:
-            self.filter = filter_from_parameters(self.values, y)
+            self.filter = filter_from_parameters(self.values, y, self.u)
             self.filter_stamp_ns = None
             # in real time a fresh filter's first estimates (velocities from their prior) are not flown on:
             # the controller waits, and the vehicle holds on its own. Simulated time has no gaps to restart
@@ -324,7 +297,7 @@ class EstimatorLoop:
             return None
         u = self.u
         if self.u_sent is not None and self.u_sent_stamp_ns > self.u_stamp_ns:
-            u = self.u_sent if self.motors is None else self._motors_ahead_output(self.u_sent)
+            u = self.u_sent
         if self.fusion is not None:
             self.fusion.predict(u)  # into its history: the step's sample, if it comes, is fused there
         else:
@@ -343,10 +316,12 @@ class EstimatorLoop:
         if x.shape != (self.runs, N_STATES) or not np.isfinite(x).all():
             msg = f'x must be finite with shape ({self.runs}, {N_STATES}), got shape {x.shape}'
             raise ValueError(msg)
-        x = np.concatenate([x, self.filter.x[:, N_STATES:]], axis=1)  # and the force estimate
+        x = np.concatenate([x, self.filter.x[:, N_STATES:]], axis=1)  # and the force and motors' estimates
         self.filter.x = x
         self._posterior = (x, self._posterior[1])
         self.filter_stamp_ns = self.last_measurement_stamp_ns = int(stamp_ns)
 
     def _current(self) -> Estimate:
-        return Estimate(self.filter_stamp_ns, self.filter.x[:, :N_STATES])
+        f = self.filter
+        return Estimate(self.filter_stamp_ns, f.x[:, :N_STATES],
+                        None if f.motor_time_constants_s is None else f.x[:, f.motor_slice])
