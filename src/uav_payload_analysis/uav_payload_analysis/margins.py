@@ -9,8 +9,11 @@ Two views of one loop, the law's hover gain on the controller's model:
   margin PM and crossover w give the delay margin PM / w.
 - sampled, as the suite flies it: the plant's exact discretisation at Ts with a zero-order hold, the
   command acting tau after its sample (tau = d Ts + a fraction of a step: the modified z-transform),
-  the law's discrete integral states, and optionally first-order motors. The loop is stable while the
-  spectral radius of its transition matrix is below 1; the margins are where it reaches 1.
+  the law's discrete integral states, and optionally first-order motors. A law whose design model has
+  the motors acts on their estimate too: the filter's model of them, the design lag fed the applied
+  command (what the filter's motor states are with position sensors, whose correction of them is nil).
+  The loop is stable while the spectral radius of its transition matrix is below 1; the margins are
+  where it reaches 1.
 
 Times in s, frequencies in rad/s. No ROS.
 """
@@ -33,13 +36,16 @@ from uav_payload_core.model import equilibrium_input, hover_jacobians
 @dataclass(frozen=True)
 class HoverLoop:
     """A law at hover: A (8, 8), B (8, m) of its model, K_x (m, 8) on the state error and K_xi (m, 2) on
-    the integral states (None: no integral action), Ts (s)."""
+    the integral states (None: no integral action), Ts (s); with the design motors, K_a (m, m) on their
+    outputs' estimate and their time constants design_time_constants_s (m,) (s; None without)."""
 
     A: np.ndarray
     B: np.ndarray
     K_x: np.ndarray
     K_xi: np.ndarray | None
     Ts: float
+    K_a: np.ndarray | None = None
+    design_time_constants_s: np.ndarray | None = None
 
     @property
     def m(self) -> int:
@@ -54,21 +60,29 @@ def hover_loop(values: dict[str, Any], step_m: float = 1e-6) -> HoverLoop:
     controller = controller_from_parameters(values)
     params, inputs = physical_params(values), values['inputs']
     u_eq = equilibrium_input(params, inputs)
-    K_x = np.zeros((n_inputs(inputs), N_STATES))
-    for i in range(N_STATES):
+    m = n_inputs(inputs)
+    motors = controller.shaping.n_motors
+    hover = np.zeros((1, N_STATES)), [u_eq], None
+
+    def response(x, a) -> np.ndarray:
+        controller.reset()
+        u, _ = controller.compute([x], hover[0], hover[1], actuators=None if a is None else [a])
+        return u[0]
+
+    K = np.zeros((m, N_STATES + (m if motors else 0)))
+    for i in range(K.shape[1]):
+        z = np.zeros(K.shape[1])
         outputs = []
         for sign in (1.0, -1.0):
-            controller.reset()
-            x = np.zeros(N_STATES)
-            x[i] = sign * step_m
-            u, _ = controller.compute([x], np.zeros((1, N_STATES)), [u_eq])
-            outputs.append(u[0])
-        K_x[:, i] = -(outputs[0] - outputs[1]) / (2.0 * step_m)
+            z[i] = sign * step_m
+            outputs.append(response(z[:N_STATES], u_eq + z[N_STATES:] if motors else None))
+        K[:, i] = -(outputs[0] - outputs[1]) / (2.0 * step_m)
     controller.reset()
-    integral = values.get('integral_action') and controller.hover_gain.shape[1] > N_STATES
-    K_xi = np.array(controller.hover_gain[:, N_STATES:N_STATES + 2]) if integral else None
+    integral = values.get('integral_action') and controller.hover_gain.shape[1] > N_STATES + motors
+    K_xi = np.array(controller.hover_gain[:, N_STATES + motors:N_STATES + motors + 2]) if integral else None
     A, B = hover_jacobians(params, inputs)
-    return HoverLoop(A, B, K_x, K_xi, values['Ts'])
+    return HoverLoop(A, B, K[:, :N_STATES], K_xi, values['Ts'], K[:, N_STATES:] if motors else None,
+                     controller.shaping.motor_time_constants_s)
 
 
 def _with_motors(A: np.ndarray, B: np.ndarray, time_constant_s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -104,13 +118,17 @@ def sampled_loop(loop: HoverLoop, delay_s: float = 0.0, time_constant_s: float =
     Phi = Phi_early @ Phi_late
     gamma_old = Phi_late @ gamma_early
     n_xi = 0 if loop.K_xi is None else 2
-    size = n + n_xi + (d + 1) * m
-    # u_k = F z_k, z = [x (n), xi (n_xi), u_{k-1}, ..., u_{k-d-1}]
+    n_a = 0 if loop.K_a is None else m
+    size = n + n_xi + n_a + (d + 1) * m
+    # u_k = F z_k, z = [x (n), xi (n_xi), the filter's motors (n_a), u_{k-1}, ..., u_{k-d-1}]
     F = np.zeros((m, size))
-    F[:, :loop.K_x.shape[1]] = -loop.K_x  # the law sees the plant's states, not the motors'
+    F[:, :loop.K_x.shape[1]] = -loop.K_x  # the law sees the plant's states and its own model of the motors
     if n_xi:
         F[:, n:n + n_xi] = -loop.K_xi
-    past = n + n_xi
+    motors = n + n_xi
+    if n_a:
+        F[:, motors:motors + n_a] = -loop.K_a
+    past = motors + n_a
 
     def u_lag(j: int) -> np.ndarray:
         """The row map of u_{k-j} (j = 0: this step's)."""
@@ -127,6 +145,10 @@ def sampled_loop(loop: HoverLoop, delay_s: float = 0.0, time_constant_s: float =
         M[n:n + 2, n:n + 2] = np.eye(2)
         M[n, Y] += Ts
         M[n + 1, Z] += Ts
+    if n_a:  # the filter's motors: the design lag, fed the command the plant applies over the step
+        decay = np.exp(-Ts / loop.design_time_constants_s)
+        M[motors:motors + n_a] = (1.0 - decay)[:, None] * u_lag(d)
+        M[motors:motors + n_a, motors:motors + n_a] += np.diag(decay)
     M[past:past + m] = F  # u_k becomes u_{(k+1)-1}
     for j in range(1, d + 1):
         M[past + j * m:past + (j + 1) * m] = u_lag(j)
@@ -163,6 +185,18 @@ def sampled_delay_margin(loop: HoverLoop, time_constant_s: float = 0.0, high_s: 
 def sampled_lag_margin(loop: HoverLoop, delay_s: float = 0.0, high_s: float = 0.15) -> float:
     """The largest motor time constant (s, the same on every input) the sampled loop stays stable at."""
     return _first_unstable(lambda T: spectral_radius(loop, delay_s, T), high_s, 1e-3, 5e-5)
+
+
+def matched_lag_margin(values: dict[str, Any], delay_s: float = 0.0, high_s: float = 0.15) -> float:
+    """The largest motor time constant (s, every input alike) up to which the law designed for that lag
+    (design_*_time_constant_s, and the filter's, equal to the plant's) keeps the sampled loop stable; to
+    0.5 ms (high_s if beyond)."""
+
+    def radius(T: float) -> float:
+        designed = dict(values, design_lift_time_constant_s=T, design_torque_time_constant_s=T)
+        return spectral_radius(hover_loop(designed), delay_s, T)
+
+    return _first_unstable(radius, high_s, 5e-3, 5e-4)
 
 
 @dataclass(frozen=True)

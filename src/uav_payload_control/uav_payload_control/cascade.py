@@ -116,7 +116,7 @@ class GeometricController(_Cascade):
     @classmethod
     def from_parameters(cls, values: dict[str, Any], runs: int = 1, *, newton: bool = True) -> GeometricController:
         params = physical_params(values)
-        return cls(params, values['inputs'], ErrorShaping.from_parameters(values, params, integral=False),
+        return cls(params, values['inputs'], ErrorShaping.from_parameters(values, params, augmented=False),
                    Gains(values['position_bandwidth_rad_s'], values['position_damping']),
                    Gains(values['link_bandwidth_rad_s'], values['link_damping']), cls._attitude_gains(values), runs)
 
@@ -177,7 +177,7 @@ class SwingDamperController(_Cascade):
     @classmethod
     def from_parameters(cls, values: dict[str, Any], runs: int = 1, *, newton: bool = True) -> SwingDamperController:
         params = physical_params(values)
-        return cls(params, values['inputs'], ErrorShaping.from_parameters(values, params, integral=False),
+        return cls(params, values['inputs'], ErrorShaping.from_parameters(values, params, augmented=False),
                    Gains(values['position_bandwidth_rad_s'], values['position_damping']),
                    values['swing_damping_gain'], cls._attitude_gains(values), runs)
 

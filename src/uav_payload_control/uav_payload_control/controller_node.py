@@ -24,16 +24,16 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from uav_payload_core.commands import wrench_from_input
+from uav_payload_core.commands import CommandError, input_from_efforts, wrench_from_input
 from uav_payload_core.contract import ACCEPTED_SETPOINT, ACCEPTED_TRAJECTORY, COMMAND, CONTROLLER_NODE, ESTIMATE, \
     REFERENCE, SETPOINT, TRAJECTORY, TRAJECTORY_JOINTS, WORLD_FRAME
-from uav_payload_core.layout import Y, Z, joint_vectors, state_from_joints
+from uav_payload_core.layout import PHI, Y, Z, joint_vectors, state_from_joints
 from uav_payload_core.model import equilibrium_input
 from uav_payload_core.parameters import CONTROLLER_PARAMETERS
 from uav_payload_core import cdr, visual
 from uav_payload_ros.node_support import (
     ERROR, LATCHED_QOS, LOOP_QOS, OK, QOS_DEPTH, STEP_HISTORY_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError,
-    ParameterError, SuiteNode, Watchdog, read_joint_state, run, set_stamp_ns,
+    ParameterError, SuiteNode, Watchdog, read_joint_effort, read_joint_state, run, set_stamp_ns,
 )
 from uav_payload_ros.realtime import realtime_priority, set_realtime_priority
 
@@ -101,6 +101,7 @@ class ControllerNode(SuiteNode):
         self.last_status = None
         self.failsafe_commands = 0
         self.failsafe_entries = 0
+        self.estimates_without_motors = 0  # a law with the design motors told no motors' outputs
         self.failsafe_active = False
         self.saturated_steps = 0
         self.steps = 0
@@ -276,7 +277,8 @@ class ControllerNode(SuiteNode):
     def _on_estimate(self, data: bytes) -> None:
         try:
             t_ns, position, velocity = read_joint_state(data, with_velocity=True)
-        except MessageError as exc:
+            actuators = self._actuators(data, position[3]) if self.controller.shaping.n_motors else None
+        except (MessageError, CommandError) as exc:
             self.reject(ESTIMATE.name, str(exc))
             return
         self.watchdog.kick()
@@ -304,7 +306,8 @@ class ControllerNode(SuiteNode):
             xhat = self.compensation.predict(np.asarray(xhat, dtype=float)[None, :])[0]
         x_d, u_d = self.reference.sample(acts_ns)
         u, status = self.controller.compute([xhat], [x_d], [u_d],
-                                            previews=lambda _: lambda offsets: self.reference.preview(acts_ns, offsets))
+                                            previews=lambda _: lambda offsets: self.reference.preview(acts_ns, offsets),
+                                            actuators=actuators)
         u, status = u[0], _one_run(status)
         if self.compensation is not None:
             self.compensation.sent(np.asarray(u, dtype=float)[None, :])
@@ -322,6 +325,18 @@ class ControllerNode(SuiteNode):
         if self.markers.due():  # the command is out: the drawing does not hold it back
             self.markers.publish([visual.setpoint(self.setpoint)] + visual.reference(x_d, self.controller.params),
                                  t_ns)
+
+    def _actuators(self, data: bytes, phi: float) -> np.ndarray | None:
+        """The motors' outputs (1, m) of an estimate (its effort), for a law with the design motors; None
+        (the law takes its last command) if the estimate carries none: counted, and a throttled warning."""
+        effort = read_joint_effort(data)
+        if effort is None:
+            self.estimates_without_motors += 1
+            self.get_logger().warn("the law models the motors but the estimate carries no motors' outputs: give the "
+                                   "estimator's filter_lift_time_constant_s and filter_torque_time_constant_s",
+                                   throttle_duration_sec=5.0)
+            return None
+        return input_from_efforts(effort, phi, self.inputs, self.controller.params)[None, :]
 
     def _command(self, t_ns: int, u) -> bytes:
         """The serialized WrenchStamped of an input (the project's CDR)."""
@@ -368,6 +383,8 @@ class ControllerNode(SuiteNode):
                                  if self.reference.started and self.last_estimate_stamp_ns is not None else False),
         }
         shaping = self.controller.shaping
+        if shaping.n_motors:
+            values['estimates_without_motors'] = self.estimates_without_motors
         if shaping.integral_weights is not None:
             values['integral_y_m_s'], values['integral_z_m_s'] = map(float, self.controller.integral[0])
         if self.failsafe_active:

@@ -57,7 +57,7 @@ class NmpcController(EachRun):
         """The controller of validated shared + controller parameter values."""
         params = physical_params(values)
         return cls(params, np.diag(values['Q_diag']), values['r'], inputs=values['inputs'],
-                   shaping=ErrorShaping.from_parameters(values, params, integral=False),
+                   shaping=ErrorShaping.from_parameters(values, params, augmented=False),
                    horizon_steps=values['nmpc_horizon_steps'], step_s=values['nmpc_step_s'],
                    max_iterations=values['nmpc_max_iterations'], runs=runs)
 
@@ -65,7 +65,7 @@ class NmpcController(EachRun):
     REBUILT_BY = ('nmpc_horizon_steps', 'nmpc_step_s', 'nmpc_max_iterations')
 
     def configure(self, values: dict[str, Any]) -> None:
-        shaping = self.shaping.reconfigured(values, integral=False)
+        shaping = self.shaping.reconfigured(values, augmented=False)
         Q = np.diag(values['Q_diag'])
         if values['r'] != self.r or not np.array_equal(Q, self.Q):
             self._set_costs(Q, values['r'])  # ValueError: unchanged

@@ -67,15 +67,16 @@ class ErrorShaping:
         self._tau_index = m - 1
 
     @classmethod
-    def from_parameters(cls, values: dict[str, Any], params: Params, *, integral: bool = True) -> ErrorShaping:
-        """The shaping of validated controller values; integral False: never integral states (NMPC)."""
+    def from_parameters(cls, values: dict[str, Any], params: Params, *, augmented: bool = True) -> ErrorShaping:
+        """The shaping of validated controller values; augmented False: the 8 states only, never integral
+        or motor states (NMPC, the cascades)."""
         clamp = values['position_error_clamp_m']
         T = per_input(values['inputs'], values['design_lift_time_constant_s'], values['design_torque_time_constant_s'])
         return cls(params, values['inputs'], ActuatorLimits.from_parameters(values),
                    position_error_clamp_m=clamp if clamp > 0.0 else None,
-                   integral_weights=values['integral_weight_diag'] if integral and values['integral_action'] else None,
+                   integral_weights=values['integral_weight_diag'] if augmented and values['integral_action'] else None,
                    integral_limit_m_s=values['integral_limit_m_s'], Ts=values['Ts'],
-                   motor_time_constants_s=T if any(T) else None)
+                   motor_time_constants_s=T if augmented and any(T) else None)
 
     @staticmethod
     def integral_start(runs: int) -> np.ndarray:
@@ -186,10 +187,10 @@ class ErrorShaping:
         """Every row of u (R, m) clipped to the actuator limits (feedback.saturate_runs)."""
         return saturate_runs(u, self.limits, self.inputs, self.params.hover_force_n)
 
-    def reconfigured(self, values: dict[str, Any], *, integral: bool = True) -> ErrorShaping:
+    def reconfigured(self, values: dict[str, Any], *, augmented: bool = True) -> ErrorShaping:
         """This shaping with changed limits, clamp or integral settings (validated): self if nothing
         changed, else a new one (a law keeps its integral states through integral_kept)."""
-        new = ErrorShaping.from_parameters(values, self.params, integral=integral)
+        new = ErrorShaping.from_parameters(values, self.params, augmented=augmented)
         same_integral = (new.integral_weights is None) == (self.integral_weights is None) and (
             new.integral_weights is None or np.array_equal(new.integral_weights, self.integral_weights))
         same_motors = (new.motor_time_constants_s is None) == (self.motor_time_constants_s is None) and (

@@ -12,7 +12,7 @@ import numpy as np
 
 from .contract import BODY_FRAME, WORLD_FRAME
 from .layout import PHYSICAL, VIRTUAL
-from .model import Params, check_inputs
+from .model import Params, check_inputs, world_force
 
 COMMAND_FRAME: dict[str, str] = {PHYSICAL: BODY_FRAME, VIRTUAL: WORLD_FRAME}
 
@@ -57,3 +57,25 @@ def input_from_wrench(
         msg = f'command has non-finite values {values}'
         raise CommandError(msg)
     return np.array(input_columns(force_y, force_z, torque_x, inputs, params.hover_force_n))
+
+
+def actuator_efforts(u, phi: float, inputs: str, params: Params) -> tuple[float, float, float, float]:
+    """The motors' outputs u (m,) as the generalised forces they put on the joints y, z, theta, phi (N, N,
+    N m, N m: the world force on the UAV, none on the link, the roll torque) at roll phi (rad): the
+    estimate's effort."""
+    fy, fz, tau = world_force([float(v) for v in u], float(phi), params, check_inputs(inputs))
+    return fy, fz, 0.0, tau
+
+
+def input_from_efforts(effort, phi: float, inputs: str, params: Params) -> np.ndarray:
+    """actuator_efforts' inverse: the input (m,) of an estimate's effort (4, joint order) at roll phi;
+    CommandError if it is not four finite values."""
+    values = [float(v) for v in effort]
+    if len(values) != 4 or not all(math.isfinite(v) for v in values):
+        msg = f'an effort of the motors needs four finite values (y, z, theta, phi), got {values}'
+        raise CommandError(msg)
+    fy, fz, _, tau = values
+    if check_inputs(inputs) == PHYSICAL:
+        # the force along the body axis: (fy, fz) = f (-sin phi, cos phi)
+        return np.array([-fy * math.sin(phi) + fz * math.cos(phi), tau])
+    return np.array([fy, fz - params.hover_force_n, tau])

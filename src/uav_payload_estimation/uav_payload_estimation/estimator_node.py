@@ -1,5 +1,6 @@
 """The estimator node: the H-infinity Kalman filter (through EstimatorLoop) on each measurement,
-predicting with the input the plant applied (or the latest command); publishes the full state estimate.
+predicting with the input the plant applied (or the latest command); publishes the full state estimate
+(and, where the filter models the motors, their outputs as the estimate's effort).
 
     ros2 run uav_payload_estimation estimator_node --ros-args --params-file config/uav_payload.yaml
 """
@@ -10,10 +11,10 @@ import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 
-from uav_payload_core.commands import CommandError, input_from_wrench
+from uav_payload_core.commands import CommandError, actuator_efforts, input_from_wrench
 from uav_payload_core.config import physical_params
 from uav_payload_core.contract import APPLIED_COMMAND, COMMAND, ESTIMATE, ESTIMATOR_NODE, MEASUREMENT
-from uav_payload_core.layout import N_MEASUREMENTS, joint_vectors
+from uav_payload_core.layout import N_MEASUREMENTS, PHI, joint_vectors
 from uav_payload_core.parameters import ESTIMATOR_PARAMETERS
 from uav_payload_core import cdr, visual
 from uav_payload_ros.node_support import (
@@ -107,8 +108,12 @@ class EstimatorNode(SuiteNode):
 
     def _publish(self, estimates: list[Estimate]) -> None:
         for estimate in estimates:
-            position, velocity = joint_vectors(estimate.x[0])
-            self.pub.publish(cdr.joint_state(estimate.stamp_ns, position, velocity))
+            x = estimate.x[0]
+            position, velocity = joint_vectors(x)
+            # the motors' outputs, where the filter models them: the generalised forces on the joints
+            effort = () if estimate.actuators is None else actuator_efforts(estimate.actuators[0], x[PHI],
+                                                                            self.inputs, self.physical)
+            self.pub.publish(cdr.joint_state(estimate.stamp_ns, position, velocity, effort=effort))
         if estimates and self.markers.due():
             last = estimates[-1]
             self.markers.publish(visual.vehicle(last.x[0], self.physical, ns='estimate/', alpha=0.3), last.stamp_ns)

@@ -135,6 +135,8 @@ def theory_margin(campaign: Campaign, variant_name: str, quantity: str) -> float
     if quantity not in THEORY_MARGINS or (variant.compensate_delay and quantity == 'command_delay_s'):
         return math.nan
     suite, _ = campaign.run(variant, campaign.scenarios[0], 0, {})
+    if variant.design_motors and quantity == 'motor_time_constant_s':
+        return margins.matched_lag_margin(suite.controller)  # the law is designed for each run's lag
     return getattr(margins, THEORY_MARGINS[quantity])(margins.hover_loop(suite.controller))
 
 

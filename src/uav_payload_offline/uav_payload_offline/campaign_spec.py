@@ -9,7 +9,8 @@
     batch_size: 50                  # runs one task flies side by side
     variants:                       # name -> controller parameters, and optionally inputs, samples, sensor_suite,
                                     # link, estimator (a mapping of estimator parameters), compensate_delay,
-                                    # model_motors (the filter models each run's motors)
+                                    # model_motors (the filter models each run's motors), design_motors
+                                    # (the law's design model and the filter both do)
       hinf: {controller_type: hinf}
       hinf compensated: {controller_type: hinf, compensate_delay: true}  # delay_compensation_s: each run's mean delay
       hinf+integral: {controller_type: hinf, integral_action: true}
@@ -215,6 +216,9 @@ class Variant:
     compensate_delay: bool = False
     #: the filter models each run's motors (its filter_*_time_constant_s are the run's *_time_constant_s)
     model_motors: bool = False
+    #: the law's design model has each run's motors too (its design_*_time_constant_s are the run's), and
+    #: the filter models them (model_motors)
+    design_motors: bool = False
 
 
 @dataclass(frozen=True)
@@ -287,9 +291,12 @@ class Campaign:
                 v['sensor_suite'] = variant.sensor_suite
         if variant.link is not None:
             sim['link'] = variant.link
-        if variant.model_motors:
+        if variant.model_motors or variant.design_motors:
             estimator['filter_lift_time_constant_s'] = sim['lift_time_constant_s']
             estimator['filter_torque_time_constant_s'] = sim['torque_time_constant_s']
+        if variant.design_motors:
+            controller['design_lift_time_constant_s'] = sim['lift_time_constant_s']
+            controller['design_torque_time_constant_s'] = sim['torque_time_constant_s']
         if variant.compensate_delay:
             controller['delay_compensation_s'] = _compensation(
                 self.path, sample, sim['command_delay_s'] + 0.5 * sim['command_delay_jitter_s'])
@@ -534,18 +541,22 @@ def _variants(path, doc, samples) -> tuple[Variant, ...]:
         count = _number(path, f'{where}.samples', settings.pop('samples', samples), integer=True, low=1)
         sensors = _choice(path, f'{where}.sensor_suite', settings.pop('sensor_suite', None), tuple(SUITES))
         link = _choice(path, f'{where}.link', settings.pop('link', None), LINKS)
-        compensate, motors = (_flag(path, where, settings, key) for key in ('compensate_delay', 'model_motors'))
+        compensate, motors, design = (_flag(path, where, settings, key)
+                                      for key in ('compensate_delay', 'model_motors', 'design_motors'))
         if compensate and 'delay_compensation_s' in settings:
             msg = (f'{_where(path, where)}: compensate_delay sets delay_compensation_s to each run\'s command delay; '
                    'give one or the other')
             raise CampaignError(msg)
         estimator = _node_settings(path, f'{where}.estimator', settings.pop('estimator', None) or {},
                                    spec_table(ESTIMATOR_PARAMETERS), 'estimator')
-        if motors and {'filter_lift_time_constant_s', 'filter_torque_time_constant_s'} & set(estimator):
-            msg = (f"{_where(path, where)}: model_motors sets the filter's motors to each run's; give one or the "
-                   'other')
+        if (motors or design) and {'filter_lift_time_constant_s', 'filter_torque_time_constant_s'} & set(estimator):
+            msg = (f"{_where(path, where)}: {'design_motors' if design else 'model_motors'} sets the filter's motors "
+                   "to each run's; give one or the other")
             raise CampaignError(msg)
         controller = _node_settings(path, where, settings, spec_table(CONTROLLER_PARAMETERS), 'controller')
+        if design and {'design_lift_time_constant_s', 'design_torque_time_constant_s'} & set(controller):
+            msg = f"{_where(path, where)}: design_motors sets the law's design motors to each run's; give one or the other"
+            raise CampaignError(msg)
         out.append(Variant(str(name), controller, inputs, min(count, samples), sensors, link, estimator, compensate,
-                           motors))
+                           motors, design))
     return tuple(out)

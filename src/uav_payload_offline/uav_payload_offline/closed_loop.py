@@ -279,7 +279,7 @@ class _Flight:
             t1 = clock()
         xhat = estimate.x
         t2 = clock()
-        u, saturated, seconds, x_d = self._control(k, t_ns, xhat)
+        u, saturated, seconds, x_d = self._control(k, t_ns, xhat, self._actuators(estimate.actuators))
         wrench, told, flown, switch = self._command(t_ns, u)
         t3 = clock()
         u_plant = np.array(input_columns(*flown, self.inputs, plant.hover_forces_n)).T
@@ -294,7 +294,15 @@ class _Flight:
         record.record(k, self.rows, x, y, xhat, u, wrench, np.array(told).T, x_d, tension, slack)
         return broken
 
-    def _control(self, k: int, t_ns: int, xhat: np.ndarray):
+    def _actuators(self, estimated: np.ndarray | None) -> np.ndarray | None:
+        """The filter's motors' outputs (R, m) in the law's model (its hover, for the virtual inputs), as the
+        estimate's effort carries them live; None without them."""
+        if estimated is None or not self.law.shaping.n_motors:
+            return None
+        fields = wrench_columns(estimated.T, self.inputs, self.estimator_hover, self.zeros[:len(self.active)])
+        return np.array(input_columns(*fields, self.inputs, self.controller_hover)).T
+
+    def _control(self, k: int, t_ns: int, xhat: np.ndarray, actuators: np.ndarray | None):
         """The law's input for each active run: (u, saturated, solve seconds, x_d)."""
         setpoint = self.scenario.setpoint_at(k * self.Ts)
         _steer(self.references, self.active, k, self.Ts, t_ns, xhat, setpoint, self.last_setpoint,
@@ -305,7 +313,7 @@ class _Flight:
         x_d, u_d = _sample(self.references, self.active, acts_ns)
         x_law = xhat if self.compensation is None else self.compensation.predict(xhat)
         references, active = self.references, self.active
-        u, status = self.law.compute(x_law, x_d, u_d, lambda i: _preview(references[active[i]], acts_ns))
+        u, status = self.law.compute(x_law, x_d, u_d, lambda i: _preview(references[active[i]], acts_ns), actuators)
         if self.compensation is not None:
             self.compensation.sent(u)
         return u, status.saturated, status.solve_time_s, x_d

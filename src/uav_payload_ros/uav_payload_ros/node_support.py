@@ -164,6 +164,24 @@ def read_joint_state(data: bytes, *, with_velocity: bool) -> tuple[int, list[flo
     return stamp, *_check_joints(names, position, velocity, with_velocity)
 
 
+def read_joint_effort(data: bytes) -> list[float] | None:
+    """The effort of a serialized JointState of the suite's joints (read_joint_state checked the rest) in
+    JOINT_NAMES order, or None if it carries none; MessageError if it is malformed."""
+    try:
+        _, names, _, _ = cdr.read_joint_state(data)
+        effort = cdr.read_joint_effort(data)
+    except (ValueError, struct.error, UnicodeDecodeError, IndexError):
+        raise MessageError('not a decodable JointState') from None
+    if not effort:
+        return None
+    if len(effort) != len(names):
+        raise MessageError(f'{len(effort)} efforts for {len(names)} joints')
+    effort = [float(effort[names.index(n)]) for n in JOINT_NAMES]
+    if not all(math.isfinite(v) for v in effort):
+        raise MessageError('non-finite effort')
+    return effort
+
+
 def read_sample(data: bytes) -> tuple[int, tuple[str, ...], list[float]]:
     """(stamp_ns, channels, values) of a measurement JointState of any channels (a sensor suite's
     sample); MessageError if it does not decode, its lengths differ or a value is not finite. The
