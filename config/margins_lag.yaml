@@ -29,6 +29,10 @@ variants:
   hinf+integral, filter models motors: {controller_type: hinf, integral_action: true, reference_mode: step, model_motors: true}
   lqr, filter models motors: {controller_type: lqr, reference_mode: step, model_motors: true}
   nmpc, filter models motors: {controller_type: nmpc, reference_mode: step, samples: 42, model_motors: true}
+# the law designed for the motors (its design model has them, and the filter estimates them): for each run's
+# lag (the theory column: the matched-lag margin), and one design of 50 ms for every lag
+  hinf designed for the motors: {controller_type: hinf, reference_mode: step, design_motors: true}
+  hinf designed for 50 ms: {controller_type: hinf, reference_mode: step, design_lift_time_constant_s: 0.05, design_torque_time_constant_s: 0.05, estimator: {filter_lift_time_constant_s: 0.05, filter_torque_time_constant_s: 0.05}}
 uncertain:
   motor_time_constant_s: {grid: [0.0, 0.005, 0.01, 0.015, 0.02, 0.025, 0.03, 0.035, 0.04, 0.045, 0.05, 0.06, 0.07, 0.08, 0.09, 0.1, 0.11, 0.12, 0.13, 0.14, 0.15]}
   payload_mass_ratio: {uniform: [0.75, 1.25]}
