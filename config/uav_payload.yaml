@@ -63,10 +63,10 @@
     payload_drag_n_s2_m2: 0.0
     # m, m, rad, rad; range [-10, 10]; length 4: constant bias on the measured y, z, theta, phi
     sensor_bias: [0.0, 0.0, 0.0, 0.0]
-    # kg; range [0, 1000]; read-only: picking up a load: from payload_mass_step_time_s on, the payload
-    #   mass is this (0: no step)
+    # kg; range [0, 1000]: picking up a load: from payload_mass_step_time_s on, the payload mass is this
+    #   (0: no step); set at run time, it steps at that time, or at once if the sim is past it
     payload_mass_step_kg: 0.0
-    # s; range [0, 1e+06]; read-only: when the payload mass steps
+    # s; range [0, 1e+06]: when the payload mass steps (the sim's time since its start)
     payload_mass_step_time_s: 10.0
     # s; range [0, 1]; read-only: the motors: first-order lag of the lift force behind its command
     #   (virtual inputs: of the world force); 0: at once (the paper)
@@ -153,6 +153,21 @@
     # s; range [0, 10]; read-only: the filter's model of the motors: the roll torque's first-order lag
     #   behind the input it is told; 0: at once
     filter_torque_time_constant_s: 0.0
+    # read-only: learn the payload's mass and the link's length in flight: two more states of the
+    #   filter, published on uav_payload/payload_estimate; false: the filter trusts the model's m and l,
+    #   the paper's
+    payload_estimation: false
+    # kg, m; range (0, 1000]; length 2; read-only: with payload_estimation: the standard deviation per
+    #   step of the payload's mass and the link's length beyond the model (random walks: how fast a
+    #   change is followed)
+    payload_noise_std: [0.001, 0.0005]
+    # kg, m; range (0, 1000]; length 2; read-only: with payload_estimation: the prior standard deviation
+    #   of the mass and the length (at the model's m, l)
+    payload_initial_std: [0.1, 0.2]
+    # range (0, 1]: with payload_estimation: the mass or the length counts as observed while its
+    #   standard deviation is below this share of its prior one (payload_initial_std): the measurements
+    #   have told of it (diagnostics, the report)
+    payload_observable_fraction: 0.5
     # N, N m; range (0, 1000]; length 2; read-only: with the motors modelled: the standard deviation per
     #   step of the motors' outputs beyond their model (lift force, roll torque: a random walk that lets
     #   the measurements correct them)

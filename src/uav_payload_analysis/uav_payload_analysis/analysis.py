@@ -131,6 +131,9 @@ def analyse_topics(topics: dict, period_s: float = 0.01, suite=None) -> dict:
     link = _link(topics.get('state'), suite, period_s, missing)
     if link is not None:
         out['link'] = link
+    payload = learnt_payload(topics, suite)
+    if payload is not None:
+        out['payload'] = payload
     diag = topics.get('diagnostics') or []
     out['loop'] = _loop(topics, diag, period_s)
     state = topics.get('state')
@@ -386,6 +389,35 @@ def _link(state, suite, period_s: float, missing: list) -> dict | None:
     return out
 
 
+def learnt_payload(topics: dict, suite) -> dict | None:
+    """What the estimator learnt of the payload (its payload_estimate topic) against the plant's: the last
+    mass and length, the true ones where the parameters file (and a payload_mass_step_kg set at run time)
+    tells them, and the share of the estimator's reports in which each was observed (its diagnostics: a
+    link hanging still, or slack, leaves the length, or both, unobserved). None without the topic."""
+    series = topics.get('payload_estimate')
+    if series is None or not len(series.stamp_s):
+        return None
+    out = {'mass_kg': float(series.mass_kg[-1]), 'length_m': float(series.length_m[-1])}
+    reports = [d.values for d in topics.get('diagnostics') or []
+               if d.name.endswith(ESTIMATOR_NODE) and 'payload_mass_observed' in d.values]
+    for key in ('payload_mass_observed', 'cable_length_observed'):
+        out[key.replace('observed', 'observed_share')] = (
+            sum(r[key] == 'True' for r in reports) / len(reports) if reports else math.nan)
+        out[key] = reports[-1][key] == 'True' if reports else None
+    if suite is not None:
+        sim = suite.sim
+        step_kg = sim['payload_mass_step_kg']
+        for change in topics.get('parameter_changes') or []:
+            if change.node.endswith(SIM_NODE) and change.name == 'payload_mass_step_kg':
+                step_kg = float(change.value)
+        stepped = step_kg > 0.0 and series.stamp_s[-1] >= sim['payload_mass_step_time_s']
+        out['true_mass_kg'] = step_kg if stepped else float(sim['m'])
+        out['true_length_m'] = float(sim['l'])
+        out['mass_error_share'] = out['mass_kg'] / out['true_mass_kg'] - 1.0
+        out['length_error_share'] = out['length_m'] / out['true_length_m'] - 1.0
+    return out
+
+
 def format_tables(result: dict) -> str:
     """The per-setpoint table and the loop figures as text."""
     return '\n'.join(_segment_lines(result) + _move_lines(result) + _loop_lines(result) + _plant_lines(result)
@@ -475,6 +507,18 @@ def _plant_lines(result: dict) -> list[str]:
 def _estimation_and_note_lines(result: dict) -> list[str]:
     """The estimation errors and consistency, parameters set at run time, what the bag lacked."""
     lines = []
+    payload = result.get('payload')
+    if payload:
+        parts = []
+        for name, unit, key in (('mass', 'kg', 'mass'), ('length', 'm', 'length')):
+            flag = 'payload_mass' if key == 'mass' else 'cable_length'
+            true = (f" (true {payload[f'true_{key}_' + unit]:.3f}, {100 * payload[f'{key}_error_share']:+.1f} %)"
+                    if f'true_{key}_' + unit in payload else '')
+            seen = payload[f'{flag}_observed_share']
+            observed = ('' if math.isnan(seen) else f", observed in {100 * seen:.0f} % of the reports" +
+                        ('' if payload[f'{flag}_observed'] else ', not at the end (no swing, or a slack link)'))
+            parts.append(f"{name} {payload[f'{key}_' + unit]:.3f} {unit}{true}{observed}")
+        lines.append('payload learnt: ' + '; '.join(parts))
     if result.get('estimation'):
         rms = result['estimation']['rms_error']
         lines.append('estimation RMS error: ' + ', '.join(

@@ -10,8 +10,8 @@ from rosbags.rosbag2.storage_mcap import McapWriter
 from rosbags.typesys import Stores, get_typestore
 
 from . import cdr
-from .contract import COMMAND, DIAGNOSTICS, JOINT_STATE, POINT_STAMPED, SETPOINT, SUITE_TOPICS, WORLD_FRAME, \
-    WRENCH_STAMPED, Topic
+from .contract import COMMAND, DIAGNOSTICS, JOINT_STATE, PAYLOAD_ESTIMATE, POINT_STAMPED, SETPOINT, SUITE_TOPICS, \
+    WORLD_FRAME, WRENCH_STAMPED, Topic
 
 #: The parameters file used for a run is copied into its bag directory under this name.
 PARAMS_FILE_NAME = 'params.yaml'
@@ -101,6 +101,11 @@ class SuiteBagWriter:
             raise BagWriteError(msg)
         data = cdr.wrench_stamped(stamp_ns, frame_id, force_y, force_z, torque_x)
         self._writer.write(self._suite[topic], int(log_ns), data)
+
+    def write_payload_estimate(self, log_ns: int, stamp_ns: int, mass_kg: float, length_m: float) -> None:
+        """An InertiaStamped on PAYLOAD_ESTIMATE, as the estimator publishes it (cdr.payload_inertia)."""
+        data = cdr.payload_inertia(stamp_ns, '', float(mass_kg), float(length_m))
+        self._writer.write(self._suite[PAYLOAD_ESTIMATE], int(log_ns), data)
 
     def write_setpoint(self, log_ns: int, stamp_ns: int, y: float, z: float, topic: Topic = SETPOINT) -> None:
         """A PointStamped setpoint in the world frame (point.x unused) on SETPOINT (or ACCEPTED_SETPOINT)."""

@@ -16,7 +16,7 @@ from rosbags.highlevel import AnyReader, AnyReaderError
 
 from . import cdr
 from .bag import TYPESTORE
-from .contract import DIAGNOSTICS, JOINT_STATE, PARAMETER_EVENTS, POINT_STAMPED, SUITE_TOPICS, \
+from .contract import DIAGNOSTICS, INERTIA_STAMPED, JOINT_STATE, PARAMETER_EVENTS, POINT_STAMPED, SUITE_TOPICS, \
     WRENCH_STAMPED
 from .layout import JOINT_NAMES, N_STATES, POSITION_INDEX, VELOCITY_INDEX
 from .sensing import CHANNELS
@@ -134,6 +134,17 @@ class CommandSeries:
 
 
 @dataclass
+class PayloadSeries:
+    """The payload estimate topic (contract.PAYLOAD_ESTIMATE): stamps, log times (s), the mass (kg) and
+    the link's length (m) learnt."""
+
+    stamp_s: np.ndarray
+    log_s: np.ndarray
+    mass_kg: np.ndarray
+    length_m: np.ndarray
+
+
+@dataclass
 class DiagnosticRecord:
     """One DiagnosticStatus as logged: log time (s), level (0 OK, 1 WARN, 2 ERROR, 3 STALE), message, values."""
 
@@ -186,6 +197,7 @@ _DECODERS = {
     JOINT_STATE: cdr.read_joint_state,
     WRENCH_STAMPED: cdr.read_wrench_stamped,
     POINT_STAMPED: cdr.read_point_stamped,
+    INERTIA_STAMPED: cdr.read_inertia_stamped,
 }
 #: Topic key ('state', 'command', ..., 'reference') -> the contract's topic, for those read into arrays.
 _WANTED = {t.key: t for t in SUITE_TOPICS if t.msgtype in _DECODERS}
@@ -207,6 +219,9 @@ def _decode(msgtype: str, data: bytes):
     if msgtype == WRENCH_STAMPED:
         f, t = m.wrench.force, m.wrench.torque
         return stamp, m.header.frame_id, (f.x, f.y, f.z, t.x, t.y, t.z)
+    if msgtype == INERTIA_STAMPED:
+        i = m.inertia
+        return stamp, m.header.frame_id, (i.m, i.com.x, i.com.y, i.com.z, i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz)
     return stamp, m.header.frame_id, (m.point.x, m.point.y, m.point.z)
 
 
@@ -220,7 +235,7 @@ def _topic_key(topic: str, msgtype: str) -> str | None:
 
 def read_suite_topics(path: str | Path) -> dict[str, object]:
     """{'state', 'measurement', 'state_estimate', 'command', 'applied_command', 'setpoint', 'accepted_setpoint',
-    'reference'} -> series,
+    'reference', 'payload_estimate'} -> series,
     for those present,
     plus 'truncated' -> bool, 'topic_names' -> {key: the topic's name in the bag}, 'diagnostics' -> records, 'parameter_changes' -> values set on running
     nodes (/parameter_events, changed_parameters only), 'measurement_samples' -> [Sample] (a sensor suite
@@ -250,6 +265,10 @@ def read_suite_topics(path: str | Path) -> dict[str, object]:
     out: dict[str, object] = {'truncated': truncated, 'diagnostics': diagnostics, 'malformed': got.malformed,
                               'parameter_changes': parameter_changes, 'topic_names': topic_names}
     out.update(_series(got.joints, got.commands, got.setpoints, got.malformed))
+    if got.payload[0]:
+        values = np.array(got.payload[2])
+        out['payload_estimate'] = PayloadSeries(np.array(got.payload[0]) * 1e-9, np.array(got.payload[1]) * 1e-9,
+                                                values[:, 0], values[:, 1])
     state = out.get('state')
     if state is not None and len(got.tensions) == len(state.stamp_s) and not np.isnan(got.tensions).all():
         state.tension_n = np.array(got.tensions)
@@ -265,6 +284,7 @@ class _Collected:
         self.joints: dict[str, tuple[list, list, list, list]] = {}
         self.commands: dict[str, tuple[list, list, list, list]] = {}  # command, applied_command
         self.setpoints: dict[str, tuple[list, list, list]] = {}  # setpoint, accepted_setpoint
+        self.payload: tuple[list, list, list] = ([], [], [])  # stamps, log times, (mass, length)
         self.samples: list[Sample] = []  # measurements of channels other than the paper's four
         self.tensions: list[float] = []  # the state's, where it carries effort
         self.malformed: dict[str, int] = {}
@@ -277,6 +297,10 @@ class _Collected:
         if raw.msgtype == WRENCH_STAMPED:
             for column, value in zip(self.commands.setdefault(key, ([], [], [], [])),
                                      (decoded[0], raw.log_ns, decoded[1], decoded[2][1:4])):
+                column.append(value)
+            return
+        if raw.msgtype == INERTIA_STAMPED:
+            for column, value in zip(self.payload, (decoded[0], raw.log_ns, (decoded[2][0], -decoded[2][3]))):
                 column.append(value)
             return
         if raw.msgtype == POINT_STAMPED:

@@ -75,6 +75,21 @@ def joint_state(stamp_ns: int, position, velocity=(), names=None, effort=()) -> 
     return b''.join((_HEADER, struct.pack('<iI', sec, nanosec), middle, pos, vel, eff))
 
 
+def payload_inertia(stamp_ns: int, frame_id: str, mass_kg: float, length_m: float) -> bytes:
+    """geometry_msgs/msg/InertiaStamped of a point payload of mass_kg hanging length_m below the link's
+    attachment (com (0, 0, -l); its inertia about the attachment, m l^2 about x and y)."""
+    head, offset = _header(stamp_ns, frame_id)
+    pad = (-offset) % 8
+    inertia = mass_kg * length_m * length_m
+    return _HEADER + head + b'\x00' * pad + struct.pack('<10d', mass_kg, 0.0, 0.0, -length_m, inertia, 0.0, 0.0,
+                                                         inertia, 0.0, 0.0)
+
+
+def read_inertia_stamped(data: bytes) -> tuple[int, str, tuple[float, ...]]:
+    """(stamp_ns, frame_id, (m, com x, y, z, ixx, ixy, ixz, iyy, iyz, izz)) of a geometry_msgs/msg/InertiaStamped."""
+    return _read_stamped_doubles(data, 10, 'InertiaStamped')
+
+
 def wrench_stamped(stamp_ns: int, frame_id: str, force_y: float, force_z: float, torque_x: float) -> bytes:
     """geometry_msgs/msg/WrenchStamped with force (0, fy, fz) and torque (tx, 0, 0)."""
     head, offset = _header(stamp_ns, frame_id)

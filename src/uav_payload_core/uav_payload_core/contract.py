@@ -42,6 +42,11 @@ COMMAND = Topic('uav_payload/command', WRENCH_STAMPED)
 #: failsafe's, or a blend of the two in a handover; the command's frame convention.
 APPLIED_COMMAND = Topic('uav_payload/applied_command', WRENCH_STAMPED)
 SETPOINT = Topic('uav_payload/setpoint', POINT_STAMPED)
+INERTIA_STAMPED = 'geometry_msgs/msg/InertiaStamped'
+#: The payload the estimator learns in flight (estimator payload_estimation), stamped with each estimate's
+#: step: its mass m (kg) and where it hangs, com = (0, 0, -l) from the link's attachment along the link (l
+#: the link's length, m; no tf frame: frame_id empty), and its inertia about the attachment (m l^2).
+PAYLOAD_ESTIMATE = Topic('uav_payload/payload_estimate', INERTIA_STAMPED)
 #: The reference state x_d(t) the controller tracks at each step (the state's layout), from the controller.
 REFERENCE = Topic('uav_payload/reference', JOINT_STATE)
 #: Trajectories for the controller to follow: joint names y, z; positions at time_from_start (you).
@@ -66,7 +71,7 @@ TF = Topic('/tf', 'tf2_msgs/msg/TFMessage')
 #: The suite's own data topics: those of interfaces.md, then the applied command, the reference, the trajectories
 #: and the markers.
 SUITE_TOPICS: tuple[Topic, ...] = (STATE, MEASUREMENT, ESTIMATE, COMMAND, APPLIED_COMMAND, SETPOINT, REFERENCE,
-                                   TRAJECTORY, MARKERS, ACCEPTED_SETPOINT, ACCEPTED_TRAJECTORY)
+                                   TRAJECTORY, MARKERS, ACCEPTED_SETPOINT, ACCEPTED_TRAJECTORY, PAYLOAD_ESTIMATE)
 #: The joint names of a trajectory.
 TRAJECTORY_JOINTS: tuple[str, ...] = ('y', 'z')
 #: The users' requests, which only the controller subscribes to: a one-shot publisher (`ros2 topic pub

@@ -229,10 +229,10 @@ SIM_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('sensor_bias', [0.0, 0.0, 0.0, 0.0], 'm, m, rad, rad', 'constant bias on the measured y, z, theta, phi',
               kind='float_array', length=4, low=-10.0, high=10.0),
     ParamSpec('payload_mass_step_kg', 0.0, 'kg',
-              'picking up a load: from payload_mass_step_time_s on, the payload mass is this (0: no step)',
-              low=0.0, high=1e3, read_only=True),
-    ParamSpec('payload_mass_step_time_s', 10.0, 's', 'when the payload mass steps', low=0.0, high=1e6,
-              read_only=True),
+              'picking up a load: from payload_mass_step_time_s on, the payload mass is this (0: no step); set '
+              'at run time, it steps at that time, or at once if the sim is past it', low=0.0, high=1e3),
+    ParamSpec('payload_mass_step_time_s', 10.0, 's', "when the payload mass steps (the sim's time since its start)",
+              low=0.0, high=1e6),
     ParamSpec('lift_time_constant_s', 0.0, 's',
               'the motors: first-order lag of the lift force behind its command (virtual inputs: of the '
               'world force); 0: at once (the paper)', low=0.0, high=1.0, read_only=True),
@@ -322,6 +322,21 @@ ESTIMATOR_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('filter_torque_time_constant_s', 0.0, 's',
               "the filter's model of the motors: the roll torque's first-order lag behind the input it is told; "
               '0: at once', low=0.0, high=10.0, read_only=True),
+    ParamSpec('payload_estimation', False, '',
+              "learn the payload's mass and the link's length in flight: two more states of the filter, published "
+              "on uav_payload/payload_estimate; false: the filter trusts the model's m and l, the paper's",
+              kind='bool', read_only=True),
+    ParamSpec('payload_noise_std', [0.001, 0.0005], 'kg, m',
+              "with payload_estimation: the standard deviation per step of the payload's mass and the link's length "
+              'beyond the model (random walks: how fast a change is followed)', kind='float_array', length=2,
+              low=0.0, high=1e3, exclusive_low=True, read_only=True),
+    ParamSpec('payload_initial_std', [0.1, 0.2], 'kg, m',
+              "with payload_estimation: the prior standard deviation of the mass and the length (at the model's m, l)",
+              kind='float_array', length=2, low=0.0, high=1e3, exclusive_low=True, read_only=True),
+    ParamSpec('payload_observable_fraction', 0.5, '',
+              "with payload_estimation: the mass or the length counts as observed while its standard deviation is "
+              'below this share of its prior one (payload_initial_std): the measurements have told of it '
+              '(diagnostics, the report)', low=0.0, high=1.0, exclusive_low=True),
     ParamSpec('motor_noise_std', [0.05, 0.002], 'N, N m',
               "with the motors modelled: the standard deviation per step of the motors' outputs beyond their "
               'model (lift force, roll torque: a random walk that lets the measurements correct them)',

@@ -8,12 +8,12 @@ predicting with the input the plant applied (or the latest command); publishes t
 from __future__ import annotations
 
 import numpy as np
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import InertiaStamped, WrenchStamped
 from sensor_msgs.msg import JointState
 
 from uav_payload_core.commands import CommandError, actuator_efforts, input_from_wrench
 from uav_payload_core.config import physical_params
-from uav_payload_core.contract import APPLIED_COMMAND, COMMAND, ESTIMATE, ESTIMATOR_NODE, MEASUREMENT
+from uav_payload_core.contract import APPLIED_COMMAND, COMMAND, ESTIMATE, ESTIMATOR_NODE, MEASUREMENT, PAYLOAD_ESTIMATE
 from uav_payload_core.layout import N_MEASUREMENTS, PHI, joint_vectors
 from uav_payload_core.parameters import ESTIMATOR_PARAMETERS
 from uav_payload_core import cdr, visual
@@ -23,7 +23,7 @@ from uav_payload_ros.node_support import (
 )
 
 from .factory import filter_from_parameters
-from .loop import Estimate, EstimatorLoop, StampError
+from .loop import Estimate, EstimatorLoop, StampError, payload_diagnostics
 from uav_payload_core.sensing import ChannelError
 
 
@@ -43,6 +43,10 @@ class EstimatorNode(SuiteNode):
         self.loop = EstimatorLoop(v, wait_for_command=bool(self.get_parameter('use_sim_time').value))
         self.stats = LoopStats(v['Ts'])
         self.pub = self.create_publisher(JointState, ESTIMATE.name, STEP_HISTORY_DEPTH)
+        # the payload learnt in flight, each step (raw: the project's CDR)
+        self.payload_pub = (self.create_publisher(InertiaStamped, PAYLOAD_ESTIMATE.name, STEP_HISTORY_DEPTH)
+                            if v['payload_estimation'] else None)
+        self.last_payload = None
         # raw: decoded by the project's CDR reader, not into Python messages
         self.create_subscription(JointState, MEASUREMENT.name, self._on_measurement, LOOP_QOS, raw=True)
         # the input the plant applied (its failsafe's too, so the filter stays true through one), or the commands
@@ -114,6 +118,10 @@ class EstimatorNode(SuiteNode):
             effort = () if estimate.actuators is None else actuator_efforts(estimate.actuators[0], x[PHI],
                                                                             self.inputs, self.physical)
             self.pub.publish(cdr.joint_state(estimate.stamp_ns, position, velocity, effort=effort))
+            if estimate.payload is not None:
+                self.last_payload = estimate.payload
+                mass_kg, length_m = estimate.payload.value[0].tolist()
+                self.payload_pub.publish(cdr.payload_inertia(estimate.stamp_ns, '', mass_kg, length_m))
         if estimates and self.markers.due():
             last = estimates[-1]
             self.markers.publish(visual.vehicle(last.x[0], self.physical, ns='estimate/', alpha=0.3), last.stamp_ns)
@@ -135,6 +143,9 @@ class EstimatorNode(SuiteNode):
         }
         if loop.multirate:
             values['refused_samples'] = loop.refused_samples
+        if self.last_payload is not None:
+            p = self.last_payload
+            values.update(payload_diagnostics(p.value[0], p.std[0], p.observed[0]))
         force = loop.wind_force_estimate_n
         if force is not None:
             values['wind_force_estimate_y_n'], values['wind_force_estimate_z_n'] = float(force[0, 0]), float(force[0, 1])

@@ -25,12 +25,19 @@ a' = (u - a) / T. Over a step of h s the plant feels the outputs' mean, u + (a0 
 c = (T / h)(1 - exp(-h / T)), and they end at u + (a0 - u) exp(-h / T) (exact for the lag; T = 0: the
 command at once). The measurements correct them through their effect on the motion (and directly
 through an accelerometer), so a motor that is slower or weaker than its model shows in its estimate.
-x = [the 8 states, (Fy, Fz), a].
+
+With payload_states the filter learns the payload's mass m (kg) and its link's length l (m) too: two
+random walks whose values are the model's, so the prediction flies the model with them and the
+measurements correct them through what they do (the hover force's acceleration for the mass, the
+swing's frequency for the length; at rest the length has no effect, and its covariance grows).
+
+x = [the 8 states, (Fy, Fz), (m, l), (a)].
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
@@ -38,8 +45,9 @@ import scipy.linalg
 
 from uav_payload_core.checks import as_vector, nonnegative_scalar, positive_scalar, symmetric_psd
 from uav_payload_core.layout import MEASURED_INDEX, N_MEASUREMENTS, N_STATES, PHYSICAL, THETA, n_inputs
-from uav_payload_core.model import NO_LOADS, Loads, Params, check_inputs, jacobians_batch, jacobians_unchecked, \
-    rk4_batch, rk4_unchecked, uav_force_jacobian_batch, uav_force_jacobian_unchecked
+from uav_payload_core.model import NO_LOADS, BatchParams, Loads, Params, _derivative, check_inputs, jacobians_batch, \
+    jacobians_unchecked, rk4_batch, rk4_unchecked, state_derivative_batch, uav_force_jacobian_batch, \
+    uav_force_jacobian_unchecked
 from uav_payload_core.sensing import MeasurementModel
 
 
@@ -49,6 +57,11 @@ class FilterConditionError(ArithmeticError):
 
 #: the filter's extra states with uav_force_states: the world force on the UAV, y and z (N)
 N_FORCE_STATES = 2
+#: with payload_states: the payload's mass (kg) and the link's length (m)
+PAYLOAD_PARAMETERS: tuple[str, ...] = ('m', 'l')
+#: the least mass and length the model flies (a share of the filter's model values): an estimate driven
+#: below it by a burst of bad measurements cannot make the model singular
+_PAYLOAD_FLOOR = 0.05
 
 
 def measurement_matrix(n_states: int = N_STATES) -> np.ndarray:
@@ -109,6 +122,7 @@ class HinfKalmanFilter:
         strict: bool = False,
         uav_force_states: bool = False,
         motor_time_constants_s=None,
+        payload_states: bool = False,
     ) -> None:
         self.params = params
         self.inputs = check_inputs(inputs)
@@ -124,10 +138,14 @@ class HinfKalmanFilter:
                 msg = f'motor_time_constants_s must be {m} finite time constants >= 0 (s), got {motor_time_constants_s}'
                 raise ValueError(msg)
         self.motor_time_constants_s = motor_time_constants_s
+        self.payload_states = bool(payload_states)
         end_of_force = N_STATES + (N_FORCE_STATES if self.uav_force_states else 0)
         self.force_slice = slice(N_STATES, end_of_force)
-        self.n = end_of_force + (0 if motor_time_constants_s is None else m)
-        self.motor_slice = slice(end_of_force, self.n)
+        end_of_payload = end_of_force + (len(PAYLOAD_PARAMETERS) if self.payload_states else 0)
+        self.payload_slice = slice(end_of_force, end_of_payload)
+        self.n = end_of_payload + (0 if motor_time_constants_s is None else m)
+        self.motor_slice = slice(end_of_payload, self.n)
+        self._payload_floor = np.array([_PAYLOAD_FLOOR * getattr(params, k) for k in PAYLOAD_PARAMETERS])
         self._motor_step: tuple[float, list[float], list[float]] | None = None  # (h, c, exp(-h / T)) of the last h
         self.C = measurement_matrix(self.n)
         self.set_noise(Q, R)
@@ -199,9 +217,17 @@ class HinfKalmanFilter:
         if self.motor_time_constants_s is not None:
             u = prior[self.motor_slice].tolist()  # what the plant feels now: the motors' outputs
         loads = Loads(uav_y_n=force[0], uav_z_n=force[1]) if force else NO_LOADS
+        if self.payload_states:
+            params = self.payload_params(prior)
+            model = type(model)(model.channels, params, self.inputs)  # h and H with the learnt payload
         C = model.H(x_list, u, loads.uav_y_n, loads.uav_z_n, uav_force_columns=bool(force),
                     input_columns=self.motor_time_constants_s is not None)
         h = model.h(x_list, u, loads)
+        if self.payload_states:
+            columns = [_difference(lambda q: type(model)(model.channels, q, self.inputs).h(x_list, u, loads), params, k)
+                       for k in PAYLOAD_PARAMETERS]
+            at = self.payload_slice.start
+            C = np.hstack([C[:, :at], np.column_stack(columns), C[:, at:]])
         return self._update((yv - h)[None, :], C.T @ np.linalg.solve(R, C), C.T @ np.linalg.inv(R))
 
     def _update(self, innovation, Ct_Rinv_C, Ct_Rinv) -> FilterStatus:
@@ -247,23 +273,35 @@ class HinfKalmanFilter:
             self._motor_step = (h, c, decay)
         return self._motor_step[1], self._motor_step[2]
 
+    def payload_params(self, x: np.ndarray) -> Params:
+        """The model of one run's state x (n,): the filter's, with the learnt payload mass and length."""
+        m, l = np.maximum(x[self.payload_slice], self._payload_floor).tolist()  # noqa: E741 - the paper's name
+        return replace(self.params, m=m, l=l)
+
     def _predict_one(self, u: list[float], dt: float) -> None:
         """predict() of the one run on floats (rk4_unchecked, jacobians_unchecked)."""
         x = self.x[0]
         x_list, force = x[:N_STATES].tolist(), x[self.force_slice].tolist()
         loads = Loads(uav_y_n=force[0], uav_z_n=force[1]) if force else NO_LOADS
+        params = self.payload_params(x) if self.payload_states else self.params
+        payload = x[self.payload_slice].tolist()
         ends = []
         if self.motor_time_constants_s is not None:
             c, decay = self._motor_coefficients(dt)
             a0 = x[self.motor_slice].tolist()
             ends = [ui + (ai - ui) * di for ui, ai, di in zip(u, a0, decay)]
             u = [ui + (ai - ui) * ci for ui, ai, ci in zip(u, a0, c)]  # the outputs' mean over the step
-        A, B = jacobians_unchecked(x_list, u, self.params, self.inputs, loads.uav_y_n, loads.uav_z_n)
+        A, B = jacobians_unchecked(x_list, u, params, self.inputs, loads.uav_y_n, loads.uav_z_n)
         if force:
-            A = _with_force_columns(A, uav_force_jacobian_unchecked(x_list[THETA], self.params))
-        moved = rk4_unchecked(x_list, u, self.params, dt, self.inputs, self.substeps, loads)
-        # the force is a random walk: its best guess is where it is
-        self.x_prior = np.array([moved + force + ends])
+            A = _with_columns(A, uav_force_jacobian_unchecked(x_list[THETA], params))
+        if payload:
+            inputs = self.inputs
+            A = _with_columns(A, np.column_stack([
+                _difference(lambda q: np.array(_derivative(x_list, u, q, inputs, loads)), params, k)
+                for k in PAYLOAD_PARAMETERS]))
+        moved = rk4_unchecked(x_list, u, params, dt, self.inputs, self.substeps, loads)
+        # the force and the payload are random walks: their best guess is where they are
+        self.x_prior = np.array([moved + force + payload + ends])
         Ad = discretise(A, dt)
         if ends:
             Ad = self._with_motor_block(Ad, A, B, dt)
@@ -271,19 +309,29 @@ class HinfKalmanFilter:
 
     def _predict_runs(self, u: np.ndarray, dt: float) -> None:
         """predict() of R runs (rk4_batch, jacobians_batch)."""
-        x, force = self.x[:, :N_STATES].T, self.x[:, self.force_slice]
+        x, force, payload = self.x[:, :N_STATES].T, self.x[:, self.force_slice], self.x[:, self.payload_slice]
         loads = Loads(uav_y_n=force[:, 0], uav_z_n=force[:, 1]) if self.uav_force_states else NO_LOADS
+        params = self.params
+        if self.payload_states:
+            m, l = np.maximum(payload, self._payload_floor).T  # noqa: E741 - the paper's name
+            runs = len(m)
+            params = BatchParams(np.full(runs, params.M), m, l, np.full(runs, params.J), params.g)
         ends = self.x[:, :0]
         if self.motor_time_constants_s is not None:
             c, decay = (np.array(v) for v in self._motor_coefficients(dt))
             a0 = self.x[:, self.motor_slice]
             ends = u + (a0 - u) * decay
             u = u + (a0 - u) * c
-        A, B = jacobians_batch(x, u.T, self.params, self.inputs, loads.uav_y_n, loads.uav_z_n)
+        A, B = jacobians_batch(x, u.T, params, self.inputs, loads.uav_y_n, loads.uav_z_n)
         if self.uav_force_states:
-            A = _with_force_columns(A, uav_force_jacobian_batch(self.x[:, THETA], self.params))
-        moved = rk4_batch(x, u.T, self.params, dt, self.inputs, self.substeps, loads).T
-        self.x_prior = np.column_stack([moved, force, ends])
+            A = _with_columns(A, uav_force_jacobian_batch(self.x[:, THETA], params))
+        if self.payload_states:
+            inputs, ut = self.inputs, u.T
+            A = _with_columns(A, np.stack([
+                _difference(lambda q: state_derivative_batch(x, ut, q, inputs, loads), params, k).T
+                for k in PAYLOAD_PARAMETERS], axis=-1))
+        moved = rk4_batch(x, u.T, params, dt, self.inputs, self.substeps, loads).T
+        self.x_prior = np.column_stack([moved, force, payload, ends])
         Ad = discretise(A, dt)
         if ends.shape[1]:
             Ad = self._with_motor_block(Ad, A, B, dt)
@@ -326,16 +374,26 @@ def _identity(n: int) -> np.ndarray:
     return eye
 
 
-def _with_force_columns(A: np.ndarray, G: np.ndarray) -> np.ndarray:
-    """The Jacobian (10, 10) of the state with the UAV force from that of the 8 states A (8, 8) and the
-    force's columns G (8, 2) (uav_force_jacobian): the force moves the rates, and it is a random walk.
-    Or of R runs: (R, 8, 8) and (R, 8, 2) -> (R, 10, 10). (The motors' block comes after, in the
-    transition: HinfKalmanFilter._with_motor_block.)"""
-    n = N_STATES + N_FORCE_STATES
-    full = np.zeros(A.shape[:-2] + (n, n))
-    full[..., :N_STATES, :N_STATES] = A
-    full[..., :N_STATES, N_STATES:] = G
+def _with_columns(A: np.ndarray, G: np.ndarray) -> np.ndarray:
+    """The Jacobian (n + k, n + k) of the state with k random walks appended (the UAV force, the payload)
+    from A (n, n) and their columns G (8, k) on the 8 states' rates (uav_force_jacobian, or differences in
+    the payload): they move the rates, and nothing moves them. Or of R runs: (R, n, n) and (R, 8, k).
+    (The motors' block comes after, in the transition: HinfKalmanFilter._with_motor_block.)"""
+    n, k = A.shape[-1], G.shape[-1]
+    full = np.zeros(A.shape[:-2] + (n + k, n + k))
+    full[..., :n, :n] = A
+    full[..., :N_STATES, n:] = G
     return full
+
+
+def _difference(f, params, name: str) -> np.ndarray:
+    """df/d(params.name) by central differences, f a function of the model (Params, or BatchParams of R
+    runs: then per run, the leading axis of f's result last)."""
+    value = getattr(params, name)
+    h = 1e-6 * value
+    if isinstance(params, BatchParams):
+        return (f(params._replace(**{name: value + h})) - f(params._replace(**{name: value - h}))) / (2.0 * h)
+    return (f(replace(params, **{name: value + h})) - f(replace(params, **{name: value - h}))) / (2.0 * h)
 
 
 def _spd_inverse(M: np.ndarray) -> tuple[np.ndarray, bool]:

@@ -15,6 +15,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from uav_payload_core.cable import tension_n
 from uav_payload_core.config import physical_params
 from uav_payload_core.layout import JOINT_NAMES, N_MEASUREMENTS, N_STATES, n_inputs
 from uav_payload_core.model import equilibrium_input
@@ -32,14 +33,38 @@ class StampError(ValueError):
     """A measurement older than the last one: time does not go back, so it is dropped."""
 
 
+#: the link counts as slack, and the payload unobserved, below this share of the payload's weight
+SLACK_TENSION_SHARE = 0.1
+
+
+class PayloadEstimate(NamedTuple):
+    """What the filter has learnt of each run's payload: value (R, 2), its mass (kg) and its link's length
+    (m); std (R, 2), their standard deviations; observed (R, 2): the measurements have told of each (its
+    std below payload_observable_fraction of its prior's, and the link taut at the estimate: a slack link
+    says nothing of either, a link that has hung still nothing of its length)."""
+
+    value: np.ndarray
+    std: np.ndarray
+    observed: np.ndarray
+
+
+def payload_diagnostics(value, std, observed) -> dict[str, object]:
+    """The estimator's diagnostics values of one run's learnt payload (PayloadEstimate's rows (2,)): the live
+    node's and the offline bags' alike."""
+    return {'payload_mass_kg': float(value[0]), 'payload_mass_std_kg': float(std[0]),
+            'payload_mass_observed': bool(observed[0]), 'cable_length_m': float(value[1]),
+            'cable_length_std_m': float(std[1]), 'cable_length_observed': bool(observed[1])}
+
+
 class Estimate(NamedTuple):
-    """An estimate to publish: the stamp of its step (ns), each run's state (R, 8) and, where the filter
-    models the motors, their outputs (R, m) (the input convention's units; None without), read-only
-    (the filter's own)."""
+    """An estimate to publish: the stamp of its step (ns), each run's state (R, 8); where the filter
+    models the motors, their outputs (R, m) (the input convention's units); where it learns the payload,
+    what it has learnt; None without. Read-only (the filter's own)."""
 
     stamp_ns: int
     x: np.ndarray
     actuators: np.ndarray | None = None
+    payload: PayloadEstimate | None = None
 
 
 class EstimatorLoop:
@@ -324,4 +349,17 @@ class EstimatorLoop:
     def _current(self) -> Estimate:
         f = self.filter
         return Estimate(self.filter_stamp_ns, f.x[:, :N_STATES],
-                        None if f.motor_time_constants_s is None else f.x[:, f.motor_slice])
+                        None if f.motor_time_constants_s is None else f.x[:, f.motor_slice],
+                        self._payload() if f.payload_states else None)
+
+    def _payload(self) -> PayloadEstimate:
+        f = self.filter
+        value = f.x[:, f.payload_slice]
+        diagonal = np.arange(f.payload_slice.start, f.payload_slice.stop)
+        std = np.sqrt(f.P[:, diagonal, diagonal])
+        felt = self.u if f.motor_time_constants_s is None else f.x[:, f.motor_slice]
+        taut = np.array([tension_n(x[:N_STATES], u, f.payload_params(x), self.values['inputs'])
+                         for x, u in zip(f.x, felt)]) > SLACK_TENSION_SHARE * value[:, 0] * f.params.g
+        observed = (std < self.values['payload_observable_fraction'] * np.asarray(self.values['payload_initial_std'])) \
+            & taut[:, None]
+        return PayloadEstimate(value, std, observed)

@@ -20,15 +20,19 @@ from uav_payload_control.prediction import DelayCompensation
 from uav_payload_core.bag import DIAGNOSTIC_ERROR, DIAGNOSTIC_OK, SuiteBagWriter
 from uav_payload_core.commands import COMMAND_FRAME, input_columns, wrench_columns
 from uav_payload_core.config import SuiteParameters, physical_params
-from uav_payload_core.contract import ACCEPTED_SETPOINT, APPLIED_COMMAND, ESTIMATE, MEASUREMENT, REFERENCE, \
-    SIM_NODE, STATE, diagnostic_name
+from uav_payload_core.contract import ACCEPTED_SETPOINT, APPLIED_COMMAND, ESTIMATE, ESTIMATOR_NODE, MEASUREMENT, \
+    REFERENCE, SIM_NODE, STATE, diagnostic_name
 from uav_payload_core.ground import Touchdown
 from uav_payload_core.layout import JOINT_NAMES, N_MEASUREMENTS, N_STATES, POSITION_INDEX, THETA, VELOCITY_INDEX, Y, \
     Z, n_inputs
 from uav_payload_core.scenarios import Scenario
-from uav_payload_estimation.loop import EstimatorLoop
+from uav_payload_estimation.loop import EstimatorLoop, payload_diagnostics
 from uav_payload_sim.link import RunLinks, step_mean
 from uav_payload_sim.plant import Plant
+
+
+#: an offline bag's estimator diagnostics come every this many s, as the live nodes' do
+DIAGNOSTICS_PERIOD_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -92,6 +96,12 @@ class RunResult:
     tension_n: np.ndarray | None = None
     slack: np.ndarray | None = None
     retightenings: int = 0
+    # with the estimator's payload_estimation: (N, 2) the payload mass (kg) and link length (m) it learnt,
+    # (N, 2) their standard deviations, and (N, 2) whether the measurements pinned each down then
+    # (EstimatorLoop's PayloadEstimate)
+    payload_estimate: np.ndarray | None = None
+    payload_std: np.ndarray | None = None
+    payload_observed: np.ndarray | None = None
 
     def segment_metrics(self) -> list[tuple[metrics.Segment, np.ndarray, dict]]:
         """metrics.segment_metrics of the run's true state against its scenario's setpoints."""
@@ -129,7 +139,8 @@ class _Runs:
 
     def __init__(self, n_steps: int, runs: int, m: int) -> None:
         widths = {'state': N_STATES, 'measurement': N_MEASUREMENTS, 'estimate': N_STATES, 'command': m,
-                  'wrench': 3, 'applied_wrench': 3, 'reference': N_STATES, 'tension_n': 1, 'slack': 1}
+                  'wrench': 3, 'applied_wrench': 3, 'reference': N_STATES, 'tension_n': 1, 'slack': 1,
+                  'payload_estimate': 2, 'payload_std': 2, 'payload_observed': 2}
         # one wide row per step and run (one store a step), split into the named arrays at the end
         self.names = tuple(widths)
         self.edges = np.cumsum([0, *widths.values()])
@@ -149,7 +160,7 @@ class _Runs:
 
     def record(self, k: int, active, *values) -> None:
         """Step k of the active runs: state, measurement, estimate, command, wrench, applied wrench,
-        reference, tension, slack ((R, .) each)."""
+        reference, tension, slack, payload estimate, its std and observed ((R, .) each)."""
         self.rows[k, active] = np.concatenate(values, axis=1)
 
     @property
@@ -174,6 +185,11 @@ class _Runs:
         for r, ((_, sc), n) in enumerate(zip(runs, self.flown)):
             columns = {name: a[:n, r].copy() for name, a in arrays.items()}
             tension, slack = columns.pop('tension_n')[:, 0], columns.pop('slack')[:, 0]
+            for name in ('payload_estimate', 'payload_std', 'payload_observed'):
+                if np.isnan(columns[name]).all():
+                    columns[name] = None
+            if columns['payload_observed'] is not None:
+                columns['payload_observed'] = columns['payload_observed'] > 0.5
             out.append(RunResult(sc, inputs, Ts, t[:n], setpoint=self.setpoint[:n],
                                  riccati_failures=int(self.failures[r]), filter_violations=int(self.violations[r]),
                                  saturated_steps=int(saturated[r]), seconds=self.seconds(n),
@@ -255,6 +271,7 @@ class _Flight:
         self.record = _Runs(self.n_steps, len(runs), n_inputs(self.inputs))
         self.samples = None if self.plant.sampler is None else []
         self.no_slack = np.full((len(runs), 1), np.nan)
+        self.no_payload = np.full((len(runs), 2), np.nan)
         self.active = np.arange(len(runs))  # the runs still flying, as indices into runs
         self.rows = slice(None)  # active as an index into the records: all of them while none has ended
         self.trajectories = list(scenario.trajectories)
@@ -291,7 +308,8 @@ class _Flight:
         record.flying[k] = len(active)
         record.solve_time_s[k, self.rows] = seconds
         record.saturated[k, self.rows] = saturated
-        record.record(k, self.rows, x, y, xhat, u, wrench, np.array(told).T, x_d, tension, slack)
+        payload = (self.no_payload[:len(active)],) * 3 if estimate.payload is None else estimate.payload
+        record.record(k, self.rows, x, y, xhat, u, wrench, np.array(told).T, x_d, tension, slack, *payload)
         return broken
 
     def _actuators(self, estimated: np.ndarray | None) -> np.ndarray | None:
@@ -465,6 +483,12 @@ def write_run_bag(result: RunResult, path: str | Path, params_file_text: str | N
             if result.reference is not None:
                 xd = result.reference[k]
                 bag.write_joint_state(REFERENCE, ns, ns, xd[position], xd[velocity])
+            if result.payload_estimate is not None:
+                bag.write_payload_estimate(ns, ns, *result.payload_estimate[k])
+                if k % max(1, int(round(DIAGNOSTICS_PERIOD_S / result.Ts))) == 0:
+                    bag.write_diagnostics(ns, ns, diagnostic_name(ESTIMATOR_NODE), DIAGNOSTIC_OK, 'estimating',
+                                          payload_diagnostics(result.payload_estimate[k], result.payload_std[k],
+                                                              result.payload_observed[k]))
     return time.perf_counter() - t0
 
 

@@ -178,6 +178,12 @@ class Plant:
         if (self._disturbances.draws != self._noise.draws).any():
             self._noise = _Noise(self._noise.rngs, self._disturbances.draws, self.k)
 
+    def set_mass_step(self, time_s, mass_kg) -> None:
+        """Every run's payload mass becomes mass_kg (kg; 0: no step) from time_s (s) on ((R,) or floats),
+        at the next step if that is past."""
+        self.mass_step_time_s = np.broadcast_to(np.asarray(time_s, dtype=float), (self.runs,)).copy()
+        self.mass_step_kg = np.broadcast_to(np.asarray(mass_kg, dtype=float), (self.runs,)).copy()
+
     def set_sensor_errors(self, noise_std, bias) -> None:
         """New noise std and bias of y, z, theta, phi ((4,) for every run, or (R, 4)), from the next sample on."""
         runs = self.runs

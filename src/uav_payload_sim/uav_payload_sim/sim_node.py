@@ -90,6 +90,12 @@ class SimNode(SuiteNode):
         self.markers.set_rate(new['marker_rate_hz'])
         self.plant.set_sensor_errors(new['sensor_noise_std'], new['sensor_bias'])
         self.plant.set_disturbances([Disturbance.from_parameters(new)])
+        old = self.values
+        if (new['payload_mass_step_kg'], new['payload_mass_step_time_s']) != (old['payload_mass_step_kg'],
+                                                                               old['payload_mass_step_time_s']):
+            self.plant.set_mass_step(new['payload_mass_step_time_s'], new['payload_mass_step_kg'])
+            self.get_logger().info(f"payload mass {new['payload_mass_step_kg']} kg from "
+                                   f"t = {new['payload_mass_step_time_s']} s on")
         self.loop.command_timeout_s = new['command_timeout_s']
         if self.lockstep:
             self.pacer.timeout_s = new['lockstep_timeout_s']
