@@ -23,7 +23,8 @@ def test_quick_campaign_writes_a_table_into_a_used_folder_and_bad_input_is_one_l
     assert not (stale / 'leftover.txt').exists() and (stale / 'metadata.yaml').exists()
     rows = json.loads((tmp_path / 'table.json').read_text())
     by_name = {r['controller']: r for r in rows}
-    assert set(by_name) == {f'{c} {i}' for c in ('hinf', 'hinf+integral', 'lqr') for i in ('physical', 'virtual')}
+    assert set(by_name) == {f'{c} {i}' for c in ('hinf', 'hinf+integral', 'hinf adaptive', 'lqr')
+                            for i in ('physical', 'virtual')}
     for row in rows:
         assert row['steady error cm (max)'] < 2.0 and row['failed solves'] == 0
     # the paper's law keeps a steady error under a constant side wind; integral action removes it

@@ -12,6 +12,7 @@ import math
 import multiprocessing
 import os
 import signal
+import struct
 import threading
 import time
 from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
@@ -19,14 +20,15 @@ from concurrent.futures.process import BrokenProcessPool
 
 import numpy as np
 
-from geometry_msgs.msg import PointStamped, WrenchStamped
+from geometry_msgs.msg import InertiaStamped, PointStamped, WrenchStamped
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from uav_payload_core.commands import CommandError, input_from_efforts, wrench_from_input
+from uav_payload_core.config import physical_params
 from uav_payload_core.contract import ACCEPTED_SETPOINT, ACCEPTED_TRAJECTORY, COMMAND, CONTROLLER_NODE, ESTIMATE, \
-    REFERENCE, SETPOINT, TRAJECTORY, TRAJECTORY_JOINTS, WORLD_FRAME
+    PAYLOAD_ESTIMATE, REFERENCE, SETPOINT, TRAJECTORY, TRAJECTORY_JOINTS, WORLD_FRAME
 from uav_payload_core.layout import PHI, Y, Z, joint_vectors, state_from_joints
 from uav_payload_core.model import equilibrium_input
 from uav_payload_core.parameters import CONTROLLER_PARAMETERS
@@ -40,6 +42,7 @@ from uav_payload_ros.realtime import realtime_priority, set_realtime_priority
 from .base import ControlStatus, Controller
 from .factory import controller_from_parameters, move_limits, reconfigure, reference_from_parameters, \
     setpoint_in_envelope
+from .adaptation import PayloadAdaptation
 from .prediction import DelayCompensation
 from .reference import TrajectoryError, TrajectoryPlan
 
@@ -62,6 +65,8 @@ class ControllerNode(SuiteNode):
         try:
             self.controller: Controller = controller_from_parameters(v)
             self.reference = reference_from_parameters(v)
+            # the adaptive option: the law's model follows the learnt payload (payload_estimate)
+            self.adaptation = PayloadAdaptation(self.controller, physical_params(v)) if v['adaptive_payload'] else None
         except ValueError as exc:
             raise ParameterError(f'{CONTROLLER_NODE}: {exc}') from None
         if not setpoint_in_envelope(v, v['initial_setpoint']):
@@ -116,6 +121,9 @@ class ControllerNode(SuiteNode):
         self.reference_pub = self.create_publisher(JointState, REFERENCE.name, STEP_HISTORY_DEPTH)
         # raw: decoded by the project's CDR reader, not into a Python message
         self.create_subscription(JointState, ESTIMATE.name, self._on_estimate, LOOP_QOS, raw=True)
+        self.learnt_payload: tuple[float, float] | None = None  # (mass kg, length m), the adaptive option's
+        if self.values['adaptive_payload']:
+            self.create_subscription(InertiaStamped, PAYLOAD_ESTIMATE.name, self._on_payload, LOOP_QOS, raw=True)
         self._subscribe_setpoints()
         # raw: a trajectory of 1,000 points takes rclpy 7 ms to build as Python objects, on the loop's
         # thread; the project's reader runs in the fitting process instead
@@ -305,6 +313,8 @@ class ControllerNode(SuiteNode):
         if self.compensation is not None:
             xhat = self.compensation.predict(np.asarray(xhat, dtype=float)[None, :])[0]
         x_d, u_d = self.reference.sample(acts_ns)
+        if self.adaptation is not None:
+            u_d = self._adapted(u_d)
         u, status = self.controller.compute([xhat], [x_d], [u_d],
                                             previews=lambda _: lambda offsets: self.reference.preview(acts_ns, offsets),
                                             actuators=actuators)
@@ -325,6 +335,26 @@ class ControllerNode(SuiteNode):
         if self.markers.due():  # the command is out: the drawing does not hold it back
             self.markers.publish([visual.setpoint(self.setpoint)] + visual.reference(x_d, self.controller.params),
                                  t_ns)
+
+    def _on_payload(self, data: bytes) -> None:
+        try:
+            _, _, values = cdr.read_inertia_stamped(data)
+        except (ValueError, struct.error):
+            self.reject(PAYLOAD_ESTIMATE.name, 'not a decodable InertiaStamped')
+            return
+        mass_kg, length_m = values[0], -values[3]
+        if not (math.isfinite(mass_kg) and math.isfinite(length_m) and mass_kg > 0.0 and length_m > 0.0):
+            self.reject(PAYLOAD_ESTIMATE.name, f'a payload of {mass_kg} kg on {length_m} m')
+            return
+        self.learnt_payload = (mass_kg, length_m)
+
+    def _adapted(self, u_d: np.ndarray) -> np.ndarray:
+        """The feedforward with the law's model on the learnt payload (a law swapped in adapts too)."""
+        if self.adaptation.law is not self.controller:
+            self.adaptation = PayloadAdaptation(self.controller, physical_params(self.values))
+        if self.learnt_payload is not None:
+            self.adaptation.update(*self.learnt_payload)
+        return self.adaptation.feedforward(u_d)
 
     def _actuators(self, data: bytes, phi: float) -> np.ndarray | None:
         """The motors' outputs (1, m) of an estimate (its effort), for a law with the design motors; None
@@ -385,6 +415,10 @@ class ControllerNode(SuiteNode):
         shaping = self.controller.shaping
         if shaping.n_motors:
             values['estimates_without_motors'] = self.estimates_without_motors
+        if self.adaptation is not None:
+            model = self.adaptation.model
+            values['model_payload_mass_kg'], values['model_cable_length_m'] = model.m, model.l
+            values['payload_updates'] = self.adaptation.updates
         if shaping.integral_weights is not None:
             values['integral_y_m_s'], values['integral_z_m_s'] = map(float, self.controller.integral[0])
         if self.failsafe_active:

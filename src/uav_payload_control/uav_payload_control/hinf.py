@@ -121,6 +121,13 @@ class HinfController(RunCounts):
         self._LLt = (self.L @ self.L.T) / (self.rho * self.rho)
         self._check_hurwitz = not lyapunov_certified(self.Q, self.L)
 
+    def set_model(self, params: Params) -> None:
+        """A new model of the plant (the adaptive option's learnt payload): the next steps linearise it;
+        the hover gain, the law's fallback, stays the configured model's."""
+        self.params = params
+        self.shaping.params = params
+        self.u_ref = equilibrium_input(params, self.inputs)
+
     def describe(self) -> str:
         """How the log names this law, with its attenuation level."""
         return f'H-infinity controller, rho = {self.rho:g}'
@@ -193,5 +200,10 @@ class HinfController(RunCounts):
         return solved, tuple(str(w) for w in why)
 
 
+#: the estimator's settings of a law that learns the payload: its states, and the rates' process noise a tenth
+#: of the default's (the model's error is then the filter's own; docs/estimation.md)
+LEARNING_ESTIMATOR = {'payload_estimation': True, 'process_noise_diag': [1e-6, 1e-4] * 4}
+
 LAW = Law(HinfController.kind, HinfController,
-          {'hinf': {'controller_type': 'hinf'}, 'hinf+integral': {'controller_type': 'hinf', 'integral_action': True}})
+          {'hinf': {'controller_type': 'hinf'}, 'hinf+integral': {'controller_type': 'hinf', 'integral_action': True},
+           'hinf adaptive': {'controller_type': 'hinf', 'adaptive_payload': True, 'estimator': LEARNING_ESTIMATOR}})

@@ -69,6 +69,13 @@ class LqrController(RunCounts):
         self.integral = shaping.integral_kept(self.integral, self.shaping)
         self.shaping = shaping
 
+    def set_model(self, params: Params) -> None:
+        """A new model of the plant (the adaptive option's learnt payload): the hover gain of that model."""
+        self.Q, _, self.gain = hover_lqr(params, self.inputs, self.Q[:8, :8], self.r, self.shaping)
+        self.params = params
+        self.shaping.params = params
+        self.u_ref = equilibrium_input(params, self.inputs)
+
     def describe(self) -> str:
         """How the log names this law."""
         return 'LQR controller (fixed hover gain)'

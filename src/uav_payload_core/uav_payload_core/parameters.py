@@ -420,6 +420,10 @@ CONTROLLER_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('design_torque_time_constant_s', 0.0, 's',
               "the law's design model of the motors: the roll torque's first-order lag behind the command; 0: at once",
               low=0.0, high=10.0, read_only=True),
+    ParamSpec('adaptive_payload', False, '',
+              "the law's model takes the payload mass and link length the estimator learns (uav_payload/"
+              "payload_estimate; give the estimator payload_estimation), and its feedforward the hover input "
+              "they make (hinf, lqr); false: the params file's model, the paper's", kind='bool', read_only=True),
     ParamSpec('integral_action', False, '',
               "add integral states on the y and z errors (10-state Riccati equation); false: the paper's law",
               kind='bool'),

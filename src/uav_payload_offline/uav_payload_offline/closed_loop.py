@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from uav_payload_analysis import metrics
+from uav_payload_control.adaptation import PayloadAdaptation
 from uav_payload_control.factory import controller_from_parameters, reference_from_parameters
 from uav_payload_control.prediction import DelayCompensation
 from uav_payload_core.bag import DIAGNOSTIC_ERROR, DIAGNOSTIC_OK, SuiteBagWriter
@@ -234,7 +235,7 @@ def fly_runs(runs: list[tuple[SuiteParameters, Scenario]], limits: FailureLimits
     if len(suites) > 1:
         msg = f"the sim and the estimator of a batch sense one suite, got {sorted(suites)}"
         raise ValueError(msg)
-    if first.estimator['sensor_suite'] != 'paper' and len(runs) > 1:
+    if (first.estimator['sensor_suite'] != 'paper' or first.controller['adaptive_payload']) and len(runs) > 1:
         return [fly_runs([run], limits, newton=newton)[0] for run in runs]
     flight = _Flight(runs, newton)
     for k in range(flight.n_steps):
@@ -263,11 +264,13 @@ class _Flight:
         self.law = controller_from_parameters(first.controller, len(runs), newton=newton)
         self.estimator = EstimatorLoop(first.estimator, wait_for_command=True, runs=len(runs))
         self.estimator_hover = physical_params(first.estimator).hover_force_n
-        self.controller_hover = physical_params(first.controller).hover_force_n
         self.references = [reference_from_parameters(first.controller) for _ in runs]
         self.links = RunLinks.from_parameters([s.sim for s, _ in runs])  # None: the commands fly at their stamps
         self.compensation = DelayCompensation.from_parameters(first.controller, len(runs))  # None: off
         self.lead_ns = int(round(first.controller['delay_compensation_s'] * 1e9))
+        # the adaptive option: the law's model follows the payload the filter learns (one run)
+        self.adaptation = (PayloadAdaptation(self.law, physical_params(first.controller))
+                           if first.controller['adaptive_payload'] else None)
         self.record = _Runs(self.n_steps, len(runs), n_inputs(self.inputs))
         self.samples = None if self.plant.sampler is None else []
         self.no_slack = np.full((len(runs), 1), np.nan)
@@ -295,6 +298,8 @@ class _Flight:
             y, estimate = _sense(plant.arrivals(), self.estimator, k, self.Ts_ns, self.samples)
             t1 = clock()
         xhat = estimate.x
+        if self.adaptation is not None and estimate.payload is not None:
+            self.adaptation.update(*estimate.payload.value[0].tolist())
         t2 = clock()
         u, saturated, seconds, x_d = self._control(k, t_ns, xhat, self._actuators(estimate.actuators))
         wrench, told, flown, switch = self._command(t_ns, u)
@@ -318,7 +323,7 @@ class _Flight:
         if estimated is None or not self.law.shaping.n_motors:
             return None
         fields = wrench_columns(estimated.T, self.inputs, self.estimator_hover, self.zeros[:len(self.active)])
-        return np.array(input_columns(*fields, self.inputs, self.controller_hover)).T
+        return np.array(input_columns(*fields, self.inputs, self.law.params.hover_force_n)).T
 
     def _control(self, k: int, t_ns: int, xhat: np.ndarray, actuators: np.ndarray | None):
         """The law's input for each active run: (u, saturated, solve seconds, x_d)."""
@@ -329,6 +334,8 @@ class _Flight:
         # with delay compensation the law acts where the vehicle will be when this command arrives
         acts_ns = t_ns + self.lead_ns
         x_d, u_d = _sample(self.references, self.active, acts_ns)
+        if self.adaptation is not None:
+            u_d = self.adaptation.feedforward(u_d)
         x_law = xhat if self.compensation is None else self.compensation.predict(xhat)
         references, active = self.references, self.active
         u, status = self.law.compute(x_law, x_d, u_d, lambda i: _preview(references[active[i]], acts_ns), actuators)
@@ -340,7 +347,8 @@ class _Flight:
         """The command's way to the filter and the plant: its fields, then each one's model of the input.
         Returns (the wrench's fields (R, 3), what the filter is told, what the plant flies, the link's
         switch within the step or None); the filter has been given its input."""
-        fields = wrench_columns(u.T, self.inputs, self.controller_hover, self.zeros[:len(self.active)])
+        # the law's model's hover (the learnt payload's, with the adaptive option), as the node's command
+        fields = wrench_columns(u.T, self.inputs, self.law.params.hover_force_n, self.zeros[:len(self.active)])
         wrench = np.array(fields).T
         # what the link delivers (the command's fields): the filter gets the input the plant flies from
         # the step's start, as the sim node's applied_command tells it live

@@ -23,7 +23,7 @@ from uav_payload_control.factory import law
 from uav_payload_core.bag import BagWriteError
 from uav_payload_core.config import DEFAULT_PARAMS_FILE, DEFAULT_SCENARIOS_FILE, ConfigError, load_suite_parameters, \
     load_yaml, merge_node_overrides, suite_params_text
-from uav_payload_core.contract import CONTROLLER_NODE, SIM_NODE
+from uav_payload_core.contract import CONTROLLER_NODE, ESTIMATOR_NODE, SIM_NODE
 from uav_payload_core.parameters import registered_laws
 from uav_payload_core.scenarios import Scenario, SetpointChange, TrajectoryChange, lemniscate, load_scenarios
 
@@ -59,6 +59,9 @@ CASES = {
     'heavier payload (+50 %)': (2, {'m': 0.45}),
     'side wind 0.5 N': (2, {'wind_force_n': [0.5, 0.0]}),
     'load picked up at 2 s': (1, {'payload_mass_step_kg': 0.45, 'payload_mass_step_time_s': 2.0}),
+    # the model wrong by what a payload changes (the controller and the filter told 0.3 kg, 0.8 m)
+    'told half the mass, link 25 % short': (2, {'m': 0.6, 'l': 0.8 / 0.75}),
+    'told twice the mass, link 25 % long': (2, {'m': 0.15, 'l': 0.8 / 1.25}),
 }
 #: what --quick flies of CASES and SHAPED
 QUICK_CASES = ('side wind 0.5 N',)
@@ -66,7 +69,12 @@ QUICK_SHAPED = ('1 m move',)
 
 
 def params_file(base: dict, controller: dict, sim: dict, path: Path) -> Path:
-    path.write_text(yaml.safe_dump(merge_node_overrides(base, {CONTROLLER_NODE: controller, SIM_NODE: sim})))
+    """The params file of a row (its controller overrides; an 'estimator' mapping among them: the
+    estimator's) and a case (the sim's overrides)."""
+    controller = dict(controller)
+    estimator = controller.pop('estimator', {})
+    path.write_text(yaml.safe_dump(merge_node_overrides(base, {CONTROLLER_NODE: controller, SIM_NODE: sim,
+                                                               ESTIMATOR_NODE: estimator})))
     return path
 
 
