@@ -43,6 +43,19 @@ variants:
     integral_weight_diag: [4.0503749015300645, 4.0503749015300645]
     position_error_clamp_m: 0.7312230372350473
     estimator: {process_noise_diag: [1.8398376988777684e-07, 0.00018398376988777685, 1.8398376988777684e-07, 0.00018398376988777685, 1.8398376988777684e-07, 0.00018398376988777685, 1.8398376988777684e-07, 0.00018398376988777685]}
+  # the adaptive option: the law's model on the payload the filter learns (its rates' process noise a tenth
+  # of the default's, docs/estimation.md)
+  hinf adaptive:
+    controller_type: hinf
+    reference_mode: step
+    adaptive_payload: true
+    estimator: {payload_estimation: true, process_noise_diag: [1.0e-6, 1.0e-4, 1.0e-6, 1.0e-4, 1.0e-6, 1.0e-4, 1.0e-6, 1.0e-4]}
+  hinf+integral adaptive:
+    controller_type: hinf
+    integral_action: true
+    reference_mode: step
+    adaptive_payload: true
+    estimator: {payload_estimation: true, process_noise_diag: [1.0e-6, 1.0e-4, 1.0e-6, 1.0e-4, 1.0e-6, 1.0e-4, 1.0e-6, 1.0e-4]}
   lqr: {controller_type: lqr, reference_mode: step}
   nmpc: {controller_type: nmpc, reference_mode: step, samples: 40}   # 9 CPU seconds a run: the first 40
   geometric: {controller_type: geometric, reference_mode: step}

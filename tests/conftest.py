@@ -44,6 +44,19 @@ def one_run_plant(params, x0, seed=0, *, inputs='physical', disturbance=None, ma
                  disturbances=None if disturbance is None else [disturbance],
                  mass_step_time_s=None if mass_step is None else [mass_step[0]],
                  mass_step_kg=None if mass_step is None else [mass_step[1]], **kwargs)
+def assert_filters_alike(many, ones, steps) -> None:
+    """A filter of R runs against R filters of one, fed each run's input and measurement, (u (R, m),
+    y (R, 4)) a step: states and covariances equal to 1e-9 at every step."""
+    for u, y in steps:
+        many.predict(u)
+        many.update(y)
+        for r, one in enumerate(ones):
+            one.predict(u[r:r + 1])
+            one.update(y[r:r + 1])
+            np.testing.assert_allclose(many.x[r], one.x[0], rtol=0, atol=1e-9)
+            np.testing.assert_allclose(many.P[r], one.P[0], rtol=0, atol=1e-9)
+
+
 Q_DEFAULT = np.diag([10.0, 1.0, 10.0, 1.0, 1.0, 1.0, 1.0, 1.0])
 
 

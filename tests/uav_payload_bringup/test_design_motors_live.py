@@ -7,7 +7,7 @@ import numpy as np
 from uav_payload_core.bagread import iter_messages
 from uav_payload_core.cdr import read_joint_effort
 
-from .test_suite import check_lockstep_bag, current_stamp, publish_setpoint, sim_time_reaches, wait_for_commands
+from .test_suite import fly_lockstep_move
 
 MOTORS_S = 0.072
 
@@ -16,12 +16,7 @@ def test_lockstep_the_law_designed_for_72_ms_motors_flies_on_the_filters_motor_e
     extra = {'sim_node': {'lift_time_constant_s': MOTORS_S, 'torque_time_constant_s': MOTORS_S},
              'estimator_node': {'filter_lift_time_constant_s': MOTORS_S, 'filter_torque_time_constant_s': MOTORS_S},
              'controller_node': {'design_lift_time_constant_s': MOTORS_S, 'design_torque_time_constant_s': MOTORS_S}}
-    suite = start_suite(lockstep=True, name='motors', extra=extra)
-    wait_for_commands(ros_node)
-    publish_setpoint(ros_node, 1.0, 1.0)
-    t_set = current_stamp(ros_node)
-    assert sim_time_reaches(ros_node, t_set + 9.0, 240.0), 'lockstep simulation stalled'
-    topics = check_lockstep_bag(suite)
+    suite, topics, t_set = fly_lockstep_move(ros_node, start_suite, 'motors', extra, 1.0, 1.0, 9.0)
     _, messages = iter_messages(suite.bag_path)
     efforts = [read_joint_effort(m.data) for m in messages if m.topic == '/uav_payload/state_estimate']
     # every estimate carries the motors' outputs: near hover, (0, (M + m) g, 0, 0) as generalised forces

@@ -7,7 +7,7 @@ from uav_payload_analysis.analysis import loop_failure_windows
 from uav_payload_core.bagread import read_suite_topics
 
 from .conftest import unexplained_failures
-from .test_suite import check_lockstep_bag, current_stamp, publish_setpoint, sim_time_reaches, wait_for_commands
+from .test_suite import current_stamp, fly_lockstep_move, publish_setpoint, sim_time_reaches, wait_for_commands
 
 
 def suite_overrides(name, **sim):
@@ -18,12 +18,7 @@ def test_lockstep_payload_gnss_flies_a_lateral_move_on_fixes_50_ms_late(ros_node
     # the filter carries the wind states too: the node runs them live and reports the force it finds
     extra = suite_overrides('payload_gnss')
     extra['estimator_node']['wind_force_noise_n2_s'] = 0.01
-    suite = start_suite(lockstep=True, name='gnss', extra=extra)
-    wait_for_commands(ros_node)
-    publish_setpoint(ros_node, 1.0, 1.0)
-    t_set = current_stamp(ros_node)
-    assert sim_time_reaches(ros_node, t_set + 9.0, 240.0), 'lockstep simulation stalled'
-    topics = check_lockstep_bag(suite)
+    _, topics, t_set = fly_lockstep_move(ros_node, start_suite, 'gnss', extra, 1.0, 1.0, 9.0)
     samples = topics['measurement_samples']
     assert not topics['malformed']
     fixes = [s for s in samples if 'payload_y' in s.channels]

@@ -71,6 +71,17 @@ def current_stamp(node):
     return latest['t']
 
 
+def fly_lockstep_move(ros_node, start_suite, name, extra, y, z, seconds):
+    """A lockstep suite with extra settings flown to the setpoint (y, z) for seconds of simulated time:
+    (the suite, its bag's topics as check_lockstep_bag reads them, the setpoint's stamp (s))."""
+    suite = start_suite(lockstep=True, name=name, extra=extra)
+    wait_for_commands(ros_node)
+    publish_setpoint(ros_node, y, z)
+    t_set = current_stamp(ros_node)
+    assert sim_time_reaches(ros_node, t_set + seconds, 240.0), 'lockstep simulation stalled'
+    return suite, check_lockstep_bag(suite), t_set
+
+
 def check_lockstep_bag(suite):
     codes = suite.stop()
     assert all(c == 0 for c in codes.values()), codes

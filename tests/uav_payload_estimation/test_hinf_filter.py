@@ -232,16 +232,10 @@ def test_motor_states_of_r_runs_are_each_runs_and_the_wind_comes_before_them(par
     for r, one in enumerate(ones):
         one.x = many.x[r:r + 1].copy()
     assert many.n == 12 and many.force_slice == slice(8, 10) and many.motor_slice == slice(10, 12)
-    for k in range(20):
-        u = equilibrium_input(params) + rng.normal(scale=[1.0, 0.05], size=(3, 2))
-        y = rng.normal(scale=0.05, size=(3, 4)) + [0.0, 1.0, 0.0, 0.0]
-        many.predict(u)
-        many.update(y)
-        for r, one in enumerate(ones):
-            one.predict(u[r:r + 1])
-            one.update(y[r:r + 1])
-            np.testing.assert_allclose(many.x[r], one.x[0], rtol=0, atol=1e-9)
-            np.testing.assert_allclose(many.P[r], one.P[0], rtol=0, atol=1e-9)
+    from ..conftest import assert_filters_alike
+
+    assert_filters_alike(many, ones, [(equilibrium_input(params) + rng.normal(scale=[1.0, 0.05], size=(3, 2)),
+                                       rng.normal(scale=0.05, size=(3, 4)) + [0.0, 1.0, 0.0, 0.0]) for _ in range(20)])
 
 
 @pytest.mark.parametrize('sensors', ['positions', 'accelerometer'])

@@ -12,7 +12,7 @@ from uav_payload_estimation.factory import filter_from_parameters
 from uav_payload_estimation.hinf_filter import discretise
 from uav_payload_estimation.loop import EstimatorLoop
 
-from ..conftest import PARAMS_FILE
+from ..conftest import PARAMS_FILE, assert_filters_alike
 
 TS_NS = 10_000_000
 #: with the payload in its state the model's error is the filter's own, so the rates' process noise can
@@ -74,16 +74,8 @@ def test_r_runs_of_payload_states_are_each_runs_own(rng):
     many = filter_from_parameters(values, starts)
     ones = [filter_from_parameters(values, starts[r:r + 1]) for r in range(3)]
     u_eq = equilibrium_input(physical_params(values))
-    for _ in range(30):
-        u = u_eq + rng.normal(scale=[0.5, 0.02], size=(3, 2))
-        y = starts + rng.normal(scale=0.02, size=(3, 4))
-        many.predict(u)
-        many.update(y)
-        for r, one in enumerate(ones):
-            one.predict(u[r:r + 1])
-            one.update(y[r:r + 1])
-            np.testing.assert_allclose(many.x[r], one.x[0], rtol=0, atol=1e-9)
-            np.testing.assert_allclose(many.P[r], one.P[0], rtol=0, atol=1e-9)
+    assert_filters_alike(many, ones, [(u_eq + rng.normal(scale=[0.5, 0.02], size=(3, 2)),
+                                       starts + rng.normal(scale=0.02, size=(3, 4))) for _ in range(30)])
 
 
 def hover(duration_s):
