@@ -250,6 +250,10 @@
     # s; range [0, 10]; read-only: the law's design model of the motors: the roll torque's first-order
     #   lag behind the command; 0: at once
     design_torque_time_constant_s: 0.0
+    # read-only: the law's model takes the payload mass and link length the estimator learns
+    #   (uav_payload/payload_estimate; give the estimator payload_estimation), and its feedforward the
+    #   hover input they make (hinf, lqr); false: the params file's model, the paper's
+    adaptive_payload: false
     # add integral states on the y and z errors (10-state Riccati equation); false: the paper's law
     integral_action: false
     # range (0, 1e+08]; length 2: weights of the y and z integral states in Q

@@ -220,12 +220,15 @@ class HinfKalmanFilter:
         if self.payload_states:
             params = self.payload_params(prior)
             model = type(model)(model.channels, params, self.inputs)  # h and H with the learnt payload
+            told = None if u is None else list(u)
+            u = None if u is None else self._anchored(told, params)
         C = model.H(x_list, u, loads.uav_y_n, loads.uav_z_n, uav_force_columns=bool(force),
                     input_columns=self.motor_time_constants_s is not None)
         h = model.h(x_list, u, loads)
         if self.payload_states:
-            columns = [_difference(lambda q: type(model)(model.channels, q, self.inputs).h(x_list, u, loads), params, k)
-                       for k in PAYLOAD_PARAMETERS]
+            columns = [_difference(lambda q: type(model)(model.channels, q, self.inputs).h(
+                x_list, None if told is None else self._anchored(told, q), loads), params, k)
+                for k in PAYLOAD_PARAMETERS]
             at = self.payload_slice.start
             C = np.hstack([C[:, :at], np.column_stack(columns), C[:, at:]])
         return self._update((yv - h)[None, :], C.T @ np.linalg.solve(R, C), C.T @ np.linalg.inv(R))
@@ -273,6 +276,18 @@ class HinfKalmanFilter:
             self._motor_step = (h, c, decay)
         return self._motor_step[1], self._motor_step[2]
 
+    def _anchored(self, u, params):
+        """The input as the learnt model reads it: a virtual input's v2 is the force beyond the configured
+        model's hover (the commands are made and told so), not the learnt one's. u: floats (m,) or (R, m)."""
+        if self.inputs == PHYSICAL:
+            return u
+        shift = (self.params.m - params.m) * self.params.g
+        if isinstance(u, list):
+            return [u[0], u[1] + shift, u[2]]
+        u = np.array(u, dtype=float)
+        u[:, 1] += shift
+        return u
+
     def payload_params(self, x: np.ndarray) -> Params:
         """The model of one run's state x (n,): the filter's, with the learnt payload mass and length."""
         m, l = np.maximum(x[self.payload_slice], self._payload_floor).tolist()  # noqa: E741 - the paper's name
@@ -291,13 +306,16 @@ class HinfKalmanFilter:
             a0 = x[self.motor_slice].tolist()
             ends = [ui + (ai - ui) * di for ui, ai, di in zip(u, a0, decay)]
             u = [ui + (ai - ui) * ci for ui, ai, ci in zip(u, a0, c)]  # the outputs' mean over the step
+        told = list(u)
+        if payload:
+            u = self._anchored(told, params)
         A, B = jacobians_unchecked(x_list, u, params, self.inputs, loads.uav_y_n, loads.uav_z_n)
         if force:
             A = _with_columns(A, uav_force_jacobian_unchecked(x_list[THETA], params))
         if payload:
             inputs = self.inputs
             A = _with_columns(A, np.column_stack([
-                _difference(lambda q: np.array(_derivative(x_list, u, q, inputs, loads)), params, k)
+                _difference(lambda q: np.array(_derivative(x_list, self._anchored(told, q), q, inputs, loads)), params, k)
                 for k in PAYLOAD_PARAMETERS]))
         moved = rk4_unchecked(x_list, u, params, dt, self.inputs, self.substeps, loads)
         # the force and the payload are random walks: their best guess is where they are
@@ -322,13 +340,16 @@ class HinfKalmanFilter:
             a0 = self.x[:, self.motor_slice]
             ends = u + (a0 - u) * decay
             u = u + (a0 - u) * c
+        told = u
+        if self.payload_states:
+            u = self._anchored(told, params)
         A, B = jacobians_batch(x, u.T, params, self.inputs, loads.uav_y_n, loads.uav_z_n)
         if self.uav_force_states:
             A = _with_columns(A, uav_force_jacobian_batch(self.x[:, THETA], params))
         if self.payload_states:
-            inputs, ut = self.inputs, u.T
+            inputs = self.inputs
             A = _with_columns(A, np.stack([
-                _difference(lambda q: state_derivative_batch(x, ut, q, inputs, loads), params, k).T
+                _difference(lambda q: state_derivative_batch(x, self._anchored(told, q).T, q, inputs, loads), params, k).T
                 for k in PAYLOAD_PARAMETERS], axis=-1))
         moved = rk4_batch(x, u.T, params, dt, self.inputs, self.substeps, loads).T
         self.x_prior = np.column_stack([moved, force, payload, ends])
