@@ -60,3 +60,33 @@ def test_compensation_gives_the_paper_law_its_margin_back_over_a_20_ms_link():
         torque[compensated] = result.command[-200:, 1].std()
     assert torque[0.0] > 1.0  # past the 8 ms margin: the roll loop limit-cycles on the torque limit
     assert torque[0.02] < 0.35  # as without a delay (0.27 here)
+
+
+def test_with_the_design_motors_the_prediction_flies_them_from_their_estimate(params):
+    # the plant's motors (the sim's own, 50 and 30 ms) behind a 20 ms link: from the plant's state and its
+    # motors' outputs, the prediction gives both 20 ms later (the motors exactly: the same lag)
+    T = (0.05, 0.03)
+    values = node_parameters(PARAMS_FILE, 'sim_node', SHARED_PARAMETERS + SIM_PARAMETERS).replace(
+        sensor_noise_std=[0.0] * 4, command_delay_s=0.02, lift_time_constant_s=T[0], torque_time_constant_s=T[1],
+        initial_state=[0.0, 0.2, 2.0, 0.0, 0.1, 0.3, 0.05, 0.0])
+    plant = Plant.from_parameters([values])
+    links = RunLinks.from_parameters([values])
+    hover = equilibrium_input(params)
+    prediction = DelayCompensation(params, PHYSICAL, 0.01, 0.02, hover[None, :], motor_time_constants_s=T)
+    rng = np.random.default_rng(5)
+    states, motors, predicted = [], [], []
+    for k in range(60):
+        states.append(plant.states[0].copy())
+        motors.append(plant.actuators.output[0].copy())
+        predicted.append(prediction.predict(plant.states[0].copy()[None, :], plant.actuators.output.copy()))
+        u = hover + [rng.normal(0.0, 1.0), rng.normal(0.0, 0.05)]
+        prediction.sent(u[None, :])
+        flown, switch = links.deliver(k * TS_NS, np.array([[0.0, u[0], u[1]]]), TS_NS)
+        plant.advance(flown[:, 1:], None if switch is None else (switch[0], switch[1][:, 1:]))
+    for k in range(1, len(states) - 2):
+        x, a = predicted[k]
+        np.testing.assert_allclose(a[0], motors[k + 2], rtol=0, atol=1e-12)
+        # the plant's arithmetic: two RK4 substeps a step, each with the motors' mean over it
+        np.testing.assert_allclose(x[0], states[k + 2], rtol=0, atol=1e-9)
+    # without the motors' estimate the prediction is the commands' at once, as before
+    assert prediction.predict(states[5][None, :]).shape == (1, 8)

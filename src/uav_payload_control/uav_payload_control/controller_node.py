@@ -311,7 +311,11 @@ class ControllerNode(SuiteNode):
         # with delay compensation the law acts where the vehicle will be when this command arrives
         acts_ns = t_ns + self.compensation_lead_ns
         if self.compensation is not None:
-            xhat = self.compensation.predict(np.asarray(xhat, dtype=float)[None, :])[0]
+            if actuators is not None:
+                predicted, actuators = self.compensation.predict(np.asarray(xhat, dtype=float)[None, :], actuators)
+                xhat = predicted[0]
+            else:
+                xhat = self.compensation.predict(np.asarray(xhat, dtype=float)[None, :])[0]
         x_d, u_d = self.reference.sample(acts_ns)
         if self.adaptation is not None:
             u_d = self._adapted(u_d)

@@ -3,10 +3,13 @@ then. The estimate is predicted over tau through the controller's model with the
 and still on their way: the prediction-based form of a Smith predictor. Written once for R runs ((R, 8)
 estimates); one run is R = 1.
 
-The motors are not modelled: the filter, which the prediction starts from, takes the commands as
-acting at once, and a prediction that lags them behind that estimate destabilised the loop (10 ms of
-modelled lag on a plant with none, and 30 ms on a plant with 30 ms, both limit-cycled on the torque
-limit); a plant's motor lag is left to the law's own lag margin.
+A law without the design motors predicts the commands as acting at once: the filter, which the
+prediction starts from, takes them so, and a prediction that lagged them behind that estimate
+destabilised the loop (10 ms of modelled lag on a plant with none, and 30 ms on a plant with 30 ms, both
+limit-cycled on the torque limit). A law with the design motors (design_*_time_constant_s; its filter
+estimates the motors' outputs) predicts them too, from the filter's estimate of them: each piece of the
+way the motors follow its command through their lag, and the plant flies their mean output (exact for
+the lag, as the filter's own prediction).
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import numpy as np
 
 from uav_payload_core.config import physical_params
 from uav_payload_core.model import Params, equilibrium_input, rk4_batch
+from uav_payload_core.motors import per_input
 
 
 class DelayCompensation:
@@ -30,12 +34,15 @@ class DelayCompensation:
     command (hover); substeps: RK4 substeps a step.
     """
 
-    def __init__(self, params: Params, inputs: str, Ts: float, delay_s: float, start, *, substeps: int = 2) -> None:
+    def __init__(self, params: Params, inputs: str, Ts: float, delay_s: float, start, *, substeps: int = 2,
+                 motor_time_constants_s=None) -> None:
         if not (math.isfinite(delay_s) and delay_s > 0.0):
             msg = f'delay_s must be finite and > 0, got {delay_s}'
             raise ValueError(msg)
         self.params, self.inputs, self.Ts, self.substeps = params, inputs, Ts, substeps
         self.delay_s = delay_s
+        self.motor_time_constants_s = None if motor_time_constants_s is None else np.array(motor_time_constants_s,
+                                                                                             dtype=float)
         self.d = int(math.floor(delay_s / Ts + 1e-9))
         self.f = max(0.0, delay_s - self.d * Ts)
         start = np.array(start, dtype=float)
@@ -49,7 +56,9 @@ class DelayCompensation:
             return None
         params = physical_params(values)
         start = np.tile(equilibrium_input(params, values['inputs']), (runs, 1))
-        return cls(params, values['inputs'], values['Ts'], values['delay_compensation_s'], start)
+        T = per_input(values['inputs'], values['design_lift_time_constant_s'], values['design_torque_time_constant_s'])
+        return cls(params, values['inputs'], values['Ts'], values['delay_compensation_s'], start,
+                   motor_time_constants_s=T if all(T) else None)
 
     def _pieces(self) -> list[tuple[np.ndarray, float]]:
         """(input (R, m), seconds) from now to when this step's command acts."""
@@ -57,12 +66,23 @@ class DelayCompensation:
         pieces += [(self.sent_commands[self.d - 1 - j], self.Ts) for j in range(self.d)]
         return [(u, h) for u, h in pieces if h > 0.0]
 
-    def predict(self, xhat: np.ndarray) -> np.ndarray:
-        """The estimates (R, 8) predicted delay_s ahead."""
+    def predict(self, xhat: np.ndarray, actuators: np.ndarray | None = None):
+        """The estimates (R, 8) predicted delay_s ahead; with the design motors and their outputs' estimate
+        actuators (R, m), (the estimates, the motors' outputs (R, m) then)."""
         x = np.asarray(xhat, dtype=float).T
+        if self.motor_time_constants_s is None or actuators is None:
+            for u, seconds in self._pieces():
+                x = rk4_batch(x, u.T, self.params, seconds, self.inputs, self.substeps)
+            return x.T if actuators is None else (x.T, actuators)
+        a, T = np.array(actuators, dtype=float), self.motor_time_constants_s
         for u, seconds in self._pieces():
-            x = rk4_batch(x, u.T, self.params, seconds, self.inputs, self.substeps)
-        return x.T
+            h = seconds / self.substeps  # as the plant: each substep flies the motors' mean over it
+            decay = np.exp(-h / T)
+            for _ in range(self.substeps):
+                felt = u + (a - u) * (T / h) * (1.0 - decay)  # the lag's exact mean over the substep
+                x = rk4_batch(x, felt.T, self.params, h, self.inputs, 1)
+                a = u + (a - u) * decay
+        return x.T, a
 
     def sent(self, u: np.ndarray) -> None:
         """This step's commands (R, m) went out."""

@@ -336,7 +336,10 @@ class _Flight:
         x_d, u_d = _sample(self.references, self.active, acts_ns)
         if self.adaptation is not None:
             u_d = self.adaptation.feedforward(u_d)
-        x_law = xhat if self.compensation is None else self.compensation.predict(xhat)
+        x_law = xhat
+        if self.compensation is not None:
+            x_law, actuators = self.compensation.predict(xhat, actuators) if actuators is not None else (
+                self.compensation.predict(xhat), None)
         references, active = self.references, self.active
         u, status = self.law.compute(x_law, x_d, u_d, lambda i: _preview(references[active[i]], acts_ns), actuators)
         if self.compensation is not None:
