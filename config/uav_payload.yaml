@@ -254,6 +254,10 @@
     #   (uav_payload/payload_estimate; give the estimator payload_estimation), and its feedforward the
     #   hover input they make (hinf, lqr); false: the params file's model, the paper's
     adaptive_payload: false
+    # read-only: the law's reference takes the world force on the UAV the estimator finds beyond its
+    #   model (uav_payload/force_estimate; give the estimator wind_force_noise_n2_s > 0): the UAV's
+    #   force in the reference less it, its lift and roll remade (hinf, lqr); false: the paper's law
+    force_compensation: false
     # add integral states on the y and z errors (10-state Riccati equation); false: the paper's law
     integral_action: false
     # range (0, 1e+08]; length 2: weights of the y and z integral states in Q

@@ -28,14 +28,15 @@ from trajectory_msgs.msg import JointTrajectory
 from uav_payload_core.commands import CommandError, input_from_efforts, wrench_from_input
 from uav_payload_core.config import physical_params
 from uav_payload_core.contract import ACCEPTED_SETPOINT, ACCEPTED_TRAJECTORY, COMMAND, CONTROLLER_NODE, ESTIMATE, \
-    PAYLOAD_ESTIMATE, REFERENCE, SETPOINT, TRAJECTORY, TRAJECTORY_JOINTS, WORLD_FRAME
+    FORCE_ESTIMATE, PAYLOAD_ESTIMATE, REFERENCE, SETPOINT, TRAJECTORY, TRAJECTORY_JOINTS, WORLD_FRAME
 from uav_payload_core.layout import PHI, Y, Z, joint_vectors, state_from_joints
 from uav_payload_core.model import equilibrium_input
 from uav_payload_core.parameters import CONTROLLER_PARAMETERS
 from uav_payload_core import cdr, visual
 from uav_payload_ros.node_support import (
     ERROR, LATCHED_QOS, LOOP_QOS, OK, QOS_DEPTH, STEP_HISTORY_DEPTH, WARN, LoopStats, MarkerPublisher, MessageError,
-    ParameterError, SuiteNode, Watchdog, read_joint_effort, read_joint_state, run, set_stamp_ns,
+    ParameterError, SuiteNode, Watchdog, read_joint_effort, read_joint_state, read_wrench_stamped, run,
+    set_stamp_ns,
 )
 from uav_payload_ros.realtime import realtime_priority, set_realtime_priority
 
@@ -43,6 +44,7 @@ from .base import ControlStatus, Controller
 from .factory import controller_from_parameters, move_limits, reconfigure, reference_from_parameters, \
     setpoint_in_envelope
 from .adaptation import PayloadAdaptation
+from .force_compensation import COMPENSATED_LAWS, bounded_force, check_law, compensate_force
 from .prediction import DelayCompensation
 from .reference import TrajectoryError, TrajectoryPlan
 
@@ -67,6 +69,8 @@ class ControllerNode(SuiteNode):
             self.reference = reference_from_parameters(v)
             # the adaptive option: the law's model follows the learnt payload (payload_estimate)
             self.adaptation = PayloadAdaptation(self.controller, physical_params(v)) if v['adaptive_payload'] else None
+            if v['force_compensation']:
+                check_law(self.controller)
         except ValueError as exc:
             raise ParameterError(f'{CONTROLLER_NODE}: {exc}') from None
         if not setpoint_in_envelope(v, v['initial_setpoint']):
@@ -124,6 +128,9 @@ class ControllerNode(SuiteNode):
         self.learnt_payload: tuple[float, float] | None = None  # (mass kg, length m), the adaptive option's
         if self.values['adaptive_payload']:
             self.create_subscription(InertiaStamped, PAYLOAD_ESTIMATE.name, self._on_payload, LOOP_QOS, raw=True)
+        self.force_estimate_n: tuple[float, float] | None = None  # (Fy, Fz) N, the force compensation's
+        if self.values['force_compensation']:
+            self.create_subscription(WrenchStamped, FORCE_ESTIMATE.name, self._on_force, LOOP_QOS, raw=True)
         self._subscribe_setpoints()
         # raw: a trajectory of 1,000 points takes rclpy 7 ms to build as Python objects, on the loop's
         # thread; the project's reader runs in the fitting process instead
@@ -319,6 +326,9 @@ class ControllerNode(SuiteNode):
         x_d, u_d = self.reference.sample(acts_ns)
         if self.adaptation is not None:
             u_d = self._adapted(u_d)
+        if self.force_estimate_n is not None and self.controller.kind in COMPENSATED_LAWS:
+            x_d, u_d = (a[0] for a in compensate_force(x_d, u_d, [self.force_estimate_n], self.controller.params,
+                                                       self.inputs))
         u, status = self.controller.compute([xhat], [x_d], [u_d],
                                             previews=lambda _: lambda offsets: self.reference.preview(acts_ns, offsets),
                                             actuators=actuators)
@@ -351,6 +361,17 @@ class ControllerNode(SuiteNode):
             self.reject(PAYLOAD_ESTIMATE.name, f'a payload of {mass_kg} kg on {length_m} m')
             return
         self.learnt_payload = (mass_kg, length_m)
+
+    def _on_force(self, data: bytes) -> None:
+        try:
+            _, frame, (_, fy, fz, _, _, _) = read_wrench_stamped(data)
+        except MessageError as exc:
+            self.reject(FORCE_ESTIMATE.name, str(exc))
+            return
+        if frame != WORLD_FRAME or not (math.isfinite(fy) and math.isfinite(fz)):
+            self.reject(FORCE_ESTIMATE.name, f'a force ({fy}, {fz}) N in frame {frame!r} (needs finite, {WORLD_FRAME!r})')
+            return
+        self.force_estimate_n = (fy, fz)
 
     def _adapted(self, u_d: np.ndarray) -> np.ndarray:
         """The feedforward with the law's model on the learnt payload (a law swapped in adapts too)."""
@@ -423,6 +444,9 @@ class ControllerNode(SuiteNode):
             model = self.adaptation.model
             values['model_payload_mass_kg'], values['model_cable_length_m'] = model.m, model.l
             values['payload_updates'] = self.adaptation.updates
+        if self.values['force_compensation'] and self.force_estimate_n is not None:
+            values['compensated_force_y_n'], values['compensated_force_z_n'] = map(
+                float, bounded_force([self.force_estimate_n], self.controller.params)[0])
         if shaping.integral_weights is not None:
             values['integral_y_m_s'], values['integral_z_m_s'] = map(float, self.controller.integral[0])
         if self.failsafe_active:
@@ -432,6 +456,9 @@ class ControllerNode(SuiteNode):
             return WARN, 'waiting for the first estimate', values
         if not st.riccati_ok:
             return WARN, f'Riccati solve failed, last good gain in use: {st.error}', values
+        if self.values['force_compensation'] and self.force_estimate_n is None:
+            return WARN, (f'force_compensation without a force estimate on {FORCE_ESTIMATE.name} (give the '
+                          'estimator wind_force_noise_n2_s > 0)'), values
         return OK, 'controlling', values
 
 

@@ -95,7 +95,7 @@ class SuiteBagWriter:
 
     def write_command(self, log_ns: int, stamp_ns: int, frame_id: str, force_y: float, force_z: float,
                       torque_x: float, topic: Topic = COMMAND) -> None:
-        """A WrenchStamped on COMMAND (or APPLIED_COMMAND)."""
+        """A WrenchStamped on COMMAND (or APPLIED_COMMAND, FORCE_ESTIMATE)."""
         if topic.msgtype != WRENCH_STAMPED:
             msg = f'{topic.name} is not a WrenchStamped topic'
             raise BagWriteError(msg)

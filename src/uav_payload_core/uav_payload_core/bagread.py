@@ -235,7 +235,7 @@ def _topic_key(topic: str, msgtype: str) -> str | None:
 
 def read_suite_topics(path: str | Path) -> dict[str, object]:
     """{'state', 'measurement', 'state_estimate', 'command', 'applied_command', 'setpoint', 'accepted_setpoint',
-    'reference', 'payload_estimate'} -> series,
+    'reference', 'payload_estimate', 'force_estimate' (a CommandSeries: force y, z and torque x)} -> series,
     for those present,
     plus 'truncated' -> bool, 'topic_names' -> {key: the topic's name in the bag}, 'diagnostics' -> records, 'parameter_changes' -> values set on running
     nodes (/parameter_events, changed_parameters only), 'measurement_samples' -> [Sample] (a sensor suite

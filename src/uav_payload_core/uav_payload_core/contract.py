@@ -47,6 +47,9 @@ INERTIA_STAMPED = 'geometry_msgs/msg/InertiaStamped'
 #: step: its mass m (kg) and where it hangs, com = (0, 0, -l) from the link's attachment along the link (l
 #: the link's length, m; no tf frame: frame_id empty), and its inertia about the attachment (m l^2).
 PAYLOAD_ESTIMATE = Topic('uav_payload/payload_estimate', INERTIA_STAMPED)
+#: The world force on the UAV the estimator finds beyond its model (estimator wind_force_noise_n2_s > 0: a
+#: wind, a gust), stamped with each estimate's step: force (0, Fy, Fz) in N in the world frame, torque 0.
+FORCE_ESTIMATE = Topic('uav_payload/force_estimate', WRENCH_STAMPED)
 #: The reference state x_d(t) the controller tracks at each step (the state's layout), from the controller.
 REFERENCE = Topic('uav_payload/reference', JOINT_STATE)
 #: Trajectories for the controller to follow: joint names y, z; positions at time_from_start (you).
@@ -71,7 +74,8 @@ TF = Topic('/tf', 'tf2_msgs/msg/TFMessage')
 #: The suite's own data topics: those of interfaces.md, then the applied command, the reference, the trajectories
 #: and the markers.
 SUITE_TOPICS: tuple[Topic, ...] = (STATE, MEASUREMENT, ESTIMATE, COMMAND, APPLIED_COMMAND, SETPOINT, REFERENCE,
-                                   TRAJECTORY, MARKERS, ACCEPTED_SETPOINT, ACCEPTED_TRAJECTORY, PAYLOAD_ESTIMATE)
+                                   TRAJECTORY, MARKERS, ACCEPTED_SETPOINT, ACCEPTED_TRAJECTORY, PAYLOAD_ESTIMATE,
+                                   FORCE_ESTIMATE)
 #: The joint names of a trajectory.
 TRAJECTORY_JOINTS: tuple[str, ...] = ('y', 'z')
 #: The users' requests, which only the controller subscribes to: a one-shot publisher (`ros2 topic pub

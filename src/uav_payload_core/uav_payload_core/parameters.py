@@ -424,6 +424,11 @@ CONTROLLER_PARAMETERS: tuple[ParamSpec, ...] = (
               "the law's model takes the payload mass and link length the estimator learns (uav_payload/"
               "payload_estimate; give the estimator payload_estimation), and its feedforward the hover input "
               "they make (hinf, lqr); false: the params file's model, the paper's", kind='bool', read_only=True),
+    ParamSpec('force_compensation', False, '',
+              "the law's reference takes the world force on the UAV the estimator finds beyond its model "
+              "(uav_payload/force_estimate; give the estimator wind_force_noise_n2_s > 0): the UAV's force in "
+              "the reference less it, its lift and roll remade (hinf, lqr); false: the paper's law",
+              kind='bool', read_only=True),
     ParamSpec('integral_action', False, '',
               "add integral states on the y and z errors (10-state Riccati equation); false: the paper's law",
               kind='bool'),

@@ -13,7 +13,8 @@ from sensor_msgs.msg import JointState
 
 from uav_payload_core.commands import CommandError, actuator_efforts, input_from_wrench
 from uav_payload_core.config import physical_params
-from uav_payload_core.contract import APPLIED_COMMAND, COMMAND, ESTIMATE, ESTIMATOR_NODE, MEASUREMENT, PAYLOAD_ESTIMATE
+from uav_payload_core.contract import APPLIED_COMMAND, COMMAND, ESTIMATE, ESTIMATOR_NODE, FORCE_ESTIMATE, MEASUREMENT, \
+    PAYLOAD_ESTIMATE, WORLD_FRAME
 from uav_payload_core.layout import N_MEASUREMENTS, PHI, joint_vectors
 from uav_payload_core.parameters import ESTIMATOR_PARAMETERS
 from uav_payload_core import cdr, visual
@@ -47,6 +48,9 @@ class EstimatorNode(SuiteNode):
         self.payload_pub = (self.create_publisher(InertiaStamped, PAYLOAD_ESTIMATE.name, STEP_HISTORY_DEPTH)
                             if v['payload_estimation'] else None)
         self.last_payload = None
+        # the force on the UAV beyond the model (the wind states), each step, for a law that compensates it
+        self.force_pub = (self.create_publisher(WrenchStamped, FORCE_ESTIMATE.name, STEP_HISTORY_DEPTH)
+                          if v['wind_force_noise_n2_s'] > 0.0 else None)
         # raw: decoded by the project's CDR reader, not into Python messages
         self.create_subscription(JointState, MEASUREMENT.name, self._on_measurement, LOOP_QOS, raw=True)
         # the input the plant applied (its failsafe's too, so the filter stays true through one), or the commands
@@ -117,6 +121,10 @@ class EstimatorNode(SuiteNode):
             # the motors' outputs, where the filter models them: the generalised forces on the joints
             effort = () if estimate.actuators is None else actuator_efforts(estimate.actuators[0], x[PHI],
                                                                             self.inputs, self.physical)
+            if estimate.uav_force_n is not None:
+                # before the estimate: a compensating law acts on the estimate with this step's force
+                fy, fz = estimate.uav_force_n[0].tolist()
+                self.force_pub.publish(cdr.wrench_stamped(estimate.stamp_ns, WORLD_FRAME, fy, fz, 0.0))
             self.pub.publish(cdr.joint_state(estimate.stamp_ns, position, velocity, effort=effort))
             if estimate.payload is not None:
                 self.last_payload = estimate.payload

@@ -59,12 +59,14 @@ def payload_diagnostics(value, std, observed) -> dict[str, object]:
 class Estimate(NamedTuple):
     """An estimate to publish: the stamp of its step (ns), each run's state (R, 8); where the filter
     models the motors, their outputs (R, m) (the input convention's units); where it learns the payload,
-    what it has learnt; None without. Read-only (the filter's own)."""
+    what it has learnt; where it has the wind states, the world force on the UAV beyond its model (R, 2)
+    (N, y and z); None without. Read-only (the filter's own)."""
 
     stamp_ns: int
     x: np.ndarray
     actuators: np.ndarray | None = None
     payload: PayloadEstimate | None = None
+    uav_force_n: np.ndarray | None = None
 
 
 class EstimatorLoop:
@@ -350,7 +352,8 @@ class EstimatorLoop:
         f = self.filter
         return Estimate(self.filter_stamp_ns, f.x[:, :N_STATES],
                         None if f.motor_time_constants_s is None else f.x[:, f.motor_slice],
-                        self._payload() if f.payload_states else None)
+                        self._payload() if f.payload_states else None,
+                        f.x[:, f.force_slice] if f.uav_force_states else None)
 
     def _payload(self) -> PayloadEstimate:
         f = self.filter

@@ -17,12 +17,13 @@ import numpy as np
 from uav_payload_analysis import metrics
 from uav_payload_control.adaptation import PayloadAdaptation
 from uav_payload_control.factory import controller_from_parameters, reference_from_parameters
+from uav_payload_control.force_compensation import check_law, compensate_force
 from uav_payload_control.prediction import DelayCompensation
 from uav_payload_core.bag import DIAGNOSTIC_ERROR, DIAGNOSTIC_OK, SuiteBagWriter
 from uav_payload_core.commands import COMMAND_FRAME, input_columns, wrench_columns
 from uav_payload_core.config import SuiteParameters, physical_params
-from uav_payload_core.contract import ACCEPTED_SETPOINT, APPLIED_COMMAND, ESTIMATE, ESTIMATOR_NODE, MEASUREMENT, \
-    REFERENCE, SIM_NODE, STATE, diagnostic_name
+from uav_payload_core.contract import ACCEPTED_SETPOINT, APPLIED_COMMAND, ESTIMATE, ESTIMATOR_NODE, FORCE_ESTIMATE, \
+    MEASUREMENT, REFERENCE, SIM_NODE, STATE, WORLD_FRAME, diagnostic_name
 from uav_payload_core.ground import Touchdown
 from uav_payload_core.layout import JOINT_NAMES, N_MEASUREMENTS, N_STATES, POSITION_INDEX, THETA, VELOCITY_INDEX, Y, \
     Z, n_inputs
@@ -103,6 +104,9 @@ class RunResult:
     payload_estimate: np.ndarray | None = None
     payload_std: np.ndarray | None = None
     payload_observed: np.ndarray | None = None
+    # with the estimator's wind states (wind_force_noise_n2_s > 0): (N, 2) the world force on the UAV beyond
+    # its model it estimated (N, y and z), as published on uav_payload/force_estimate
+    force_estimate: np.ndarray | None = None
 
     def segment_metrics(self) -> list[tuple[metrics.Segment, np.ndarray, dict]]:
         """metrics.segment_metrics of the run's true state against its scenario's setpoints."""
@@ -141,7 +145,7 @@ class _Runs:
     def __init__(self, n_steps: int, runs: int, m: int) -> None:
         widths = {'state': N_STATES, 'measurement': N_MEASUREMENTS, 'estimate': N_STATES, 'command': m,
                   'wrench': 3, 'applied_wrench': 3, 'reference': N_STATES, 'tension_n': 1, 'slack': 1,
-                  'payload_estimate': 2, 'payload_std': 2, 'payload_observed': 2}
+                  'payload_estimate': 2, 'payload_std': 2, 'payload_observed': 2, 'force_estimate': 2}
         # one wide row per step and run (one store a step), split into the named arrays at the end
         self.names = tuple(widths)
         self.edges = np.cumsum([0, *widths.values()])
@@ -161,7 +165,7 @@ class _Runs:
 
     def record(self, k: int, active, *values) -> None:
         """Step k of the active runs: state, measurement, estimate, command, wrench, applied wrench,
-        reference, tension, slack, payload estimate, its std and observed ((R, .) each)."""
+        reference, tension, slack, payload estimate, its std and observed, force estimate ((R, .) each)."""
         self.rows[k, active] = np.concatenate(values, axis=1)
 
     @property
@@ -186,7 +190,7 @@ class _Runs:
         for r, ((_, sc), n) in enumerate(zip(runs, self.flown)):
             columns = {name: a[:n, r].copy() for name, a in arrays.items()}
             tension, slack = columns.pop('tension_n')[:, 0], columns.pop('slack')[:, 0]
-            for name in ('payload_estimate', 'payload_std', 'payload_observed'):
+            for name in ('payload_estimate', 'payload_std', 'payload_observed', 'force_estimate'):
                 if np.isnan(columns[name]).all():
                     columns[name] = None
             if columns['payload_observed'] is not None:
@@ -271,6 +275,9 @@ class _Flight:
         # the adaptive option: the law's model follows the payload the filter learns (one run)
         self.adaptation = (PayloadAdaptation(self.law, physical_params(first.controller))
                            if first.controller['adaptive_payload'] else None)
+        self.force_compensation = first.controller['force_compensation']
+        if self.force_compensation:
+            check_law(self.law)
         self.record = _Runs(self.n_steps, len(runs), n_inputs(self.inputs))
         self.samples = None if self.plant.sampler is None else []
         self.no_slack = np.full((len(runs), 1), np.nan)
@@ -301,7 +308,8 @@ class _Flight:
         if self.adaptation is not None and estimate.payload is not None:
             self.adaptation.update(*estimate.payload.value[0].tolist())
         t2 = clock()
-        u, saturated, seconds, x_d = self._control(k, t_ns, xhat, self._actuators(estimate.actuators))
+        u, saturated, seconds, x_d = self._control(k, t_ns, xhat, self._actuators(estimate.actuators),
+                                                   estimate.uav_force_n)
         wrench, told, flown, switch = self._command(t_ns, u)
         t3 = clock()
         u_plant = np.array(input_columns(*flown, self.inputs, plant.hover_forces_n)).T
@@ -314,7 +322,8 @@ class _Flight:
         record.solve_time_s[k, self.rows] = seconds
         record.saturated[k, self.rows] = saturated
         payload = (self.no_payload[:len(active)],) * 3 if estimate.payload is None else estimate.payload
-        record.record(k, self.rows, x, y, xhat, u, wrench, np.array(told).T, x_d, tension, slack, *payload)
+        force = self.no_payload[:len(active)] if estimate.uav_force_n is None else estimate.uav_force_n
+        record.record(k, self.rows, x, y, xhat, u, wrench, np.array(told).T, x_d, tension, slack, *payload, force)
         return broken
 
     def _actuators(self, estimated: np.ndarray | None) -> np.ndarray | None:
@@ -325,8 +334,10 @@ class _Flight:
         fields = wrench_columns(estimated.T, self.inputs, self.estimator_hover, self.zeros[:len(self.active)])
         return np.array(input_columns(*fields, self.inputs, self.law.params.hover_force_n)).T
 
-    def _control(self, k: int, t_ns: int, xhat: np.ndarray, actuators: np.ndarray | None):
-        """The law's input for each active run: (u, saturated, solve seconds, x_d)."""
+    def _control(self, k: int, t_ns: int, xhat: np.ndarray, actuators: np.ndarray | None,
+                 uav_force_n: np.ndarray | None):
+        """The law's input for each active run: (u, saturated, solve seconds, x_d); uav_force_n: the
+        filter's estimate of the force on the UAV beyond its model (R, 2) N, or None."""
         setpoint = self.scenario.setpoint_at(k * self.Ts)
         _steer(self.references, self.active, k, self.Ts, t_ns, xhat, setpoint, self.last_setpoint,
                self.trajectories)
@@ -336,6 +347,8 @@ class _Flight:
         x_d, u_d = _sample(self.references, self.active, acts_ns)
         if self.adaptation is not None:
             u_d = self.adaptation.feedforward(u_d)
+        if self.force_compensation and uav_force_n is not None:
+            x_d, u_d = compensate_force(x_d, u_d, uav_force_n, self.law.params, self.inputs)
         x_law = xhat
         if self.compensation is not None:
             x_law, actuators = self.compensation.predict(xhat, actuators) if actuators is not None else (
@@ -494,6 +507,9 @@ def write_run_bag(result: RunResult, path: str | Path, params_file_text: str | N
             if result.reference is not None:
                 xd = result.reference[k]
                 bag.write_joint_state(REFERENCE, ns, ns, xd[position], xd[velocity])
+            if result.force_estimate is not None:
+                bag.write_command(ns, ns, WORLD_FRAME, *map(float, result.force_estimate[k]), 0.0,
+                                  topic=FORCE_ESTIMATE)
             if result.payload_estimate is not None:
                 bag.write_payload_estimate(ns, ns, *result.payload_estimate[k])
                 if k % max(1, int(round(DIAGNOSTICS_PERIOD_S / result.Ts))) == 0:

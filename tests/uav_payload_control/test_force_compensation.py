@@ -1,0 +1,90 @@
+"""Force compensation (controller force_compensation): the law's reference takes the force on the UAV the
+filter estimates beyond its model (its wind states)."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from uav_payload_control.factory import controller_from_parameters
+from uav_payload_control.force_compensation import FORCE_SHARE_LIMIT, bounded_force, check_law, compensate_force
+from uav_payload_core.config import load_suite_parameters, physical_params
+from uav_payload_core.layout import PHYSICAL, VIRTUAL, Y, Z
+from uav_payload_core.model import Loads, equilibrium_input, state_derivative
+
+from ..conftest import PARAMS_FILE
+
+SUITE = load_suite_parameters(PARAMS_FILE)
+PARAMS = physical_params(SUITE.controller)
+
+
+@pytest.mark.parametrize('inputs', [PHYSICAL, VIRTUAL])
+def test_the_compensated_reference_flies_the_same_motion_in_the_force(inputs):
+    # any reference state and feedforward: with the force w on the UAV, the compensated pair gives every
+    # rate the uncompensated one gives without it (the UAV's world force is the same; the roll and its
+    # torque are the reference's own), so the motion the reference plans is flown exactly
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        x_d = rng.normal(0.0, [1.0, 0.5, 1.0, 0.5, 0.3, 0.5, 0.2, 0.5])
+        u_d = equilibrium_input(PARAMS, inputs) + rng.normal(0.0, 0.5, len(equilibrium_input(PARAMS, inputs)))
+        w = rng.normal(0.0, 0.8, 2)
+        x_c, u_c = compensate_force(x_d[None, :], u_d[None, :], w[None, :], PARAMS, inputs)
+        with_force = state_derivative(x_c[0], u_c[0], PARAMS, inputs, Loads(uav_y_n=w[0], uav_z_n=w[1]))
+        np.testing.assert_allclose(with_force, state_derivative(x_d, u_d, PARAMS, inputs), atol=1e-12)
+        np.testing.assert_array_equal(np.delete(x_c[0], 6), np.delete(x_d, 6))  # only the roll moves
+
+
+def test_at_rest_in_a_side_wind_the_vehicle_leans_into_it():
+    w = np.array([[0.5, 0.0]])  # N, to +y
+    x_c, u_c = compensate_force(np.zeros((1, 8)), equilibrium_input(PARAMS)[None, :], w, PARAMS, PHYSICAL)
+    # the lift's horizontal part -f sin(phi) pushes -0.5 N: a positive roll, the lift the weight and the wind
+    assert x_c[0, 6] == pytest.approx(np.arctan2(0.5, PARAMS.hover_force_n), rel=1e-12)
+    assert u_c[0, 0] == pytest.approx(np.hypot(0.5, PARAMS.hover_force_n), rel=1e-12)
+
+
+def test_a_wild_or_broken_estimate_is_bounded():
+    limit = FORCE_SHARE_LIMIT * PARAMS.hover_force_n
+    w = bounded_force([[100.0, 0.0], [np.nan, 1.0], [0.3, -0.2]], PARAMS)
+    np.testing.assert_allclose(w, [[limit, 0.0], [0.0, 0.0], [0.3, -0.2]], rtol=1e-12)
+
+
+def test_a_law_without_a_reference_operating_point_is_refused():
+    with pytest.raises(ValueError, match='force_compensation is for hinf and lqr'):
+        check_law(controller_from_parameters(dict(SUITE.controller, controller_type='geometric')))
+
+
+def test_in_a_side_wind_the_compensating_law_holds_the_setpoint_without_integral_action():
+    # a 0.6 N wind the law is not told of: the paper's law ends pushed off the setpoint until its error
+    # makes the lean; with the filter's wind states and the force compensation it holds it, and the
+    # force estimate, recorded in the bag, reads back as the wind
+    from uav_payload_core.scenarios import load_scenarios
+    from uav_payload_offline.closed_loop import run_closed_loop
+
+    scenario = load_scenarios()[2]
+    last = scenario.setpoints[-1]
+    ends = {}
+    for compensated in (False, True):
+        suite = SUITE.replace(sim={'wind_force_n': [0.6, 0.0]},
+                              estimator={'wind_force_noise_n2_s': 0.01 if compensated else 0.0},
+                              controller={'force_compensation': compensated})
+        result = run_closed_loop(suite, scenario)
+        assert not result.failure_reason
+        ends[compensated] = np.hypot(result.state[-1, Y] - last.y_m, result.state[-1, Z] - last.z_m)
+    # end errors: 18.5 cm uncompensated, 0.4 cm compensated
+    assert ends[False] > 0.05 and ends[True] < 0.01, ends
+    np.testing.assert_allclose(result.force_estimate[-100:].mean(axis=0), [0.6, 0.0], atol=0.03)
+
+
+def test_the_force_estimate_is_recorded_and_read_back(tmp_path):
+    from uav_payload_core.bagread import read_suite_topics
+    from uav_payload_core.scenarios import load_scenarios
+    from uav_payload_offline.closed_loop import run_closed_loop, write_run_bag
+
+    scenario = dataclasses.replace(load_scenarios()[1], duration_s=2.0)
+    suite = SUITE.replace(sim={'wind_force_n': [0.4, -0.2]}, estimator={'wind_force_noise_n2_s': 0.01},
+                          controller={'force_compensation': True})
+    result = run_closed_loop(suite, scenario)
+    write_run_bag(result, tmp_path / 'bag')
+    series = read_suite_topics(tmp_path / 'bag')['force_estimate']
+    assert len(series.stamp_s) == len(result.t) and set(series.frame_id) == {'world'}
+    np.testing.assert_allclose(series.wrench[:, :2], result.force_estimate, atol=1e-12)
