@@ -16,7 +16,8 @@ sampler: sobol
 batch_size: 10
 variants:
   # the law designed for the motors, compensating the link's mean delay and the gust the filter finds
-  # (its wind states, then force_compensation), with integral action
+  # (its wind states, then force_compensation, predicted 0.3 s ahead), with integral action and the
+  # swing's rate weighed 10 (docs/margins.md)
   hinf designed, compensated:
     controller_type: hinf
     integral_action: true
@@ -24,7 +25,20 @@ variants:
     design_motors: true
     compensate_delay: true
     force_compensation: true
+    force_lead_s: 0.3
+    Q_diag: [10.0, 1.0, 10.0, 1.0, 1.0, 10.0, 1.0, 1.0]
     estimator: {wind_force_noise_n2_s: 5.0}
+  # the force taken as estimated, not predicted
+  hinf designed, force not predicted:
+    controller_type: hinf
+    integral_action: true
+    sensor_suite: vehicle_imu
+    design_motors: true
+    compensate_delay: true
+    force_compensation: true
+    Q_diag: [10.0, 1.0, 10.0, 1.0, 1.0, 10.0, 1.0, 1.0]
+    estimator: {wind_force_noise_n2_s: 5.0}
+    samples: 40
   # the same without the force compensation: the gust moves it
   hinf designed, gust uncompensated:
     controller_type: hinf

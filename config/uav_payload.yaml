@@ -258,6 +258,12 @@
     #   model (uav_payload/force_estimate; give the estimator wind_force_noise_n2_s > 0): the UAV's
     #   force in the reference less it, its lift and roll remade (hinf, lqr); false: the paper's law
     force_compensation: false
+    # s; range [0, 2]; read-only: with force_compensation: the force taken is the estimate predicted
+    #   this far ahead through its rate (the roll that answers it comes the link delay and the motor lag
+    #   later, and the estimate lags a changing force); 0: the latest estimate
+    force_lead_s: 0.0
+    # s; range (0, 10]; read-only: with force_lead_s: the low-pass of the force estimate's rate
+    force_rate_time_constant_s: 0.2
     # add integral states on the y and z errors (10-state Riccati equation); false: the paper's law
     integral_action: false
     # range (0, 1e+08]; length 2: weights of the y and z integral states in Q

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from uav_payload_control.factory import controller_from_parameters
-from uav_payload_control.force_compensation import FORCE_SHARE_LIMIT, bounded_force, check_law, compensate_force
+from uav_payload_control.force_compensation import FORCE_SHARE_LIMIT, ForcePrediction, bounded_force, check_law, \
+    compensate_force
 from uav_payload_core.config import load_suite_parameters, physical_params
 from uav_payload_core.layout import PHYSICAL, VIRTUAL, Y, Z
 from uav_payload_core.model import Loads, equilibrium_input, state_derivative
@@ -88,3 +89,62 @@ def test_the_force_estimate_is_recorded_and_read_back(tmp_path):
     series = read_suite_topics(tmp_path / 'bag')['force_estimate']
     assert len(series.stamp_s) == len(result.t) and set(series.frame_id) == {'world'}
     np.testing.assert_allclose(series.wrench[:, :2], result.force_estimate, atol=1e-12)
+
+
+def test_the_prediction_carries_a_ramp_ahead_by_its_lead_and_a_steady_force_as_it_is():
+    # a force rising at 0.5 N/s (y) and falling at 0.2 N/s (z): once the rate's low-pass has settled the
+    # prediction is the force lead_s later; a steady force is taken as it is; a repeated step keeps the rate
+    prediction = ForcePrediction(0.3, 0.05)
+    rate = np.array([0.5, -0.2])
+    for k in range(200):
+        t_s = 0.01 * k
+        ahead = prediction.update((rate * t_s)[None, :], int(round(t_s * 1e9)))
+    np.testing.assert_allclose(ahead[0], rate * (t_s + 0.3), rtol=1e-9)
+    np.testing.assert_allclose(prediction.update((rate * t_s)[None, :], int(round(t_s * 1e9)))[0], rate * (t_s + 0.3),
+                               rtol=1e-9)
+    steady = ForcePrediction(0.3, 0.05)
+    for k in range(200):
+        ahead = steady.update([[0.4, -0.1]], k * 10_000_000)
+    np.testing.assert_allclose(ahead, [[0.4, -0.1]], atol=1e-15)
+    with pytest.raises(ValueError, match='lead_s'):
+        ForcePrediction(-0.1, 0.2)
+    with pytest.raises(ValueError, match='rate_time_constant_s'):
+        ForcePrediction(0.1, 0.0)
+
+
+#: make test flies the lateral moves and the 4 m step (the largest swing); make test-full all six
+HARD_SCENARIOS = [pytest.param(n, marks=() if n in (2, 5) else pytest.mark.slow) for n in range(1, 7)]
+
+
+@pytest.mark.parametrize('number', HARD_SCENARIOS)
+def test_the_hard_case_ends_within_2_cm_and_the_swing_below_0_05_rad(number):
+    # 72 ms motors, a 50 ms link with 10 ms jitter (compensated over its mean), a 0.3 N side gust and the
+    # vehicle_imu sensors; the law designed for the motors, with integral action, compensating the gust
+    # the filter finds, predicted 0.3 s ahead (docs/margins.md). Mean errors over the last second here:
+    # 0.9-1.2 cm (5.9-6.6 cm without the force compensation), swing 0.008-0.040 rad
+    from uav_payload_core.layout import THETA
+    from uav_payload_core.scenarios import load_scenarios
+    from uav_payload_offline.closed_loop import run_closed_loop
+
+    suite = SUITE.replace(sensor_suite='vehicle_imu', sim=HARD_CASE['sim'], estimator=HARD_CASE['estimator'],
+                          controller=HARD_CASE['controller'])
+    scenario = load_scenarios()[number]
+    result = run_closed_loop(suite, scenario)
+    assert not result.failure_reason
+    last_second = result.t > result.t[-1] - 1.0
+    target = scenario.setpoints[-1]
+    error = np.hypot(result.state[last_second, Y] - target.y_m, result.state[last_second, Z] - target.z_m)
+    assert error.mean() < 0.02 and np.abs(result.state[last_second, THETA]).max() < 0.05, error.mean()
+
+
+MOTORS_S = 0.072
+#: the hard case's settings (config/campaign_hard.yaml flies them over 200 draws of the plant)
+HARD_CASE = {
+    'sim': {'lift_time_constant_s': MOTORS_S, 'torque_time_constant_s': MOTORS_S, 'command_delay_s': 0.05,
+            'command_delay_jitter_s': 0.01, 'gust_amplitude_n': [0.3, 0.0]},
+    'estimator': {'filter_lift_time_constant_s': MOTORS_S, 'filter_torque_time_constant_s': MOTORS_S,
+                  'wind_force_noise_n2_s': 5.0},
+    'controller': {'design_lift_time_constant_s': MOTORS_S, 'design_torque_time_constant_s': MOTORS_S,
+                   'delay_compensation_s': 0.055, 'integral_action': True, 'force_compensation': True,
+                   'force_lead_s': 0.3, 'Q_diag': [10.0, 1.0, 10.0, 1.0, 1.0, 10.0, 1.0, 1.0]},
+}

@@ -44,7 +44,7 @@ from .base import ControlStatus, Controller
 from .factory import controller_from_parameters, move_limits, reconfigure, reference_from_parameters, \
     setpoint_in_envelope
 from .adaptation import PayloadAdaptation
-from .force_compensation import COMPENSATED_LAWS, bounded_force, check_law, compensate_force
+from .force_compensation import COMPENSATED_LAWS, ForcePrediction, bounded_force, check_law, compensate_force
 from .prediction import DelayCompensation
 from .reference import TrajectoryError, TrajectoryPlan
 
@@ -71,6 +71,7 @@ class ControllerNode(SuiteNode):
             self.adaptation = PayloadAdaptation(self.controller, physical_params(v)) if v['adaptive_payload'] else None
             if v['force_compensation']:
                 check_law(self.controller)
+            self.force_prediction = ForcePrediction.from_parameters(v)
         except ValueError as exc:
             raise ParameterError(f'{CONTROLLER_NODE}: {exc}') from None
         if not setpoint_in_envelope(v, v['initial_setpoint']):
@@ -364,14 +365,14 @@ class ControllerNode(SuiteNode):
 
     def _on_force(self, data: bytes) -> None:
         try:
-            _, frame, (_, fy, fz, _, _, _) = read_wrench_stamped(data)
+            t_ns, frame, (_, fy, fz, _, _, _) = read_wrench_stamped(data)
         except MessageError as exc:
             self.reject(FORCE_ESTIMATE.name, str(exc))
             return
         if frame != WORLD_FRAME or not (math.isfinite(fy) and math.isfinite(fz)):
             self.reject(FORCE_ESTIMATE.name, f'a force ({fy}, {fz}) N in frame {frame!r} (needs finite, {WORLD_FRAME!r})')
             return
-        self.force_estimate_n = (fy, fz)
+        self.force_estimate_n = tuple(self.force_prediction.update([(fy, fz)], t_ns)[0].tolist())
 
     def _adapted(self, u_d: np.ndarray) -> np.ndarray:
         """The feedforward with the law's model on the learnt payload (a law swapped in adapts too)."""

@@ -8,9 +8,15 @@ motion are the reference's own): the UAV's world force is the reference's less w
 the roll angle are remade from that force (physical inputs: the lift along the body axis, so the roll
 tilts it against w), so at rest in a steady wind the law's error is zero where the vehicle holds the
 setpoint, where an uncompensated law must be pushed off it (or wait for its integral action) to lean.
+
+A force that changes (a gust) is answered late: the roll that leans against it comes the link's delay
+and the motors' lag after the command, and the filter's estimate of the force lags the force. So the
+force taken may be the estimate predicted ahead through its rate (force_lead_s, ForcePrediction).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -60,3 +66,42 @@ def compensate_force(x_d, u_d, force_n, params: Params, inputs: str) -> tuple[np
     else:
         u_d[:, :2] -= w
     return x_d, u_d
+
+
+class ForcePrediction:
+    """The force estimate predicted lead_s ahead through its rate: w + lead_s dw/dt, the rate the
+    difference of successive estimates low-passed over rate_time_constant_s (s). R runs ((R, 2) N); the
+    rate starts at zero. lead_s 0: the estimate itself."""
+
+    def __init__(self, lead_s: float, rate_time_constant_s: float, runs: int = 1) -> None:
+        if not (math.isfinite(lead_s) and lead_s >= 0.0):
+            msg = f'lead_s must be finite and >= 0, got {lead_s}'
+            raise ValueError(msg)
+        if not (math.isfinite(rate_time_constant_s) and rate_time_constant_s > 0.0):
+            msg = f'rate_time_constant_s must be finite and > 0, got {rate_time_constant_s}'
+            raise ValueError(msg)
+        self.lead_s, self.rate_time_constant_s = lead_s, rate_time_constant_s
+        self.rate = np.zeros((runs, 2))  # N/s
+        self.last: np.ndarray | None = None
+        self.last_stamp_ns: int | None = None
+
+    @classmethod
+    def from_parameters(cls, values: dict, runs: int = 1) -> ForcePrediction:
+        return cls(values['force_lead_s'], values['force_rate_time_constant_s'], runs)
+
+    def update(self, force_n, stamp_ns: int) -> np.ndarray:
+        """Take the estimate (R, 2) N of the step stamp_ns; returns the force predicted lead_s ahead. A
+        stamp not after the last one keeps the rate (a repeated step)."""
+        w = np.array(force_n, dtype=float, ndmin=2)
+        if self.last is not None and self.last_stamp_ns is not None and stamp_ns > self.last_stamp_ns:
+            dt = (stamp_ns - self.last_stamp_ns) * 1e-9
+            share = min(1.0, dt / self.rate_time_constant_s)
+            self.rate += share * ((w - self.last) / dt - self.rate)
+        self.last, self.last_stamp_ns = w.copy(), int(stamp_ns)
+        return w + self.lead_s * self.rate
+
+    def keep(self, index: np.ndarray) -> None:
+        """Go on with these runs only."""
+        self.rate = self.rate[index]
+        if self.last is not None:
+            self.last = self.last[index]

@@ -429,6 +429,13 @@ CONTROLLER_PARAMETERS: tuple[ParamSpec, ...] = (
               "(uav_payload/force_estimate; give the estimator wind_force_noise_n2_s > 0): the UAV's force in "
               "the reference less it, its lift and roll remade (hinf, lqr); false: the paper's law",
               kind='bool', read_only=True),
+    ParamSpec('force_lead_s', 0.0, 's',
+              'with force_compensation: the force taken is the estimate predicted this far ahead through its '
+              'rate (the roll that answers it comes the link delay and the motor lag later, and the estimate '
+              'lags a changing force); 0: the latest estimate', low=0.0, high=2.0, read_only=True),
+    ParamSpec('force_rate_time_constant_s', 0.2, 's',
+              "with force_lead_s: the low-pass of the force estimate's rate", low=0.0, high=10.0,
+              exclusive_low=True, read_only=True),
     ParamSpec('integral_action', False, '',
               "add integral states on the y and z errors (10-state Riccati equation); false: the paper's law",
               kind='bool'),

@@ -17,7 +17,7 @@ import numpy as np
 from uav_payload_analysis import metrics
 from uav_payload_control.adaptation import PayloadAdaptation
 from uav_payload_control.factory import controller_from_parameters, reference_from_parameters
-from uav_payload_control.force_compensation import check_law, compensate_force
+from uav_payload_control.force_compensation import ForcePrediction, check_law, compensate_force
 from uav_payload_control.prediction import DelayCompensation
 from uav_payload_core.bag import DIAGNOSTIC_ERROR, DIAGNOSTIC_OK, SuiteBagWriter
 from uav_payload_core.commands import COMMAND_FRAME, input_columns, wrench_columns
@@ -278,6 +278,7 @@ class _Flight:
         self.force_compensation = first.controller['force_compensation']
         if self.force_compensation:
             check_law(self.law)
+        self.force_prediction = ForcePrediction.from_parameters(first.controller, len(runs))
         self.record = _Runs(self.n_steps, len(runs), n_inputs(self.inputs))
         self.samples = None if self.plant.sampler is None else []
         self.no_slack = np.full((len(runs), 1), np.nan)
@@ -348,7 +349,8 @@ class _Flight:
         if self.adaptation is not None:
             u_d = self.adaptation.feedforward(u_d)
         if self.force_compensation and uav_force_n is not None:
-            x_d, u_d = compensate_force(x_d, u_d, uav_force_n, self.law.params, self.inputs)
+            x_d, u_d = compensate_force(x_d, u_d, self.force_prediction.update(uav_force_n, t_ns), self.law.params,
+                                        self.inputs)
         x_law = xhat
         if self.compensation is not None:
             x_law, actuators = self.compensation.predict(xhat, actuators) if actuators is not None else (
@@ -386,7 +388,7 @@ class _Flight:
         self.active = self.rows = self.active[keep]
         if len(self.active) == 0:
             return False
-        for part in (self.plant, self.estimator, self.law, self.links, self.compensation):
+        for part in (self.plant, self.estimator, self.law, self.links, self.compensation, self.force_prediction):
             if part is not None:
                 part.keep(keep)
         return True
