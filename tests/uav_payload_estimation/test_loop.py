@@ -396,3 +396,29 @@ def test_predictions_fly_the_controllers_commands_through_the_filters_motor_stat
         f.predict(applied)
     f.update(ys[3])
     np.testing.assert_allclose(est.actuators, f.x[:, 8:], rtol=0, atol=1e-12)
+
+
+def test_a_suites_filter_starts_at_its_first_position_fix_not_before(values):
+    # live, the sim's first message can go before the estimator's subscription has matched: with the
+    # vehicle_imu suite the first sample it hears may then be the IMU's alone. A filter started there
+    # took the vehicle at z = 0 and lurched to the first GNSS fix (z 2.8 m, climbing at 14 m/s, in a
+    # live run of a vehicle resting at 1 m); it waits for a fix instead, and warms up from it
+    from uav_payload_sim.plant import Plant
+
+    suite = load_suite_parameters(PARAMS_FILE).replace(sensor_suite='vehicle_imu')
+    loop_values = dict(suite.estimator)
+    plant = Plant.from_parameters([suite.sim], [(0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0)])
+    u = equilibrium_input(physical_params(loop_values), loop_values['inputs'])[None, :]
+    loop = EstimatorLoop(loop_values, wait_for_command=False)
+    estimates = []
+    for k in range(60):
+        arrivals = plant.arrivals()
+        loop.on_command(u, k * TS_NS)
+        for arrival in arrivals if k else []:  # step 0's message (the GNSS fix with the IMU's) is lost
+            estimates += loop.on_sample(arrival.channels, arrival.values[0], arrival.taken * TS_NS, k * TS_NS)
+        plant.advance(u, None)
+    # the IMU's samples of steps 1-14, before the fix taken at step 10 arrives, 50 ms late
+    assert loop.samples_before_position == 14
+    assert estimates and estimates[0].stamp_ns > 10 * TS_NS  # and its warm-up
+    x = np.array([e.x[0] for e in estimates])
+    assert np.abs(x[:, 2] - 1.0).max() < 0.05 and np.abs(x[:, 3]).max() < 0.3, (x[:, 2], x[:, 3])

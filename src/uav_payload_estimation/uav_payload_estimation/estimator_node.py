@@ -151,6 +151,7 @@ class EstimatorNode(SuiteNode):
         }
         if loop.multirate:
             values['refused_samples'] = loop.refused_samples
+            values['samples_before_position'] = loop.samples_before_position
         if self.last_payload is not None:
             p = self.last_payload
             values.update(payload_diagnostics(p.value[0], p.std[0], p.observed[0]))

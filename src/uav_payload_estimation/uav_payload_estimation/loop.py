@@ -56,6 +56,11 @@ def payload_diagnostics(value, std, observed) -> dict[str, object]:
             'cable_length_std_m': float(std[1]), 'cable_length_observed': bool(observed[1])}
 
 
+def reads_position(channels) -> bool:
+    """True if a sample's channels place the vehicle: y and z, or the payload's payload_y and payload_z."""
+    return {'y', 'z'} <= set(channels) or {'payload_y', 'payload_z'} <= set(channels)
+
+
 class Estimate(NamedTuple):
     """An estimate to publish: the stamp of its step (ns), each run's state (R, 8); where the filter
     models the motors, their outputs (R, m) (the input convention's units); where it learns the payload,
@@ -110,6 +115,7 @@ class EstimatorLoop:
         self._posterior: tuple[np.ndarray, np.ndarray] | None = None
         self.fusion: MultiRateFilter | None = None  # the multi-rate path's filter (self.filter is its own)
         self.refused_samples = 0  # multi-rate: samples older than the history
+        self.samples_before_position = 0  # multi-rate: samples skipped while no position started the filter
 
     @property
     def withheld(self) -> bool:
@@ -221,6 +227,12 @@ class EstimatorLoop:
                 for _ in range(steps):
                     fusion.predict(self.u)
         if fusion is None:
+            if not reads_position(sample.channels):
+                # a filter started here would take the position as zero and lurch to the first fix (a
+                # vehicle at 1 m read its first GNSS sample as a 10 m/s climb): wait for one
+                self.fusion = self.filter = None
+                self.samples_before_position += 1
+                return []
             fusion = self.fusion = self._start_fusion(sample)
             self.warmup_left = 0 if self.wait_for_command else self.values['warmup_steps']
         repeated = t_ns == self.last_measurement_stamp_ns  # a lockstep re-send of the step: the same answer
@@ -251,8 +263,8 @@ class EstimatorLoop:
         return {c: given.get(c, state.get(c, std)) for c, std in DEFAULT_NOISE_STD.items()}
 
     def _start_fusion(self, sample: Sample) -> MultiRateFilter:
-        """A multi-rate filter started at a sample: the positions it reads (y, z from the payload's if only
-        those), zero for those it does not."""
+        """A multi-rate filter started at a sample that places the vehicle (reads_position): the positions
+        it reads (y, z from the payload's if only those), zero for the angles it does not."""
         read = dict(zip(sample.channels, sample.values.tolist()))
         theta = read.get('theta', 0.0)
         l = physical_params(self.values).l  # noqa: E741 - the paper's name
