@@ -17,7 +17,7 @@ batch_size: 10
 variants:
   # the law designed for the motors, compensating the link's mean delay and the gust the filter finds
   # (its wind states, then force_compensation, predicted 0.3 s ahead), with integral action and the
-  # swing's rate weighed 10 (docs/margins.md)
+  # swing's rate weighed 10 and the inputs 0.3 (docs/margins.md)
   hinf designed, compensated:
     controller_type: hinf
     integral_action: true
@@ -27,6 +27,7 @@ variants:
     force_compensation: true
     force_lead_s: 0.3
     Q_diag: [10.0, 1.0, 10.0, 1.0, 1.0, 10.0, 1.0, 1.0]
+    r: 0.3
     estimator: {wind_force_noise_n2_s: 5.0}
   # the force taken as estimated, not predicted
   hinf designed, force not predicted:
@@ -37,8 +38,9 @@ variants:
     compensate_delay: true
     force_compensation: true
     Q_diag: [10.0, 1.0, 10.0, 1.0, 1.0, 10.0, 1.0, 1.0]
+    r: 0.3
     estimator: {wind_force_noise_n2_s: 5.0}
-    samples: 40
+    samples: 20
   # the same without the force compensation: the gust moves it
   hinf designed, gust uncompensated:
     controller_type: hinf
@@ -46,7 +48,7 @@ variants:
     sensor_suite: vehicle_imu
     design_motors: true
     compensate_delay: true
-    samples: 40
+    samples: 20
 uncertain:
   motor_time_constant_s: 0.072
   command_delay_s: 0.05

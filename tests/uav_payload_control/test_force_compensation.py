@@ -121,7 +121,7 @@ def test_the_hard_case_ends_within_2_cm_and_the_swing_below_0_05_rad(number):
     # 72 ms motors, a 50 ms link with 10 ms jitter (compensated over its mean), a 0.3 N side gust and the
     # vehicle_imu sensors; the law designed for the motors, with integral action, compensating the gust
     # the filter finds, predicted 0.3 s ahead (docs/margins.md). Mean errors over the last second here:
-    # 0.9-1.2 cm (5.9-6.6 cm without the force compensation), swing 0.008-0.040 rad
+    # 0.7-0.9 cm (5.9-6.6 cm without the force compensation), swing 0.011-0.040 rad
     from uav_payload_core.layout import THETA
     from uav_payload_core.scenarios import load_scenarios
     from uav_payload_offline.closed_loop import run_closed_loop
@@ -146,5 +146,5 @@ HARD_CASE = {
                   'wind_force_noise_n2_s': 5.0},
     'controller': {'design_lift_time_constant_s': MOTORS_S, 'design_torque_time_constant_s': MOTORS_S,
                    'delay_compensation_s': 0.055, 'integral_action': True, 'force_compensation': True,
-                   'force_lead_s': 0.3, 'Q_diag': [10.0, 1.0, 10.0, 1.0, 1.0, 10.0, 1.0, 1.0]},
+                   'force_lead_s': 0.3, 'Q_diag': [10.0, 1.0, 10.0, 1.0, 1.0, 10.0, 1.0, 1.0], 'r': 0.3},
 }
