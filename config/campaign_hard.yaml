@@ -16,7 +16,7 @@ sampler: sobol
 batch_size: 10
 variants:
   # the law designed for the motors, compensating the link's mean delay and the gust the filter finds
-  # (its wind states, then force_compensation, predicted 0.3 s ahead), with integral action and the
+  # (its wind states, then force_compensation, predicted 0.2 s ahead), with integral action and the
   # swing's rate weighed 10 and the inputs 0.3 (docs/margins.md)
   hinf designed, compensated:
     controller_type: hinf
@@ -25,7 +25,7 @@ variants:
     design_motors: true
     compensate_delay: true
     force_compensation: true
-    force_lead_s: 0.3
+    force_lead_s: 0.2
     Q_diag: [10.0, 1.0, 10.0, 1.0, 1.0, 10.0, 1.0, 1.0]
     r: 0.3
     estimator: {wind_force_noise_n2_s: 5.0}

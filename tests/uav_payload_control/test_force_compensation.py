@@ -120,8 +120,8 @@ HARD_SCENARIOS = [pytest.param(n, marks=() if n in (2, 5) else pytest.mark.slow)
 def test_the_hard_case_ends_within_2_cm_and_the_swing_below_0_05_rad(number):
     # 72 ms motors, a 50 ms link with 10 ms jitter (compensated over its mean), a 0.3 N side gust and the
     # vehicle_imu sensors; the law designed for the motors, with integral action, compensating the gust
-    # the filter finds, predicted 0.3 s ahead (docs/margins.md). Mean errors over the last second here:
-    # 0.7-0.9 cm (5.9-6.6 cm without the force compensation), swing 0.011-0.040 rad
+    # the filter finds, predicted 0.2 s ahead (docs/margins.md). Mean errors over the last second here:
+    # 1.0-1.4 cm (5.9-6.6 cm without the force compensation), swing 0.014-0.040 rad
     from uav_payload_core.layout import THETA
     from uav_payload_core.scenarios import load_scenarios
     from uav_payload_offline.closed_loop import run_closed_loop
@@ -146,5 +146,19 @@ HARD_CASE = {
                   'wind_force_noise_n2_s': 5.0},
     'controller': {'design_lift_time_constant_s': MOTORS_S, 'design_torque_time_constant_s': MOTORS_S,
                    'delay_compensation_s': 0.055, 'integral_action': True, 'force_compensation': True,
-                   'force_lead_s': 0.3, 'Q_diag': [10.0, 1.0, 10.0, 1.0, 1.0, 10.0, 1.0, 1.0], 'r': 0.3},
+                   'force_lead_s': 0.2, 'Q_diag': [10.0, 1.0, 10.0, 1.0, 1.0, 10.0, 1.0, 1.0], 'r': 0.3},
 }
+
+
+def test_the_delay_prediction_of_a_vehicle_leaning_into_a_steady_wind_keeps_it_at_rest():
+    # at rest in a 0.3 N side wind, leaning into it: predicted over a 55 ms link with the force, the
+    # vehicle stays where it is; predicted without, it would be seen to accelerate against the wind (the
+    # law's answer to that velocity held it 1.6 cm off the setpoint)
+    from uav_payload_control.prediction import DelayCompensation
+
+    w = np.array([[0.3, 0.0]])
+    x_c, u_c = compensate_force(np.zeros((1, 8)), equilibrium_input(PARAMS)[None, :], w, PARAMS, PHYSICAL)
+    prediction = DelayCompensation(PARAMS, PHYSICAL, 0.01, 0.055, u_c)
+    np.testing.assert_allclose(prediction.predict(x_c, uav_force_n=w), x_c, atol=1e-12)
+    drift = prediction.predict(x_c) - x_c
+    assert abs(drift[0, 1]) > 0.01  # m/s: the lean's push, 0.3 N / 1.3 kg over 55 ms

@@ -129,7 +129,9 @@ class ControllerNode(SuiteNode):
         self.learnt_payload: tuple[float, float] | None = None  # (mass kg, length m), the adaptive option's
         if self.values['adaptive_payload']:
             self.create_subscription(InertiaStamped, PAYLOAD_ESTIMATE.name, self._on_payload, LOOP_QOS, raw=True)
-        self.force_estimate_n: tuple[float, float] | None = None  # (Fy, Fz) N, the force compensation's
+        # (Fy, Fz) N: the force compensation's latest estimate, and the force it takes (predicted force_lead_s ahead)
+        self.force_estimate_n: tuple[float, float] | None = None
+        self.force_taken_n: tuple[float, float] | None = None
         if self.values['force_compensation']:
             self.create_subscription(WrenchStamped, FORCE_ESTIMATE.name, self._on_force, LOOP_QOS, raw=True)
         self._subscribe_setpoints()
@@ -318,17 +320,20 @@ class ControllerNode(SuiteNode):
         self.failsafe_active = False
         # with delay compensation the law acts where the vehicle will be when this command arrives
         acts_ns = t_ns + self.compensation_lead_ns
+        compensating = self.force_estimate_n is not None and self.controller.kind in COMPENSATED_LAWS
         if self.compensation is not None:
+            force = bounded_force([self.force_estimate_n], self.controller.params) if compensating else None
             if actuators is not None:
-                predicted, actuators = self.compensation.predict(np.asarray(xhat, dtype=float)[None, :], actuators)
+                predicted, actuators = self.compensation.predict(np.asarray(xhat, dtype=float)[None, :], actuators,
+                                                                 force)
                 xhat = predicted[0]
             else:
-                xhat = self.compensation.predict(np.asarray(xhat, dtype=float)[None, :])[0]
+                xhat = self.compensation.predict(np.asarray(xhat, dtype=float)[None, :], uav_force_n=force)[0]
         x_d, u_d = self.reference.sample(acts_ns)
         if self.adaptation is not None:
             u_d = self._adapted(u_d)
-        if self.force_estimate_n is not None and self.controller.kind in COMPENSATED_LAWS:
-            x_d, u_d = (a[0] for a in compensate_force(x_d, u_d, [self.force_estimate_n], self.controller.params,
+        if compensating:
+            x_d, u_d = (a[0] for a in compensate_force(x_d, u_d, [self.force_taken_n], self.controller.params,
                                                        self.inputs))
         u, status = self.controller.compute([xhat], [x_d], [u_d],
                                             previews=lambda _: lambda offsets: self.reference.preview(acts_ns, offsets),
@@ -372,7 +377,8 @@ class ControllerNode(SuiteNode):
         if frame != WORLD_FRAME or not (math.isfinite(fy) and math.isfinite(fz)):
             self.reject(FORCE_ESTIMATE.name, f'a force ({fy}, {fz}) N in frame {frame!r} (needs finite, {WORLD_FRAME!r})')
             return
-        self.force_estimate_n = tuple(self.force_prediction.update([(fy, fz)], t_ns)[0].tolist())
+        self.force_estimate_n = (fy, fz)
+        self.force_taken_n = tuple(self.force_prediction.update([(fy, fz)], t_ns)[0].tolist())
 
     def _adapted(self, u_d: np.ndarray) -> np.ndarray:
         """The feedforward with the law's model on the learnt payload (a law swapped in adapts too)."""
@@ -447,7 +453,7 @@ class ControllerNode(SuiteNode):
             values['payload_updates'] = self.adaptation.updates
         if self.values['force_compensation'] and self.force_estimate_n is not None:
             values['compensated_force_y_n'], values['compensated_force_z_n'] = map(
-                float, bounded_force([self.force_estimate_n], self.controller.params)[0])
+                float, bounded_force([self.force_taken_n], self.controller.params)[0])
         if shaping.integral_weights is not None:
             values['integral_y_m_s'], values['integral_z_m_s'] = map(float, self.controller.integral[0])
         if self.failsafe_active:

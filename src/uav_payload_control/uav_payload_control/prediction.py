@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from uav_payload_core.config import physical_params
-from uav_payload_core.model import Params, equilibrium_input, rk4_batch
+from uav_payload_core.model import NO_LOADS, Loads, Params, equilibrium_input, rk4_batch
 from uav_payload_core.motors import per_input
 
 
@@ -66,13 +66,18 @@ class DelayCompensation:
         pieces += [(self.sent_commands[self.d - 1 - j], self.Ts) for j in range(self.d)]
         return [(u, h) for u, h in pieces if h > 0.0]
 
-    def predict(self, xhat: np.ndarray, actuators: np.ndarray | None = None):
+    def predict(self, xhat: np.ndarray, actuators: np.ndarray | None = None, uav_force_n: np.ndarray | None = None):
         """The estimates (R, 8) predicted delay_s ahead; with the design motors and their outputs' estimate
-        actuators (R, m), (the estimates, the motors' outputs (R, m) then)."""
+        actuators (R, m), (the estimates, the motors' outputs (R, m) then). uav_force_n: a world force on
+        the UAV (R, 2) N held over the prediction (the force compensation's estimate: a vehicle leaning
+        into a steady wind predicted without it would be seen to accelerate against it, and the law's
+        answer to that velocity held it 1.6 cm off in a 0.3 N wind)."""
         x = np.asarray(xhat, dtype=float).T
+        loads = NO_LOADS if uav_force_n is None else Loads(uav_y_n=np.asarray(uav_force_n)[:, 0],
+                                                           uav_z_n=np.asarray(uav_force_n)[:, 1])
         if self.motor_time_constants_s is None or actuators is None:
             for u, seconds in self._pieces():
-                x = rk4_batch(x, u.T, self.params, seconds, self.inputs, self.substeps)
+                x = rk4_batch(x, u.T, self.params, seconds, self.inputs, self.substeps, loads)
             return x.T if actuators is None else (x.T, actuators)
         a, T = np.array(actuators, dtype=float), self.motor_time_constants_s
         for u, seconds in self._pieces():
@@ -80,7 +85,7 @@ class DelayCompensation:
             decay = np.exp(-h / T)
             for _ in range(self.substeps):
                 felt = u + (a - u) * (T / h) * (1.0 - decay)  # the lag's exact mean over the substep
-                x = rk4_batch(x, felt.T, self.params, h, self.inputs, 1)
+                x = rk4_batch(x, felt.T, self.params, h, self.inputs, 1, loads)
                 a = u + (a - u) * decay
         return x.T, a
 
