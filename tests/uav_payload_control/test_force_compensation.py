@@ -117,7 +117,7 @@ HARD_SCENARIOS = [pytest.param(n, marks=() if n in (2, 5) else pytest.mark.slow)
 
 
 @pytest.mark.parametrize('number', HARD_SCENARIOS)
-def test_the_hard_case_ends_within_2_cm_and_the_swing_below_0_05_rad(number):
+def test_the_hard_case_holds_within_2_cm_over_the_last_second_and_the_swing_below_0_05_rad(number):
     # 72 ms motors, a 50 ms link with 10 ms jitter (compensated over its mean), a 0.3 N side gust and the
     # vehicle_imu sensors; the law designed for the motors, with integral action, compensating the gust
     # the filter finds, predicted 0.2 s ahead (docs/margins.md). Mean errors over the last second here:
