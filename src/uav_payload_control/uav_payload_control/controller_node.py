@@ -318,23 +318,8 @@ class ControllerNode(SuiteNode):
         if self.pending_law is not None:
             self._swap_in_built_law()
         self.failsafe_active = False
-        # with delay compensation the law acts where the vehicle will be when this command arrives
         acts_ns = t_ns + self.compensation_lead_ns
-        compensating = self.force_estimate_n is not None and self.controller.kind in COMPENSATED_LAWS
-        if self.compensation is not None:
-            force = bounded_force([self.force_estimate_n], self.controller.params) if compensating else None
-            if actuators is not None:
-                predicted, actuators = self.compensation.predict(np.asarray(xhat, dtype=float)[None, :], actuators,
-                                                                 force)
-                xhat = predicted[0]
-            else:
-                xhat = self.compensation.predict(np.asarray(xhat, dtype=float)[None, :], uav_force_n=force)[0]
-        x_d, u_d = self.reference.sample(acts_ns)
-        if self.adaptation is not None:
-            u_d = self._adapted(u_d)
-        if compensating:
-            x_d, u_d = (a[0] for a in compensate_force(x_d, u_d, [self.force_taken_n], self.controller.params,
-                                                       self.inputs))
+        xhat, actuators, x_d, u_d = self._law_inputs(xhat, actuators, acts_ns)
         u, status = self.controller.compute([xhat], [x_d], [u_d],
                                             previews=lambda _: lambda offsets: self.reference.preview(acts_ns, offsets),
                                             actuators=actuators)
@@ -355,6 +340,27 @@ class ControllerNode(SuiteNode):
         if self.markers.due():  # the command is out: the drawing does not hold it back
             self.markers.publish([visual.setpoint(self.setpoint)] + visual.reference(x_d, self.controller.params),
                                  t_ns)
+
+    def _law_inputs(self, xhat, actuators, acts_ns: int):
+        """(estimate, motors' outputs, reference state, feedforward) for the law: the estimate predicted over
+        the link's delay (the law acts where the vehicle will be when this command arrives, at acts_ns),
+        the reference there, with the learnt payload's hover and the force compensation's force."""
+        compensating = self.force_estimate_n is not None and self.controller.kind in COMPENSATED_LAWS
+        if self.compensation is not None:
+            force = bounded_force([self.force_estimate_n], self.controller.params) if compensating else None
+            if actuators is not None:
+                predicted, actuators = self.compensation.predict(np.asarray(xhat, dtype=float)[None, :], actuators,
+                                                                 force)
+                xhat = predicted[0]
+            else:
+                xhat = self.compensation.predict(np.asarray(xhat, dtype=float)[None, :], uav_force_n=force)[0]
+        x_d, u_d = self.reference.sample(acts_ns)
+        if self.adaptation is not None:
+            u_d = self._adapted(u_d)
+        if compensating:
+            x_d, u_d = (a[0] for a in compensate_force(x_d, u_d, [self.force_taken_n], self.controller.params,
+                                                       self.inputs))
+        return xhat, actuators, x_d, u_d
 
     def _on_payload(self, data: bytes) -> None:
         try:
