@@ -44,7 +44,7 @@ from .base import ControlStatus, Controller
 from .factory import controller_from_parameters, move_limits, reconfigure, reference_from_parameters, \
     setpoint_in_envelope
 from .adaptation import PayloadAdaptation
-from .force_compensation import COMPENSATED_LAWS, ForcePrediction, bounded_force, check_law, compensate_force
+from .force_compensation import COMPENSATED_LAWS, ForcePrediction, bounded_force, check_law, law_inputs
 from .prediction import DelayCompensation
 from .reference import TrajectoryError, TrajectoryPlan
 
@@ -346,21 +346,14 @@ class ControllerNode(SuiteNode):
         the link's delay (the law acts where the vehicle will be when this command arrives, at acts_ns),
         the reference there, with the learnt payload's hover and the force compensation's force."""
         compensating = self.force_estimate_n is not None and self.controller.kind in COMPENSATED_LAWS
-        if self.compensation is not None:
-            force = bounded_force([self.force_estimate_n], self.controller.params) if compensating else None
-            if actuators is not None:
-                predicted, actuators = self.compensation.predict(np.asarray(xhat, dtype=float)[None, :], actuators,
-                                                                 force)
-                xhat = predicted[0]
-            else:
-                xhat = self.compensation.predict(np.asarray(xhat, dtype=float)[None, :], uav_force_n=force)[0]
         x_d, u_d = self.reference.sample(acts_ns)
         if self.adaptation is not None:
             u_d = self._adapted(u_d)
-        if compensating:
-            x_d, u_d = (a[0] for a in compensate_force(x_d, u_d, [self.force_taken_n], self.controller.params,
-                                                       self.inputs))
-        return xhat, actuators, x_d, u_d
+        xhat, actuators, x_d, u_d = law_inputs(
+            self.compensation, np.asarray(xhat, dtype=float)[None, :], actuators, x_d[None, :], u_d[None, :],
+            [self.force_estimate_n] if compensating else None, [self.force_taken_n] if compensating else None,
+            self.controller.params, self.inputs)
+        return xhat[0], actuators, x_d[0], u_d[0]
 
     def _on_payload(self, data: bytes) -> None:
         try:

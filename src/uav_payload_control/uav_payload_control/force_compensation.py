@@ -68,6 +68,23 @@ def compensate_force(x_d, u_d, force_n, params: Params, inputs: str) -> tuple[np
     return x_d, u_d
 
 
+def law_inputs(compensation, xhat, actuators, x_d, u_d, force_n, taken_n, params: Params, inputs: str):
+    """What the law acts on, for the controller node and the offline loop alike: (estimate (R, 8), motors'
+    outputs (R, m) or None, reference state (R, 8), feedforward (R, m)). compensation: the
+    DelayCompensation or None; the estimate (and the motors' outputs) predicted over the link's delay
+    in the force force_n (R, 2) N the filter estimates, or None; the reference compensated for taken_n,
+    the force the compensation takes (ForcePrediction's), or None for none."""
+    force = None if force_n is None else bounded_force(force_n, params)
+    if compensation is not None:
+        if actuators is not None:
+            xhat, actuators = compensation.predict(xhat, actuators, force)
+        else:
+            xhat = compensation.predict(xhat, uav_force_n=force)
+    if taken_n is not None:
+        x_d, u_d = compensate_force(x_d, u_d, taken_n, params, inputs)
+    return xhat, actuators, x_d, u_d
+
+
 class ForcePrediction:
     """The force estimate predicted lead_s ahead through its rate: w + lead_s dw/dt, the rate the
     difference of successive estimates low-passed over rate_time_constant_s (s). R runs ((R, 2) N); the

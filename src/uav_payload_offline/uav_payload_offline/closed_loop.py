@@ -17,7 +17,7 @@ import numpy as np
 from uav_payload_analysis import metrics
 from uav_payload_control.adaptation import PayloadAdaptation
 from uav_payload_control.factory import controller_from_parameters, reference_from_parameters
-from uav_payload_control.force_compensation import ForcePrediction, bounded_force, check_law, compensate_force
+from uav_payload_control.force_compensation import ForcePrediction, check_law, law_inputs
 from uav_payload_control.prediction import DelayCompensation
 from uav_payload_core.bag import DIAGNOSTIC_ERROR, DIAGNOSTIC_OK, SuiteBagWriter
 from uav_payload_core.commands import COMMAND_FRAME, input_columns, wrench_columns
@@ -348,15 +348,10 @@ class _Flight:
         x_d, u_d = _sample(self.references, self.active, acts_ns)
         if self.adaptation is not None:
             u_d = self.adaptation.feedforward(u_d)
-        force = None
-        if self.force_compensation and uav_force_n is not None:
-            x_d, u_d = compensate_force(x_d, u_d, self.force_prediction.update(uav_force_n, t_ns), self.law.params,
-                                        self.inputs)
-            force = bounded_force(uav_force_n, self.law.params)
-        x_law = xhat
-        if self.compensation is not None:
-            x_law, actuators = self.compensation.predict(xhat, actuators, force) if actuators is not None else (
-                self.compensation.predict(xhat, uav_force_n=force), None)
+        compensating = self.force_compensation and uav_force_n is not None
+        x_law, actuators, x_d, u_d = law_inputs(
+            self.compensation, xhat, actuators, x_d, u_d, uav_force_n if compensating else None,
+            self.force_prediction.update(uav_force_n, t_ns) if compensating else None, self.law.params, self.inputs)
         references, active = self.references, self.active
         u, status = self.law.compute(x_law, x_d, u_d, lambda i: _preview(references[active[i]], acts_ns), actuators)
         if self.compensation is not None:
