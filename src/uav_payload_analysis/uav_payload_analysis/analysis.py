@@ -406,11 +406,13 @@ def learnt_payload(topics: dict, suite) -> dict | None:
         out[key] = reports[-1][key] == 'True' if reports else None
     if suite is not None:
         sim = suite.sim
-        step_kg = sim['payload_mass_step_kg']
+        # the step's mass and time as the params file gave them, or as set on the running sim since
+        step = {name: sim[name] for name in ('payload_mass_step_kg', 'payload_mass_step_time_s')}
         for change in topics.get('parameter_changes') or []:
-            if change.node.endswith(SIM_NODE) and change.name == 'payload_mass_step_kg':
-                step_kg = float(change.value)
-        stepped = step_kg > 0.0 and series.stamp_s[-1] >= sim['payload_mass_step_time_s']
+            if change.node.endswith(SIM_NODE) and change.name in step:
+                step[change.name] = float(change.value)
+        step_kg = step['payload_mass_step_kg']
+        stepped = step_kg > 0.0 and series.stamp_s[-1] >= step['payload_mass_step_time_s']
         out['true_mass_kg'] = step_kg if stepped else float(sim['m'])
         out['true_length_m'] = float(sim['l'])
         out['mass_error_share'] = out['mass_kg'] / out['true_mass_kg'] - 1.0
