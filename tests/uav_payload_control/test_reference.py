@@ -4,7 +4,8 @@ their refusals, and the feedforward reproducing the reference open loop."""
 import numpy as np
 import pytest
 
-from uav_payload_control.reference import MoveLimits, ReferenceGenerator, TrajectoryError, _bang_coast_bang
+from uav_payload_control.reference import MoveLimits, ReferenceGenerator, ReferenceTables, TrajectoryError, \
+    _bang_coast_bang
 from uav_payload_core.flatness import ORDER
 from uav_payload_core.layout import INPUT_CONVENTIONS, PHYSICAL, THETA, Y, Z
 from uav_payload_core.model import equilibrium_input, state_derivative
@@ -161,3 +162,26 @@ def test_bad_limits_modes_and_targets_are_refused(params):
         ReferenceGenerator(params, PHYSICAL, 0.01, mode='smooth')
     with pytest.raises(ValueError, match='reference target'):
         ReferenceGenerator(params, PHYSICAL, 0.01, target='camera')
+
+
+@pytest.mark.parametrize('inputs', INPUT_CONVENTIONS)
+def test_the_stacked_tables_sample_each_reference_as_it_samples_itself(params, inputs):
+    """ReferenceTables (the offline loop's one lookup for all runs) against each generator's sample, with
+    tables of different lengths and starts, before a table's start, after its end, and after a change."""
+    refs = [generator(params, inputs) for _ in range(4)]
+    refs[1].set_setpoint([2.0, 1.5], 5 * TS_NS)
+    refs[2].set_setpoint([-0.5, 3.0], 12 * TS_NS)
+    refs[3].set_trajectory([2.0, 4.0, 6.0], [[0.1, 1.0], [0.3, 1.1], [0.4, 1.05]], 3 * TS_NS)
+    tables = ReferenceTables(refs)
+    rows = np.array([3, 0, 2, 1])
+    for t_ns in (0, 4 * TS_NS, 12 * TS_NS + 3, 250 * TS_NS + TS_NS // 2, 10**12):
+        x, u = tables.sample(rows, t_ns)
+        for i, r in enumerate(rows):
+            x_r, u_r = refs[r].sample(t_ns)
+            np.testing.assert_array_equal(x[i], x_r)
+            np.testing.assert_array_equal(u[i], u_r)
+    refs[0].set_setpoint([1.0, 1.0], 300 * TS_NS)
+    tables.changed()
+    x, _ = tables.sample(np.array([0]), 400 * TS_NS)
+    np.testing.assert_array_equal(x[0], refs[0].sample(400 * TS_NS)[0])
+    assert not np.array_equal(x[0], refs[1].sample(400 * TS_NS)[0])

@@ -344,6 +344,35 @@ class ReferenceGenerator:
         self._set_table(plan.t0_ns, plan.p, plan.x, plan.u)
 
 
+class ReferenceTables:
+    """Many runs' references (ReferenceGenerator, one a run) sampled at once: their tables stacked, so
+    that a step looks every run's reference up in one gather. changed() after any of them is set anew
+    (start, set_setpoint, set_trajectory, install): the next sample restacks."""
+
+    def __init__(self, references: list[ReferenceGenerator]) -> None:
+        self.references = references
+        self._stacked = None
+
+    def changed(self) -> None:
+        self._stacked = None
+
+    def _stack(self) -> tuple:
+        refs = self.references
+        lengths = np.array([r._x.shape[0] for r in refs])
+        starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+        return (np.array([r._t0_ns for r in refs], dtype=float), starts, starts + lengths - 1,
+                np.concatenate([r._x for r in refs]), np.concatenate([r._u for r in refs]), refs[0].Ts_ns)
+
+    def sample(self, rows: np.ndarray, t_ns: int) -> tuple[np.ndarray, np.ndarray]:
+        """(x_d (R, 8), u_d (R, m)) of the references rows at t_ns: each one's sample(t_ns)."""
+        if self._stacked is None:
+            self._stacked = self._stack()
+        t0_ns, first, last, x, u, Ts_ns = self._stacked
+        index = np.minimum(first[rows] + np.maximum(np.rint((t_ns - t0_ns[rows]) / Ts_ns), 0).astype(np.int64),
+                           last[rows])
+        return x[index], u[index]
+
+
 class TrajectoryPlan:
     """A trajectory to fit, with everything taken from the generator when it was planned: compute()
     reads nothing the generator changes afterwards, so it may run on another thread or process."""

@@ -11,8 +11,8 @@ it is indefinite or not stabilising; this module checks and raises instead.
 from __future__ import annotations
 
 import numpy as np
+import numba
 import scipy.linalg
-import scipy.sparse
 
 from uav_payload_core.checks import as_matrix, positive_scalar, symmetric_psd
 from uav_payload_core.feedback import RiccatiError, check_solution
@@ -185,44 +185,20 @@ def min_attenuation(A, B, Q, r, L=None, *, rho_max: float = 1e4, rel_tol: float 
 
 
 class LyapunovOperator:
-    """The Lyapunov map X -> Acl'X + X Acl of symmetric X, many at once: the n(n+1)/2 unknowns of the upper
-    triangle as one matrix per Acl (system), built by a fixed sparse map (no Kronecker
-    products at run time)."""
+    """The Lyapunov map X -> Acl'X + X Acl of symmetric n x n X in its m = n(n+1)/2 upper-triangle
+    unknowns: the index maps the compiled Newton steps build each run's m x m system from."""
 
     def __init__(self, n: int) -> None:
         self.n = n
-        self._rows, self._cols = np.triu_indices(n)
-        size = len(self._rows)
-        position = {}
-        for m, (k, l) in enumerate(zip(self._rows, self._cols)):
-            position[k, l] = position[l, k] = m
-        rows, sources = [], []
-        for eq, (i, j) in enumerate(zip(self._rows, self._cols)):
-            # (Acl' X)_ij = sum_k Acl'_ik X_kj and (X Acl)_ij = sum_k X_ik Acl'_jk
-            for k in range(n):
-                rows.append(eq * size + position[k, j])
-                sources.append(i * n + k)
-                rows.append(eq * size + position[i, k])
-                sources.append(j * n + k)
-        self.size = size
-        self._map_t = scipy.sparse.csr_matrix((np.ones(len(rows)), (rows, sources)), shape=(size * size, n * n))
+        self.rows, self.cols = (np.ascontiguousarray(i, dtype=np.int64) for i in np.triu_indices(n))
+        self.size = len(self.rows)
+        self.position = np.empty((n, n), dtype=np.int64)  # the unknown of entry (k, l), symmetric
+        self.position[self.rows, self.cols] = np.arange(self.size)
+        self.position[self.cols, self.rows] = np.arange(self.size)
 
     def system(self, Acl: np.ndarray) -> np.ndarray:
-        """The (R, m, m) linear systems of Acl (R, n, n) in the m = n(n+1)/2 upper-triangle unknowns."""
-        runs = len(Acl)
-        acl_t = np.swapaxes(Acl, 1, 2).reshape(runs, -1)
-        return (self._map_t @ acl_t.T).T.reshape(runs, self.size, self.size)
-
-    def upper(self, X: np.ndarray) -> np.ndarray:
-        """The (R, m) upper triangles of symmetric X (R, n, n)."""
-        return X[:, self._rows, self._cols]
-
-    def symmetric(self, s: np.ndarray) -> np.ndarray:
-        """The symmetric (R, n, n) of upper triangles s (R, m)."""
-        X = np.empty((len(s), self.n, self.n))
-        X[:, self._rows, self._cols] = s
-        X[:, self._cols, self._rows] = s
-        return X
+        """The m x m linear system of one Acl (n x n) in the upper-triangle unknowns."""
+        return _lyapunov_system(np.ascontiguousarray(Acl, dtype=float), self.rows, self.cols, self.position)
 
 
 #: Accept a Newton iterate when max |A'P + PA + Q - PSP| / max(1, max |Q|) is below this. Then P is
@@ -248,101 +224,267 @@ def newton_kleinman_batch(A: np.ndarray, S: np.ndarray, Q: np.ndarray, P0: np.nd
         (A - S P_k)' D + D (A - S P_k) = -(A'P_k + P_k A + Q - P_k S P_k),   P_k+1 = P_k + D
 
     A, S, P0: (R, n, n); Q: (n, n). inverse: None, or (R, m, m) with m = n(n+1)/2, each run's inverted
-    Lyapunov system (LyapunovOperator.system) of an earlier step (rows of NaN: none yet), updated in
-    place. With it a run first takes chord steps, D = inverse @ -residual (a product instead of a
+    Lyapunov system (LyapunovOperator.system) of an earlier step, transposed (rows of NaN: none yet),
+    updated in place. With it a run first takes chord steps, D = inverse @ -residual (a product instead of a
     solve, the system changing little from one sampling period to the next), while they converge by
     CHORD_RATE; then Newton steps, whose inverted systems are kept for the next call.
     Returns (P, converged (R,) bool, steps (R,): chord and Newton steps). A run converges when its
     residual is below NEWTON_RESIDUAL_TOL within the steps and it stays within NEWTON_MAX_STEP
     (relative) of its warm start: the continuation of the warm start's solution, not a jump to another
     one. Converged P are symmetric; the caller solves the rest with schur_solve and checks SPD.
+    Compiled (numba): the residuals and the chord steps of all runs side by side, a run's steps ending
+    when it has converged; Newton's steps run by run (Gauss-Jordan inverses).
     """
-    runs = len(A)
-    P = P0.copy()
-    converged = np.zeros(runs, dtype=bool)
-    iterations = np.zeros(runs, dtype=int)
-    scale = max(1.0, float(np.abs(Q).max()))
-    residual = _riccati_residuals(A, S, Q, P)
-    size = np.abs(residual).max(axis=(1, 2)) / scale
-    converged[:] = size < NEWTON_RESIDUAL_TOL  # the warm start solves this step already
-    todo = np.flatnonzero(~converged & np.isfinite(size))
-    if inverse is not None and len(todo):
-        todo = _chord_steps(A, S, Q, P0, P, residual, size, inverse, todo, converged, iterations, operator, scale)
-    for _ in range(max_iterations):
-        if len(todo) == 0:
-            break
-        a, s, p = A[todo], S[todo], P[todo]
-        system = operator.system(a - s @ p)
-        try:  # the inverse where the chord steps of the next call use it, else a solve (2.4x cheaper)
-            step = np.linalg.inv(system) if inverse is not None else system
-            keep = _correct(step, a, s, Q, P0[todo], p, operator, scale, residual, size, todo, converged, iterations,
-                            P, solve=inverse is None)
-        except np.linalg.LinAlgError:
-            break  # a singular step somewhere: leave those that remain to the Schur solve
-        if inverse is not None:
-            inverse[todo] = step
-        todo = todo[keep]
+    runs, n = len(A), operator.n
+    if inverse is None:  # Newton's steps only, their inverses not kept
+        inverse = np.full((runs, operator.size, operator.size), np.nan)
+    P = np.empty((runs, n, n))
+    converged = np.zeros(runs, dtype=np.bool_)
+    iterations = np.zeros(runs, dtype=np.int64)
+    _newton_runs(np.ascontiguousarray(A, dtype=float), np.ascontiguousarray(S, dtype=float),
+                 np.ascontiguousarray(Q, dtype=float), np.ascontiguousarray(P0, dtype=float), inverse,
+                 operator.rows, operator.cols, operator.position, max(1.0, float(np.abs(Q).max())), max_iterations,
+                 P, converged, iterations)
     return P, converged, iterations
 
 
-def _riccati_residuals(A, S, Q, P) -> np.ndarray:
-    """A'P + PA + Q - PSP of symmetric P (R, n, n): A'P is (PA)', one product fewer."""
-    PA = P @ A
-    return PA + np.swapaxes(PA, 1, 2) + Q - (P @ S) @ P
+# The compiled functions below spell copies out as loops: numba's slice assignments of strided arrays
+# compile to far more code (seconds of compile time each) than they save.
+
+@numba.njit(cache=True)
+def _copy_lane(src, i, dst, j):
+    """dst[:, :, j] = src[:, :, i]."""
+    for a in range(src.shape[0]):
+        for b in range(src.shape[1]):
+            dst[a, b, j] = src[a, b, i]
 
 
-def _moved(P: np.ndarray, P0: np.ndarray) -> np.ndarray:
-    """How far each P (R, n, n) is from its warm start P0, relative to its largest entry (R,)."""
-    return np.abs(P - P0).max(axis=(1, 2)) / np.maximum(np.abs(P).max(axis=(1, 2)), 1e-300)
+@numba.njit(cache=True)
+def _moved(p, lane, p0, r):
+    """How far p[:, :, lane] is from its warm start p0[r], relative to its largest entry."""
+    change = largest = 0.0
+    for i in range(p.shape[0]):
+        for j in range(p.shape[1]):
+            change = max(change, abs(p[i, j, lane] - p0[r, i, j]))
+            largest = max(largest, abs(p[i, j, lane]))
+    return change / max(largest, 1e-300) if np.isfinite(change) else np.inf
 
 
-def _correct(step, a, s, Q, p0, p, operator, scale, residual, size, todo, converged, iterations, P, *,
-             solve: bool = False) -> np.ndarray:
-    """One correction D = step @ -residual (solve: step^-1 @ -residual, LinAlgError if singular) of the runs
-    todo, written into P, residual, size, converged and iterations; returns which of todo go on (not
-    converged, near their warm start, finite)."""
-    rhs = -operator.upper(residual[todo])[..., None]
-    new = p + operator.symmetric((np.linalg.solve(step, rhs) if solve else step @ rhs)[..., 0])
-    iterations[todo] += 1
-    res = _riccati_residuals(a, s, Q, new)
-    new_size = np.abs(res).max(axis=(1, 2)) / scale
-    moved = _moved(new, p0)
-    P[todo], residual[todo], size[todo] = new, res, new_size
-    near = moved < NEWTON_MAX_STEP
-    done = (new_size < NEWTON_RESIDUAL_TOL) & near
-    converged[todo[done]] = True
-    return ~done & near & np.isfinite(new_size)
+@numba.njit(cache=True)
+def _unlane(p, r, P):
+    """P[r] = p[:, :, r]."""
+    for i in range(p.shape[0]):
+        for j in range(p.shape[1]):
+            P[r, i, j] = p[i, j, r]
 
 
-def _chord_steps(A, S, Q, P0, P, residual, size, inverse, todo, converged, iterations, operator, scale) -> np.ndarray:
-    """The chord steps of the runs todo that have an inverse, written into P, residual, size, converged
-    and iterations; returns the runs left for Newton's steps. The runs are gathered once and stepped
-    together (a run that has converged or left keeps its value), cheaper than gathering each step."""
-    has = np.isfinite(inverse[todo, 0, 0])
-    chord = todo[has]
-    a, s, inv, p0 = A[chord], S[chord], inverse[chord], P0[chord]
-    p, res, before = P[chord], residual[chord], size[chord]
-    going = np.ones(len(chord), dtype=bool)
-    done = np.zeros(len(chord), dtype=bool)
-    steps = np.zeros(len(chord), dtype=int)
+@numba.njit(cache=True)
+def _invert(M):
+    """(M^-1, True) by Gauss-Jordan elimination with partial pivoting; (_, False) at a zero or
+    non-finite pivot (M singular, or not finite)."""
+    m = M.shape[0]
+    a, inverse = M.copy(), np.eye(m)
+    for c in range(m):
+        pivot, best = c, abs(a[c, c])
+        for r in range(c + 1, m):
+            if abs(a[r, c]) > best:
+                pivot, best = r, abs(a[r, c])
+        if not (best > 0.0 and np.isfinite(best)):
+            return inverse, False
+        if pivot != c:
+            for j in range(m):
+                a[c, j], a[pivot, j] = a[pivot, j], a[c, j]
+                inverse[c, j], inverse[pivot, j] = inverse[pivot, j], inverse[c, j]
+        scale = 1.0 / a[c, c]
+        for j in range(m):
+            a[c, j] *= scale
+            inverse[c, j] *= scale
+        for r in range(m):
+            factor = a[r, c]
+            if r != c and factor != 0.0:
+                for j in range(m):
+                    a[r, j] -= factor * a[c, j]
+                    inverse[r, j] -= factor * inverse[c, j]
+    return inverse, True
+
+
+@numba.njit(cache=True)
+def _lyapunov_system(acl, rows, cols, position):
+    """The m x m matrix of X -> Acl'X + X Acl in the upper-triangle unknowns: equation (i, j) is
+    sum_k Acl[k, i] X[k, j] + X[i, k] Acl[k, j]."""
+    n, m = acl.shape[0], len(rows)
+    system = np.zeros((m, m))
+    for e in range(m):
+        i, j = rows[e], cols[e]
+        for k in range(n):
+            system[e, position[k, j]] += acl[k, i]
+            system[e, position[i, k]] += acl[k, j]
+    return system
+
+
+@numba.njit(cache=True)
+def _lanes(X, runs):
+    """X[runs] (R, n, n) as (n, n, R): the runs side by side in the innermost axis, where the compiled
+    loops work on all of them at once."""
+    n = X.shape[1]
+    out = np.empty((n, n, len(runs)))
+    for lane in range(len(runs)):
+        for i in range(n):
+            for j in range(n):
+                out[i, j, lane] = X[runs[lane], i, j]
+    return out
+
+
+@numba.njit(cache=True)
+def _residual_lanes(A, S, Q, P, out, size, scale):
+    """A'P + PA + Q - PSP of symmetric P, the runs side by side ((n, n, R) each; Q (n, n)) into out, and
+    each run's largest absolute entry / scale into size (R,) (inf where one is not finite)."""
+    n, lanes = A.shape[0], A.shape[2]
+    pa, ps = np.zeros((n, n, lanes)), np.zeros((n, n, lanes))
+    for i in range(n):
+        for j in range(n):
+            for k in range(n):
+                for lane in range(lanes):
+                    pa[i, j, lane] += P[i, k, lane] * A[k, j, lane]
+                    ps[i, j, lane] += P[i, k, lane] * S[k, j, lane]
+    for lane in range(lanes):
+        size[lane] = 0.0
+    for i in range(n):
+        for j in range(i, n):
+            for lane in range(lanes):
+                out[i, j, lane] = Q[i, j] + pa[i, j, lane] + pa[j, i, lane]
+            for k in range(n):
+                for lane in range(lanes):
+                    out[i, j, lane] -= ps[i, k, lane] * P[k, j, lane]
+            for lane in range(lanes):
+                out[j, i, lane] = out[i, j, lane]
+                value = abs(out[i, j, lane]) / scale
+                if not value <= size[lane]:
+                    size[lane] = value if value == value else np.inf
+
+
+@numba.njit(cache=True)
+def _chord_step(p, res, inverse_t, lane, r, rows, cols, rhs, d, new, into):
+    """new[:, :, into] = P + D of the lane's P and residual, D = inverse @ -upper(res) with run r's
+    inverse (stored transposed); rhs, d: buffers (m,)."""
+    m = len(rows)
+    for e in range(m):
+        rhs[e] = -res[rows[e], cols[e], lane]
+    for e in range(m):
+        d[e] = 0.0
+    for f in range(m):
+        c = rhs[f]
+        for e in range(m):
+            d[e] += inverse_t[r, f, e] * c
+    _copy_lane(p, lane, new, into)
+    for e in range(m):
+        new[rows[e], cols[e], into] += d[e]
+        if rows[e] != cols[e]:
+            new[cols[e], rows[e], into] += d[e]
+
+
+@numba.njit(cache=True)
+def _chord_lanes(A, S, Q, p, res, size, inverse, runs, rows, cols, scale, steps):
+    """The chord steps of runs (whose P, residuals and sizes are p, res (n, n, R), size (R,)), side by
+    side and in place; steps (R,) counts each run's, taken or tried. Returns which converged (R,)."""
+    lanes, m = len(runs), len(rows)
+    a, s = _lanes(A, runs), _lanes(S, runs)
+    new, new_res, new_size = p.copy(), np.empty_like(res), np.empty(lanes)
+    rhs, d = np.empty(m), np.empty(m)
+    going, done = np.ones(lanes, dtype=np.bool_), np.zeros(lanes, dtype=np.bool_)
     for _ in range(CHORD_ITERATIONS):
         if not going.any():
             break
-        new = p + operator.symmetric((inv @ -operator.upper(res)[..., None])[..., 0])
-        new_res = _riccati_residuals(a, s, Q, new)
-        new_size = np.abs(new_res).max(axis=(1, 2)) / scale
-        # a step that does not cut the residual by CHORD_RATE is not taken
-        taken = going & (new_size <= CHORD_RATE * before)
-        steps += going
-        p[taken], res[taken], before[taken] = new[taken], new_res[taken], new_size[taken]
-        done |= taken & (new_size < NEWTON_RESIDUAL_TOL)
-        going = taken & ~done
-    # the continuation of the warm start's solution (as in Newton's steps), checked once at the end: a run
-    # that left it is back where it began, for Newton's steps
-    far = _moved(p, p0) >= NEWTON_MAX_STEP
-    done &= ~far
-    p[far], res[far], before[far] = P[chord[far]], residual[chord[far]], size[chord[far]]
-    P[chord], residual[chord], size[chord] = p, res, before
-    converged[chord[done]] = True
-    iterations[chord] += steps
-    return np.sort(np.concatenate([todo[~has], chord[~done]]))
+        for lane in range(lanes):
+            if going[lane]:
+                _chord_step(p, res, inverse, lane, runs[lane], rows, cols, rhs, d, new, lane)
+        _residual_lanes(a, s, Q, new, new_res, new_size, scale)
+        for lane in range(lanes):
+            if not going[lane]:
+                continue
+            steps[lane] += 1
+            # a step that does not cut the residual by CHORD_RATE is not taken
+            if not new_size[lane] <= CHORD_RATE * size[lane]:
+                going[lane] = False
+                _copy_lane(p, lane, new, lane)
+                continue
+            _copy_lane(new, lane, p, lane)
+            _copy_lane(new_res, lane, res, lane)
+            size[lane] = new_size[lane]
+            if size[lane] < NEWTON_RESIDUAL_TOL:
+                done[lane], going[lane] = True, False
+    return done
+
+
+@numba.njit(cache=True)
+def _newton(A, S, Q, P0, p, res, inverse, r, rows, cols, position, scale, max_iterations):
+    """Newton's steps of run r from (p, res)[:, :, r] (the lanes' arrays), in place: (steps, converged);
+    its inverted system into inverse[r] (transposed, as the chord steps read it)."""
+    n, m = A.shape[1], len(rows)
+    this = np.array([r])
+    a, s = _lanes(A, this), _lanes(S, this)
+    acl, rhs, d = np.empty((n, n)), np.empty(m), np.empty(m)
+    new, new_res, size = np.empty((n, n, 1)), np.empty((n, n, 1)), np.empty(1)
+    for step in range(max_iterations):
+        for i in range(n):
+            for j in range(n):
+                acc = A[r, i, j]
+                for k in range(n):
+                    acc -= S[r, i, k] * p[k, j, r]
+                acl[i, j] = acc
+        factor, regular = _invert(_lyapunov_system(acl, rows, cols, position))
+        if not regular:
+            return step, False  # singular: Schur's
+        for e in range(m):
+            for f in range(m):
+                inverse[r, e, f] = factor[f, e]
+        _chord_step(p, res, inverse, r, r, rows, cols, rhs, d, new, 0)
+        _residual_lanes(a, s, Q, new, new_res, size, scale)
+        _copy_lane(new, 0, p, r)
+        _copy_lane(new_res, 0, res, r)
+        near = _moved(p, r, P0, r) < NEWTON_MAX_STEP
+        if size[0] < NEWTON_RESIDUAL_TOL and near:
+            return step + 1, True
+        if not (near and np.isfinite(size[0])):
+            return step + 1, False
+    return max_iterations, False
+
+
+@numba.njit(cache=True)
+def _newton_runs(A, S, Q, P0, inverse, rows, cols, position, scale, max_iterations, P, converged, iterations):
+    """newton_kleinman_batch's runs, written into P, converged and iterations: the warm starts' residuals
+    and the chord steps of all runs side by side, then Newton's steps run by run where they are needed."""
+    R = len(A)
+    everyone = np.arange(R)
+    p, res, size = _lanes(P0, everyone), np.empty((A.shape[1], A.shape[1], R)), np.empty(R)
+    _residual_lanes(_lanes(A, everyone), _lanes(S, everyone), Q, p, res, size, scale)
+    chord = np.zeros(R, dtype=np.bool_)
+    for r in range(R):
+        converged[r] = size[r] < NEWTON_RESIDUAL_TOL  # the warm start solves this step already
+        chord[r] = not converged[r] and np.isfinite(size[r]) and np.isfinite(inverse[r, 0, 0])
+    runs = np.flatnonzero(chord)
+    if len(runs):
+        n = p.shape[0]
+        cp, cres, csize = np.empty((n, n, len(runs))), np.empty((n, n, len(runs))), np.empty(len(runs))
+        for lane in range(len(runs)):
+            _copy_lane(p, runs[lane], cp, lane)
+            _copy_lane(res, runs[lane], cres, lane)
+            csize[lane] = size[runs[lane]]
+        steps = np.zeros(len(runs), dtype=np.int64)
+        done = _chord_lanes(A, S, Q, cp, cres, csize, inverse, runs, rows, cols, scale, steps)
+        for lane in range(len(runs)):
+            r = runs[lane]
+            iterations[r] += steps[lane]
+            # the continuation of the warm start's solution (as in Newton's steps), checked at the end: a run
+            # that left it goes on from where it began
+            if _moved(cp, lane, P0, r) < NEWTON_MAX_STEP:
+                _copy_lane(cp, lane, p, r)
+                _copy_lane(cres, lane, res, r)
+                size[r], converged[r] = csize[lane], done[lane]
+    for r in range(R):
+        _unlane(p, r, P)
+        if converged[r] or not np.isfinite(size[r]):
+            continue
+        steps, converged[r] = _newton(A, S, Q, P0, p, res, inverse, r, rows, cols, position, scale, max_iterations)
+        _unlane(p, r, P)
+        iterations[r] += steps

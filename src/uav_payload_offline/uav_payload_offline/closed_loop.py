@@ -19,6 +19,7 @@ from uav_payload_control.adaptation import PayloadAdaptation
 from uav_payload_control.factory import controller_from_parameters, reference_from_parameters
 from uav_payload_control.force_compensation import ForcePrediction, check_law, law_inputs
 from uav_payload_control.prediction import DelayCompensation
+from uav_payload_control.reference import ReferenceTables
 from uav_payload_core.bag import DIAGNOSTIC_ERROR, DIAGNOSTIC_OK, SuiteBagWriter
 from uav_payload_core.commands import COMMAND_FRAME, input_columns, wrench_columns
 from uav_payload_core.config import SuiteParameters, physical_params
@@ -269,6 +270,7 @@ class _Flight:
         self.estimator = EstimatorLoop(first.estimator, wait_for_command=True, runs=len(runs))
         self.estimator_hover = physical_params(first.estimator).hover_force_n
         self.references = [reference_from_parameters(first.controller) for _ in runs]
+        self.tables = ReferenceTables(self.references)
         self.links = RunLinks.from_parameters([s.sim for s, _ in runs])  # None: the commands fly at their stamps
         self.compensation = DelayCompensation.from_parameters(first.controller, len(runs))  # None: off
         self.lead_ns = int(round(first.controller['delay_compensation_s'] * 1e9))
@@ -340,12 +342,13 @@ class _Flight:
         """The law's input for each active run: (u, saturated, solve seconds, x_d); uav_force_n: the
         filter's estimate of the force on the UAV beyond its model (R, 2) N, or None."""
         setpoint = self.scenario.setpoint_at(k * self.Ts)
-        _steer(self.references, self.active, k, self.Ts, t_ns, xhat, setpoint, self.last_setpoint,
-               self.trajectories)
+        if _steer(self.references, self.active, k, self.Ts, t_ns, xhat, setpoint, self.last_setpoint,
+                  self.trajectories):
+            self.tables.changed()
         self.last_setpoint = self.record.setpoint[k] = setpoint
         # with delay compensation the law acts where the vehicle will be when this command arrives
         acts_ns = t_ns + self.lead_ns
-        x_d, u_d = _sample(self.references, self.active, acts_ns)
+        x_d, u_d = self.tables.sample(self.active, acts_ns)
         if self.adaptation is not None:
             u_d = self.adaptation.feedforward(u_d)
         compensating = self.force_compensation and uav_force_n is not None
@@ -432,28 +435,25 @@ def _retire(record: _Runs, k: int, active: np.ndarray, limits: FailureLimits, br
 
 
 def _steer(references, active, k: int, Ts: float, t_ns: int, xhat: np.ndarray, setpoint, last_setpoint,
-           trajectories: list) -> None:
+           trajectories: list) -> bool:
     """Each run's reference, as its own controller makes it: started from its first estimate, then the
-    scenario's setpoint changes and trajectories as they come (trajectories: those still to come)."""
+    scenario's setpoint changes and trajectories as they come (trajectories: those still to come).
+    True if any was set anew."""
+    changed = False
     if k == 0:
+        changed = True
         for i, r in enumerate(active):
             references[r].start((xhat[i, Y], xhat[i, Z]), t_ns)
     if setpoint != last_setpoint:
+        changed = True
         for r in active:
             references[r].set_setpoint(setpoint, t_ns)
     while trajectories and trajectories[0].t_s <= k * Ts + 1e-9:
+        changed = True
         change = trajectories.pop(0)
         for r in active:
             references[r].set_trajectory(change.times_s, change.points, t_ns)
-
-
-def _sample(references, active, t_ns: int) -> tuple[np.ndarray, np.ndarray]:
-    """The reference state and input (R, 8), (R, m) of each active run's reference at t_ns."""
-    if len(active) == 1:
-        x_d, u_d = references[active[0]].sample(t_ns)
-        return x_d[None, :], u_d[None, :]
-    samples = [references[r].sample(t_ns) for r in active]
-    return np.array([s[0] for s in samples]), np.array([s[1] for s in samples])
+    return changed
 
 
 def _preview(reference, t_ns: int):
