@@ -13,7 +13,7 @@ scenarios:
 samples: 1000
 seed: 2026
 sampler: sobol
-batch_size: 50
+batch_size: 200
 # step references: the paper's law as published (reference_mode: shaped would fly swing-free moves)
 variants:
   hinf: {controller_type: hinf, reference_mode: step}

@@ -47,6 +47,9 @@ SPLINE_DEGREE = 7
 #: and each derivative below it on the filter's own scale w^k (m/s^k): about the rounding of the filter.
 AT_REST = 1e-12
 MAX_TABLE_S = 600.0
+#: a shaped move checks whether it has come to rest every this many steps, and steps between the checks in one
+#: product where the input does not switch
+REST_CHECK_STEPS = 20
 #: the most points a trajectory may have: its fit and table take about 14 ms here (make bench)
 MAX_TRAJECTORY_POINTS = 10_000
 #: m: a trajectory whose points the fit misses by more than this is not a smooth path, and is refused
@@ -114,6 +117,7 @@ class _Filter:
         F[5, 6] = F[6, 7] = 1.0
         self.F = F
         self._cache: dict[float, np.ndarray] = {}
+        self._powers: dict[tuple[float, int], np.ndarray] = {}
 
     def phi(self, dt: float) -> np.ndarray:
         key = round(dt, 12)
@@ -122,6 +126,17 @@ class _Filter:
                 self._cache.clear()
             self._cache[key] = scipy.linalg.expm(self.F * dt)
         return self._cache[key]
+
+    def powers(self, dt: float, count: int) -> np.ndarray:
+        """phi(dt)^1 .. phi(dt)^count (count, 8, 8): count steps of dt in one product."""
+        key = (round(dt, 12), count)
+        if key not in self._powers:
+            phi = self.phi(dt)
+            out = [phi]
+            for _ in range(count - 1):
+                out.append(phi @ out[-1])
+            self._powers[key] = np.array(out)
+        return self._powers[key]
 
     def derivatives(self, X: np.ndarray) -> np.ndarray:
         """p and its derivatives 0..6 (7, 2) of a state (8, 2)."""
@@ -256,17 +271,32 @@ class ReferenceGenerator:
         end_input = max(plan[-1][0] for plan in plans)
         switches = sorted({s for plan in plans for s, _ in plan})
         phi_step = self._filter.phi(dt)
+        powers = self._filter.powers(dt, REST_CHECK_STEPS)
         states = []
-        t, next_switch = 0.0, 0
+        t, next_switch, k = 0.0, 0, 0
         limit = int((end_input + MAX_TABLE_S) / dt)
-        for k in range(limit):
-            states.append(X.copy())
-            if t > end_input and k % 20 == 0:
+        while k < limit:
+            if t > end_input and k % REST_CHECK_STEPS == 0:
                 rest = self._filter.derivatives(X)
                 scale = max(1.0, float(np.abs(goal).max()))
                 if np.abs(rest[0] - goal).max() < AT_REST * scale and \
                         np.all(np.abs(rest[1:]).max(axis=1) < self._rest_scale * scale):
+                    states.append(X.copy())
                     break
+            # up to the next rest check in one product, where no switch of the input falls inside and the
+            # input does not arrive inside
+            steps = min(REST_CHECK_STEPS - k % REST_CHECK_STEPS, limit - k)
+            t_end = (k + steps) * dt
+            if (next_switch == len(switches) or switches[next_switch] >= t_end - 1e-12) and \
+                    (t > end_input or t_end <= end_input):
+                block = powers[:steps] @ X
+                if t > end_input:
+                    block[:, 5], block[:, 6], block[:, 7] = goal, 0.0, 0.0
+                states.append(X.copy())
+                states.extend(block[:-1])
+                X, t, k = block[-1].copy(), t_end, k + steps
+                continue
+            states.append(X.copy())
             t_next = (k + 1) * dt
             if next_switch < len(switches) and switches[next_switch] < t_next - 1e-12:
                 # a switch of the input inside this step: advance piece by piece
@@ -278,7 +308,7 @@ class ReferenceGenerator:
                 next_switch += len(edges) - 2
             else:
                 X = phi_step @ X
-            t = t_next
+            t, k = t_next, k + 1
             if t > end_input:
                 X[5], X[6], X[7] = goal, 0.0, 0.0  # the input has arrived: exactly, not within rounding
         p = self._filter.derivatives_of(np.array(states))

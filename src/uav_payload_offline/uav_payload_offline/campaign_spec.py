@@ -6,7 +6,7 @@
     samples: 1000
     seed: 7
     sampler: sobol                  # random, sobol or lhs (scipy.stats.qmc)
-    batch_size: 50                  # runs one task flies side by side
+    batch_size: 200                 # runs one task flies side by side (fewer: more per-step overhead a run)
     variants:                       # name -> controller parameters, and optionally inputs, samples, sensor_suite,
                                     # link, estimator (a mapping of estimator parameters), compensate_delay,
                                     # model_motors (the filter models each run's motors), design_motors
@@ -405,7 +405,7 @@ def load_campaign(path: str | Path) -> Campaign:
     if sampler not in SAMPLERS:
         msg = f'{_where(path, "sampler")} must be one of {", ".join(SAMPLERS)}, got {sampler!r}'
         raise CampaignError(msg)
-    batch_size = _number(path, 'batch_size', doc.get('batch_size', 50), integer=True, low=1)
+    batch_size = _number(path, 'batch_size', doc.get('batch_size', 200), integer=True, low=1)
     variants = _variants(path, doc.get('variants'), samples)
     uncertain = _uncertain(path, doc.get('uncertain') or {})
     bounds, limits = _success_and_limits(path, doc.get('success') or {}, doc.get('limits') or {})
