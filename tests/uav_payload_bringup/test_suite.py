@@ -366,3 +366,36 @@ def test_lockstep_the_tuned_law_flies_a_step_in_a_wind_on_its_wind_states(ros_no
     estimator = [d for d in topics['diagnostics'] if d.name.endswith('estimator_node')]
     assert abs(float(estimator[-1].values['wind_force_estimate_y_n']) - 0.6) < 0.1
     # 2026-12-18: a peak swing of 0.18 rad, a torque std of 0.039 N m, the wind found as 0.56 N
+
+
+def test_real_time_the_plant_steps_when_its_steps_command_comes_and_publishes_at_the_steps_time(
+        ros_node, start_suite):
+    """The sim alone in real time, this test answering each measurement: the command of step k flies over
+    step k (the applied command of step k is the one sent), the plant steps as it comes, so the applied
+    command is out before step k + 1's time, and step k + 1's measurement is stamped at that time, not
+    earlier."""
+    applied, measured, sent = {}, {}, {}
+    hover = physical_params(load_suite_parameters(PARAMS_FILE).sim).hover_force_n
+    commands = ros_node.create_publisher(WrenchStamped, COMMAND.name, 10)
+
+    def answer(m):
+        t = stamp_ns(m)
+        measured.setdefault(t, time.time_ns())
+        command = WrenchStamped()
+        command.header = m.header
+        command.header.frame_id = BODY_FRAME
+        command.wrench.force.z = sent[t] = hover + 1e-3 * (len(sent) % 7)
+        commands.publish(command)
+
+    ros_node.create_subscription(JointState, MEASUREMENT.name, answer, 10)
+    ros_node.create_subscription(WrenchStamped, APPLIED_COMMAND.name,
+                                 lambda m: applied.setdefault(stamp_ns(m), (time.time_ns(), m.wrench.force.z)), 10)
+    start_suite(record=False, name='ahead', nodes=('sim_node',), extra={'sim_node': {'start_delay_s': 0.0}})
+    assert ros_node.spin_until(lambda: len(applied) > 300, 30.0), 'the sim did not step on the commands'
+    steps = sorted(t for t in applied if t in sent and t + 10_000_000 in measured)[5:]
+    assert len(steps) > 250
+    flown = [t for t in steps if applied[t][1] == pytest.approx(sent[t], abs=1e-12)]
+    ahead = [t for t in steps if applied[t][0] < t + 10_000_000]  # received before the next step's time
+    # on a busy machine an answer can miss its step: then the last one flies, and that step is at the tick
+    assert len(flown) > 0.9 * len(steps) and len(ahead) > 0.8 * len(steps), (len(steps), len(flown), len(ahead))
+    assert all(measured[t + 10_000_000] >= t + 10_000_000 for t in steps)  # never before its time

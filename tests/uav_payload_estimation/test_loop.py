@@ -422,3 +422,32 @@ def test_a_suites_filter_starts_at_its_first_position_fix_not_before(values):
     assert estimates and estimates[0].stamp_ns > 10 * TS_NS  # and its warm-up
     x = np.array([e.x[0] for e in estimates])
     assert np.abs(x[:, 2] - 1.0).max() < 0.05 and np.abs(x[:, 3]).max() < 0.3, (x[:, 2], x[:, 3])
+
+
+def test_the_prior_predicted_when_the_input_comes_is_the_one_its_measurement_gets(values, rng):
+    """on_command predicts the next step's prior at once (the measurement then only updates): exactly the
+    filter's own step, with a second command for the same step taking its place, a later one stamped the
+    step before not predicted from, and the filter's estimate until the measurement still the posterior."""
+    ys, us = measurements(rng, 40), commands(40)
+    loop = EstimatorLoop(values, wait_for_command=False)
+    flown, got = [], []
+    for k, y in enumerate(ys):
+        (est,) = loop.on_measurement(y, k * TS_NS, k * TS_NS)
+        got.append(est.x)
+        posterior = loop.filter.x
+        if k % 3 == 1:
+            loop.on_command(us[k], k * TS_NS)
+            # then one stamped the step before (a late one): nothing predicted from it, and it flies, the
+            # latest input received, as it would without the prediction
+            loop.on_command(us[k] - 0.03, (k - 1) * TS_NS)
+            flown.append(us[k] - 0.03)
+        elif k % 3 == 2:
+            loop.on_command(us[k], k * TS_NS)
+            loop.on_command(us[k] + 0.05, k * TS_NS)  # the same step again: this one flies
+            flown.append(us[k] + 0.05)
+        else:
+            loop.on_command(us[k], k * TS_NS)
+            flown.append(us[k])
+            assert loop._ahead is not None
+        assert loop.filter.x is posterior
+    np.testing.assert_array_equal(np.array(got), np.array(by_hand(values, ys, flown)))

@@ -324,6 +324,9 @@ class ControllerNode(SuiteNode):
                                             previews=lambda _: lambda offsets: self.reference.preview(acts_ns, offsets),
                                             actuators=actuators)
         u, status = u[0], _one_run(status)
+        # the command first: the plant waits for it; each publish sends to every subscriber before it returns
+        self.last_command = self._command(t_ns, u)
+        self.pub.publish(self.last_command)
         if self.compensation is not None:
             self.compensation.sent(np.asarray(u, dtype=float)[None, :])
         ref_position, ref_velocity = joint_vectors(x_d)
@@ -334,8 +337,6 @@ class ControllerNode(SuiteNode):
         if not status.riccati_ok:
             self.get_logger().warn(f'Riccati solve failed, keeping the last good gain: {status.error}',
                                    throttle_duration_sec=1.0)
-        self.last_command = self._command(t_ns, u)
-        self.pub.publish(self.last_command)
         self.stats.tick()
         if self.markers.due():  # the command is out: the drawing does not hold it back
             self.markers.publish([visual.setpoint(self.setpoint)] + visual.reference(x_d, self.controller.params),

@@ -113,6 +113,8 @@ class EstimatorLoop:
         self.warmup_left = 0  # measurements before a (re)started filter's estimates go out
         self._pending: tuple[np.ndarray | Sample, int] | None = None
         self._posterior: tuple[np.ndarray, np.ndarray] | None = None
+        # the next step's prior, predicted when its input came: (the posterior and the input it is from, x-, P-)
+        self._ahead: tuple | None = None
         self.fusion: MultiRateFilter | None = None  # the multi-rate path's filter (self.filter is its own)
         self.refused_samples = 0  # multi-rate: samples older than the history
         self.samples_before_position = 0  # multi-rate: samples skipped while no position started the filter
@@ -144,6 +146,7 @@ class EstimatorLoop:
         if self.fusion is not None:
             self.fusion.set_noise_std(self._noise_std(values))
         self.values = values
+        self._ahead = None
 
     def on_command(self, u, stamp_ns: int) -> list[Estimate]:
         """Each run's input (R, n_inputs) the plant applies from the step stamp_ns on; returns the
@@ -155,7 +158,20 @@ class EstimatorLoop:
             if self.multirate:
                 return self._process_sample(y, self.last_measurement_clock_ns)
             return self._process(y, t_ns, self.last_measurement_clock_ns)
+        self._predict_ahead()
         return []
+
+    def _predict_ahead(self) -> None:
+        """The next step's prior, predicted now that its input is here (the input of the step after the last
+        measurement): its measurement then only updates, which shortens the measurement-to-estimate path.
+        Kept with the posterior and the input it is from; _process uses it only if both are still those."""
+        if self.multirate or self.filter is None or self.u_stamp_ns != self.last_measurement_stamp_ns:
+            return
+        posterior = self._posterior
+        self.filter.x, self.filter.P = posterior  # not a prediction tick() made through a gap
+        self.filter.predict(self.u)
+        self._ahead = (posterior, self.u, self.filter.x_prior, self.filter.P_prior)
+        self.filter.x, self.filter.P = posterior  # until the measurement, the estimate is the posterior
 
     def on_command_sent(self, u, stamp_ns: int) -> None:
         """The controller's command (R, n_inputs) answering the step stamp_ns, where on_command() gets the
@@ -302,8 +318,13 @@ class EstimatorLoop:
             # redo any prediction tick() made from the last update, now that the gap is known
             self.filter.x, self.filter.P = self._posterior
             self.gap_steps += max(0, steps - 1)
-            for _ in range(max(1, steps)):
-                self.filter.predict(self.u)
+            ahead, self._ahead = self._ahead, None
+            if steps == 1 and ahead is not None and ahead[0] is self._posterior and ahead[1] is self.u:
+                # predicted when the input came: the same arithmetic, done before the measurement
+                self.filter.x_prior, self.filter.P_prior = ahead[2], ahead[3]
+            else:
+                for _ in range(max(1, steps)):
+                    self.filter.predict(self.u)
         self.last_status = self.filter.update(y)
         self._posterior = (self.filter.x, self.filter.P)  # the filter replaces them, never changes them
         if self.filter_stamp_ns is None or t_ns > self.filter_stamp_ns:

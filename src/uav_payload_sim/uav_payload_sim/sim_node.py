@@ -67,6 +67,8 @@ class SimNode(SuiteNode):
         self.trail = visual.TrailBuffer()
         self.skipped_steps = 0
         self.ready_since = None
+        # real time: the plant has stepped on the command of its step, and that step goes out at its time
+        self.stepped_ahead = False
         self.cable_watch = TensionWatch(0.1 * self.physical.m * self.physical.g)
         if self.lockstep:
             self.clock_pub = self.create_publisher(Clock, CLOCK.name, STEP_HISTORY_DEPTH)
@@ -184,6 +186,12 @@ class SimNode(SuiteNode):
             latency_ms = 1e-6 * (self.get_clock().now().nanoseconds - t_ns)
             self.latency.add(latency_ms)
             self.latency_window.add(latency_ms)
+            if self.loop.started and not self.stepped_ahead and t_ns == self.loop.step_stamp_ns:
+                # the step's command is here: step now, publish at the step's time (the tick then only
+                # publishes, and the measurement leaves sooner after its stamp); a second command for
+                # this step flies from the next
+                self._advance()
+                self.stepped_ahead = True
         elif self.loop.started and t_ns == self.loop.step_stamp_ns:
             self._advance()
             self._lockstep_send()
@@ -228,7 +236,13 @@ class SimNode(SuiteNode):
             self.loop.start(self.get_clock().now().nanoseconds)
             self._publish_step()
             return
-        due = realtime_due(self.loop, self.get_clock().now().nanoseconds)
+        now_ns = self.get_clock().now().nanoseconds
+        if self.stepped_ahead:
+            if realtime_due(self.loop, now_ns + self.loop.Ts_ns).published == 0:
+                return  # a tick early for the step stepped ahead: it goes out at its time
+            self.stepped_ahead = False
+            self._publish_step()
+        due = realtime_due(self.loop, now_ns)
         if due.silent:
             # a long stall: the plant moves on through it, but only the last step is published
             self.skipped_steps += due.silent
