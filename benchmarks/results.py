@@ -43,6 +43,7 @@ BENCHMARKS = (
                             'failsafe', (('BENCH_LIVE_SECONDS', '3'), ('BENCH_OBSERVERS', '0'))),
     Benchmark('bench_analysis', 'the analysis of a long bag: time and peak memory', (('BENCH_ANALYSIS_SECONDS', '10'),)),
     Benchmark('bench_campaign', 'campaign throughput: simulated seconds per CPU second, workers, 1,000 runs'),
+    Benchmark('bench_tuning', "robust tuning's wall time: 130 trials of 120 draws on 2 workers"),
     Benchmark('bench_user', 'the suite as a user starts it, with the real ros2cli, quiet and beside CPU hogs',
               (), ('--quick',)),
 )

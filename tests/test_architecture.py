@@ -43,7 +43,7 @@ THIRD_PARTY = {
     'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml', 'matplotlib': 'python3-matplotlib',
     'PIL': 'python3-pil', 'rosbags': 'python3-rosbags-pip', 'mcap': 'python3-mcap-pip',
     'casadi': 'python3-casadi-pip', 'pyarrow': 'python3-pyarrow-pip', 'dask': 'python3-dask-pip',
-    'distributed': 'python3-distributed-pip', 'optuna': 'python3-optuna-pip',
+    'distributed': 'python3-distributed-pip', 'optuna': 'python3-optuna-pip', 'numba': 'python3-numba',
 }
 #: ROS packages: the import name is the package name.
 ROS_PACKAGES = {'rclpy', 'rcl_interfaces', 'diagnostic_msgs', 'sensor_msgs', 'geometry_msgs', 'rosgraph_msgs',

@@ -19,6 +19,8 @@ from ..conftest import REPO
                   'plant: its own failsafe', 'observers: none joined'], marks=pytest.mark.slow),
     ('bench_analysis.py', {'BENCH_ANALYSIS_SECONDS': '10'}, ['metrics + figures + report', 'with the animation']),
     ('bench_campaign.py', {'BENCH_QUICK': '1'}, ['simulated s per CPU s', '2 workers', 'campaign of']),
+    # a study of 2 trials on a LocalCluster (make test's tuning test flies one already): make test-full
+    pytest.param('bench_tuning.py', {'BENCH_QUICK': '1'}, ['trials of 4 draws', 'min wall'], marks=pytest.mark.slow),
 ])
 def test_each_benchmark_runs_and_prints_its_figures(ros_domain, script, env, expected):
     result = subprocess.run([sys.executable, str(REPO / 'benchmarks' / script)], capture_output=True, text=True,

@@ -7,6 +7,7 @@ import pytest
 import yaml
 
 from uav_payload_core.config import load_suite_parameters
+from uav_payload_offline.campaign_table import RUNS_DIR
 from uav_payload_offline.campaign_cli import main
 from uav_payload_offline.tuning import score, search_space
 
@@ -45,6 +46,8 @@ def test_a_study_tunes_resumes_and_writes_params_the_suite_loads(tmp_path, capsy
     assert (out / f"held_out_best_{summary['best_trial']:04d}" / 'runs.parquet').exists()
     # trial 0 is the law as it was: its settings are the variant's own
     assert (out / 'trials' / '0000' / 'runs.parquet').exists()
+    # a trial's 3 runs in a task for each of the 2 workers (2 + 1), not the campaign's batch of 3 on one
+    assert len(list((out / 'trials' / '0000' / RUNS_DIR).glob('*.parquet'))) == 2
     tuned = load_suite_parameters(out / 'best_params.yaml')
     best = summary['best_settings']
     assert tuned.controller['controller_type'] == 'hinf' and tuned.controller['integral_action'] is True

@@ -248,9 +248,10 @@ class ReferenceGenerator:
             current[0] = goal
         self._set_table(t_ns, self._shaped_move(current, goal))
 
-    def _shaped_move(self, current: np.ndarray, goal: np.ndarray) -> np.ndarray:
+    def _input_plans(self, X: np.ndarray, goal: np.ndarray) -> list[list[tuple[float, float]]]:
+        """Each axis's input plan from the filter's state X (8, 2) to the goal: its switches (t s from now,
+        acceleration from then), the last one (the input's arrival, 0)."""
         lim = self.limits
-        X = self._filter.state_from(current)
         delta = goal - X[5]
         norm = float(np.hypot(*delta))
         # each axis gets its share of the limits (at least 30 %, so a short axis can still stop its own
@@ -267,6 +268,11 @@ class ReferenceGenerator:
                 t += duration
             switches.append((t, 0.0))
             plans.append(switches)
+        return plans
+
+    def _shaped_move(self, current: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        X = self._filter.state_from(current)
+        plans = self._input_plans(X, goal)
         dt = self.Ts
         end_input = max(plan[-1][0] for plan in plans)
         switches = sorted({s for plan in plans for s, _ in plan})

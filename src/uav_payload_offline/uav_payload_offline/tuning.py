@@ -192,9 +192,12 @@ def _variant_document(campaign: Campaign, name: str) -> dict:
     return dict(variants[name] or {})
 
 
-def trial_campaign(campaign: Campaign, name: str, settings: dict, samples: int, seed: int, out: Path) -> Campaign:
+def trial_campaign(campaign: Campaign, name: str, settings: dict, samples: int, seed: int, out: Path,
+                   workers: int = 1) -> Campaign:
     """The campaign of one trial, written to out/trial_campaign.yaml: the variant `name` alone with these
-    settings (its controller parameters, and `estimator:`), the first `samples` draws of `seed`."""
+    settings (its controller parameters, and `estimator:`), the first `samples` draws of `seed`, in tasks
+    that give each of `workers` an equal share (the campaign's batch_size at most): trials run one after
+    another, so a trial's runs in one task would leave the other workers idle."""
     document = yaml.safe_load(campaign.text)
     document.pop('scenarios_file', None)
     from uav_payload_core.scenarios import scenario_document
@@ -202,6 +205,7 @@ def trial_campaign(campaign: Campaign, name: str, settings: dict, samples: int, 
     document['params_file'] = str(campaign.params_file.resolve())
     document['scenarios'] = [scenario_document(sc) for sc in campaign.scenarios]
     document['samples'], document['seed'] = int(samples), int(seed)
+    document['batch_size'] = max(1, min(campaign.batch_size, math.ceil(samples / max(1, workers))))
     document['variants'] = {name: settings}
     out.mkdir(parents=True, exist_ok=True)
     path = out / 'trial_campaign.yaml'
@@ -328,10 +332,15 @@ def _current(weight: Weight, controller: dict, estimator: dict) -> float:
 
 def _fly(campaign: Campaign, name: str, settings: dict, samples: int, seed: int, folder: Path, client,
          max_settling_s: float) -> Score:
-    trial = trial_campaign(campaign, name, settings, samples, seed, folder)
+    trial = trial_campaign(campaign, name, settings, samples, seed, folder, _workers(client))
     run_campaign(trial, folder, client, progress_stream=io.StringIO())  # the trial's line is the progress
     table = read_table(folder)
     return score(table.to_pydict(), max_settling_s)
+
+
+def _workers(client) -> int:
+    """The worker threads of the Dask client's cluster (each flies one task at a time)."""
+    return max(1, sum(client.nthreads().values()))
 
 
 def _write_params(campaign: Campaign, settings: dict, path: Path) -> None:
