@@ -233,7 +233,7 @@ def newton_kleinman_batch(A: np.ndarray, S: np.ndarray, Q: np.ndarray, P0: np.nd
     (relative) of its warm start: the continuation of the warm start's solution, not a jump to another
     one. Converged P are symmetric; the caller solves the rest with schur_solve and checks SPD.
     Compiled (numba): the residuals and the chord steps of all runs side by side, a run's steps ending
-    when it has converged; Newton's steps run by run (Gauss-Jordan inverses).
+    when it has converged; Newton's steps run by run.
     """
     runs, n = len(A), operator.n
     if inverse is None:  # Newton's steps only, their inverses not kept
@@ -276,36 +276,6 @@ def _unlane(p, r, P):
     for i in range(p.shape[0]):
         for j in range(p.shape[1]):
             P[r, i, j] = p[i, j, r]
-
-
-@numba.njit(cache=True)
-def _invert(M):
-    """(M^-1, True) by Gauss-Jordan elimination with partial pivoting; (_, False) at a zero or
-    non-finite pivot (M singular, or not finite)."""
-    m = M.shape[0]
-    a, inverse = M.copy(), np.eye(m)
-    for c in range(m):
-        pivot, best = c, abs(a[c, c])
-        for r in range(c + 1, m):
-            if abs(a[r, c]) > best:
-                pivot, best = r, abs(a[r, c])
-        if not (best > 0.0 and np.isfinite(best)):
-            return inverse, False
-        if pivot != c:
-            for j in range(m):
-                a[c, j], a[pivot, j] = a[pivot, j], a[c, j]
-                inverse[c, j], inverse[pivot, j] = inverse[pivot, j], inverse[c, j]
-        scale = 1.0 / a[c, c]
-        for j in range(m):
-            a[c, j] *= scale
-            inverse[c, j] *= scale
-        for r in range(m):
-            factor = a[r, c]
-            if r != c and factor != 0.0:
-                for j in range(m):
-                    a[r, j] -= factor * a[c, j]
-                    inverse[r, j] -= factor * inverse[c, j]
-    return inverse, True
 
 
 @numba.njit(cache=True)
@@ -432,9 +402,10 @@ def _newton(A, S, Q, P0, p, res, inverse, r, rows, cols, position, scale, max_it
                 for k in range(n):
                     acc -= S[r, i, k] * p[k, j, r]
                 acl[i, j] = acc
-        factor, regular = _invert(_lyapunov_system(acl, rows, cols, position))
-        if not regular:
-            return step, False  # singular: Schur's
+        try:
+            factor = np.linalg.inv(_lyapunov_system(acl, rows, cols, position))  # LAPACK: 3x a loop's speed
+        except Exception:  # noqa: BLE001 (numba raises numpy's LinAlgError as Exception): singular, Schur's
+            return step, False
         for e in range(m):
             for f in range(m):
                 inverse[r, e, f] = factor[f, e]
