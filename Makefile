@@ -24,8 +24,10 @@ $(VENV_STAMP): requirements.txt requirements-worker.txt
 	touch $@
 
 # The packages themselves, editable, so that the venv's python imports them without sourcing.
+# Then the campaigns' compiled Riccati steps, into numba's cache (once, not in every test process).
 $(EDITABLE_STAMP): $(VENV_STAMP) $(wildcard src/*/setup.py)
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps $(addprefix -e src/,$(PACKAGES))
+	$(PY) -c 'from uav_payload_control.riccati import compile_kernels; compile_kernels()'
 	touch $@
 
 build: $(BUILD_STAMP)

@@ -305,6 +305,17 @@ def _lanes(X, runs):
     return out
 
 
+def compile_kernels() -> None:
+    """Compile the batched Newton-Kleinman steps now (about 8 s), or load them from numba's cache in
+    `__pycache__`: make's set-up runs it, so that the first batch a campaign or a test flies does not
+    compile them, in every process at once."""
+    A = np.array([[[0.0, 1.0], [0.0, 0.0]]] * 2)  # a double integrator, B = (0, 1)'
+    S = np.array([[[0.0, 0.0], [0.0, 1.0]]] * 2)
+    operator = LyapunovOperator(2)
+    newton_kleinman_batch(A, S, np.eye(2), np.array([np.eye(2)] * 2), operator,
+                          inverse=np.full((2, operator.size, operator.size), np.nan))
+
+
 @numba.njit(cache=True)
 def _residual_lanes(A, S, Q, P, out, size, scale):
     """A'P + PA + Q - PSP of symmetric P, the runs side by side ((n, n, R) each; Q (n, n)) into out, and
