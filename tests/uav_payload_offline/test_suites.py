@@ -53,6 +53,8 @@ def test_a_suites_bag_has_each_sample_at_its_arrival_stamped_when_taken(tmp_path
     assert len(vehicle) == len(result.t) and all(s.log_s == s.stamp_s for s in vehicle)
     report = analyse_bag(bag)
     assert report['segments'] and report['estimation']['rms_error']['theta'] < 0.03
+    # the samples are the measurement topic, and the accepted setpoints the setpoints: nothing is missing
+    assert report['missing_topics'] == []
     # the encoder's step messages are y, z, theta, phi: the paper's channels, but not its suite
     encoder = tmp_path / 'encoder'
     params = yaml.safe_dump(merge_node_overrides(load_yaml(PARAMS_FILE), {name: {'sensor_suite': 'encoder'} for name in

@@ -116,8 +116,10 @@ def analyse_topics(topics: dict, period_s: float = 0.01, suite=None) -> dict:
         if key in topics:
             topics[key], dropped = _finite_rows(topics[key])
             out['non_finite_messages'][key] = dropped
+    # a sensor suite's measurements are its named samples; the setpoints, what the controller accepted
+    also = {'measurement': 'measurement_samples', 'setpoint': 'accepted_setpoint'}
     for key in ('state', 'measurement', 'state_estimate', 'command', 'setpoint'):
-        if key not in topics:
+        if key not in topics and also.get(key) not in topics:
             out['missing_topics'].append(key)
     missing = out['not_computed']
     out['segments'] = _segments(topics, period_s, suite, out, missing)
