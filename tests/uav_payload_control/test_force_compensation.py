@@ -81,14 +81,26 @@ def test_the_force_estimate_is_recorded_and_read_back(tmp_path):
     from uav_payload_core.scenarios import load_scenarios
     from uav_payload_offline.closed_loop import run_closed_loop, write_run_bag
 
-    scenario = dataclasses.replace(load_scenarios()[1], duration_s=2.0)
+    scenario = dataclasses.replace(load_scenarios()[1], duration_s=6.0)
     suite = SUITE.replace(sim={'wind_force_n': [0.4, -0.2]}, estimator={'wind_force_noise_n2_s': 0.01},
                           controller={'force_compensation': True})
     result = run_closed_loop(suite, scenario)
     write_run_bag(result, tmp_path / 'bag')
-    series = read_suite_topics(tmp_path / 'bag')['force_estimate']
+    topics = read_suite_topics(tmp_path / 'bag')
+    series = topics['force_estimate']
     assert len(series.stamp_s) == len(result.t) and set(series.frame_id) == {'world'}
     np.testing.assert_allclose(series.wrench[:, :2], result.force_estimate, atol=1e-12)
+    # the analysis summarises it beside the sim's wind: over the last second it reads as the wind
+    from uav_payload_analysis.analysis import analyse_topics, format_tables
+
+    report = analyse_topics(topics, suite=suite)
+    force = report['force_estimate']
+    assert (force['sim_wind_y_n'], force['sim_wind_z_n']) == (0.4, -0.2) and force['messages'] == len(result.t)
+    last = series.stamp_s >= series.stamp_s[-1] - 1.0
+    np.testing.assert_allclose([force['last_second_mean_y_n'], force['last_second_mean_z_n']],
+                               result.force_estimate[last].mean(axis=0), atol=1e-12)
+    np.testing.assert_allclose([force['last_second_mean_y_n'], force['last_second_mean_z_n']], [0.4, -0.2], atol=0.05)
+    assert 'force estimate (beyond the filter' in format_tables(report)
 
 
 def test_the_prediction_carries_a_ramp_ahead_by_its_lead_and_a_steady_force_as_it_is():

@@ -136,6 +136,9 @@ def analyse_topics(topics: dict, period_s: float = 0.01, suite=None) -> dict:
     payload = learnt_payload(topics, suite)
     if payload is not None:
         out['payload'] = payload
+    force = force_estimate(topics, suite)
+    if force is not None:
+        out['force_estimate'] = force
     diag = topics.get('diagnostics') or []
     out['loop'] = _loop(topics, diag, period_s)
     state = topics.get('state')
@@ -391,6 +394,25 @@ def _link(state, suite, period_s: float, missing: list) -> dict | None:
     return out
 
 
+def force_estimate(topics: dict, suite) -> dict | None:
+    """The filter's estimate of the world force on the UAV beyond its model (uav_payload/force_estimate, N):
+    its mean, standard deviation and mean over the last second for y and z, its largest magnitude, and the
+    sim's steady wind (wind_force_n) where the bag's params file gives it. None without the topic."""
+    series = topics.get('force_estimate')
+    if series is None or not len(series.stamp_s):
+        return None
+    yz = series.wrench[:, :2]
+    last = series.stamp_s >= series.stamp_s[-1] - 1.0
+    out = {'messages': len(yz), 'largest_n': float(np.hypot(yz[:, 0], yz[:, 1]).max())}
+    for i, axis in enumerate('yz'):
+        out[f'mean_{axis}_n'] = float(yz[:, i].mean())
+        out[f'std_{axis}_n'] = float(yz[:, i].std())
+        out[f'last_second_mean_{axis}_n'] = float(yz[last, i].mean())
+    if suite is not None:
+        out['sim_wind_y_n'], out['sim_wind_z_n'] = (float(v) for v in suite.sim['wind_force_n'])
+    return out
+
+
 def learnt_payload(topics: dict, suite) -> dict | None:
     """What the estimator learnt of the payload (its payload_estimate topic) against the plant's: the last
     mass and length, the true ones where the parameters file (and a payload_mass_step_kg set at run time)
@@ -523,6 +545,14 @@ def _estimation_and_note_lines(result: dict) -> list[str]:
                         ('' if payload[f'{flag}_observed'] else ', not at the end (no swing, or a slack link)'))
             parts.append(f"{name} {payload[f'{key}_' + unit]:.3f} {unit}{true}{observed}")
         lines.append('payload learnt: ' + '; '.join(parts))
+    force = result.get('force_estimate')
+    if force:
+        wind = (f"; the sim's steady wind y {force['sim_wind_y_n']:.3f}, z {force['sim_wind_z_n']:.3f} N"
+                if 'sim_wind_y_n' in force else '')
+        lines.append(f"force estimate (beyond the filter's model, world): mean y {force['mean_y_n']:.3f}, "
+                     f"z {force['mean_z_n']:.3f} N (std {force['std_y_n']:.3f}, {force['std_z_n']:.3f}); over the "
+                     f"last second y {force['last_second_mean_y_n']:.3f}, z {force['last_second_mean_z_n']:.3f} N; "
+                     f"largest {force['largest_n']:.3f} N{wind}")
     if result.get('estimation'):
         rms = result['estimation']['rms_error']
         lines.append('estimation RMS error: ' + ', '.join(
