@@ -180,8 +180,16 @@ def test_the_stacked_tables_sample_each_reference_as_it_samples_itself(params, i
             x_r, u_r = refs[r].sample(t_ns)
             np.testing.assert_array_equal(x[i], x_r)
             np.testing.assert_array_equal(u[i], u_r)
-    refs[0].set_setpoint([1.0, 1.0], 300 * TS_NS)
-    tables.changed()
+    refs[0].set_setpoint([1.0, 1.0], 300 * TS_NS)  # a new table: the stack follows
     x, _ = tables.sample(np.array([0]), 400 * TS_NS)
     np.testing.assert_array_equal(x[0], refs[0].sample(400 * TS_NS)[0])
     assert not np.array_equal(x[0], refs[1].sample(400 * TS_NS)[0])
+    # wall-clock stamps (the live nodes' ~1.8e18 ns), where a float stamp would miss the step
+    t0 = 1_798_185_401_976_129_781
+    live = generator(params, inputs)
+    live.start([0.0, 1.0], t0)
+    live.set_setpoint([0.7, 1.2], t0 + 3 * TS_NS + 4_999_999)
+    for t_ns in (t0, t0 + 5 * TS_NS + 4_999_999, t0 + 5 * TS_NS + 5_000_001, t0 + 123 * TS_NS):
+        x, u = ReferenceTables([live]).sample(np.array([0]), t_ns)
+        np.testing.assert_array_equal(x[0], live.sample(t_ns)[0])
+        np.testing.assert_array_equal(u[0], live.sample(t_ns)[1])

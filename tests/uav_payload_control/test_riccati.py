@@ -99,3 +99,20 @@ def test_bad_input_names_the_matrix(params, kwargs, match):
         solve_hinf_riccati(**args)
     with pytest.raises(ValueError, match="method must be"):
         solve_hinf_riccati(A, B, Q_DEFAULT, R_DEFAULT, 10.0, method='newton')
+
+
+def test_the_lyapunov_operators_system_is_acl_t_x_plus_x_acl_on_the_upper_triangle(rng):
+    """The m x m system Newton's compiled steps invert: applied to a symmetric X's upper triangle it gives
+    the upper triangle of Acl'X + X Acl, for the 8 states and the design model's 12."""
+    from uav_payload_control.riccati import LyapunovOperator
+
+    for n in (8, 12):
+        operator = LyapunovOperator(n)
+        Acl = rng.standard_normal((n, n))
+        X = rng.standard_normal((n, n))
+        X = X + X.T
+        upper = X[operator.rows, operator.cols]
+        expected = (Acl.T @ X + X @ Acl)[operator.rows, operator.cols]
+        np.testing.assert_allclose(operator.system(Acl) @ upper, expected, rtol=0, atol=1e-12)
+        assert operator.size == n * (n + 1) // 2
+        np.testing.assert_array_equal(operator.position, operator.position.T)

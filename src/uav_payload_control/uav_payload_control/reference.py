@@ -179,6 +179,7 @@ class ReferenceGenerator:
         self.configure(limits or MoveLimits(), mode, target)
         self._u_rest = equilibrium_input(params, inputs)
         self.started = False
+        self.tables_set = 0  # how many tables it has had: ReferenceTables restacks when this changes
 
     def configure(self, limits: MoveLimits, mode: str, target: str) -> None:
         """New limits, mode and target: they apply from the next setpoint or trajectory."""
@@ -199,6 +200,7 @@ class ReferenceGenerator:
             x, u = flat_state_and_input(p, self.params, self.inputs)
         self._t0_ns, self._p, self._x, self._u = int(t0_ns), p, x, u
         self.started = True
+        self.tables_set += 1
 
     def _index(self, t_ns: int) -> int:
         return min(max(int(round((t_ns - self._t0_ns) / self.Ts_ns)), 0), self._x.shape[0] - 1)
@@ -382,30 +384,30 @@ class ReferenceGenerator:
 
 class ReferenceTables:
     """Many runs' references (ReferenceGenerator, one a run) sampled at once: their tables stacked, so
-    that a step looks every run's reference up in one gather. changed() after any of them is set anew
-    (start, set_setpoint, set_trajectory, install): the next sample restacks."""
+    that a step looks every run's reference up in one gather. The stack is made again after any of them
+    had a new table (start, set_setpoint, set_trajectory, install)."""
 
     def __init__(self, references: list[ReferenceGenerator]) -> None:
         self.references = references
         self._stacked = None
-
-    def changed(self) -> None:
-        self._stacked = None
+        self._tables_set: list[int] | None = None
 
     def _stack(self) -> tuple:
         refs = self.references
         lengths = np.array([r._x.shape[0] for r in refs])
         starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
-        return (np.array([r._t0_ns for r in refs], dtype=float), starts, starts + lengths - 1,
+        return (np.array([r._t0_ns for r in refs], dtype=np.int64), starts, starts + lengths - 1,
                 np.concatenate([r._x for r in refs]), np.concatenate([r._u for r in refs]), refs[0].Ts_ns)
 
     def sample(self, rows: np.ndarray, t_ns: int) -> tuple[np.ndarray, np.ndarray]:
         """(x_d (R, 8), u_d (R, m)) of the references rows at t_ns: each one's sample(t_ns)."""
-        if self._stacked is None:
-            self._stacked = self._stack()
+        tables_set = [r.tables_set for r in self.references]
+        if tables_set != self._tables_set:
+            self._stacked, self._tables_set = self._stack(), tables_set
         t0_ns, first, last, x, u, Ts_ns = self._stacked
-        index = np.minimum(first[rows] + np.maximum(np.rint((t_ns - t0_ns[rows]) / Ts_ns), 0).astype(np.int64),
-                           last[rows])
+        # in integer ns, as each generator's own lookup: a wall-clock stamp (~1.8e18 ns) is not exact as a float
+        steps = np.rint((int(t_ns) - t0_ns[rows]) / Ts_ns).astype(np.int64)
+        index = np.minimum(first[rows] + np.maximum(steps, 0), last[rows])
         return x[index], u[index]
 
 

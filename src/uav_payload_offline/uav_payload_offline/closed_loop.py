@@ -342,9 +342,8 @@ class _Flight:
         """The law's input for each active run: (u, saturated, solve seconds, x_d); uav_force_n: the
         filter's estimate of the force on the UAV beyond its model (R, 2) N, or None."""
         setpoint = self.scenario.setpoint_at(k * self.Ts)
-        if _steer(self.references, self.active, k, self.Ts, t_ns, xhat, setpoint, self.last_setpoint,
-                  self.trajectories):
-            self.tables.changed()
+        _steer(self.references, self.active, k, self.Ts, t_ns, xhat, setpoint, self.last_setpoint,
+               self.trajectories)
         self.last_setpoint = self.record.setpoint[k] = setpoint
         # with delay compensation the law acts where the vehicle will be when this command arrives
         acts_ns = t_ns + self.lead_ns
@@ -435,25 +434,19 @@ def _retire(record: _Runs, k: int, active: np.ndarray, limits: FailureLimits, br
 
 
 def _steer(references, active, k: int, Ts: float, t_ns: int, xhat: np.ndarray, setpoint, last_setpoint,
-           trajectories: list) -> bool:
+           trajectories: list) -> None:
     """Each run's reference, as its own controller makes it: started from its first estimate, then the
-    scenario's setpoint changes and trajectories as they come (trajectories: those still to come).
-    True if any was set anew."""
-    changed = False
+    scenario's setpoint changes and trajectories as they come (trajectories: those still to come)."""
     if k == 0:
-        changed = True
         for i, r in enumerate(active):
             references[r].start((xhat[i, Y], xhat[i, Z]), t_ns)
     if setpoint != last_setpoint:
-        changed = True
         for r in active:
             references[r].set_setpoint(setpoint, t_ns)
     while trajectories and trajectories[0].t_s <= k * Ts + 1e-9:
-        changed = True
         change = trajectories.pop(0)
         for r in active:
             references[r].set_trajectory(change.times_s, change.points, t_ns)
-    return changed
 
 
 def _preview(reference, t_ns: int):

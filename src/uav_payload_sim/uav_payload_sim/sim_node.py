@@ -238,7 +238,7 @@ class SimNode(SuiteNode):
             return
         now_ns = self.get_clock().now().nanoseconds
         if self.stepped_ahead:
-            if realtime_due(self.loop, now_ns + self.loop.Ts_ns).published == 0:
+            if now_ns < self.loop.step_stamp_ns - self.loop.Ts_ns // 2:
                 return  # a tick early for the step stepped ahead: it goes out at its time
             self.stepped_ahead = False
             self._publish_step()
