@@ -227,7 +227,8 @@ def newton_kleinman_batch(A: np.ndarray, S: np.ndarray, Q: np.ndarray, P0: np.nd
     Lyapunov system (LyapunovOperator.system) of an earlier step, transposed (rows of NaN: none yet),
     updated in place. With it a run first takes chord steps, D = inverse @ -residual (a product instead of a
     solve, the system changing little from one sampling period to the next), while they converge by
-    CHORD_RATE; then Newton steps, whose inverted systems are kept for the next call.
+    CHORD_RATE; then at most max_iterations Newton steps, each followed by chord steps with the system it
+    inverted, which is kept for the next call.
     Returns (P, converged (R,) bool, steps (R,): chord and Newton steps). A run converges when its
     residual is below NEWTON_RESIDUAL_TOL within the steps and it stays within NEWTON_MAX_STEP
     (relative) of its warm start: the continuation of the warm start's solution, not a jump to another
@@ -400,13 +401,16 @@ def _chord_lanes(A, S, Q, p, res, size, inverse, runs, rows, cols, scale, steps)
 @numba.njit(cache=True)
 def _newton(A, S, Q, P0, p, res, inverse, r, rows, cols, position, scale, max_iterations):
     """Newton's steps of run r from (p, res)[:, :, r] (the lanes' arrays), in place: (steps, converged);
-    its inverted system into inverse[r] (transposed, as the chord steps read it)."""
+    its inverted system into inverse[r] (transposed, as the chord steps read it). After each Newton step,
+    chord steps with the system it inverted, while they converge by CHORD_RATE: an inverse costs as
+    much as about a hundred of them."""
     n, m = A.shape[1], len(rows)
     this = np.array([r])
     a, s = _lanes(A, this), _lanes(S, this)
     acl, rhs, d = np.empty((n, n)), np.empty(m), np.empty(m)
-    new, new_res, size = np.empty((n, n, 1)), np.empty((n, n, 1)), np.empty(1)
-    for step in range(max_iterations):
+    new, new_res, size, tried = np.empty((n, n, 1)), np.empty((n, n, 1)), np.empty(1), np.empty(1)
+    steps = 0
+    for _ in range(max_iterations):
         for i in range(n):
             for j in range(n):
                 acc = A[r, i, j]
@@ -416,7 +420,7 @@ def _newton(A, S, Q, P0, p, res, inverse, r, rows, cols, position, scale, max_it
         try:
             factor = np.linalg.inv(_lyapunov_system(acl, rows, cols, position))  # LAPACK: 3x a loop's speed
         except Exception:  # noqa: BLE001 (numba raises numpy's LinAlgError as Exception): singular, Schur's
-            return step, False
+            return steps, False
         for e in range(m):
             for f in range(m):
                 inverse[r, e, f] = factor[f, e]
@@ -424,12 +428,24 @@ def _newton(A, S, Q, P0, p, res, inverse, r, rows, cols, position, scale, max_it
         _residual_lanes(a, s, Q, new, new_res, size, scale)
         _copy_lane(new, 0, p, r)
         _copy_lane(new_res, 0, res, r)
+        steps += 1
         near = _moved(p, r, P0, r) < NEWTON_MAX_STEP
         if size[0] < NEWTON_RESIDUAL_TOL and near:
-            return step + 1, True
+            return steps, True
         if not (near and np.isfinite(size[0])):
-            return step + 1, False
-    return max_iterations, False
+            return steps, False
+        for _ in range(CHORD_ITERATIONS):
+            _chord_step(p, res, inverse, r, r, rows, cols, rhs, d, new, 0)
+            _residual_lanes(a, s, Q, new, new_res, tried, scale)
+            steps += 1
+            if not tried[0] <= CHORD_RATE * size[0]:  # not taken: the next Newton step goes on from p
+                break
+            _copy_lane(new, 0, p, r)
+            _copy_lane(new_res, 0, res, r)
+            size[0] = tried[0]
+            if size[0] < NEWTON_RESIDUAL_TOL:
+                return steps, _moved(p, r, P0, r) < NEWTON_MAX_STEP
+    return steps, False
 
 
 @numba.njit(cache=True)
