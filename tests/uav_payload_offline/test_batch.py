@@ -245,3 +245,19 @@ def test_newton_from_a_far_start_does_not_converge_to_a_wrong_solution(params):
     far = -np.eye(8)[None] * 50.0  # negative definite: nowhere near the stabilising solution
     P, converged, _ = newton_kleinman_batch(A[None], S[None], Q_DEFAULT, far, LyapunovOperator(8))
     assert not converged[0] or np.abs(P[0] - schur).max() < 1e-9 * np.abs(schur).max()
+
+
+def test_after_a_newton_step_chord_steps_with_its_system_finish_the_solve(params):
+    """One Newton step (one inverted system) then chord steps with that system reach the Schur solution
+    to 1e-9 from a start 5 % off, where Newton's step alone does not converge."""
+    A, B = jacobians_unchecked([0.3, 0.0, 2.0, 0.0, 0.2, 0.0, -0.1, 0.0], [params.hover_force_n, 0.05], params,
+                               PHYSICAL)
+    S = (2.0 / 0.1) * B @ B.T - np.eye(8) / 100.0
+    schur = schur_solve(A, S, Q_DEFAULT)
+    operator = LyapunovOperator(8)
+    inverse = np.full((1, operator.size, operator.size), np.nan)  # none yet: Newton's step first
+    P, converged, steps = newton_kleinman_batch(A[None], S[None], Q_DEFAULT, 1.05 * schur[None], operator,
+                                                inverse=inverse, max_iterations=1)
+    assert converged[0] and steps[0] > 1
+    assert np.abs(P[0] - schur).max() < 1e-9 * np.abs(schur).max()
+    assert np.isfinite(inverse).all()  # the step's system, kept for the next call's chord steps
