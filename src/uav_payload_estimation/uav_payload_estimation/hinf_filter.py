@@ -40,6 +40,7 @@ import math
 from dataclasses import replace
 from typing import NamedTuple
 
+import numba
 import numpy as np
 import scipy.linalg
 
@@ -427,13 +428,51 @@ def _spd_inverse(M: np.ndarray) -> tuple[np.ndarray, bool]:
 
 def _spd_inverse_batch(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """_spd_inverse of symmetric matrices (R, n, n): (inverses, positive definite (R,) bool)."""
-    try:
-        np.linalg.cholesky(M)
-        ok = np.ones(len(M), dtype=bool)
-    except np.linalg.LinAlgError:
-        ok = np.array([np.all(np.linalg.eigvalsh(m) > 0.0) for m in M])
-    inverse = np.linalg.inv(np.where(ok[:, None, None], M, np.eye(M.shape[-1])))
-    return 0.5 * (inverse + np.swapaxes(inverse, -1, -2)), ok
+    inverse, ok = np.empty(M.shape), np.empty(len(M), dtype=np.bool_)
+    _cholesky_inverses(np.ascontiguousarray(M, dtype=float), inverse, ok)
+    return inverse, ok
+
+
+@numba.njit(cache=True)
+def _cholesky_inverses(M, inverse, ok):
+    """Each M[r]'s inverse (L L')^-1 = L^-T L^-1 from its Cholesky factor L, symmetric by construction, into
+    inverse[r], and ok[r] whether M[r] is positive definite (where not: the identity). Compiled: numpy's
+    batched Cholesky and inverse cost about 1 us a matrix in their own loops, these 8 x 8 ones 0.5 us in all."""
+    n = M.shape[1]
+    L, W = np.empty((n, n)), np.empty((n, n))
+    for r in range(M.shape[0]):
+        ok[r] = True
+        for j in range(n):
+            s = M[r, j, j]
+            for k in range(j):
+                s -= L[j, k] * L[j, k]
+            if not s > 0.0:  # also NaN
+                ok[r] = False
+                break
+            L[j, j] = np.sqrt(s)
+            for i in range(j + 1, n):
+                t = M[r, i, j]
+                for k in range(j):
+                    t -= L[i, k] * L[j, k]
+                L[i, j] = t / L[j, j]
+        if not ok[r]:
+            for i in range(n):
+                for j in range(n):
+                    inverse[r, i, j] = 1.0 if i == j else 0.0
+            continue
+        for j in range(n):  # W = L^-1, lower triangular
+            W[j, j] = 1.0 / L[j, j]
+            for i in range(j + 1, n):
+                t = 0.0
+                for k in range(j, i):
+                    t -= L[i, k] * W[k, j]
+                W[i, j] = t / L[i, i]
+        for i in range(n):
+            for j in range(i, n):
+                t = 0.0
+                for k in range(j, n):
+                    t += W[k, i] * W[k, j]
+                inverse[r, i, j] = inverse[r, j, i] = t
 
 
 def _all(ok) -> bool:
