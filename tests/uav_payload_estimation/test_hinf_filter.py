@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from uav_payload_estimation.hinf_filter import FilterConditionError, HinfKalmanFilter, discretise, measurement_matrix
+from uav_payload_estimation.hinf_filter import FilterConditionError, HinfKalmanFilter, _spd_inverse_batch, discretise, \
+    measurement_matrix
 from uav_payload_core.layout import MEASURED_INDEX, PHYSICAL, VIRTUAL
 from uav_payload_core.model import Loads, equilibrium_input, jacobians, state_derivative, step
 
@@ -274,3 +275,17 @@ def test_the_measurements_correct_motors_slower_than_their_model(params, rng, se
     rms = {name: float(np.sqrt(np.mean(np.square(e)))) for name, e in errors.items()}
     # RMS (N), filter and model alone: positions 0.308 and 0.308; accelerometer below half the model's
     assert rms['filter'] < {'positions': 1.01, 'accelerometer': 0.5}[sensors] * rms['model alone'], rms
+
+
+def test_the_batchs_spd_inverses_are_the_inverses_and_refuse_what_is_not_positive_definite():
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(6, 8, 8))
+    M = A @ np.swapaxes(A, 1, 2) + 0.01 * np.eye(8)
+    M[2] = -M[2]  # negative definite
+    M[4, 0, 0] = np.nan
+    inverse, ok = _spd_inverse_batch(M)
+    assert ok.tolist() == [True, True, False, True, False, True]
+    for r in np.flatnonzero(ok):
+        np.testing.assert_allclose(inverse[r] @ M[r], np.eye(8), atol=1e-9)
+        assert np.array_equal(inverse[r], inverse[r].T)
+    assert np.isfinite(inverse).all()  # a refused one is not used (the identity), never NaN
