@@ -90,3 +90,30 @@ def test_with_the_design_motors_the_prediction_flies_them_from_their_estimate(pa
         np.testing.assert_allclose(x[0], states[k + 2], rtol=0, atol=1e-9)
     # without the motors' estimate the prediction is the commands' at once, as before
     assert prediction.predict(states[5][None, :]).shape == (1, 8)
+
+
+@pytest.mark.parametrize('motors', [None, (0.072, 0.05)])
+@pytest.mark.parametrize('force', [None, (0.3, -0.1)])
+def test_one_runs_prediction_on_floats_is_the_batchs(params, motors, force):
+    # the node's one run takes the float branch; a batch of two identical runs, numpy's: the same numbers
+    hover = equilibrium_input(params)
+    one = DelayCompensation(params, PHYSICAL, 0.01, 0.055, hover[None, :], motor_time_constants_s=motors)
+    two = DelayCompensation(params, PHYSICAL, 0.01, 0.055, np.tile(hover, (2, 1)), motor_time_constants_s=motors)
+    rng = np.random.default_rng(11)
+    x = np.array([[0.1, 0.3, 2.0, -0.1, 0.2, 0.4, 0.05, 0.1]])
+    a = hover[None, :] + [[0.4, 0.02]]
+    w = None if force is None else np.array([force])
+    for _ in range(8):
+        u = hover + [rng.normal(0.0, 1.0), rng.normal(0.0, 0.05)]
+        one.sent(u[None, :])
+        two.sent(np.tile(u, (2, 1)))
+        single = one.predict(x, None if motors is None else a, w)
+        batch = two.predict(np.tile(x, (2, 1)), None if motors is None else np.tile(a, (2, 1)),
+                            None if w is None else np.tile(w, (2, 1)))
+        if motors is None:
+            assert single.shape == (1, 8)
+            np.testing.assert_allclose(single[0], batch[0], rtol=0, atol=1e-13)
+        else:
+            np.testing.assert_allclose(single[0][0], batch[0][0], rtol=0, atol=1e-13)
+            np.testing.assert_allclose(single[1][0], batch[1][0], rtol=0, atol=1e-13)
+            assert single[0].shape == (1, 8) and single[1].shape == (1, 2)

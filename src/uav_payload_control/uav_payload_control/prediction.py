@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from uav_payload_core.config import physical_params
-from uav_payload_core.model import NO_LOADS, Loads, Params, equilibrium_input, rk4_batch
+from uav_payload_core.model import NO_LOADS, Loads, Params, equilibrium_input, rk4_batch, rk4_unchecked
 from uav_payload_core.motors import per_input
 
 
@@ -72,6 +72,8 @@ class DelayCompensation:
         the UAV (R, 2) N held over the prediction (the force compensation's estimate: a vehicle leaning
         into a steady wind predicted without it would be seen to accelerate against it, and the law's
         answer to that velocity held it 1.6 cm off in a 0.3 N wind)."""
+        if len(xhat) == 1:  # one run (the node's): the same steps on floats, several times numpy's speed there
+            return self._predict_one(xhat, actuators, uav_force_n)
         x = np.asarray(xhat, dtype=float).T
         loads = NO_LOADS if uav_force_n is None else Loads(uav_y_n=np.asarray(uav_force_n)[:, 0],
                                                            uav_z_n=np.asarray(uav_force_n)[:, 1])
@@ -88,6 +90,24 @@ class DelayCompensation:
                 x = rk4_batch(x, felt.T, self.params, h, self.inputs, 1, loads)
                 a = u + (a - u) * decay
         return x.T, a
+
+    def _predict_one(self, xhat, actuators, uav_force_n):
+        """predict for one run ((1, 8) and (1, m) in and out) on float lists."""
+        x = [float(v) for v in np.asarray(xhat, dtype=float)[0]]
+        loads = NO_LOADS if uav_force_n is None else Loads(*map(float, np.asarray(uav_force_n, dtype=float)[0]))
+        if self.motor_time_constants_s is None or actuators is None:
+            for u, seconds in self._pieces():
+                x = rk4_unchecked(x, u[0].tolist(), self.params, seconds, self.inputs, self.substeps, loads)
+            return np.array([x]) if actuators is None else (np.array([x]), actuators)
+        a, T = np.array(actuators, dtype=float)[0].tolist(), self.motor_time_constants_s.tolist()
+        for u, seconds in self._pieces():
+            h, u = seconds / self.substeps, u[0].tolist()
+            decay = [math.exp(-h / t) for t in T]
+            for _ in range(self.substeps):
+                felt = [ui + (ai - ui) * (t / h) * (1.0 - di) for ui, ai, t, di in zip(u, a, T, decay)]
+                x = rk4_unchecked(x, felt, self.params, h, self.inputs, 1, loads)
+                a = [ui + (ai - ui) * di for ui, ai, di in zip(u, a, decay)]
+        return np.array([x]), np.array([a])
 
     def sent(self, u: np.ndarray) -> None:
         """This step's commands (R, m) went out."""
