@@ -8,7 +8,7 @@ from uav_payload_core.layout import PHYSICAL, THETA
 from uav_payload_core.model import equilibrium_input, jacobians, step
 from uav_payload_core.sensing import CHANNELS, MeasurementModel
 from uav_payload_estimation.fusion import MultiRateFilter, Sample, SampleError
-from uav_payload_estimation.hinf_filter import HinfKalmanFilter, discretise
+from uav_payload_estimation.hinf_filter import HinfKalmanFilter, channel_noise, discretise
 
 TS_NS = 10_000_000
 NOISE = {'y': 0.01, 'z': 0.01, 'theta': 0.005, 'phi': 0.005, 'payload_y': 0.02, 'payload_z': 0.02,
@@ -158,3 +158,18 @@ def test_the_papers_four_channels_through_update_channels_are_update_to_the_bit(
         assert np.array_equal(a.x, b.x) and np.array_equal(a.P, b.P)
         a.predict([hover])
         b.predict([hover])
+
+
+def test_a_channel_sets_noise_checked_once_updates_as_its_matrix_and_is_refused_for_other_channels(params, rng):
+    a, b = make(params, 0.5).filter, make(params, 0.5).filter
+    paper = MeasurementModel(('y', 'z', 'theta', 'phi'), params, PHYSICAL)
+    noise = channel_noise(a.R, 4)
+    for _ in range(5):
+        y = rng.normal(scale=0.1, size=4)
+        a.update_channels(y, paper, a.R)
+        b.update_channels(y, paper, noise)
+        assert np.array_equal(a.x, b.x) and np.array_equal(a.P, b.P)
+    with pytest.raises(ValueError, match='R must be 2 x 2'):
+        b.update_channels([0.0, 0.0], MeasurementModel(('y', 'z'), params, PHYSICAL), noise)
+    with pytest.raises(ValueError, match='R must be positive definite'):
+        channel_noise(-np.eye(2), 2)

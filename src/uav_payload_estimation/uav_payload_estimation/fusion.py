@@ -20,7 +20,7 @@ import numpy as np
 
 from uav_payload_core.sensing import CHANNELS, MeasurementModel, check_channels
 
-from .hinf_filter import FilterStatus, HinfKalmanFilter
+from .hinf_filter import ChannelNoise, FilterStatus, HinfKalmanFilter, channel_noise
 
 
 class Sample(NamedTuple):
@@ -64,7 +64,7 @@ class MultiRateFilter:
         self.filter = filter_
         self.noise_var = {c: float(noise_std[c]) ** 2 for c in CHANNELS}
         self.Ts_ns = int(round(filter_.Ts * 1e9))
-        self._models: dict[tuple[str, ...], tuple[MeasurementModel, np.ndarray]] = {}  # and each set's R
+        self._models: dict[tuple[str, ...], tuple[MeasurementModel, ChannelNoise]] = {}  # and each set's R
         self._steps: deque[_Step] = deque(maxlen=int(history_steps) + 1)
         self._steps.append(_Step(int(stamp_ns), filter_.x_prior, filter_.P_prior, list(u_held)))
         self.refused = 0  # samples too old for the history, or from the future
@@ -123,12 +123,13 @@ class MultiRateFilter:
         self.last_status = status if status is not None else self.last_status
         return status
 
-    def _model(self, channels: tuple[str, ...]) -> tuple[MeasurementModel, np.ndarray]:
+    def _model(self, channels: tuple[str, ...]) -> tuple[MeasurementModel, ChannelNoise]:
         """The measurement model of a set of channels and their noise covariance R, made once a set."""
         found = self._models.get(channels)
         if found is None:
             found = self._models[channels] = (MeasurementModel(channels, self.filter.params, self.filter.inputs),
-                                              np.diag([self.noise_var[c] for c in channels]))
+                                              channel_noise(np.diag([self.noise_var[c] for c in channels]),
+                                                            len(channels)))
         return found
 
     def samples_at(self, stamp_ns: int) -> dict[str, float]:

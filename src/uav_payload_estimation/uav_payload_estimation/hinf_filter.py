@@ -94,6 +94,20 @@ class FilterStatus(NamedTuple):
     innovation: np.ndarray
 
 
+class ChannelNoise(NamedTuple):
+    """A set of channels' noise covariance R (k x k, symmetric positive definite: checked) and its inverse
+    (channel_noise): made once a set, so that each of the many updates with it does not check it again."""
+
+    R: np.ndarray
+    R_inv: np.ndarray
+
+
+def channel_noise(R, k: int) -> ChannelNoise:
+    """R (k x k) checked (ValueError naming it) with its inverse."""
+    R = symmetric_psd('R', R, k, definite=True)
+    return ChannelNoise(R, np.linalg.inv(R))
+
+
 class HinfKalmanFilter:
     """Estimates the 8 states from measurements of y, z, theta, phi, for R runs side by side (R = 1: the
     estimator node's; R > 1: a campaign batch), each with its own estimate, by one model and tuning. One
@@ -204,15 +218,19 @@ class HinfKalmanFilter:
 
     def update_channels(self, y, model: MeasurementModel, R, u=None) -> FilterStatus:
         """Measurement update of the one run with the channels of model (uav_payload_core.sensing): their
-        readings y (k,), noise covariance R (k x k, SPD), and u the input held over the step before (the
-        accelerometer's channels need it). Nonlinear channels update at the prior's linearisation.
-        ValueError for R > 1 runs (the multi-rate suites fly run by run)."""
+        readings y (k,), noise covariance R (k x k, SPD; or a ChannelNoise, checked once for many updates),
+        and u the input held over the step before (the accelerometer's channels need it). Nonlinear
+        channels update at the prior's linearisation. ValueError for R > 1 runs (the multi-rate suites
+        fly run by run)."""
         if self.runs != 1:
             msg = f'a channel update is for one run, the filter has {self.runs}'
             raise ValueError(msg)
         k = len(model.channels)
         yv = as_vector('measurement', y, k)
-        R = symmetric_psd('R', R, k, definite=True)
+        noise = R if isinstance(R, ChannelNoise) else channel_noise(R, k)
+        if noise.R.shape != (k, k):
+            msg = f'R must be {k} x {k} for the channels {list(model.channels)}, got {noise.R.shape}'
+            raise ValueError(msg)
         prior = self.x_prior[0]
         x_list, force = prior[:N_STATES].tolist(), prior[self.force_slice].tolist()
         if self.motor_time_constants_s is not None:
@@ -232,7 +250,7 @@ class HinfKalmanFilter:
                 for k in PAYLOAD_PARAMETERS]
             at = self.payload_slice.start
             C = np.hstack([C[:, :at], np.column_stack(columns), C[:, at:]])
-        return self._update((yv - h)[None, :], C.T @ np.linalg.solve(R, C), C.T @ np.linalg.inv(R))
+        return self._update((yv - h)[None, :], C.T @ np.linalg.solve(noise.R, C), C.T @ noise.R_inv)
 
     def _update(self, innovation, Ct_Rinv_C, Ct_Rinv) -> FilterStatus:
         """innovation (R, k); a run whose H-infinity condition fails falls back to theta = 0 for this step."""
