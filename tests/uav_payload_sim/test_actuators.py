@@ -191,3 +191,18 @@ def test_the_links_of_a_batch_are_each_runs_command_link_to_the_bit():
                 assert switch[0][r] == 1e-9 * (within[0] - t)
                 np.testing.assert_array_equal(switch[1][r], within[1])
         np.testing.assert_array_equal(flown, current)
+
+
+def test_one_runs_motors_on_floats_are_the_batchs():
+    # lagged, rate-bounded, both and neither, commands that the bound does and does not reach
+    rng = np.random.default_rng(4)
+    T = [[0.05, 0.0, 0.03, 0.0]]
+    rate = [[0.0, 5.0, 2.0, 0.0]]
+    start = [[13.0, 0.1, -0.2, 0.0]]
+    one, two = Motors(T, rate, start), Motors(T * 2, rate * 2, start * 2)
+    for _ in range(40):
+        u = np.array([13.0, 0.0, 0.0, 0.0]) + rng.normal(0.0, [2.0, 0.05, 0.3, 0.1])
+        mean_one, mean_two = one.substep(u[None, :], 0.005), two.substep(np.tile(u, (2, 1)), 0.005)
+        np.testing.assert_allclose(mean_one[0], mean_two[0], rtol=1e-15, atol=1e-15)
+        np.testing.assert_allclose(one.output[0], two.output[0], rtol=1e-15, atol=1e-15)
+        assert mean_one.shape == one.output.shape == (1, 4)

@@ -4,6 +4,7 @@ controller that compensates them models them with the same code."""
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -56,6 +57,8 @@ class Motors:
 
     def substep(self, u: np.ndarray, h: float) -> np.ndarray:
         """Follow the commands u (R, m) for h s; returns the mean outputs over the substep (R, m)."""
+        if len(self.output) == 1:  # one run (the sim node's): the same arithmetic on floats
+            return self._substep_one(np.asarray(u, dtype=float)[0].tolist(), h)
         a0, T, rate = self.output, self.T, self.rate
         lagged = T > 0.0
         decay = np.exp(-h / np.where(lagged, T, 1.0))
@@ -72,6 +75,26 @@ class Motors:
         a1 = np.where(limited, a0 + np.clip(a1 - a0, -step, step), a1)
         self.output = a1
         return np.where(limited, 0.5 * (a0 + a1), mean)
+
+    def _substep_one(self, u: list, h: float) -> np.ndarray:
+        """substep of the one run, u (m,) floats; (1, m)."""
+        outputs, means = [], []
+        for a0, T, rate, c in zip(self.output[0].tolist(), self.T[0].tolist(), self.rate[0].tolist(), u):
+            if T > 0.0:
+                decay = math.exp(-h / T)
+                a1, mean = c + (a0 - c) * decay, c + (a0 - c) * T / h * (1.0 - decay)
+            else:
+                a1 = mean = c
+            step = rate * h
+            if rate > 0.0 and abs(a1 - a0) > step:
+                a1 = a0 + min(max(a1 - a0, -step), step)
+                mean = 0.5 * (a0 + a1)
+            elif rate > 0.0 and T <= 0.0:  # reaches its command within the substep: a ramp, then the command
+                mean = a0 + (c - a0) * (1.0 - abs(c - a0) / (2.0 * step))
+            outputs.append(a1)
+            means.append(mean)
+        self.output = np.array([outputs])
+        return np.array([means])
 
     def keep(self, index: np.ndarray) -> None:
         self.T, self.rate, self.output = self.T[index], self.rate[index], self.output[index]
