@@ -41,7 +41,7 @@ from uav_payload_ros.node_support import (
 from uav_payload_ros.realtime import realtime_priority, set_realtime_priority
 
 from .base import ControlStatus, Controller
-from .factory import controller_from_parameters, move_limits, reconfigure, reference_from_parameters, \
+from .factory import controller_from_parameters, load_laws, move_limits, reconfigure, reference_from_parameters, \
     setpoint_in_envelope
 from .adaptation import PayloadAdaptation
 from .force_compensation import COMPENSATED_LAWS, ForcePrediction, bounded_force, check_law, law_inputs
@@ -64,6 +64,7 @@ class ControllerNode(SuiteNode):
     def __init__(self) -> None:
         super().__init__(CONTROLLER_NODE, CONTROLLER_PARAMETERS)
         v = self.values
+        load_laws()  # before the loop: a law switched to later is built without importing anything
         try:
             self.controller: Controller = controller_from_parameters(v)
             self.reference = reference_from_parameters(v)

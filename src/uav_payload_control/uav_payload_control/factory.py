@@ -19,7 +19,8 @@ from .reference import MoveLimits, ReferenceGenerator
 @functools.cache
 def law(kind: str) -> Law:
     """The registered law of this controller_type (its entry point in LAWS_GROUP, loaded on first use:
-    NMPC's CasADi is imported only when NMPC flies); ValueError if none is registered."""
+    offline, NMPC's CasADi is imported only when NMPC flies; the node loads them all, load_laws);
+    ValueError if none is registered."""
     for entry in entry_points(group=LAWS_GROUP):
         if entry.name == kind:
             found = entry.load()
@@ -29,6 +30,14 @@ def law(kind: str) -> Law:
             return found
     msg = f"no law '{kind}' is registered (entry points {LAWS_GROUP}: {', '.join(registered_laws())})"
     raise ValueError(msg)
+
+
+def load_laws() -> tuple[Law, ...]:
+    """Every registered law, loaded now with its modules. The controller node does this before its loop
+    runs: a law switched to at run time is built off the loop's thread, but importing its extensions there
+    (numba's 0.5 s, CasADi's) holds the GIL the loop needs for longer than its commands may wait (the
+    vehicle's failsafe tripped on a switch from LQR to H-infinity)."""
+    return tuple(law(kind) for kind in registered_laws())
 
 
 def controller_from_parameters(values: dict[str, Any], runs: int = 1, *, newton: bool = True) -> Controller:
