@@ -455,7 +455,7 @@ def _spd_inverse_batch(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _cholesky_inverses(M, inverse, ok):
     """Each M[r]'s inverse (L L')^-1 = L^-T L^-1 from its Cholesky factor L, symmetric by construction, into
     inverse[r], and ok[r] whether M[r] is positive definite (where not: the identity). Compiled: numpy's
-    batched Cholesky and inverse cost about 1 us a matrix in their own loops, these 8 x 8 ones 0.5 us in all."""
+    batched Cholesky and inverse took 151 us for 60 runs' 8 x 8 priors here, this 55 us."""
     n = M.shape[1]
     L, W = np.empty((n, n)), np.empty((n, n))
     for r in range(M.shape[0]):
