@@ -122,9 +122,11 @@ def _recorder(seconds: float) -> int:
 
 
 #: The real ros2cli's call for each kind (the second recorder is the project's own): without the daemon,
-#: which would outlive the run; `topic hz` is stopped after HZ_S, as a user stops it with Ctrl-C.
+#: which would outlive the run; `topic hz` is stopped after HZ_S, as a user stops it with Ctrl-C. The echo
+#: names its type: without the daemon, ros2cli looks the type up after 0.5 s of discovery (--spin-time) and
+#: exits with 'Could not determine the type' where that was too short (a busy machine: a fresh clone's CI).
 ROS2_CALLS = {
-    'echo': ('topic', 'echo', '--once', '--no-daemon', '/uav_payload/state'),
+    'echo': ('topic', 'echo', '--once', '--no-daemon', '/uav_payload/state', 'sensor_msgs/msg/JointState'),
     'param_get': ('param', 'get', '--no-daemon', '/controller_node', 'marker_rate_hz'),
     'param_set': ('param', 'set', '--no-daemon', '/controller_node', 'marker_rate_hz', '30.0'),
     'pub': ('topic', 'pub', '--once', '-w', '1', '/uav_payload/setpoint', 'geometry_msgs/msg/PointStamped',
