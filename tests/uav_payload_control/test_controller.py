@@ -5,7 +5,7 @@ import pytest
 
 from uav_payload_control.base import hover_target
 from uav_payload_core.feedback import ActuatorLimits
-from uav_payload_control.hinf import HinfController
+from uav_payload_control.hinf import ONE_RUN_NEWTON_MAX_STATES, HinfController
 from uav_payload_control.shaping import ErrorShaping
 from uav_payload_core.layout import PHYSICAL, VIRTUAL, Y, Z
 from uav_payload_core.model import Loads, Params, equilibrium_input, step
@@ -49,6 +49,35 @@ def test_the_linearised_loop_converges_on_the_true_model(params, inputs):
         x = step(x, u, params, 0.01, inputs)
     assert abs(x[Y] - 0.5) < 1e-3 and abs(x[Z] - 1.5) < 1e-3 and abs(x[4]) < 1e-3
     assert ctl.failures == 0
+
+
+@pytest.mark.parametrize('inputs', [PHYSICAL, VIRTUAL])
+def test_the_one_run_solves_from_its_last_solution_to_the_schur_solution(params, inputs):
+    # the node's one run takes chord and Newton steps as a batch's runs do; Schur every step is the reference
+    stepped, schur = make(params, inputs), make(params, inputs)
+    schur.newton = False
+    x = np.array([0.0, 0.0, 1.0, 0.0, 0.3, 0.0, 0.0, 0.0])
+    worst = 0.0
+    for _ in range(300):
+        u, _ = one_step(schur, x, hover_target([0.5, 1.5]))
+        one_step(stepped, x, hover_target([0.5, 1.5]))
+        worst = max(worst, float(np.abs(stepped.gain - schur.gain).max() / np.abs(schur.gain).max()))
+        stepped.u_prev = schur.u_prev.copy()  # both linearise at the same input
+        x = step(x, u, params, 0.01, inputs)
+    assert worst < 1e-9
+    assert stepped.newton_iterations >= 300 and stepped.schur_solves <= 1
+    assert schur.schur_solves == 300 and schur.newton_iterations == 0
+
+
+def test_one_run_of_a_large_design_model_solves_by_schur(params):
+    # 12 states (integral action and design motors): a Newton step's system costs more than a Schur solve
+    shaping = ErrorShaping(params, PHYSICAL, integral_weights=[1.0, 1.0], motor_time_constants_s=[0.05, 0.05])
+    ctl = HinfController(params, Q_DEFAULT, 0.1, 10.0, shaping=shaping)
+    assert shaping.n > ONE_RUN_NEWTON_MAX_STATES
+    x = np.zeros(8)
+    for _ in range(3):
+        one_step(ctl, x, hover_target([0.1, 0.0]))
+    assert ctl.schur_solves == 3 and ctl.newton_iterations == 0
 
 
 def test_a_failed_solve_keeps_the_last_good_gain(params):

@@ -36,8 +36,13 @@ def load_laws() -> tuple[Law, ...]:
     """Every registered law, loaded now with its modules. The controller node does this before its loop
     runs: a law switched to at run time is built off the loop's thread, but importing its extensions there
     (numba's 0.5 s, CasADi's) holds the GIL the loop needs for longer than its commands may wait (the
-    vehicle's failsafe tripped on a switch from LQR to H-infinity)."""
-    return tuple(law(kind) for kind in registered_laws())
+    vehicle's failsafe tripped on a switch from LQR to H-infinity). The H-infinity law's compiled Riccati
+    steps are loaded from numba's cache too (0.19 s: the first step of the loop took 0.1 s without)."""
+    from .riccati import compile_kernels  # with the laws: numba is an import of the H-infinity law's
+
+    laws = tuple(law(kind) for kind in registered_laws())
+    compile_kernels()
+    return laws
 
 
 def controller_from_parameters(values: dict[str, Any], runs: int = 1, *, newton: bool = True) -> Controller:

@@ -29,16 +29,23 @@ from .shaping import ErrorShaping
 SOLVERS = ('schur', 'scipy')
 
 
+#: One run solves by chord and Newton steps up to this many design states, by Schur above: a Newton step
+#: inverts the Lyapunov system of n(n+1)/2 unknowns, whose cost grows as n^6 against the n^3 of the Schur
+#: solve of the 2n Hamiltonian. Measured per step, one run: 8 states 70 -> 48 us (the paper's law), 10 (integral
+#: action) 104 -> 76 us; 12 (design motors and integral action: the hard case) 139 -> 325 us on average.
+ONE_RUN_NEWTON_MAX_STATES = 10
+
+
 class HinfController(RunCounts):
     """Nonlinear H-infinity state feedback for one input convention, for R runs side by side.
 
     params: the controller's model (may differ from the plant's). Q (8x8), r, rho, L (n x p, or None
     for the identity). shaping: clamp, integral states and saturation (default: ErrorShaping's).
     solver: 'schur' (ordered Schur of the Hamiltonian) or 'scipy' (solve_continuous_are, for
-    comparison; one run only). One run (the node's) solves each step by Schur; R > 1 runs solve each
-    run's equation from its last solution by chord steps (the inverted Lyapunov system of its last
-    Newton step) and Newton's steps where they do not converge, Schur where Newton fails (newton False:
-    Schur for every run, for comparison). The two agree to 1e-9 (tested).
+    comparison; one run only). Each run solves each step's equation from its last solution by chord steps
+    (the inverted Lyapunov system of its last Newton step) and Newton's steps where they do not converge,
+    Schur where Newton fails; one run (the node's) with more than ONE_RUN_NEWTON_MAX_STATES design states
+    by Schur (newton False: Schur every step, for comparison). The two agree to 1e-9 (tested).
     """
 
     kind = 'hinf'
@@ -162,19 +169,33 @@ class HinfController(RunCounts):
         return u.copy(), self._status(solved, seconds, saturated, errors)
 
     def _update_gain_one(self, xv: np.ndarray, felt: np.ndarray) -> tuple[np.ndarray, tuple[str]]:
-        """The one run: re-linearise at (xhat, the input the plant feels) on floats and solve; keeps the
-        last good gain on failure. Returns (solved (1,), why not)."""
+        """The one run: re-linearise at (xhat, the input the plant feels) on floats and solve as a run of
+        R does; keeps the last good gain on failure. Returns (solved (1,), why not)."""
         A, B = self.shaping.augment(*jacobians_unchecked(xv.tolist(), felt.tolist(), self.params, self.inputs))
         try:
-            if self.solver == 'schur':
-                P = schur_solve(A, (2.0 / self.r) * (B @ B.T) - self._LLt, self.Q)
-            else:
+            if self.solver == 'scipy':
                 P = scipy_solve(A, B, self.Q, self.r, self.rho, self.L)
+            else:
+                P = self._solve_one(A, (2.0 / self.r) * (B @ B.T) - self._LLt)
             check_solution(P, A, B, self.r, hurwitz=self._check_hurwitz)
         except RiccatiError as exc:
             return np.zeros(1, dtype=bool), (str(exc),)
+        self.P[0] = P
         self.gain = ((B.T @ P) / self.r)[None, :, :]
         return np.ones(1, dtype=bool), ('',)
+
+    def _solve_one(self, A: np.ndarray, S: np.ndarray) -> np.ndarray:
+        """The one run's equation: chord and Newton steps from its last solution, Schur where they do not
+        converge (newton False, or a design model of more than ONE_RUN_NEWTON_MAX_STATES: Schur).
+        RiccatiError where Schur fails."""
+        if self.newton and self.shaping.n <= ONE_RUN_NEWTON_MAX_STATES:
+            P, converged, iterations = newton_kleinman_batch(A[None], S[None], self.Q, self.P, self.operator,
+                                                             inverse=self.inverse)
+            self.newton_iterations += int(iterations[0])
+            if converged[0]:
+                return P[0]
+        self.schur_solves += 1
+        return schur_solve(A, S, self.Q)
 
     def _update_gains(self, xv: np.ndarray, felt: np.ndarray) -> tuple[np.ndarray, tuple[str, ...]]:
         """R runs: re-linearised at each run's (xhat, the input its plant feels), chord and Newton steps
