@@ -138,6 +138,10 @@
     measurement_noise_std: [0.01, 0.01, 0.005, 0.005]
     # m/s, rad/s; range (0, 1000]: prior standard deviation of the velocities at the first measurement
     initial_velocity_std: 1.0
+    # m, m, rad, rad; range (0, 1000]; length 4: prior standard deviation of y, z, theta, phi where the
+    #   first sample does not read them (a sensor suite with no sensor of it, as vehicle_imu's theta):
+    #   they start at 0 with it
+    unsensed_initial_std: [1.0, 1.0, 0.5, 0.5]
     # steps; range [1, 100000]: steps the estimator predicts through missing measurements before it
     #   withholds the estimate (the controller then goes to its failsafe) and restarts from the next
     #   measurement

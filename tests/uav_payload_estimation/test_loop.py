@@ -451,3 +451,32 @@ def test_the_prior_predicted_when_the_input_comes_is_the_one_its_measurement_get
             assert loop._ahead is not None
         assert loop.filter.x is posterior
     np.testing.assert_array_equal(np.array(got), np.array(by_hand(values, ys, flown)))
+
+
+@pytest.mark.parametrize('theta_std, worst_rms_rad', [(0.5, 0.05), (0.005, None)], ids=['unsure', 'sure'])
+def test_a_suite_without_a_payload_sensor_starts_unsure_of_the_swing(theta_std, worst_rms_rad):
+    # vehicle_imu senses nothing on the payload: its filter starts at theta = 0 with the prior std
+    # unsensed_initial_std. The payload swinging 0.3 rad at the start, with the wind states on (which may
+    # take the swing's pull for a force): unsure, the filter finds the swing within 0.5 s; sure of theta = 0
+    # (the measured channels' std, as before), it put the pull down to wind and was 0.12-0.25 rad off for 3 s
+    from uav_payload_sim.plant import Plant
+
+    suite = load_suite_parameters(PARAMS_FILE).replace(sensor_suite='vehicle_imu')
+    values = dict(suite.estimator, wind_force_noise_n2_s=10.0, unsensed_initial_std=[1.0, 1.0, theta_std, 0.5])
+    plant = Plant.from_parameters([suite.sim], [(0.0, 0.0, 5.0, 0.0, 0.3, 0.0, 0.0, 0.0)])
+    u = equilibrium_input(physical_params(values), values['inputs'])[None, :]
+    loop = EstimatorLoop(values, wait_for_command=False)
+    errors = []
+    for k in range(300):
+        arrivals = plant.arrivals()
+        loop.on_command(u, k * TS_NS)
+        for arrival in arrivals:
+            for estimate in loop.on_sample(arrival.channels, arrival.values[0], arrival.taken * TS_NS, k * TS_NS):
+                errors.append((estimate.stamp_ns * 1e-9, estimate.x[0][4] - plant.states[0][4]))
+        plant.advance(u, None)
+    t, error = np.array(errors).T
+    rms = [float(np.sqrt(np.mean(error[(t >= a) & (t < a + 0.5)] ** 2))) for a in (0.5, 1.0, 1.5, 2.0, 2.5)]
+    if worst_rms_rad is not None:
+        assert max(rms) < worst_rms_rad, rms
+    else:
+        assert min(rms) > 0.1, rms  # the narrow prior's failure, which the default prior removes

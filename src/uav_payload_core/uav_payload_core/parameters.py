@@ -307,6 +307,10 @@ ESTIMATOR_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec('initial_velocity_std', 1.0, 'm/s, rad/s',
               'prior standard deviation of the velocities at the first measurement', low=0.0, high=1e3,
               exclusive_low=True),
+    ParamSpec('unsensed_initial_std', [1.0, 1.0, 0.5, 0.5], 'm, m, rad, rad',
+              'prior standard deviation of y, z, theta, phi where the first sample does not read them (a '
+              "sensor suite with no sensor of it, as vehicle_imu's theta): they start at 0 with it",
+              kind='float_array', length=4, low=0.0, high=1e3, exclusive_low=True),
     ParamSpec('max_prediction_steps', 10, 'steps',
               'steps the estimator predicts through missing measurements before it withholds the estimate '
               '(the controller then goes to its failsafe) and restarts from the next measurement',

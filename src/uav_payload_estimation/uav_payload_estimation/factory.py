@@ -14,9 +14,11 @@ from uav_payload_core.motors import per_input
 from .hinf_filter import N_FORCE_STATES, PAYLOAD_PARAMETERS, HinfKalmanFilter
 
 
-def filter_from_parameters(values: dict[str, Any], first_measurements, actuators_start=None) -> HinfKalmanFilter:
-    """A filter of R runs, each started at its first measurement (R, 4) (positions) with zero velocities
-    (and, with wind_force_noise_n2_s > 0, a zero force on the UAV of std wind_force_initial_std_n; with
+def filter_from_parameters(values: dict[str, Any], first_measurements, actuators_start=None, *,
+                           sensed=(True,) * N_MEASUREMENTS) -> HinfKalmanFilter:
+    """A filter of R runs, each started at its first measurement (R, 4) (positions) with zero velocities;
+    of those positions, the ones not sensed ((4,) bools: the first sample did not read them) of prior std
+    unsensed_initial_std, the others of measurement_noise_std (and, with wind_force_noise_n2_s > 0, a zero force on the UAV of std wind_force_initial_std_n; with
     the motors modelled, their outputs at actuators_start (R, m), default the hover input, of std
     motor_initial_std; with payload_estimation, the model's payload mass and link length, of std
     payload_initial_std)."""
@@ -34,7 +36,8 @@ def filter_from_parameters(values: dict[str, Any], first_measurements, actuators
     x0 = np.zeros((runs, N_STATES + n_force + n_payload + n_motors))
     x0[:, list(MEASURED_INDEX)] = first_measurements
     std = np.full(x0.shape[1], values['initial_velocity_std'])
-    std[list(MEASURED_INDEX)] = values['measurement_noise_std']
+    std[list(MEASURED_INDEX)] = np.where(np.asarray(sensed, dtype=bool), values['measurement_noise_std'],
+                                         values['unsensed_initial_std'])
     std[N_STATES:N_STATES + n_force] = values['wind_force_initial_std_n']
     # the random walks' variances per step; the H-infinity bound weighs the 8 states only
     q_extra = [values['wind_force_noise_n2_s'] * values['Ts']] * n_force

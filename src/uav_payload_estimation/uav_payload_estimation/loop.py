@@ -280,14 +280,17 @@ class EstimatorLoop:
 
     def _start_fusion(self, sample: Sample) -> MultiRateFilter:
         """A multi-rate filter started at a sample that places the vehicle (reads_position): the positions
-        it reads (y, z from the payload's if only those), zero for the angles it does not."""
+        it reads (y, z from the payload's if only those), zero for the angles it does not, of the prior
+        std unsensed_initial_std (the filter is not sure of what it has not seen)."""
         read = dict(zip(sample.channels, sample.values.tolist()))
         theta = read.get('theta', 0.0)
         l = physical_params(self.values).l  # noqa: E741 - the paper's name
         y = read['y'] if 'y' in read else read['payload_y'] - l * np.sin(theta) if 'payload_y' in read else 0.0
         z = read['z'] if 'z' in read else read['payload_z'] + l * np.cos(theta) if 'payload_z' in read else 0.0
         start = [y, z, theta, read.get('phi', 0.0)]
-        self.filter = filter_from_parameters(self.values, [start], self.u)
+        sensed = ('y' in read or 'payload_y' in read, 'z' in read or 'payload_z' in read, 'theta' in read,
+                  'phi' in read)
+        self.filter = filter_from_parameters(self.values, [start], self.u, sensed=sensed)
         self.filter_stamp_ns = None
         return MultiRateFilter(self.filter, self._noise_std(self.values),
                                history_steps(self.values['sensor_suite'], self.values['Ts']) + HISTORY_MARGIN_STEPS,
