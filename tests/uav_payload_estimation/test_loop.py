@@ -398,18 +398,23 @@ def test_predictions_fly_the_controllers_commands_through_the_filters_motor_stat
     np.testing.assert_allclose(est.actuators, f.x[:, 8:], rtol=0, atol=1e-12)
 
 
+def vehicle_imu_flight(x0, **estimator_changes):
+    """(plant, hover input (1, m), estimator loop) of the vehicle_imu suite, the plant at x0 (8,)."""
+    from uav_payload_sim.plant import Plant
+
+    suite = load_suite_parameters(PARAMS_FILE).replace(sensor_suite='vehicle_imu')
+    values = dict(suite.estimator, **estimator_changes)
+    plant = Plant.from_parameters([suite.sim], [x0])
+    u = equilibrium_input(physical_params(values), values['inputs'])[None, :]
+    return plant, u, EstimatorLoop(values, wait_for_command=False)
+
+
 def test_a_suites_filter_starts_at_its_first_position_fix_not_before(values):
     # live, the sim's first message can go before the estimator's subscription has matched: with the
     # vehicle_imu suite the first sample it hears may then be the IMU's alone. A filter started there
     # took the vehicle at z = 0 and lurched to the first GNSS fix (z 2.8 m, climbing at 14 m/s, in a
     # live run of a vehicle resting at 1 m); it waits for a fix instead, and warms up from it
-    from uav_payload_sim.plant import Plant
-
-    suite = load_suite_parameters(PARAMS_FILE).replace(sensor_suite='vehicle_imu')
-    loop_values = dict(suite.estimator)
-    plant = Plant.from_parameters([suite.sim], [(0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0)])
-    u = equilibrium_input(physical_params(loop_values), loop_values['inputs'])[None, :]
-    loop = EstimatorLoop(loop_values, wait_for_command=False)
+    plant, u, loop = vehicle_imu_flight((0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0))
     estimates = []
     for k in range(60):
         arrivals = plant.arrivals()
@@ -459,13 +464,8 @@ def test_a_suite_without_a_payload_sensor_starts_unsure_of_the_swing(theta_std, 
     # unsensed_initial_std. The payload swinging 0.3 rad at the start, with the wind states on (which may
     # take the swing's pull for a force): unsure, the filter finds the swing within 0.5 s; sure of theta = 0
     # (the measured channels' std, as before), it put the pull down to wind and was 0.12-0.25 rad off for 3 s
-    from uav_payload_sim.plant import Plant
-
-    suite = load_suite_parameters(PARAMS_FILE).replace(sensor_suite='vehicle_imu')
-    values = dict(suite.estimator, wind_force_noise_n2_s=10.0, unsensed_initial_std=[1.0, 1.0, theta_std, 0.5])
-    plant = Plant.from_parameters([suite.sim], [(0.0, 0.0, 5.0, 0.0, 0.3, 0.0, 0.0, 0.0)])
-    u = equilibrium_input(physical_params(values), values['inputs'])[None, :]
-    loop = EstimatorLoop(values, wait_for_command=False)
+    plant, u, loop = vehicle_imu_flight((0.0, 0.0, 5.0, 0.0, 0.3, 0.0, 0.0, 0.0), wind_force_noise_n2_s=10.0,
+                                        unsensed_initial_std=[1.0, 1.0, theta_std, 0.5])
     errors = []
     for k in range(300):
         arrivals = plant.arrivals()
