@@ -480,3 +480,12 @@ def test_a_suite_without_a_payload_sensor_starts_unsure_of_the_swing(theta_std, 
         assert max(rms) < worst_rms_rad, rms
     else:
         assert min(rms) > 0.1, rms  # the narrow prior's failure, which the default prior removes
+
+
+def test_the_start_says_what_was_sensed_for_each_measured_position(values):
+    sure = filter_from_parameters(values, np.zeros((1, 4)))
+    unsure = filter_from_parameters(values, np.zeros((1, 4)), sensed=(True, True, False, True))
+    np.testing.assert_allclose(np.diag(sure.P[0])[[0, 2, 4, 6]], np.square(values['measurement_noise_std']))
+    assert np.diag(unsure.P[0])[4] == values['unsensed_initial_std'][2] ** 2
+    with pytest.raises(ValueError, match='sensed must say'):
+        filter_from_parameters(values, np.zeros((1, 4)), sensed=(True, True, False))

@@ -18,16 +18,19 @@ def filter_from_parameters(values: dict[str, Any], first_measurements, actuators
                            sensed=(True,) * N_MEASUREMENTS) -> HinfKalmanFilter:
     """A filter of R runs, each started at its first measurement (R, 4) (positions) with zero velocities;
     of those positions, the ones not sensed ((4,) bools: the first sample did not read them) of prior std
-    unsensed_initial_std, the others of measurement_noise_std (and, with wind_force_noise_n2_s > 0, a zero force on the UAV of std wind_force_initial_std_n; with
-    the motors modelled, their outputs at actuators_start (R, m), default the hover input, of std
-    motor_initial_std; with payload_estimation, the model's payload mass and link length, of std
-    payload_initial_std)."""
+    unsensed_initial_std, the others of measurement_noise_std (and, with wind_force_noise_n2_s > 0, a zero
+    force on the UAV of std wind_force_initial_std_n; with the motors modelled, their outputs at
+    actuators_start (R, m), default the hover input, of std motor_initial_std; with payload_estimation,
+    the model's payload mass and link length, of std payload_initial_std)."""
     force_states = values['wind_force_noise_n2_s'] > 0.0
     n_force = N_FORCE_STATES if force_states else 0
     n_payload = len(PAYLOAD_PARAMETERS) if values['payload_estimation'] else 0
     first_measurements = np.asarray(first_measurements, dtype=float)
     if first_measurements.ndim != 2 or first_measurements.shape[1] != N_MEASUREMENTS:
         msg = f'first_measurements must have shape (runs, {N_MEASUREMENTS}), got {first_measurements.shape}'
+        raise ValueError(msg)
+    if len(sensed) != N_MEASUREMENTS:
+        msg = f'sensed must say for each of the {N_MEASUREMENTS} measured positions, got {len(sensed)}'
         raise ValueError(msg)
     runs, inputs, params = len(first_measurements), values['inputs'], physical_params(values)
     T = per_input(inputs, values['filter_lift_time_constant_s'], values['filter_torque_time_constant_s'])
