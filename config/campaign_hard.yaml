@@ -17,8 +17,9 @@ batch_size: 10
 variants:
   # the law designed for the motors, compensating the link's mean delay and the gust the filter finds
   # (its wind states, a random walk of 10 N^2/s that follows a quicker gust, then force_compensation,
-  # predicted 0.2 s ahead), with integral action, the positions weighed 30, the swing's rate 10 and the
-  # inputs 0.3 (docs/margins.md)
+  # predicted 0.2 s ahead), with integral action, the positions weighed 30, the swing's rate 15 and the
+  # inputs 0.3; the filter trusts the model between the 10 Hz fixes (process noise 1e-5 on the velocities,
+  # 1e-4 on the angles' rates: docs/margins.md)
   hinf designed, compensated:
     controller_type: hinf
     integral_action: true
@@ -27,9 +28,9 @@ variants:
     compensate_delay: true
     force_compensation: true
     force_lead_s: 0.2
-    Q_diag: [30.0, 1.0, 30.0, 1.0, 1.0, 10.0, 1.0, 1.0]
+    Q_diag: [30.0, 1.0, 30.0, 1.0, 1.0, 15.0, 1.0, 1.0]
     r: 0.3
-    estimator: {wind_force_noise_n2_s: 10.0}
+    estimator: {wind_force_noise_n2_s: 10.0, process_noise_diag: [1.0e-6, 1.0e-5, 1.0e-6, 1.0e-5, 1.0e-6, 1.0e-4, 1.0e-6, 1.0e-4]}
   # the force taken as estimated, not predicted
   hinf designed, force not predicted:
     controller_type: hinf
@@ -38,9 +39,9 @@ variants:
     design_motors: true
     compensate_delay: true
     force_compensation: true
-    Q_diag: [30.0, 1.0, 30.0, 1.0, 1.0, 10.0, 1.0, 1.0]
+    Q_diag: [30.0, 1.0, 30.0, 1.0, 1.0, 15.0, 1.0, 1.0]
     r: 0.3
-    estimator: {wind_force_noise_n2_s: 10.0}
+    estimator: {wind_force_noise_n2_s: 10.0, process_noise_diag: [1.0e-6, 1.0e-5, 1.0e-6, 1.0e-5, 1.0e-6, 1.0e-4, 1.0e-6, 1.0e-4]}
     samples: 20
   # the same without the force compensation (and without the wind states): the gust moves it
   hinf designed, gust uncompensated:
@@ -49,8 +50,9 @@ variants:
     sensor_suite: vehicle_imu
     design_motors: true
     compensate_delay: true
-    Q_diag: [30.0, 1.0, 30.0, 1.0, 1.0, 10.0, 1.0, 1.0]
+    Q_diag: [30.0, 1.0, 30.0, 1.0, 1.0, 15.0, 1.0, 1.0]
     r: 0.3
+    estimator: {process_noise_diag: [1.0e-6, 1.0e-5, 1.0e-6, 1.0e-5, 1.0e-6, 1.0e-4, 1.0e-6, 1.0e-4]}
     samples: 20
 uncertain:
   motor_time_constant_s: 0.072

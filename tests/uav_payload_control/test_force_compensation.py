@@ -132,8 +132,9 @@ HARD_SCENARIOS = [pytest.param(n, marks=() if n in (2, 5) else pytest.mark.slow)
 def test_the_hard_case_holds_within_2_cm_over_the_last_second_and_the_swing_below_0_05_rad(number):
     # 72 ms motors, a 50 ms link with 10 ms jitter (compensated over its mean), a 0.3 N side gust and the
     # vehicle_imu sensors; the law designed for the motors, with integral action, compensating the gust
-    # the filter finds, predicted 0.2 s ahead (docs/margins.md). Mean errors over the last second here:
-    # 0.88-1.23 cm (5.9-6.6 cm without the force compensation, with the default Q), swing 0.020-0.041 rad
+    # the filter finds, predicted 0.2 s ahead, the filter trusting the model between the fixes
+    # (docs/margins.md). Mean errors over the last second here: 0.52-1.16 cm (5.9-6.6 cm without the force
+    # compensation, with the default Q), swing 0.030-0.048 rad
     from uav_payload_core.layout import THETA
     from uav_payload_core.scenarios import load_scenarios
     from uav_payload_offline.closed_loop import run_closed_loop
@@ -155,10 +156,11 @@ HARD_CASE = {
     'sim': {'lift_time_constant_s': MOTORS_S, 'torque_time_constant_s': MOTORS_S, 'command_delay_s': 0.05,
             'command_delay_jitter_s': 0.01, 'gust_amplitude_n': [0.3, 0.0]},
     'estimator': {'filter_lift_time_constant_s': MOTORS_S, 'filter_torque_time_constant_s': MOTORS_S,
-                  'wind_force_noise_n2_s': 10.0},
+                  'wind_force_noise_n2_s': 10.0,
+                  'process_noise_diag': [1e-6, 1e-5, 1e-6, 1e-5, 1e-6, 1e-4, 1e-6, 1e-4]},
     'controller': {'design_lift_time_constant_s': MOTORS_S, 'design_torque_time_constant_s': MOTORS_S,
                    'delay_compensation_s': 0.055, 'integral_action': True, 'force_compensation': True,
-                   'force_lead_s': 0.2, 'Q_diag': [30.0, 1.0, 30.0, 1.0, 1.0, 10.0, 1.0, 1.0], 'r': 0.3},
+                   'force_lead_s': 0.2, 'Q_diag': [30.0, 1.0, 30.0, 1.0, 1.0, 15.0, 1.0, 1.0], 'r': 0.3},
 }
 
 
