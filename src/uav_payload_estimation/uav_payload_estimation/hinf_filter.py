@@ -250,7 +250,8 @@ class HinfKalmanFilter:
                 for k in PAYLOAD_PARAMETERS]
             at = self.payload_slice.start
             C = np.hstack([C[:, :at], np.column_stack(columns), C[:, at:]])
-        return self._update((yv - h)[None, :], C.T @ np.linalg.solve(noise.R, C), C.T @ noise.R_inv)
+        Ct_Rinv = C.T @ noise.R_inv  # R's inverse is made once a channel set: no solve at each update
+        return self._update((yv - h)[None, :], Ct_Rinv @ C, Ct_Rinv)
 
     def _update(self, innovation, Ct_Rinv_C, Ct_Rinv) -> FilterStatus:
         """innovation (R, k); a run whose H-infinity condition fails falls back to theta = 0 for this step."""
