@@ -7,8 +7,8 @@ import pytest
 
 from uav_payload_core.layout import PHIDOT, PHYSICAL, THETA, VIRTUAL, Z
 from uav_payload_core.model import (
-    Loads, Params, energy, equilibrium_input, jacobians, jacobians_batch, jacobians_unchecked, mass_matrix,
-    payload_velocity, state_derivative, step, uav_force_jacobian, uav_force_jacobian_batch,
+    BatchParams, Loads, Params, energy, equilibrium_input, jacobians, jacobians_batch, jacobians_unchecked, mass_matrix,
+    payload_velocity, state_derivative, state_derivative_batch, step, uav_force_jacobian, uav_force_jacobian_batch,
 )
 
 
@@ -107,6 +107,24 @@ def test_payload_drag_dissipates_exactly_its_power(params, inputs):
         x = x_next
     assert dissipated < -1.0  # it does dissipate, noticeably
     assert energy(x, params) - e0 == pytest.approx(dissipated, rel=1e-5)
+
+
+@pytest.mark.parametrize('inputs', [PHYSICAL, VIRTUAL])
+@pytest.mark.parametrize('drag', ['none', 'some runs', 'one for all'])
+def test_the_batch_derivative_is_each_runs_own(params, rng, inputs, drag):
+    # R runs side by side, each with its own model and loads, against the one-run equations run by run
+    R = 7
+    x = np.column_stack([random_state(rng) for _ in range(R)])
+    u = np.column_stack([random_input(rng, params, inputs) for _ in range(R)])
+    scale = rng.uniform(0.5, 1.5, size=(4, R))
+    p = BatchParams(params.M * scale[0], params.m * scale[1], params.l * scale[2], params.J * scale[3], params.g)
+    k = {'none': 0.0, 'some runs': np.where(np.arange(R) % 2 == 0, 0.0, 0.4), 'one for all': 0.4}[drag]
+    loads = Loads(rng.normal(size=R), rng.normal(size=R), rng.normal(size=R), rng.normal(size=R), k)
+    xdot = state_derivative_batch(x, u, p, inputs, loads)
+    for r in range(R):
+        own = Loads(*(float(np.broadcast_to(v, (R,))[r]) for v in loads))
+        np.testing.assert_allclose(xdot[:, r], state_derivative(x[:, r], u[:, r], p.run(r), inputs, loads=own),
+                                   rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize('bad', [-0.1, float('nan'), float('inf'), 'strong'])

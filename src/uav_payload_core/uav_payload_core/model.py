@@ -332,11 +332,15 @@ def state_derivative_batch(x: np.ndarray, u: np.ndarray, p, inputs: str, loads: 
     """dx/dt of many runs at once, by the same equations as state_derivative: x (8, R), u (m, R),
     p a Params (one model) or BatchParams (one per run), loads of floats or (R,) arrays. Unchecked."""
     fy, fz, tau = world_force(u, x[6], p, inputs, np.sin, np.cos)
-    vy, vz = payload_velocity(x, p, np.sin, np.cos)
-    k = loads.payload_drag_n_s2_m2 * np.sqrt(vy * vy + vz * vz)
-    a_y, a_z, a_th, a_phi = _accelerations(x, fy + loads.uav_y_n, fz + loads.uav_z_n, tau, p, np.sin, np.cos,
-                                           loads.payload_y_n - k * vy, loads.payload_z_n - k * vz)
-    return np.stack([x[1], a_y, x[3], a_z, x[5], a_th, x[7], a_phi])
+    py, pz = loads.payload_y_n, loads.payload_z_n
+    if np.any(loads.payload_drag_n_s2_m2):  # the drag's terms cost a fifth of the derivative: skipped at 0
+        vy, vz = payload_velocity(x, p, np.sin, np.cos)
+        k = loads.payload_drag_n_s2_m2 * np.sqrt(vy * vy + vz * vz)
+        py, pz = py - k * vy, pz - k * vz
+    xdot = np.empty(np.shape(x))
+    xdot[0::2] = x[1::2]
+    xdot[1::2] = _accelerations(x, fy + loads.uav_y_n, fz + loads.uav_z_n, tau, p, np.sin, np.cos, py, pz)
+    return xdot
 
 
 def rk4_batch(x: np.ndarray, u: np.ndarray, p, dt: float, inputs: str, substeps: int,
