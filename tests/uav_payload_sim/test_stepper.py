@@ -10,7 +10,7 @@ from uav_payload_core.layout import PHYSICAL
 from uav_payload_core.model import equilibrium_input
 from uav_payload_core.parameters import SIM_PARAMETERS
 from uav_payload_sim.failsafe import FailsafeSettings, FlightModes, Mode
-from uav_payload_sim.stepper import LOCKSTEP_RESEND_S, MAX_CATCH_UP_STEPS, CatchUp, LockstepPacer, SimLoop, realtime_due
+from uav_payload_sim.stepper import LOCKSTEP_RESEND_S, MAX_CATCH_UP_STEPS, CatchUp, LockstepPacer, SimLoop, realtime_due, scheduled_tick_ns
 
 from ..conftest import PARAMS_FILE, one_run_plant
 
@@ -83,6 +83,19 @@ def test_real_time_publishes_a_short_lag_and_flies_a_long_stall_through(params, 
     for _ in range(4):
         loop.advance()
     assert realtime_due(loop, T0_NS + (4 + behind) * TS_NS + TS_NS // 3) == due
+
+
+@pytest.mark.parametrize('late_ns', [0, 1_000, 3_000_000, TS_NS])
+def test_a_late_first_tick_starts_the_steps_at_its_due_time_so_no_step_goes_out_before_its_stamp(late_ns):
+    # the timer's tick due at D runs its callback late_ns later; the ticks after it come at D + k Ts
+    # (so step k, stamped t0 + k Ts, is due at its own tick); a step grid started at the late now would
+    # put every later tick late_ns before its step's stamp
+    assert scheduled_tick_ns(T0_NS + late_ns, TS_NS - late_ns, TS_NS) == T0_NS
+
+
+@pytest.mark.parametrize('until', [None, -1, TS_NS + 1])
+def test_an_unknown_tick_time_starts_the_steps_now(until):
+    assert scheduled_tick_ns(T0_NS, until, TS_NS) == T0_NS
 
 
 def test_the_lockstep_watchdog_resends_and_times_out_only_once_commands_flow():

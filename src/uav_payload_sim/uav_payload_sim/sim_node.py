@@ -32,7 +32,7 @@ from .failsafe import FailsafeSettings, FlightModes, Mode
 from .link import CommandLink
 from .disturbances import Disturbance
 from .plant import Plant
-from .stepper import LockstepPacer, SimLoop, TensionWatch, realtime_due
+from .stepper import TICK_ALLOWANCE_NS, LockstepPacer, SimLoop, TensionWatch, realtime_due, scheduled_tick_ns
 
 
 class SimNode(SuiteNode):
@@ -76,7 +76,7 @@ class SimNode(SuiteNode):
             self.create_timer(0.005, self._lockstep_watch, clock=steady_clock())
         else:
             self.loop.t0_ns = self.get_clock().now().nanoseconds
-            self.create_timer(v['Ts'], self._realtime_tick, clock=steady_clock())
+            self.tick_timer = self.create_timer(v['Ts'], self._realtime_tick, clock=steady_clock())
         extras = [f"{name} {v[key]:g} s" for name, key in (('lift lag', 'lift_time_constant_s'),
                                                             ('torque lag', 'torque_time_constant_s'),
                                                             ('command delay', 'command_delay_s'),
@@ -233,15 +233,18 @@ class SimNode(SuiteNode):
         if not self.loop.started:
             if not self._suite_ready():
                 return  # the plant waits at its initial state until estimator and controller are there
-            self.loop.start(self.get_clock().now().nanoseconds)
-            self._publish_step()
+            # the steps' stamps on the timer's schedule (from this tick's due time, not its late now)
+            self.loop.start(scheduled_tick_ns(self.get_clock().now().nanoseconds,
+                                              self.tick_timer.time_until_next_call(), self.loop.Ts_ns)
+                            + TICK_ALLOWANCE_NS)
+            self._publish_at_stamp()
             return
         now_ns = self.get_clock().now().nanoseconds
         if self.stepped_ahead:
             if now_ns < self.loop.step_stamp_ns - self.loop.Ts_ns // 2:
                 return  # a tick early for the step stepped ahead: it goes out at its time
             self.stepped_ahead = False
-            self._publish_step()
+            self._publish_at_stamp()
         due = realtime_due(self.loop, now_ns)
         if due.silent:
             # a long stall: the plant moves on through it, but only the last step is published
@@ -252,7 +255,14 @@ class SimNode(SuiteNode):
                 self._advance()
         for _ in range(due.published):
             self._advance()
-            self._publish_step()
+            self._publish_at_stamp()
+
+    def _publish_at_stamp(self) -> None:
+        """Real time: the step goes out at its stamp, the tick served before it waiting (at most Ts / 2)."""
+        wait_ns = self.loop.step_stamp_ns - self.get_clock().now().nanoseconds
+        if wait_ns > 0:
+            time.sleep(1e-9 * min(wait_ns, self.loop.Ts_ns // 2))
+        self._publish_step()
 
     def diagnostic_status(self):
         rate = self.stats.rate_hz()

@@ -119,6 +119,22 @@ class CatchUp:
     published: int
 
 
+#: real time: the steps' stamps run this far behind the sim's timer ticks, which the executor serves
+#: 0.35-0.5 ms late here (a tick served sooner waits out the rest): each step goes out at its stamp,
+#: never before it, and not a tick's lateness after it
+TICK_ALLOWANCE_NS = 500_000
+
+
+def scheduled_tick_ns(now_ns: int, until_next_ns: int | None, Ts_ns: int) -> int:
+    """The time (ns, now_ns's clock) the timer tick served at now_ns was due: a loaded machine runs a
+    tick's callback late, and a step grid started at the late now would have every later tick, on the
+    timer's own schedule, come that much before its step's stamp, each measurement out before its time.
+    until_next_ns: the timer's time to its next tick (rclpy Timer.time_until_next_call; None: unknown)."""
+    if until_next_ns is None or not 0 <= until_next_ns <= Ts_ns:
+        return now_ns
+    return now_ns - (Ts_ns - until_next_ns)
+
+
 def realtime_due(loop: SimLoop, now_ns: int) -> CatchUp:
     """The steps due at wall-clock now_ns: the plant keeps k = round((now - t0) / Ts)."""
     behind = int(round((now_ns - loop.t0_ns) / loop.Ts_ns)) - loop.plant.k
