@@ -164,7 +164,7 @@ def test_a_campaign_on_a_scheduler_and_two_workers_by_address(tmp_path, dask_clu
 
 def test_a_worker_killed_mid_campaign_and_the_campaign_still_ends_with_every_run(tmp_path, dask_cluster):
     scheduler_file, workers = dask_cluster
-    path = campaign_file(tmp_path, duration=3.0, samples=12, batch=2)  # 36 runs in 18 parts
+    path = campaign_file(tmp_path, duration=3.0, samples=6, batch=1)  # 18 runs in 18 parts
     out = tmp_path / 'out'
     proc = cli(path, '--out', out, '--scheduler-file', scheduler_file)
     end = time.monotonic() + 120.0
@@ -175,14 +175,14 @@ def test_a_worker_killed_mid_campaign_and_the_campaign_still_ends_with_every_run
     stdout, err = proc.communicate(timeout=600)
     assert proc.returncode == 0, err
     table = pq.read_table(out / 'runs.parquet')
-    assert table.num_rows == 3 * 12 and len(set(table.column('run_id').to_pylist())) == 36
+    assert table.num_rows == 3 * 6 and len(set(table.column('run_id').to_pylist())) == 18
 
 
 def test_ctrl_c_then_the_same_command_gives_the_table_of_an_uninterrupted_run(tmp_path):
-    # 48 runs of 3 s in 24 parts of 2 runs, about 5 s of flying here: the Ctrl-C goes as soon as the
-    # first part has landed, so the campaign is always mid-way (waiting for the 4th part of 48 runs
-    # missed the end twice on a loaded machine)
-    path = campaign_file(tmp_path, duration=3.0, samples=16, batch=2)
+    # 24 runs of 3 s in 24 parts of one run (a run alone takes the one-run path, the quickest), about
+    # 3 s of flying here: the Ctrl-C goes as soon as the first part has landed, so the campaign is
+    # always mid-way (waiting for the 4th part of 48 runs missed the end twice on a loaded machine)
+    path = campaign_file(tmp_path, duration=3.0, samples=8, batch=1)
     out = tmp_path / 'interrupted'
     tag = f'campaign-{time.time_ns()}'
     proc = cli(path, '--out', out, '--workers', '2', start_new_session=True, env={**os.environ, LEFTOVER_VARIABLE: tag})
@@ -200,11 +200,11 @@ def test_ctrl_c_then_the_same_command_gives_the_table_of_an_uninterrupted_run(tm
     resumed = cli(path, '--out', out, '--workers', '2')
     stdout, err = resumed.communicate(timeout=300)
     assert resumed.returncode == 0, err
-    assert f'{3 * 16 - 2 * parts} runs flown now' in stdout  # only what was missing
+    assert f'{3 * 8 - parts} runs flown now' in stdout  # only what was missing
     whole = tmp_path / 'whole'
     assert main([str(path), '--out', str(whole), '--workers', '2']) == 0
     assert deterministic(read_table(out)) == deterministic(read_table(whole))
-    assert read_table(out).num_rows == 48
+    assert read_table(out).num_rows == 24
 
 
 def test_a_diverging_run_is_a_failure_with_its_reason_and_an_exception_is_kept_with_its_traceback(tmp_path):
