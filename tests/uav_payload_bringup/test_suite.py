@@ -17,6 +17,7 @@ from uav_payload_core.bag import PARAMS_FILE_NAME
 from uav_payload_core.config import load_suite_parameters, physical_params
 from uav_payload_core.contract import APPLIED_COMMAND, BODY_FRAME, COMMAND, DIAGNOSTICS, MEASUREMENT, SETPOINT, STATE
 from uav_payload_ros.node_support import stamp_ns
+from uav_payload_ros.realtime import PriorityError, set_realtime_priority
 
 from ..conftest import PARAMS_FILE
 
@@ -391,7 +392,16 @@ def test_real_time_the_plant_steps_when_its_steps_command_comes_and_publishes_at
     ros_node.create_subscription(WrenchStamped, APPLIED_COMMAND.name,
                                  lambda m: applied.setdefault(stamp_ns(m), (time.time_ns(), m.wrench.force.z)), 10)
     start_suite(record=False, name='ahead', nodes=('sim_node',), extra={'sim_node': {'start_delay_s': 0.0}})
-    assert ros_node.spin_until(lambda: len(applied) > 300, 30.0), 'the sim did not step on the commands'
+    # this test answers as the controller node does, under SCHED_FIFO (below the sim's): on a loaded
+    # machine a test process under the default scheduler missed a fifth of its steps (72 % ahead)
+    try:
+        set_realtime_priority(10)
+    except PriorityError:
+        pass  # not root: the answers under the default scheduler
+    try:
+        assert ros_node.spin_until(lambda: len(applied) > 300, 30.0), 'the sim did not step on the commands'
+    finally:
+        set_realtime_priority(0)
     steps = sorted(t for t in applied if t in sent and t + 10_000_000 in measured)[5:]
     assert len(steps) > 250
     flown = [t for t in steps if applied[t][1] == pytest.approx(sent[t], abs=1e-12)]
