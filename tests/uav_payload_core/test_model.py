@@ -111,7 +111,7 @@ def test_payload_drag_dissipates_exactly_its_power(params, inputs):
 
 @pytest.mark.parametrize('inputs', [PHYSICAL, VIRTUAL])
 @pytest.mark.parametrize('drag', ['none', 'some runs', 'one for all'])
-def test_the_batch_derivative_is_each_runs_own(params, rng, inputs, drag):
+def test_the_batch_derivative_and_jacobians_are_each_runs_own(params, rng, inputs, drag):
     # R runs side by side, each with its own model and loads, against the one-run equations run by run
     R = 7
     x = np.column_stack([random_state(rng) for _ in range(R)])
@@ -121,10 +121,16 @@ def test_the_batch_derivative_is_each_runs_own(params, rng, inputs, drag):
     k = {'none': 0.0, 'some runs': np.where(np.arange(R) % 2 == 0, 0.0, 0.4), 'one for all': 0.4}[drag]
     loads = Loads(rng.normal(size=R), rng.normal(size=R), rng.normal(size=R), rng.normal(size=R), k)
     xdot = state_derivative_batch(x, u, p, inputs, loads)
+    A, B = jacobians_batch(x, u, p, inputs, loads.uav_y_n, loads.uav_z_n)
+    G = uav_force_jacobian_batch(x[4], p)
     for r in range(R):
         own = Loads(*(float(np.broadcast_to(v, (R,))[r]) for v in loads))
         np.testing.assert_allclose(xdot[:, r], state_derivative(x[:, r], u[:, r], p.run(r), inputs, loads=own),
                                    rtol=1e-12, atol=1e-12)
+        A_r, B_r = jacobians_unchecked(x[:, r].tolist(), u[:, r].tolist(), p.run(r), inputs, own.uav_y_n, own.uav_z_n)
+        np.testing.assert_allclose(A[r], A_r, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(B[r], B_r, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(G[r], uav_force_jacobian(x[:, r], p.run(r)), rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize('bad', [-0.1, float('nan'), float('inf'), 'strong'])
