@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from uav_payload_core.config import load_suite_parameters, physical_params
-from uav_payload_core.layout import PHIDOT
+from uav_payload_core.layout import MEASURED_INDEX, PHIDOT, THETA
 from uav_payload_core.model import equilibrium_input
 from uav_payload_estimation.factory import filter_from_parameters
 from uav_payload_estimation.loop import EstimatorLoop, StampError
@@ -472,7 +472,7 @@ def test_a_suite_without_a_payload_sensor_starts_unsure_of_the_swing(theta_std, 
         loop.on_command(u, k * TS_NS)
         for arrival in arrivals:
             for estimate in loop.on_sample(arrival.channels, arrival.values[0], arrival.taken * TS_NS, k * TS_NS):
-                errors.append((estimate.stamp_ns * 1e-9, estimate.x[0][4] - plant.states[0][4]))
+                errors.append((estimate.stamp_ns * 1e-9, estimate.x[0][THETA] - plant.states[0][THETA]))
         plant.advance(u, None)
     t, error = np.array(errors).T
     rms = [float(np.sqrt(np.mean(error[(t >= a) & (t < a + 0.5)] ** 2))) for a in (0.5, 1.0, 1.5, 2.0, 2.5)]
@@ -485,7 +485,7 @@ def test_a_suite_without_a_payload_sensor_starts_unsure_of_the_swing(theta_std, 
 def test_the_start_says_what_was_sensed_for_each_measured_position(values):
     sure = filter_from_parameters(values, np.zeros((1, 4)))
     unsure = filter_from_parameters(values, np.zeros((1, 4)), sensed=(True, True, False, True))
-    np.testing.assert_allclose(np.diag(sure.P[0])[[0, 2, 4, 6]], np.square(values['measurement_noise_std']))
-    assert np.diag(unsure.P[0])[4] == values['unsensed_initial_std'][2] ** 2
+    np.testing.assert_allclose(np.diag(sure.P[0])[list(MEASURED_INDEX)], np.square(values['measurement_noise_std']))
+    assert np.diag(unsure.P[0])[THETA] == values['unsensed_initial_std'][MEASURED_INDEX.index(THETA)] ** 2
     with pytest.raises(ValueError, match='sensed must say'):
         filter_from_parameters(values, np.zeros((1, 4)), sensed=(True, True, False))
